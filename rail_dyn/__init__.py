@@ -27,11 +27,11 @@ _EXPORTS = {
     "Train": "rail_dyn.trains",
     "simulate": "rail_dyn.solvers",
     "Result": "rail_dyn.results",
-    "speed_sweep": "rail_dyn.studies",
+    "speed_sweep": "rail_dyn.sweeps",
     "critical_speed": "rail_dyn.dispersion",
     "dispersion_map": "rail_dyn.dispersion",
 }
-_SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies",
+_SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies", "sweeps",
                "dispersion", "scenario", "plots", "units"}
 
 __all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)
