@@ -1,0 +1,149 @@
+"""Dashboard state classes without a server (param only)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rail_dyn import presets
+from rail_dyn.dashboard.state import (
+    CUSTOM,
+    DashboardState,
+    InputError,
+    SiteState,
+    TrainState,
+    frame_to_profile,
+    parse_train_csv,
+    profile_to_frame,
+)
+from rail_dyn.soil.layers import SoilInputError, rayleigh_ratio
+from rail_dyn.soil.winkler import WinklerFoundation
+
+
+@pytest.mark.parametrize("mode", ["E–ν", "c_S–c_P"])
+def test_table_round_trip_reproduces_preset(mode):
+    """profile → table → profile is the identity (both entry modes) for every preset."""
+    for name in presets.sites():
+        prof = presets.site(name)
+        back = frame_to_profile(profile_to_frame(prof, mode), mode, prof.damping)
+        for a, b in zip(prof.layers, back.layers, strict=True):
+            assert a.thickness == b.thickness
+            assert math.isclose(a.E, b.E, rel_tol=1e-12)
+            assert math.isclose(a.nu, b.nu, rel_tol=1e-12, abs_tol=1e-15)
+
+
+def test_wave_speed_table_follows_cs_edit():
+    site = SiteState(preset="homogeneous_clay", entry_mode="c_S–c_P")
+    ws0 = site.wave_speeds()
+    df = site.layers.copy()
+    df.loc[0, "cs"] = 2 * df.loc[0, "cs"]
+    df.loc[0, "cp"] = 2 * df.loc[0, "cp"]  # same ν, doubled speeds
+    site.layers = df
+    ws1 = site.wave_speeds()
+    assert site.error == ""
+    assert site.preset == CUSTOM  # an edit leaves the preset
+    np.testing.assert_allclose(ws1["cS_ms"], 2 * ws0["cS_ms"], rtol=1e-12)
+    np.testing.assert_allclose(ws1["cR_kmh"], 3.6 * ws1["cR_ms"], rtol=1e-12)
+    # c_R/c_S of the Rayleigh equation for ν = 0.3 (DATA.md: 0.927413)
+    assert ws1["cR_ms"][0] / ws1["cS_ms"][0] == pytest.approx(0.927413, abs=2e-6)
+
+
+def test_invalid_edit_names_layer_and_field_and_keeps_last_valid_profile():
+    site = SiteState(preset="ledsgaard", entry_mode="c_S–c_P")
+    good = site.profile
+    site.layers.loc[2, "cs"] = -5.0  # Tabulator edits mutate in place
+    site.mark_edited()
+    assert site.error.startswith("Layer 3, c_S:")
+    assert "> 0" in site.error
+    assert site.profile is good
+    with pytest.raises(InputError) as info:
+        site.soil()
+    assert info.value.group == "site"
+    site.layers.loc[2, "cs"] = 65.0
+    site.mark_edited()
+    assert site.error == ""
+
+
+def test_e_nu_entry_rejects_nu_half():
+    site = SiteState(preset="homogeneous_sand", entry_mode="E–ν")
+    df = site.layers.copy()
+    df.loc[0, "nu"] = 0.5
+    site.layers = df
+    assert site.error.startswith("Layer 1, ν:")
+    assert "incompressible" in site.error
+
+
+def test_entry_mode_switch_converts_values():
+    site = SiteState(preset="homogeneous_peat", entry_mode="E–ν")
+    site.entry_mode = "c_S–c_P"
+    prof = presets.site("homogeneous_peat")
+    assert site.layers.loc[0, "cs"] == pytest.approx(prof.layers[0].cs)
+    assert site.error == ""
+    assert site.preset == "homogeneous_peat"  # same profile: still the preset
+
+
+def test_add_and_remove_layers_keep_half_space_last():
+    site = SiteState(preset="homogeneous_clay")
+    site.add_layer()
+    assert len(site.layers) == 2 and site.error == ""
+    assert site.profile.layers[0].thickness == 2.0 and site.profile.layers[1].is_halfspace
+    site.add_layer()
+    assert len(site.profile.layers) == 3
+    site.remove_layer(2)  # asking to remove the half-space removes the layer above it
+    assert len(site.profile.layers) == 2 and site.profile.layers[-1].is_halfspace
+    site.remove_layer()
+    site.remove_layer()  # a single half-space stays
+    assert len(site.layers) == 1
+
+
+def test_missing_thickness_above_half_space_is_reported():
+    site = SiteState(preset="peat_over_sand")
+    site.layers.loc[0, "thickness"] = np.nan
+    site.mark_edited()
+    assert site.error.startswith("Layer 1, h:")
+
+
+def test_winkler_foundation_and_reference_speed():
+    site = SiteState(foundation="winkler", winkler_k=2e7)
+    assert site.soil() == WinklerFoundation(2e7)
+    assert math.isnan(site.rayleigh_speed())
+    site.foundation = "layered"
+    site.preset = "homogeneous_clay"
+    lay = presets.site("homogeneous_clay").layers[0]
+    assert site.rayleigh_speed() == pytest.approx(lay.cs * rayleigh_ratio(lay.nu))
+
+
+def test_speed_bounds_and_conversion():
+    st = DashboardState(speed_kmh=180.0)
+    assert st.speed == pytest.approx(50.0)
+    with pytest.raises(ValueError):
+        st.speed_kmh = -1.0  # param bounds
+
+
+def test_dashboard_state_collects_group_errors_and_keeps_inputs():
+    st = DashboardState()
+    before = st.inputs
+    st.site.layers.loc[0, "rho"] = 0.0
+    st.site.mark_edited()
+    assert st.errors["site"].startswith("Layer 1, ρ:")
+    assert st.inputs is before  # the last valid inputs survive an invalid edit
+
+
+def test_train_csv_parsing_and_errors():
+    df = parse_train_csv("x,load\n0,100\n2.5,120\n")
+    assert list(df["load_kN"]) == [100, 120]
+    with pytest.raises(InputError, match="columns"):
+        parse_train_csv("a,b\n1,2\n")
+    with pytest.raises(InputError, match="row 2"):
+        parse_train_csv("x,load\n0,100\n1,abc\n")
+    tr = TrainState()
+    tr.set_custom_csv(b"nope")
+    assert "columns" in tr.error and tr.kind != "custom"
+
+
+def test_frame_needs_its_columns():
+    with pytest.raises(SoilInputError):
+        frame_to_profile(pd.DataFrame({"thickness": [np.nan]}), "E–ν")

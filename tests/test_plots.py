@@ -1,0 +1,118 @@
+"""Plot functions: render with Bokeh (no server) and check the glyph data, axes and mappers."""
+
+from __future__ import annotations
+
+import holoviews as hv
+import numpy as np
+import pytest
+from bokeh.models import GridPlot, LogColorMapper
+
+from rail_dyn import plots
+
+hv.extension("bokeh")
+
+
+def _renderers(fig, glyph: str):
+    return [r for r in fig.renderers
+            if hasattr(r, "glyph") and type(r.glyph).__name__ == glyph]
+
+
+def test_snapshot_converts_to_mm_and_marks_axles():
+    x = np.linspace(-150.0, 50.0, 801)
+    u = -2e-3 * np.exp(-(x / 20) ** 2)
+    axles = np.array([0.0, -2.9, -9.5])
+    fig = hv.render(plots.deflection_snapshot(x, u, axles, moving_frame=True), backend="bokeh")
+    (line,) = _renderers(fig, "Line")
+    np.testing.assert_allclose(line.data_source.data["u_snapshot"], u * 1e3, rtol=1e-6)
+    (marks,) = _renderers(fig, "Scatter")
+    np.testing.assert_allclose(marks.data_source.data["x_prime"], axles, rtol=1e-6)
+    assert fig.xaxis.axis_label == "Distance from the leading axle (m)"
+    assert fig.yaxis.axis_label == "Displacement (up +) (mm)"
+
+
+def test_decimation_bounds_points_and_keeps_ends_of_grid():
+    x = np.arange(10001.0)
+    xs, ys = plots.decimate(x, x ** 2, max_points=2000)
+    assert xs.size <= 2000 and xs[0] == 0 and np.all(ys == xs ** 2)
+
+
+def test_history_and_spectrum_axes_are_distinct_dimensions():
+    t = np.linspace(0, 2, 200)
+    h = plots.history(t, 1e-3 * np.sin(t), x_obs=218.0)
+    s = plots.spectrum(np.linspace(0, 50, 101), np.ones(101) * 1e-4, f_max=30.0)
+    fh, fs = hv.render(h, backend="bokeh"), hv.render(s, backend="bokeh")
+    assert fh.xaxis.axis_label == "Time (s)" and fs.xaxis.axis_label == "Frequency (Hz)"
+    (ls,) = _renderers(fs, "Line")
+    assert ls.data_source.data["f"].max() == pytest.approx(30.0)  # cut at f_max
+    np.testing.assert_allclose(ls.data_source.data["amplitude"], 0.1, rtol=1e-6)
+    names = {d.name for el in (h, s) for d in el.kdims + el.vdims}
+    assert names == {"t", "u_history", "f", "amplitude"}
+
+
+def test_dispersion_diagram_log_scale_speed_line_and_modes():
+    k = np.linspace(0.05, 3.0, 60)
+    f = np.linspace(0.0, 30.0, 31)
+    mag = 1e-9 * (1 + np.add.outer(f, k))
+    v = 50.0
+    c_mode = np.full(f.size, 45.0)
+    d = plots.dispersion_diagram(k, f, mag, speed=v, modes=[(f, c_mode, "mode 1")],
+                                 wave_speeds={"c_S": 41.0})
+    fig = hv.render(d, backend="bokeh")
+    (img,) = _renderers(fig, "Image")
+    assert isinstance(img.glyph.color_mapper, LogColorMapper)
+    assert img.glyph.color_mapper.low > 0
+    lines = _renderers(fig, "Line")
+    assert len(lines) == 3
+    speed = lines[0].data_source.data
+    # the speed line is f = v·k/2π
+    np.testing.assert_allclose(speed["f"], v * speed["k"] / (2 * np.pi), rtol=1e-6)
+    mode = lines[1].data_source.data
+    np.testing.assert_allclose(mode["k"], 2 * np.pi * f / 45.0, rtol=1e-6)  # k = 2πf/c
+    with pytest.raises(ValueError, match="shape"):
+        plots.dispersion_diagram(k, f, mag.T)
+
+
+def test_speed_curves_mark_current_speed_and_overlay_ledsgaard():
+    v = np.array([10.0, 30.0, 50.0, 60.0])
+    up = np.array([0.0, 1e-4, 3e-3, 1e-3])
+    down = np.array([-4e-3, -4.5e-3, -9e-3, -6e-3])
+    daf = (up - down) / (up[0] - down[0])
+    lay = plots.speed_curves(v, up, down, daf, current_speed=50.0, ledsgaard=True)
+    grid = hv.render(lay, backend="bokeh")
+    assert isinstance(grid, GridPlot)
+    figs = [child[0] for child in grid.children]
+    daf_fig, peak_fig = figs
+    (dline,) = _renderers(daf_fig, "Line")
+    np.testing.assert_allclose(dline.data_source.data["v"], v * 3.6, rtol=1e-6)
+    spans = [r for r in daf_fig.renderers + daf_fig.center if type(r).__name__ == "Span"]
+    assert spans and spans[0].location == pytest.approx(180.0)
+    scatters = _renderers(peak_fig, "Scatter")
+    meas = np.concatenate([s.data_source.data["u_peak"] for s in scatters])
+    assert -10.9 in meas and 6.5 in meas and -15.0 in meas
+    off = hv.render(plots.speed_curves(v, up, down, daf), backend="bokeh")
+    peak_off = off.children[1][0]
+    assert all(len(s.data_source.data["u_peak"]) == 0 for s in _renderers(peak_off, "Scatter"))
+
+
+def test_ledsgaard_traces_match_data_md_extremes():
+    t70, t185 = plots.ledsgaard_trace(70), plots.ledsgaard_trace(185)
+    assert t70["w_mm"].min() == pytest.approx(-6.4, abs=0.05)
+    assert t70["w_mm"].max() == pytest.approx(0.05, abs=0.01)
+    assert t185["w_mm"].min() == pytest.approx(-10.9, abs=0.05)
+    assert t185["w_mm"].max() == pytest.approx(6.5, abs=0.05)
+    with pytest.raises(ValueError):
+        plots.ledsgaard_trace(100)
+    fig = hv.render(plots.measured_traces(), backend="bokeh")
+    assert len(_renderers(fig, "Line")) == 2
+
+
+def test_study_family_one_curve_per_value_normalised():
+    import pandas as pd
+
+    tabs = {f"EI={e:g}": pd.DataFrame({"speed": [10.0, 20.0], "daf": [1.0, 1.0 + e]})
+            for e in (1, 2, 3)}
+    fig = hv.render(plots.study_family(tabs, normalise_by=40.0), backend="bokeh")
+    lines = _renderers(fig, "Line")
+    assert len(lines) == 3
+    np.testing.assert_allclose(lines[0].data_source.data["v_ratio"], [0.25, 0.5])
+    assert fig.xaxis.axis_label == "v / c_R (–)"
