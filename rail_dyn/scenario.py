@@ -244,6 +244,14 @@ def track_fields(model: str) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(cls) if f.init)
 
 
+def track_int_fields(model: str) -> tuple[str, ...]:
+    """Names of the integer-valued parameters of a track model (e.g. a layer count)."""
+    cls = track_class(model)
+    if cls is None or not dataclasses.is_dataclass(cls):
+        return ()
+    return tuple(f.name for f in dataclasses.fields(cls) if f.type in (int, "int"))
+
+
 @dataclass(frozen=True)
 class TrackSpec:
     """Track model name, an optional preset to start from, and parameter overrides (SI)."""
@@ -480,7 +488,16 @@ def _parse_track(d: Any, ctx: _Ctx) -> TrackSpec:
     if preset is None and not (set(d) - {"model", "preset"}):
         raise ctx.error("give a 'preset' or the model's parameters "
                         f"({', '.join(sorted(allowed_fields))})", "preset")
-    params = tuple(sorted((k, ctx.number(d, k)) for k in d if k not in ("model", "preset")))
+    int_fields = set(track_int_fields(model))
+    params = []
+    for k in sorted(set(d) - {"model", "preset"}):
+        if k in int_fields:
+            if isinstance(d[k], bool) or not isinstance(d[k], int):
+                raise ctx.error(f"must be an integer, got {d[k]!r}", k)
+            params.append((k, d[k]))
+        else:
+            params.append((k, ctx.number(d, k)))
+    params = tuple(params)
     spec = TrackSpec(model=model, preset=preset, params=params)
     if track_class(model) is not None:
         try:
