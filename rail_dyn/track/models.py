@@ -1,0 +1,424 @@
+"""Track–embankment models (seed Article I Fig. 2, Table 2; DESIGN §2.2) and their wavenumber form.
+
+Three frozen (hashable) dataclasses, all SI:
+
+- :class:`EulerBernoulliTrack` (Model 1): one Euler–Bernoulli beam for rail + embankment.
+- :class:`Model2Track`: rail (EB beam) — sleeper springs — Timoshenko embankment beam —
+  springs to the soil.
+- :class:`Model3Track`: rail (EB beam) — sleeper springs — plane-stress continuum embankment
+  whose thickness varies linearly from ``bottom_width`` (bottom) to ``top_width`` (top).
+
+Every track has ``bottom_width`` (m, the width of the contact with the soil) and ``bell_sigma =
+bottom_width/6`` (m; the seed's Gaussian bell holds 99.7 % of the load inside the width).
+
+Wavenumber form (the moving solver's seam, docs/ARCHITECTURE.md): ``rail_receptance(kx, omega,
+soil)`` is the rail's downward displacement per unit downward force in the wavenumber domain,
+û_rail(k_x) = H(k_x, ω)·P̂(k_x), for fields ∝ exp(+i(ωt + k_x x)) (so d/dx → i k_x).
+
+Conventions inside this module: z points **down** (as in the soil modules), x forward; a
+downward displacement/force is positive. Hysteretic loss is K(1 + iα·sign ω), so that every
+receptance satisfies H(−k_x, −ω) = conj H(k_x, ω).
+
+Soil in ``rail_receptance``: a :class:`~rail_dyn.soil.winkler.WinklerFoundation` (stiffness k
+N/m² per metre of track), a plain float (the same k), or an object with attributes ``zz``, ``xx``,
+``xz`` (arrays on the kx points, soil displacement per unit force on the strip, m²/N, downward z).
+The 2×2 soil flexibility acting on (F_z, F_x) is::
+
+    [û_z]   [ zz   −xz ] [F̂_z]
+    [û_x] = [ xz    xx ] [F̂_x]
+
+with ``xz`` = û_x due to a unit F_z (the lead's `xz`: u_x at the positive separation due to F_z,
+odd in x); u_z due to F_x is −xz by reciprocity (G_zx(x) = G_xz(−x) = −G_xz(x)). For a Winkler
+bed Models 2 and 3 use k in both directions (a documented simplification: Winkler has no
+longitudinal stiffness of its own, but the track must be held longitudinally).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = ["TrackInputError", "EulerBernoulliTrack", "Model2Track", "Model3Track",
+           "soil_stiffness_matrix", "soil_vertical_stiffness", "hysteretic_factor"]
+
+
+class TrackInputError(ValueError):
+    """Invalid track input; ``field`` names the offending field."""
+
+    def __init__(self, message: str, *, field: str):
+        super().__init__(f"track field '{field}': {message}")
+        self.field = field
+        self.reason = message
+
+
+def _check_fields(obj, positive: tuple[str, ...], nonneg: tuple[str, ...] = ()) -> None:
+    """Coerce every float field to float and check finiteness and sign (raises TrackInputError)."""
+    for f in fields(obj):
+        if f.name in ("name",):
+            continue
+        val = getattr(obj, f.name)
+        if f.type in ("int",) or isinstance(val, bool):
+            continue
+        try:
+            x = float(val)
+        except (TypeError, ValueError):
+            raise TrackInputError(f"must be a number, got {val!r}", field=f.name) from None
+        if not math.isfinite(x):
+            raise TrackInputError(f"must be finite, got {x}", field=f.name)
+        if f.name in positive and x <= 0:
+            raise TrackInputError(f"must be > 0, got {x}", field=f.name)
+        if f.name in nonneg and x < 0:
+            raise TrackInputError(f"must be >= 0, got {x}", field=f.name)
+        object.__setattr__(obj, f.name, x)
+
+
+def hysteretic_factor(alpha: float, omega) -> np.ndarray:
+    """1 + iα·sign(ω): the hysteretic (frequency-independent) loss factor on a stiffness."""
+    return 1.0 + 1j * alpha * np.sign(np.asarray(omega, dtype=float))
+
+
+# ----------------------------------------------------------------------------- soil helpers
+def _is_winkler(soil) -> bool:
+    return not hasattr(soil, "zz")
+
+
+def _winkler_k(soil) -> float:
+    return float(getattr(soil, "k", soil))
+
+
+def soil_vertical_stiffness(soil) -> np.ndarray | float:
+    """K_soil = 1/zz (N/m² per metre of track) of a strip flexibility, or k of a Winkler bed."""
+    if _is_winkler(soil):
+        return _winkler_k(soil)
+    return 1.0 / np.asarray(soil.zz)
+
+
+def soil_stiffness_matrix(soil, shape: tuple[int, ...]) -> np.ndarray:
+    """The 2×2 soil dynamic stiffness on (u_z, u_x), shape ``shape + (2, 2)``, N/m² per metre.
+
+    Strip flexibility: the inverse of [[zz, −xz], [xz, xx]] (module docstring); Winkler: k·I.
+    """
+    out = np.zeros(shape + (2, 2), dtype=complex)
+    if _is_winkler(soil):
+        k = _winkler_k(soil)
+        out[..., 0, 0] = k
+        out[..., 1, 1] = k
+        return out
+    zz = np.broadcast_to(np.asarray(soil.zz, dtype=complex), shape)
+    xx = np.broadcast_to(np.asarray(soil.xx, dtype=complex), shape)
+    xz = np.broadcast_to(np.asarray(soil.xz, dtype=complex), shape)
+    det = zz * xx + xz * xz
+    out[..., 0, 0] = xx / det
+    out[..., 0, 1] = xz / det
+    out[..., 1, 0] = -xz / det
+    out[..., 1, 1] = zz / det
+    return out
+
+
+def _bcast(kx, omega) -> tuple[np.ndarray, np.ndarray]:
+    kx = np.asarray(kx, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    return np.broadcast_arrays(kx, omega)
+
+
+# ----------------------------------------------------------------------------- Model 1
+@dataclass(frozen=True)
+class EulerBernoulliTrack:
+    """Model 1: rail + embankment as one Euler–Bernoulli beam (Article I Table 2).
+
+    Parameters
+    ----------
+    EI : bending stiffness, N·m² (default 80e6).
+    mass : mass per unit length, kg/m (default 18 270 = 1800 kg/m³ × 10.15 m²).
+    width : bottom width in contact with the soil, m (default 9).
+    loss : hysteretic loss factor α of the beam, – (K̃ = K(1 + iα) − ω²M; default 0.01).
+    """
+
+    EI: float = 80e6
+    mass: float = 18270.0
+    width: float = 9.0
+    loss: float = 0.01
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("EI", "mass", "width"), nonneg=("loss",))
+
+    model = 1
+
+    @property
+    def bottom_width(self) -> float:
+        """Width of the contact with the soil, m."""
+        return self.width
+
+    @property
+    def bell_sigma(self) -> float:
+        """Standard deviation of the seed's Gaussian load bell, bottom_width/6 (m)."""
+        return self.bottom_width / 6.0
+
+    def critical_speed_winkler(self, k: float) -> float:
+        """v_cr = (4kEI/m²)^{1/4} (m/s) of this beam on a Winkler bed k (N/m²) (DATA.md)."""
+        return (4.0 * k * self.EI / self.mass**2) ** 0.25
+
+    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+        """H(k_x, ω) = 1 / (EI(1 + iα sign ω) k_x⁴ − m ω² + K_soil) (m/N per metre of track).
+
+        ``soil``: WinklerFoundation / float k (K_soil = k) or a strip flexibility (K_soil = 1/zz).
+        Downward displacement per unit downward force in the wavenumber domain.
+        """
+        kx, omega = _bcast(kx, omega)
+        ks = soil_vertical_stiffness(soil)
+        return 1.0 / (self.EI * hysteretic_factor(self.loss, omega) * kx**4
+                      - self.mass * omega**2 + ks)
+
+
+# ----------------------------------------------------------------------------- Model 2
+@dataclass(frozen=True)
+class Model2Track:
+    """Model 2 (Article I Table 2): rail (EB) — sleepers — Timoshenko embankment — springs — soil.
+
+    Rail: ``rail_E`` (Pa), ``rail_A`` (m²), ``rail_EI`` (N·m²), ``rail_rho`` (kg/m³), ``rail_loss``.
+    Sleepers, one every ``sleeper_spacing`` (m): vertical ``sleeper_kv`` and horizontal
+    ``sleeper_kh`` (N/m per sleeper), loss ``sleeper_loss``.
+    Embankment (Timoshenko beam): ``emb_E`` (Pa), ``emb_A`` (m²), ``emb_EI`` (N·m²), ``emb_nu``,
+    ``emb_ks`` (shear factor), ``emb_rho`` (kg/m³), ``emb_loss``, ``emb_height`` (m; its axis
+    is at mid-height: the sleepers act ``emb_height/2`` above it, the ground springs as far below).
+    Ground springs (per ``spring_spacing`` m of track): ``spring_kv``, ``spring_kh`` (N/m),
+    ``spring_loss``. ``width``: bottom width in contact with the soil (m).
+    Defaults: DATA.md Table 2 (rail EI 6.38e6 N·m² with the printed sign typo corrected).
+    """
+
+    rail_E: float = 210e9
+    rail_A: float = 7.67e-3
+    rail_EI: float = 6.38e6
+    rail_rho: float = 7850.0
+    rail_loss: float = 0.01
+    sleeper_spacing: float = 0.67
+    sleeper_kv: float = 63.00e9
+    sleeper_kh: float = 18.75e9
+    sleeper_loss: float = 0.01
+    emb_E: float = 100e6
+    emb_A: float = 10.15
+    emb_EI: float = 80e6
+    emb_nu: float = 0.3
+    emb_ks: float = 0.85
+    emb_rho: float = 1800.0
+    emb_loss: float = 0.01
+    emb_height: float = 1.4
+    spring_spacing: float = 0.67
+    spring_kv: float = 0.38e9
+    spring_kh: float = 0.46e9
+    spring_loss: float = 0.01
+    width: float = 9.0
+
+    model = 2
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("rail_E", "rail_A", "rail_EI", "rail_rho", "sleeper_spacing",
+                                      "sleeper_kv", "sleeper_kh", "emb_E", "emb_A", "emb_EI",
+                                      "emb_ks", "emb_rho", "emb_height", "spring_spacing",
+                                      "spring_kv", "spring_kh", "width"),
+                      nonneg=("rail_loss", "sleeper_loss", "emb_loss", "spring_loss", "emb_nu"))
+        if not 0 <= self.emb_nu < 0.5:
+            raise TrackInputError(f"Poisson's ratio must be in [0, 0.5), got {self.emb_nu}",
+                                  field="emb_nu")
+
+    @property
+    def bottom_width(self) -> float:
+        return self.width
+
+    @property
+    def bell_sigma(self) -> float:
+        return self.bottom_width / 6.0
+
+    @property
+    def rail_mass(self) -> float:
+        """Rail mass per unit length, kg/m."""
+        return self.rail_rho * self.rail_A
+
+    @property
+    def emb_mass(self) -> float:
+        """Embankment mass per unit length, kg/m."""
+        return self.emb_rho * self.emb_A
+
+    @property
+    def emb_G(self) -> float:
+        """Embankment shear modulus E/(2(1+ν)), Pa."""
+        return self.emb_E / (2.0 * (1.0 + self.emb_nu))
+
+    @property
+    def emb_rotary_inertia(self) -> float:
+        """ρI of the embankment (kg·m), I = EI/E."""
+        return self.emb_rho * self.emb_EI / self.emb_E
+
+    def dynamic_stiffness(self, kx, omega, soil=None) -> np.ndarray:
+        """Wavenumber-domain dynamic stiffness, shape (..., 7, 7), DOFs
+        (w_rail, u_rail, w_emb, ψ_emb, u_emb, w_soil, u_soil), per metre of track.
+
+        Sleepers and ground springs are smeared (k/spacing, N/m²). Timoshenko embankment: strains
+        (ψ', w' − ψ, u₀') with D = [[0, ik, 0], [ik, −1, 0], [0, 0, ik]] on (w, ψ, u₀),
+        K = Dᴴ diag(EI, k_s G A, EA) D; axial displacement at height offset z (down) is u₀ − zψ.
+        ``soil`` (optional) adds its 2×2 stiffness on (w_soil, u_soil).
+        """
+        kx, omega = _bcast(kx, omega)
+        shp = kx.shape
+        S = np.zeros(shp + (7, 7), dtype=complex)
+        w2 = omega**2
+        ik = 1j * kx
+        # rail: EB bending on w, bar on u
+        fr = hysteretic_factor(self.rail_loss, omega)
+        S[..., 0, 0] += self.rail_EI * fr * kx**4 - self.rail_mass * w2
+        S[..., 1, 1] += self.rail_E * self.rail_A * fr * kx**2 - self.rail_mass * w2
+        # embankment Timoshenko (w, psi, u0) = DOFs 2, 3, 4
+        fe = hysteretic_factor(self.emb_loss, omega)
+        D = np.zeros(shp + (3, 3), dtype=complex)
+        D[..., 0, 1] = ik
+        D[..., 1, 0] = ik
+        D[..., 1, 1] = -1.0
+        D[..., 2, 2] = ik
+        C = np.array([self.emb_EI, self.emb_ks * self.emb_G * self.emb_A, self.emb_E * self.emb_A])
+        Ke = np.einsum("...ji,j,...jk->...ik", D.conj(), C, D) * fe[..., None, None]
+        Me = np.diag([self.emb_mass, self.emb_rotary_inertia, self.emb_mass])
+        S[..., 2:5, 2:5] += Ke - w2[..., None, None] * Me
+        e = 0.5 * self.emb_height
+        # sleepers: vertical w_rail - w_emb; horizontal u_rail - (u0 + e psi) (top at z = -e)
+        fs = hysteretic_factor(self.sleeper_loss, omega)
+        _add_spring(S, (0, 2), (1.0, -1.0), self.sleeper_kv / self.sleeper_spacing * fs)
+        _add_spring(S, (1, 4, 3), (1.0, -1.0, -e), self.sleeper_kh / self.sleeper_spacing * fs)
+        # ground springs: w_emb - w_soil; (u0 - e psi) - u_soil (bottom at z = +e)
+        fg = hysteretic_factor(self.spring_loss, omega)
+        _add_spring(S, (2, 5), (1.0, -1.0), self.spring_kv / self.spring_spacing * fg)
+        _add_spring(S, (4, 3, 6), (1.0, -e, -1.0), self.spring_kh / self.spring_spacing * fg)
+        if soil is not None:
+            S[..., 5:7, 5:7] += soil_stiffness_matrix(soil, shp)
+        return S
+
+    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+        """Rail downward displacement per unit downward rail force (wavenumber domain)."""
+        S = self.dynamic_stiffness(kx, omega, soil)
+        return _first_receptance(S)
+
+
+# ----------------------------------------------------------------------------- Model 3
+@dataclass(frozen=True)
+class Model3Track:
+    """Model 3 (Article I Table 2): rail (EB) — sleepers — plane-stress continuum embankment.
+
+    Rail and sleepers as :class:`Model2Track` (same field names and defaults). Embankment:
+    ``emb_E`` (Pa), ``emb_nu``, ``emb_rho`` (kg/m³), ``emb_loss``, ``height`` (m), ``top_width``
+    and ``bottom_width`` (m; the plane-stress thickness varies linearly between them).
+    ``n_layers``: number of element rows over the height (discretisation; default 4).
+    The bottom nodes couple directly to the soil (vertical and longitudinal).
+    """
+
+    rail_E: float = 210e9
+    rail_A: float = 7.67e-3
+    rail_EI: float = 6.38e6
+    rail_rho: float = 7850.0
+    rail_loss: float = 0.01
+    sleeper_spacing: float = 0.67
+    sleeper_kv: float = 63.00e9
+    sleeper_kh: float = 18.75e9
+    sleeper_loss: float = 0.01
+    emb_E: float = 100e6
+    emb_nu: float = 0.3
+    emb_rho: float = 1800.0
+    emb_loss: float = 0.01
+    height: float = 1.4
+    top_width: float = 5.5
+    bottom_width: float = 9.0
+    n_layers: int = 4
+
+    model = 3
+
+    def __post_init__(self) -> None:
+        n = self.n_layers
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise TrackInputError(f"must be an integer >= 1, got {n!r}", field="n_layers")
+        object.__setattr__(self, "n_layers", int(n))
+        _check_fields(self, positive=("rail_E", "rail_A", "rail_EI", "rail_rho", "sleeper_spacing",
+                                      "sleeper_kv", "sleeper_kh", "emb_E", "emb_rho", "height",
+                                      "top_width", "bottom_width"),
+                      nonneg=("rail_loss", "sleeper_loss", "emb_loss", "emb_nu"))
+        if not 0 <= self.emb_nu < 0.5:
+            raise TrackInputError(f"Poisson's ratio must be in [0, 0.5), got {self.emb_nu}",
+                                  field="emb_nu")
+        if self.bottom_width < self.top_width:
+            raise TrackInputError(f"bottom width {self.bottom_width} m must be >= the top width "
+                                  f"{self.top_width} m", field="bottom_width")
+
+    @property
+    def bell_sigma(self) -> float:
+        return self.bottom_width / 6.0
+
+    @property
+    def rail_mass(self) -> float:
+        return self.rail_rho * self.rail_A
+
+    @property
+    def emb_area(self) -> float:
+        """Cross-section area of the trapezoidal embankment, m²."""
+        return 0.5 * (self.top_width + self.bottom_width) * self.height
+
+    def node_depths(self) -> np.ndarray:
+        """Depths of the embankment node rows below its top, m (0 … height), shape (n_layers+1,)."""
+        return np.linspace(0.0, self.height, self.n_layers + 1)
+
+    def thickness(self, depth) -> np.ndarray:
+        """Plane-stress thickness t(z) at depth z below the top (m): linear top → bottom width."""
+        frac = np.asarray(depth) / self.height
+        return self.top_width + (self.bottom_width - self.top_width) * frac
+
+    def dynamic_stiffness(self, kx, omega, soil=None) -> np.ndarray:
+        """Wavenumber-domain dynamic stiffness, shape (..., n, n), n = 2 + 2(n_layers+1).
+
+        DOFs: (w_rail, u_rail, then (w_j, u_j) for each node row j from top to bottom).
+        The cross-section is discretised in depth by 2-node elements with fields ∝ exp(i k_x x)
+        (:func:`rail_dyn.track.elements.plane_stress_layer_kx`); rail on top through smeared
+        sleepers; ``soil`` (optional) adds its 2×2 stiffness at the bottom row.
+        """
+        from .elements import plane_stress_layer_kx
+
+        kx, omega = _bcast(kx, omega)
+        shp = kx.shape
+        nr = self.n_layers + 1
+        n = 2 + 2 * nr
+        S = np.zeros(shp + (n, n), dtype=complex)
+        w2 = omega**2
+        fr = hysteretic_factor(self.rail_loss, omega)
+        S[..., 0, 0] += self.rail_EI * fr * kx**4 - self.rail_mass * w2
+        S[..., 1, 1] += self.rail_E * self.rail_A * fr * kx**2 - self.rail_mass * w2
+        fe = hysteretic_factor(self.emb_loss, omega)[..., None, None]
+        z = self.node_depths()
+        t = self.thickness(z)
+        for j in range(self.n_layers):
+            Kl, Ml = plane_stress_layer_kx(kx, z[j + 1] - z[j], t[j], t[j + 1], self.emb_E,
+                                           self.emb_nu, self.emb_rho)
+            sl = slice(2 + 2 * j, 6 + 2 * j)
+            S[..., sl, sl] += Kl * fe - w2[..., None, None] * Ml
+        fs = hysteretic_factor(self.sleeper_loss, omega)
+        _add_spring(S, (0, 2), (1.0, -1.0), self.sleeper_kv / self.sleeper_spacing * fs)
+        _add_spring(S, (1, 3), (1.0, -1.0), self.sleeper_kh / self.sleeper_spacing * fs)
+        if soil is not None:
+            S[..., n - 2:, n - 2:] += soil_stiffness_matrix(soil, shp)
+        return S
+
+    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+        """Rail downward displacement per unit downward rail force (wavenumber domain)."""
+        return _first_receptance(self.dynamic_stiffness(kx, omega, soil))
+
+
+# ----------------------------------------------------------------------------- helpers
+def _add_spring(S: np.ndarray, dofs: tuple[int, ...], coef: tuple[float, ...], k) -> None:
+    """Add k·aᵀa for the relative displacement Δ = Σ coef_i q_{dofs_i} (k may be an array)."""
+    a = np.asarray(coef, dtype=float)
+    kk = np.asarray(k)[..., None, None] * np.outer(a, a)
+    idx = np.asarray(dofs)
+    S[..., idx[:, None], idx[None, :]] += kk
+
+
+def _first_receptance(S: np.ndarray) -> np.ndarray:
+    """(S⁻¹)[0, 0] for a batch of matrices: solve S x = e₀ (batched)."""
+    rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
+    rhs[..., 0, 0] = 1.0
+    return np.linalg.solve(S, rhs)[..., 0, 0]

@@ -1,0 +1,133 @@
+"""Track models: validation, presets, and the wavenumber form (rail receptance)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.soil.winkler import WinklerFoundation
+from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track, TrackInputError
+
+
+def test_presets_hold_data_md_values():
+    m1 = rd.presets.track("model1")
+    assert (m1.EI, m1.mass, m1.width, m1.loss) == (80e6, 18270.0, 9.0, 0.01)
+    assert m1.bell_sigma == pytest.approx(1.5)
+    m2 = rd.presets.track("model2")
+    assert m2.rail_EI == 6.38e6 and m2.sleeper_kv == 63e9 and m2.spring_kv == 0.38e9
+    m3 = rd.presets.track("model3")
+    assert (m3.height, m3.top_width, m3.bottom_width) == (1.4, 5.5, 9.0)
+    assert m3.emb_area == pytest.approx(10.15)  # the Model 1/2 embankment area
+    assert {"model1", "model2", "model3"} <= set(rd.presets.tracks())
+    for t in (m1, m2, m3):
+        hash(t)
+
+
+@pytest.mark.parametrize("cls, kwargs, field", [
+    (EulerBernoulliTrack, {"EI": -1.0}, "EI"),
+    (EulerBernoulliTrack, {"mass": math.nan}, "mass"),
+    (EulerBernoulliTrack, {"loss": -0.1}, "loss"),
+    (Model2Track, {"sleeper_kv": -5.0}, "sleeper_kv"),
+    (Model2Track, {"emb_rho": 0.0}, "emb_rho"),
+    (Model3Track, {"bottom_width": 4.0}, "bottom_width"),
+    (Model3Track, {"n_layers": 0}, "n_layers"),
+    (Model3Track, {"emb_nu": 0.5}, "emb_nu"),
+])
+def test_bad_tracks_name_the_field(cls, kwargs, field):
+    with pytest.raises(TrackInputError) as err:
+        cls(**kwargs)
+    assert err.value.field == field and field in str(err.value)
+
+
+def _inverse_ft(H, dk):
+    """u(x=0) = (1/2π)∫ H dk on a uniform symmetric grid (H decays fast)."""
+    return float(np.real(np.sum(H)) * dk / (2 * np.pi))
+
+
+def test_model1_static_winkler_point_load_matches_closed_form():
+    # Infinite EB beam on Winkler springs under a static point load: w(0) = Pβ/(2k),
+    # β = (k/4EI)^{1/4} (DATA.md closed form at α = 0). Numeric inverse FT of H(kx, ω=0).
+    EI, k, m = 1e8, 1e7, 1e4
+    beam = EulerBernoulliTrack(EI=EI, mass=m, width=3.0)
+    kx = np.linspace(-20, 20, 400001)
+    H = beam.rail_receptance(kx, 0.0 * kx, WinklerFoundation(k))
+    beta = (k / (4 * EI)) ** 0.25
+    assert _inverse_ft(H, kx[1] - kx[0]) == pytest.approx(beta / (2 * k), rel=1e-6)
+
+
+def test_model1_moving_winkler_matches_closed_form():
+    # Moving load: ω = −kx·v; deflection under the load Pβ/(2k√(1−α²)) (undamped).
+    EI, k, m = 1e8, 1e7, 1e4
+    beam = EulerBernoulliTrack(EI=EI, mass=m, width=3.0, loss=0.0)
+    kx = np.linspace(-20, 20, 400001)
+    v = 50.0
+    H = beam.rail_receptance(kx, -kx * v, WinklerFoundation(k))
+    assert _inverse_ft(H, kx[1] - kx[0]) == pytest.approx(2.55670e-8, rel=1e-4)
+
+
+def test_receptance_accepts_strip_flexibility_like_soil():
+    class Strip:  # K_soil = 1/zz
+        def __init__(self, n):
+            self.zz = np.full(n, 1e-7 + 0j)
+            self.xx = np.full(n, 2e-7 + 0j)
+            self.xz = np.full(n, 0.3e-7j)
+
+    kx = np.linspace(-1, 1, 11)
+    beam = EulerBernoulliTrack()
+    np.testing.assert_allclose(beam.rail_receptance(kx, kx * 0, Strip(11)),
+                               beam.rail_receptance(kx, kx * 0, WinklerFoundation(1e7)))
+    for t in (Model2Track(), Model3Track()):
+        H = t.rail_receptance(kx, -30 * kx, Strip(11))
+        assert np.all(np.isfinite(H)) and H.shape == kx.shape
+
+
+def test_conjugate_symmetry():
+    kx = np.linspace(0.05, 2, 7)
+    w = -40 * kx
+    for t in (EulerBernoulliTrack(), Model2Track(), Model3Track()):
+        Hp = t.rail_receptance(kx, w, WinklerFoundation(2e7))
+        Hm = t.rail_receptance(-kx, -w, WinklerFoundation(2e7))
+        np.testing.assert_allclose(Hm, np.conj(Hp), rtol=1e-10)
+
+
+def test_model2_stiff_links_approach_model1_with_summed_mass():
+    # Rigid vertical sleepers and ground springs, negligible horizontal ones (so no composite
+    # action through the eccentric links): rail + embankment move together vertically and
+    # Model 2 = Model 1 with EI_rail + EI_emb and the summed mass (shear made stiff, k_s → ∞).
+    m2 = Model2Track(sleeper_kv=1e16, sleeper_kh=1e-3, spring_kv=1e16, spring_kh=1e-3,
+                     emb_ks=1e6)
+    m1 = EulerBernoulliTrack(EI=m2.rail_EI + m2.emb_EI, mass=m2.rail_mass + m2.emb_mass,
+                             loss=0.01)
+    kx = np.linspace(-0.3, 0.3, 61)
+    for v in (0.0, 30.0):
+        soil = WinklerFoundation(3e7)
+        np.testing.assert_allclose(m2.rail_receptance(kx, -kx * v, soil),
+                                   m1.rail_receptance(kx, -kx * v, soil), rtol=2e-3)
+
+
+class _VerticalOnlySoil:
+    """Strip-flexibility-like soil: vertical stiffness k, (practically) no longitudinal one."""
+
+    def __init__(self, k, n):
+        self.zz = np.full(n, 1.0 / k + 0j)
+        self.xx = np.full(n, 1e3 + 0j)
+        self.xz = np.zeros(n, dtype=complex)
+
+
+def test_model3_rigid_light_embankment_is_rail_on_soil_at_long_wavelength():
+    # A very stiff, light embankment rigidly tied to the rail: at long wavelengths the section
+    # moves rigidly (w uniform in depth) and the rail sees the soil spring directly; what the
+    # embankment adds is its beam bending stiffness E·I of the trapezoid (ν = 0 so that plane
+    # stress is uniaxial) — the semi-analytical continuum must reproduce that beam.
+    a, b, h = 5.5, 9.0, 1.4
+    E = 1e10
+    inertia = h**3 * (a * a + 4 * a * b + b * b) / (36 * (a + b))
+    m3 = Model3Track(emb_E=E, emb_nu=0.0, emb_rho=1e-6, sleeper_kv=1e16, sleeper_kh=1e-3,
+                     emb_loss=0.0, rail_loss=0.0)
+    beam = EulerBernoulliTrack(EI=m3.rail_EI + E * inertia, mass=m3.rail_mass, loss=0.0)
+    kx = np.linspace(-0.05, 0.05, 21)
+    soil = _VerticalOnlySoil(3e7, kx.size)
+    for v in (0.0, 30.0):
+        np.testing.assert_allclose(m3.rail_receptance(kx, -kx * v, soil),
+                                   beam.rail_receptance(kx, -kx * v, soil), rtol=5e-3)
