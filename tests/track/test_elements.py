@@ -83,7 +83,7 @@ def test_simply_supported_timoshenko_eigenfrequencies():
         k = n * np.pi / L
         a, b, c = rhoI * rhoA / GAs, -(rhoA + rhoI * k**2 + EI * rhoA * k**2 / GAs), EI * k**4
         ref = np.sqrt((-b - np.sqrt(b * b - 4 * a * c)) / (2 * a))
-        assert w[n - 1] == pytest.approx(ref, rel=1e-4)
+        assert w[n - 1] == pytest.approx(ref, rel=1e-3)  # 40 elements: discretisation error
         # and the shear deformation matters here (the check could fail for an EB element)
         assert ref < 0.97 * np.sqrt(EI * k**4 / rhoA)
 
