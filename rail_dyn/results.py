@@ -69,6 +69,20 @@ def _amplitude_spectrum(t: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.fft.rfftfreq(u.size, dt), amp
 
 
+def _refined_extreme(w: np.ndarray, sign: int) -> float:
+    """Max (sign=+1) or min (sign=−1) of a sampled profile, refined by the parabola through the
+    extreme sample and its neighbours (error O(Δx³) for a smooth extremum; a parabola never
+    overshoots a cusp by more than the sample spacing allows)."""
+    i = int(np.argmax(sign * w))
+    if i == 0 or i == w.size - 1:
+        return float(w[i])
+    a, b, c = w[i - 1], w[i], w[i + 1]
+    den = a - 2 * b + c
+    if den == 0:
+        return float(b)
+    return float(b - 0.125 * (c - a) ** 2 / den)
+
+
 @dataclass(eq=False)
 class Result:
     """One train passage at one speed.
@@ -227,7 +241,7 @@ class Result:
     @cached_property
     def _peaks(self) -> tuple[float, float]:
         if self.is_moving:
-            return float(self.profile.max()), float(self.profile.min())
+            return _refined_extreme(self.profile, +1), _refined_extreme(self.profile, -1)
         u = self._u[:, self._observed_nodes]
         return float(u.max(axis=0).mean()), float(u.min(axis=0).mean())
 

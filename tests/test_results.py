@@ -54,8 +54,13 @@ def test_moving_history_is_profile_seen_at_t_equals_minus_xprime_over_v():
     assert np.all(np.diff(t) > 0)
     # u(0, t) = w(−v t)
     np.testing.assert_allclose(res.history, np.interp(-50.0 * t, xp, w), atol=1e-15)
-    assert res.peak_up == pytest.approx(w.max())
-    assert res.peak_down == pytest.approx(w.min())
+    # peaks are refined between samples: compare with the continuous profile on a dense grid
+    dense = np.linspace(-200.0, 100.0, 300001)
+    wd = -1e-3 * np.exp(-((dense + 10.0) / 8.0) ** 2) + 2e-4 * np.exp(-((dense - 5.0) / 4.0) ** 2)
+    assert res.peak_up == pytest.approx(wd.max(), rel=1e-5)
+    assert res.peak_down == pytest.approx(wd.min(), rel=1e-5)
+    # the parabolic refinement beats the raw samples by an order of magnitude
+    assert abs(w.max() - wd.max()) > 10 * abs(res.peak_up - wd.max())
 
 
 def test_moving_displacement_grid_is_decimated_and_consistent_with_snapshot():

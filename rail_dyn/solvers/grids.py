@@ -1,0 +1,150 @@
+"""Wavenumber / moving-frame grids of the moving solver, and the rule that chooses them.
+
+The moving solver evaluates the steady-state profile (Sheng et al. 1999)
+
+    w(x′) = (1/2π) ∫ H(k) P̂(k) e^{i k x′} dk  =  (1/π) Re ∫₀^∞ H(k) P̂(k) e^{i k x′} dk
+
+(conjugate symmetry H(−k, −ω) = conj H(k, ω), P̂ the transform of real loads) by the discrete
+sum over the **half-cell shifted** wavenumbers k_n = (n + ½)·Δk, n = 0 … N/2 − 1, Δk = 2π/L, on
+the moving-frame samples x′_j = x₀ + j·Δx, Δx = L/N:
+
+    w(x′_j) ≈ (2/Δx)·Re[ e^{iπj/N} · IFFT_N(Z)_j ],   Z_n = H(k_n) P̂(k_n) e^{i k_n x₀}.
+
+Why the half-cell shift: a beam on a half-space has F_zz(k) ~ ln(1/|k|) as k → 0 (the 3-D
+half-space under a line of finite length: a 1/|x| tail in x), so k = 0 must not be a grid point.
+The shifted grid makes the discrete solution the *anti-periodic* continuation
+w_L(x) = Σ_m (−1)^m w(x + mL): the images alternate in sign, the sum converges even for 1/|x| tails,
+and the leading error at the train is ≈ −2·w(L) (a near-uniform offset: it cancels to first order
+in the peak-to-peak value; Winkler and damped waves decay exponentially, so it is exponentially
+small there).
+
+The rule (:func:`choose_grid`), from the receptance itself so it works for every track model:
+
+1. **k_max** (hence Δx = π/k_max): the smallest k beyond which the neglected tail of the
+   inverse transform is below ``TAIL_TOL`` (1e-4) of the response. Beyond the soil's band H
+   falls like 1/(EI k⁴), and ∫_{k_c}^∞|H|dk ≈ |H(k_c)|·k_c/3; k_c is the smallest probe
+   wavenumber with |H(k)|·k/3 ≤ TAIL_TOL·∫₀^∞|H|dk for all larger k (probe: 96 log-spaced k).
+2. **window L** = train length + margins in front and behind. The margin is
+   max(``min_margin``, ``N_DECAY``·ℓ_d): ``min_margin`` = 25 m on a Winkler bed (exponential decay)
+   and 600 m on a soil profile (1/|x| static tail, error ≈ 2·w(L)); ℓ_d = 2/FWHM is the decay
+   length of the sharpest resonance of |H(k)| on the speed line (a Lorentzian peak of full width
+   at half power FWHM decays as exp(−FWHM·|x|/2)); ``N_DECAY`` = 8 keeps the wrap-around below
+   e^{−8} ≈ 3e-4 of the wave amplitude. The window is doubled (≤ ``MAX_DOUBLINGS`` times) while
+   the resonance is narrower than 4 Δk (unresolved).
+3. N = the next power of two ≥ L/Δx (then L = N·Δx exactly); x₀ is a multiple of Δx so the
+   leading axle (x′ = 0) is a grid point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TAIL_TOL = 1e-4
+N_DECAY = 8.0
+MIN_MARGIN_WINKLER = 25.0
+MIN_MARGIN_SOIL = 600.0
+MAX_DOUBLINGS = 6
+MAX_N = 2**18
+PPW_MIN = 6.0
+"""Fewest grid points per relevant wavelength before the solver warns."""
+
+
+@dataclass(frozen=True)
+class MovingGrid:
+    """Moving-frame sampling: ``n`` points (power of two), spacing ``dx`` (m), first sample ``x0``
+    (m, a multiple of dx; the train occupies x′ ∈ [−train length, 0])."""
+
+    n: int
+    dx: float
+    x0: float
+
+    @property
+    def length(self) -> float:
+        """Window L = n·dx, m (the period of the anti-periodic continuation is 2L)."""
+        return self.n * self.dx
+
+    @property
+    def dk(self) -> float:
+        """Wavenumber step 2π/L, rad/m."""
+        return 2.0 * math.pi / self.length
+
+    @property
+    def k(self) -> np.ndarray:
+        """Positive half-cell-shifted wavenumbers (n+½)Δk, n = 0 … N/2−1, rad/m."""
+        return (np.arange(self.n // 2) + 0.5) * self.dk
+
+    @property
+    def x(self) -> np.ndarray:
+        """Moving-frame positions x₀ + jΔx, m."""
+        return self.x0 + np.arange(self.n) * self.dx
+
+    @property
+    def k_max(self) -> float:
+        return self.k[-1]
+
+
+def make_grid(train_length: float, dx: float, margin_front: float, margin_back: float,
+              n: int | None = None) -> MovingGrid:
+    """Grid covering [−train_length − margin_back, margin_front] with spacing ``dx`` (m); ``n``
+    forces the number of points (power of two ≥ 8 recommended)."""
+    if n is None:
+        need = (train_length + margin_front + margin_back) / dx
+        n = 1 << max(3, math.ceil(math.log2(max(need, 8.0))))
+        n = min(n, MAX_N)
+    back = math.ceil((train_length + margin_back) / dx)
+    # keep the front margin when n was forced small: centre the train in the window instead
+    if back >= n:
+        back = (n + round(train_length / dx)) // 2
+    return MovingGrid(n=int(n), dx=float(dx), x0=-back * dx)
+
+
+def transform_profile(grid: MovingGrid, Y: np.ndarray) -> np.ndarray:
+    """w(x′_j) from Y(k_n) = H·P̂ on ``grid.k`` (last axis), by one inverse FFT (module docstring).
+
+    ``Y`` may be batched: shape (..., N/2) → (..., N)."""
+    n = grid.n
+    Z = np.zeros(Y.shape[:-1] + (n,), dtype=complex)
+    Z[..., : n // 2] = Y * np.exp(1j * grid.k * grid.x0)
+    out = np.fft.ifft(Z, axis=-1) * np.exp(1j * np.pi * np.arange(n) / n)
+    return (2.0 * n / grid.length) * out.real
+
+
+def tail_cutoff(k: np.ndarray, H_abs: np.ndarray, tol: float = TAIL_TOL) -> float:
+    """Smallest k_c (rad/m) of the log-spaced probe ``k`` beyond which
+    |H(k)|·k/3 ≤ tol·∫₀^∞|H|dk everywhere (rule 1 of the module docstring)."""
+    total = np.trapezoid(H_abs, k) + H_abs[0] * k[0]  # the segment [0, k0] with H ≈ H(k0)
+    bad = np.flatnonzero(H_abs * k / 3.0 > tol * total)
+    if bad.size == 0:
+        return float(k[0])
+    i = min(bad[-1] + 1, k.size - 1)
+    return float(k[i])
+
+
+def resonance_width(k: np.ndarray, H_abs: np.ndarray) -> tuple[float, float]:
+    """(k_peak, FWHM) of the largest peak of |H(k)| on the uniform grid ``k`` (rad/m): the full
+    width at half power, |H| ≥ max/√2. A peak at the first sample (quasi-static response) is
+    treated as an even function of k (width = 2 × the right half-width)."""
+    i = int(np.argmax(H_abs))
+    level = H_abs[i] / math.sqrt(2.0)
+    right = i
+    while right + 1 < k.size and H_abs[right + 1] >= level:
+        right += 1
+    left = i
+    while left - 1 >= 0 and H_abs[left - 1] >= level:
+        left -= 1
+    dk = k[1] - k[0]
+    if left == 0 and i <= 1:
+        width = 2.0 * (k[right] - 0.0 + 0.5 * dk)
+    else:
+        width = (right - left + 1) * dk
+    return float(k[i]), float(width)
+
+
+def relevant_wavelength(k: np.ndarray, H_abs: np.ndarray, level: float = 0.01) -> float:
+    """2π/k_rel, m: k_rel is the largest k at which |H| is still ≥ ``level``·max|H| — the
+    shortest wavelength carrying a noticeable part of the response."""
+    above = np.flatnonzero(H_abs >= level * H_abs.max())
+    return float(2.0 * math.pi / k[above[-1]])

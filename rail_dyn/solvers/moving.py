@@ -1,0 +1,247 @@
+"""Steady-state response in the frame of the train (Sheng et al. 1999; Kaynia et al. 2000;
+DESIGN §2.4 ``moving``).
+
+An infinite, uniform track over horizontally layered ground is invariant along x, so with fields
+∝ exp(+i(ωt + k_x x)) (docs/ARCHITECTURE.md) a load moving at +v excites only ω = −k_x·v. With
+the axles at moving-frame positions x′_i = −d_i (``Train.positions`` d_i, the leading axle at
+x′ = 0) and downward loads P_i,
+
+    P̂(k) = Σ_i P_i e^{−i k x′_i},      ŵ_down(k) = H(k, ω = −k v)·P̂(k),
+
+H = ``track.rail_receptance(k, ω, soil_flex)`` — Model 1: H = 1/(EI(1+iα)k⁴ − mω² + 1/F_zz);
+Models 2/3 via their wavenumber-domain stiffness — and ``soil_flex`` the soil's strip flexibility
+on the speed line from the cached table, ``rail_dyn.soil.green.strip_flexibility_on_ray``
+(no kernel evaluation once the site's table exists), or a ``WinklerFoundation``. One inverse FFT
+over k gives the profile w(x′) (upward positive in the :class:`~rail_dyn.results.Result`);
+the history at a fixed point is u(0, t) = w(−v t). The wavenumber grid and its error are
+described in :mod:`rail_dyn.solvers.grids`.
+
+Bad input: speed ≤ 0 or not finite (SolverInputError, field 'speed'); an undamped system (soil
+η = 0 everywhere and every track loss = 0) at or above its critical speed, where the steady state
+is singular (SolverInputError suggesting a loss factor > 0). Warnings (``Result.warnings`` and
+:class:`MovingSolverWarning`): speed at or above the lowest P-wave speed (the steady state then
+relies on soil damping); a user-forced grid too coarse for the speed (points per wavelength).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings as _warnings
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..results import Result
+from ..soil.layers import SoilProfile
+from ..soil.winkler import WinklerFoundation
+from . import SolverInputError, check_speed
+from .grids import (
+    MAX_DOUBLINGS,
+    MIN_MARGIN_SOIL,
+    MIN_MARGIN_WINKLER,
+    N_DECAY,
+    PPW_MIN,
+    TAIL_TOL,
+    MovingGrid,
+    make_grid,
+    relevant_wavelength,
+    resonance_width,
+    tail_cutoff,
+    transform_profile,
+)
+
+COUPLINGS = ("bell", "width")
+PROBE_K = np.logspace(-3.0, math.log10(60.0), 96)
+"""Log-spaced probe wavenumbers (rad/m) for the k_max rule (grids.py rule 1)."""
+SINGULAR_TOL = 1e-3
+"""Undamped system: min|1/H| below this fraction of |1/H(k→0)| counts as the critical speed."""
+
+
+class MovingSolverWarning(UserWarning):
+    """A physically or numerically doubtful moving-solver run (also in ``Result.warnings``)."""
+
+
+def _check_soil(soil):
+    if isinstance(soil, WinklerFoundation | SoilProfile):
+        return soil
+    raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
+                           f"{type(soil).__name__}", field="soil")
+
+
+def track_is_undamped(track) -> bool:
+    """True when every loss factor of the track (fields whose name contains 'loss') is 0."""
+    losses = [getattr(track, f.name) for f in fields(track) if "loss" in f.name]
+    return bool(losses) and all(float(v) == 0.0 for v in losses)
+
+
+@dataclass(frozen=True)
+class Receptance:
+    """H(k; v) = rail receptance on the speed line ω = −k v for one soil/track/coupling.
+
+    ``soil`` is a SoilProfile (strip flexibility from the cached table) or a WinklerFoundation.
+    """
+
+    soil: SoilProfile | WinklerFoundation
+    track: object
+    coupling: str = "bell"
+    f_max: float | None = None
+
+    def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
+        """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
+        omega = -k * speed
+        if isinstance(self.soil, WinklerFoundation):
+            flex = self.soil
+        else:
+            from ..soil import green
+
+            flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
+                                                  sigma=self.track.bell_sigma, f_max=self.f_max)
+        return np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
+
+    @property
+    def undamped(self) -> bool:
+        soil_undamped = (isinstance(self.soil, WinklerFoundation) or self.soil.is_undamped)
+        return soil_undamped and track_is_undamped(self.track)
+
+
+def load_spectrum(train, k: np.ndarray) -> np.ndarray:
+    """P̂(k) = Σ_i P_i e^{−i k x′_i} with x′_i = −positions_i (N), complex, shape of ``k``."""
+    d = np.asarray(train.positions, dtype=float)
+    P = np.asarray(train.loads, dtype=float)
+    return np.exp(1j * np.multiply.outer(k, d)) @ P
+
+
+@dataclass(frozen=True)
+class MovingSolution:
+    """Raw moving-frame solution: grid, receptance on grid.k, profile w(x′) upward (m), notes."""
+
+    grid: MovingGrid
+    H: np.ndarray
+    profile: np.ndarray
+    decay_length: float
+    warnings: tuple[str, ...]
+
+
+def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=None, window=None,
+                  dx=None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
+    """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
+    notes: list[str] = []
+    if dx is None:
+        H_probe = np.abs(rec(PROBE_K, speed))
+        dx = math.pi / tail_cutoff(PROBE_K, H_probe, TAIL_TOL)
+        if window is not None and n_k is not None:
+            dx = float(window) / int(n_k)
+    dx = float(dx)
+    if dx <= 0 or not math.isfinite(dx):
+        raise SolverInputError(f"must be finite and > 0 m, got {dx}", field="dx")
+    forced = n_k is not None or window is not None
+    min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
+    if window is not None:
+        window = float(window)
+        if not window > train_length:
+            raise SolverInputError(f"must exceed the train length {train_length:g} m, got "
+                                   f"{window:g} m", field="window")
+        margin = 0.5 * (window - train_length)
+        n = int(n_k) if n_k is not None else None
+        grid = make_grid(train_length, dx, margin, margin, n=n or
+                         1 << math.ceil(math.log2(window / dx)))
+    else:
+        margin = min_margin
+        grid = make_grid(train_length, dx, margin, margin, n=int(n_k) if n_k else None)
+    H = rec(grid.k, speed)
+    k_pk, fwhm = resonance_width(grid.k, np.abs(H))
+    decay = 2.0 / fwhm
+    for _ in range(0 if forced else MAX_DOUBLINGS):
+        need = max(min_margin, N_DECAY * decay)
+        resolved = fwhm >= 4.0 * grid.dk
+        if resolved and grid.length >= train_length + 2.0 * need:
+            break
+        margin = max(need, grid.length) if not resolved else need
+        grid = make_grid(train_length, dx, margin, margin)
+        H = rec(grid.k, speed)
+        k_pk, fwhm = resonance_width(grid.k, np.abs(H))
+        decay = 2.0 / fwhm
+    lam = relevant_wavelength(grid.k, np.abs(H))
+    ppw = lam / grid.dx
+    if ppw < PPW_MIN:
+        notes.append(f"wavenumber grid too coarse for {speed:.4g} m/s: {ppw:.1f} points per "
+                     f"wavelength (λ = {lam:.3g} m, Δx = {grid.dx:.3g} m); use a smaller dx or a "
+                     f"larger n_k")
+    if fwhm < 4.0 * grid.dk:
+        notes.append(f"wavenumber step too coarse for {speed:.4g} m/s: the response peak at "
+                     f"k = {k_pk:.3g} rad/m is {fwhm / grid.dk:.1f} steps wide (Δk = "
+                     f"{grid.dk:.3g} rad/m); decay length ≈ {decay:.3g} m exceeds the window "
+                     f"{grid.length:.4g} m — enlarge the window")
+    return grid, H, decay, notes
+
+
+def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
+                 dx=None) -> MovingSolution:
+    """The moving-frame profile of ``train`` at ``speed`` (m/s) for the receptance ``rec``."""
+    length = float(max(train.positions) - min(train.positions))
+    grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
+    if rec.undamped:
+        D = 1.0 / H
+        scale = abs(1.0 / rec(np.array([grid.k[0]]), speed)[0])
+        if np.any(D.real <= 0) or np.min(np.abs(D)) < SINGULAR_TOL * scale:
+            raise SolverInputError(
+                f"the undamped system (soil and track loss factors all 0) is singular at or "
+                f"above its critical speed; {speed:.4g} m/s is there. Give the soil a loss "
+                f"factor eta > 0 (or the track a loss > 0) to get a finite steady state",
+                field="speed")
+    Y = -H * load_spectrum(train, grid.k)  # upward displacement
+    w = transform_profile(grid, Y)
+    return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
+
+
+def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
+                    f_max: float | None = None, n_k: int | None = None,
+                    window: float | None = None, dx: float | None = None,
+                    progress=None) -> Result:
+    """Steady-state moving-frame response (module docstring) → :class:`Result` (method "moving").
+
+    Parameters
+    ----------
+    soil : SoilProfile or WinklerFoundation.
+    track : a track model with ``rail_receptance`` and ``bell_sigma`` (rail_dyn.track).
+    train : rail_dyn.trains.Train.
+    speed : m/s, > 0.
+    coupling : "bell" (default) or "width" (DESIGN §2.2).
+    f_max : Hz, passed to the soil table (None: the table's default).
+    n_k, window, dx : grid overrides — number of samples N (power of two), window L (m), spacing
+        Δx (m). Default: the rule of :mod:`rail_dyn.solvers.grids`.
+    progress : callable(done, total) or None.
+    """
+    v = check_speed(speed)
+    _check_soil(soil)
+    if coupling not in COUPLINGS:
+        raise SolverInputError(f"unknown coupling {coupling!r}; use one of {COUPLINGS}",
+                               field="coupling")
+    if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
+        raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
+    if progress:
+        progress(0, 1)
+    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max))
+    notes = []
+    if isinstance(soil, SoilProfile) and v >= soil.cp_min:
+        notes.append(f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
+                     f"{soil.cp_min:.4g} m/s; the steady-state solution exists only thanks to "
+                     f"soil damping (loss factor eta)")
+    sol = solve_moving(rec, train, v, n_k=n_k, window=window, dx=dx)
+    notes.extend(sol.warnings)
+    for note in notes:
+        _warnings.warn(note, MovingSolverWarning, stacklevel=2)
+    g = sol.grid
+    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max,
+            "soil": type(soil).__name__, "n_k": g.n, "dx": g.dx, "window": g.length,
+            "dk": g.dk, "k_max": g.k_max, "x0": g.x0, "decay_length": sol.decay_length,
+            "tail_tol": TAIL_TOL, "grid": "override" if (n_k or window or dx) else "auto"}
+    res = Result.from_moving_profile(speed=v, train=train, x_prime=g.x, profile=sol.profile,
+                                     warnings=notes, meta=meta)
+    if progress:
+        progress(1, 1)
+    return res
+
+
+__all__ = ["MovingSolverWarning", "MovingSolution", "Receptance", "load_spectrum",
+           "simulate_moving", "solve_moving", "track_is_undamped"]
