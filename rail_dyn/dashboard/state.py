@@ -64,14 +64,17 @@ def profile_to_frame(profile: SoilProfile, mode: str) -> pd.DataFrame:
     """The layer table of ``profile`` in entry mode ``mode`` ('E–ν' or 'c_S–c_P').
 
     The half-space row has thickness NaN."""
+    def r(v: float) -> float:  # 12 significant digits: hides round-off of the E–ν ↔ c conversion
+        return float(f"{v:.12g}")
+
     rows = []
     for lay in profile.layers:
         h = np.nan if lay.thickness is None else lay.thickness
         if mode == "E–ν":
-            rows.append({"thickness": h, "E_MPa": lay.E / 1e6, "nu": lay.nu, "rho": lay.rho,
-                         "eta": lay.eta})
+            rows.append({"thickness": h, "E_MPa": r(lay.E / 1e6), "nu": r(lay.nu),
+                         "rho": lay.rho, "eta": lay.eta})
         else:
-            rows.append({"thickness": h, "cs": lay.cs, "cp": lay.cp, "rho": lay.rho,
+            rows.append({"thickness": h, "cs": r(lay.cs), "cp": r(lay.cp), "rho": lay.rho,
                          "eta": lay.eta})
     return pd.DataFrame(rows, columns=list(ENTRY_MODES[mode]))
 
@@ -275,9 +278,56 @@ def _same_profile(a: SoilProfile, b: SoilProfile, rtol: float = 1e-9) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
+_UNITS = (("EI", "N·m²", (1e3, 1e12)), ("kv", "N/m", (1e4, 1e13)), ("kh", "N/m", (1e4, 1e13)),
+          ("_E", "Pa", (1e4, 1e13)), ("_A", "m²", (1e-5, 100.0)), ("rho", "kg/m³", (1.0, 2e4)),
+          ("loss", "–", (0.0, 0.5)), ("spacing", "m", (0.1, 5.0)), ("nu", "–", (0.0, 0.499)),
+          ("ks", "–", (0.1, 1.0)), ("height", "m", (0.1, 10.0)), ("width", "m", (0.5, 30.0)),
+          ("mass", "kg/m", (10.0, 1e5)), ("n_layers", "–", (1, 20)))
+
+
+def _unit_and_bounds(field: str) -> tuple[str, tuple]:
+    for suffix, unit, bounds in _UNITS:
+        if field.endswith(suffix) or field == suffix.lstrip("_"):
+            return unit, bounds
+    return "SI", (0.0, None)
+
+
+def _track_param_class(model: str) -> type[param.Parameterized]:
+    """A param class with one ``param.Number`` per field of the engine's track dataclass (bounds,
+    unit in ``doc`` and ``label``), defaults from the DATA.md preset."""
+    import dataclasses
+
+    from ..track import presets as track_presets
+
+    factory, desc = track_presets.TRACKS[model]
+    base = factory()
+    attrs: dict[str, Any] = {"__doc__": desc}
+    for f in dataclasses.fields(base):
+        if not f.init:
+            continue
+        value = getattr(base, f.name)
+        unit, bounds = _unit_and_bounds(f.name)
+        label = f"{f.name} ({unit})"
+        if isinstance(value, int) and not isinstance(value, bool):
+            attrs[f.name] = param.Integer(default=value, bounds=bounds, label=label,
+                                          doc=f"{f.name}, {unit}.")
+        elif isinstance(value, float):
+            attrs[f.name] = param.Number(default=value, bounds=bounds, label=label,
+                                         doc=f"{f.name}, {unit}.")
+
+    def build(self):
+        kw = {n: getattr(self, n) for n in self.param if n != "name"}
+        return type(base)(**kw)
+
+    attrs["build"] = build
+    attrs["model"] = model
+    return type(f"{type(base).__name__}Params", (param.Parameterized,), attrs)
+
+
 class Model1Params(param.Parameterized):
     """Model 1 (DATA.md, Article I Table 2): one Euler–Bernoulli beam for rail + embankment."""
 
+    model = "model1"
     EI = param.Number(default=80e6, bounds=(1e5, 1e11), label="EI (N·m²)",
                       doc="Bending stiffness of the track–embankment beam, N·m².")
     mass = param.Number(default=18270.0, bounds=(10.0, 1e5), label="mass (kg/m)",
@@ -294,7 +344,16 @@ class Model1Params(param.Parameterized):
         return EulerBernoulliTrack(EI=self.EI, mass=self.mass, width=self.width, loss=self.loss)
 
 
-TRACK_MODELS = {"Model 1 (beam)": Model1Params}
+TRACK_MODELS = {"Model 1 (beam)": "model1",
+                "Model 2 (rail, sleepers, Timoshenko embankment)": "model2",
+                "Model 3 (rail, sleepers, continuum embankment)": "model3"}
+
+
+def track_params(model: str) -> param.Parameterized:
+    """A fresh parameter object for track model ``model`` ('model1', 'model2', 'model3')."""
+    if model == "model1":
+        return Model1Params()
+    return _track_param_class(model)()
 
 
 class TrackState(param.Parameterized):
@@ -313,7 +372,10 @@ class TrackState(param.Parameterized):
 
     @param.depends("model", watch=True)
     def _new_params(self) -> None:
-        self.params = TRACK_MODELS[self.model]()
+        try:
+            self.params = track_params(TRACK_MODELS[self.model])
+        except ImportError:
+            self.params = Model1Params()
 
     def track(self):
         """The engine's track object; raises :class:`InputError` when invalid or unavailable."""
@@ -327,6 +389,15 @@ class TrackState(param.Parameterized):
             raise InputError("track", self.error) from None
         self.error = ""
         return obj
+
+    @property
+    def model_key(self) -> str:
+        """'model1', 'model2' or 'model3'."""
+        return TRACK_MODELS[self.model]
+
+    def values(self) -> dict[str, float]:
+        """The selected model's parameters, SI."""
+        return {n: getattr(self.params, n) for n in self.params.param if n != "name"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -413,6 +484,16 @@ class Inputs:
     method: str
     f_max: float
     observation_x: float
+    coupling: str = "bell"
+
+    def same_case_except_speed(self, other: Inputs | None) -> bool:
+        """True when only the speed (or nothing) differs from ``other``."""
+        if other is None:
+            return False
+        return (self.soil == other.soil and self.track == other.track
+                and self.train == other.train and self.method == other.method
+                and self.f_max == other.f_max and self.coupling == other.coupling
+                and self.observation_x == other.observation_x)
 
 
 class DashboardState(param.Parameterized):
@@ -433,6 +514,9 @@ class DashboardState(param.Parameterized):
                                  doc="Point along the track where the history is read, m. "
                                      "Moving solver: distance behind the first axle at t = 0; "
                                      "finite solver: position on the 335 m model.")
+    coupling = param.Selector(default="bell", objects=["bell", "width"], label="Soil coupling",
+                              doc="Track–soil coupling weight (DESIGN §2.2): the seed's Gaussian "
+                                  "bell, or a width-averaged Gaussian (Sheng et al. 1999).")
     errors = param.Dict(default={}, doc="Input group → message.")
     inputs = param.ClassSelector(class_=Inputs, allow_None=True, default=None,
                                  doc="The last valid inputs.")
@@ -443,6 +527,7 @@ class DashboardState(param.Parameterized):
         train = params.pop("train", None) or TrainState()
         super().__init__(**params)
         self.site, self.track, self.train = site, track, train
+        self._hold = False
         for sub in (site, track, train):
             sub.param.watch(lambda *_: self.validate(), list(sub.param))
         track.param.watch(self._watch_track_params, "params")
@@ -458,9 +543,11 @@ class DashboardState(param.Parameterized):
         """Train speed, m/s."""
         return float(kmh_to_ms(self.speed_kmh))
 
-    @param.depends("speed_kmh", "method", "f_max", "observation_x", watch=True)
+    @param.depends("speed_kmh", "method", "f_max", "observation_x", "coupling", watch=True)
     def validate(self) -> Inputs | None:
         """Build the engine objects; record messages; keep the last valid :class:`Inputs`."""
+        if self._hold:
+            return self.inputs
         errors: dict[str, str] = {}
         built: dict[str, Any] = {}
         for group, fn in (("site", self.site.soil), ("track", self.track.track),
@@ -471,7 +558,7 @@ class DashboardState(param.Parameterized):
                 errors[group] = err.message
         if not errors:
             new = Inputs(built["site"], built["track"], built["train"], self.speed, self.method,
-                         float(self.f_max), float(self.observation_x))
+                         float(self.f_max), float(self.observation_x), self.coupling)
             self.param.update(errors=errors, inputs=new)
         elif errors != self.errors:
             self.errors = errors
@@ -480,3 +567,98 @@ class DashboardState(param.Parameterized):
     def v_over_cr(self) -> float:
         """Train speed over the reference Rayleigh speed (NaN for a Winkler bed)."""
         return self.speed / self.site.rayleigh_speed()
+
+    # -- scenarios (rail_dyn.scenario) -----------------------------------------------------------
+    def to_scenario(self, name: str = "dashboard", description: str = ""):
+        """The current inputs as a :class:`rail_dyn.scenario.Scenario` (speeds = the current
+        speed, m/s). Raises :class:`InputError` while an input is invalid."""
+        from .. import scenario as sc
+
+        if self.errors:
+            group, msg = next(iter(self.errors.items()))
+            raise InputError(group, f"fix this input before saving: {msg}")
+        site = self.site
+        if site.foundation == "winkler":
+            site_spec = sc.SiteSpec(winkler_k=float(site.winkler_k))
+        elif site.preset != CUSTOM:
+            site_spec = sc.SiteSpec(preset=site.preset, damping=site.damping)
+        else:
+            layers = []
+            n = len(site.layers)
+            for i, rec in enumerate(site.layers.to_dict("records")):
+                h = None if i == n - 1 else float(rec["thickness"])
+                if site.entry_mode == "E–ν":
+                    layers.append(sc.LayerSpec(h, float(rec["rho"]), float(rec["eta"]),
+                                               E=float(rec["E_MPa"]) * 1e6, nu=float(rec["nu"])))
+                else:
+                    layers.append(sc.LayerSpec(h, float(rec["rho"]), float(rec["eta"]),
+                                               cs=float(rec["cs"]), cp=float(rec["cp"])))
+            site_spec = sc.SiteSpec(layers=tuple(layers), damping=site.damping)
+        track_spec = sc.TrackSpec(model=self.track.model_key,
+                                  params=tuple(sorted(self.track.values().items())))
+        kind = TRAIN_KINDS[self.train.kind]
+        if kind == CUSTOM:
+            tr = self.train.custom
+            train_spec = sc.TrainSpec(kind=None, positions=tuple(float(x) for x in tr["x"]),
+                                      loads=tuple(float(p) * 1e3 for p in tr["load_kN"]))
+        else:
+            train_spec = sc.TrainSpec(kind=kind)
+        solver = sc.SolverSpec(method=self.method, coupling=self.coupling, f_max=float(self.f_max))
+        return sc.Scenario(site=site_spec, track=track_spec, train=train_spec,
+                           speeds=(self.speed,), solver=solver, name=name,
+                           description=description)
+
+    def apply_scenario(self, scenario) -> None:
+        """Set every input from a :class:`rail_dyn.scenario.Scenario` (first speed → slider)."""
+        self._hold = True
+        try:
+            site = self.site
+            spec = scenario.site
+            if spec.winkler_k is not None:
+                site.param.update(foundation="winkler", winkler_k=spec.winkler_k)
+            elif spec.preset is not None:
+                site.param.update(foundation="layered", preset=spec.preset)
+                if spec.damping:
+                    site.damping = spec.damping
+            else:
+                mode = "c_S–c_P" if all(lay.cs is not None for lay in spec.layers) else "E–ν"
+                rows = []
+                for lay in spec.layers:
+                    h = np.nan if lay.thickness is None else lay.thickness
+                    if mode == "E–ν":
+                        E = lay.E if lay.E is not None else lay.to_layer().E
+                        nu = lay.nu if lay.nu is not None else lay.to_layer().nu
+                        rows.append({"thickness": h, "E_MPa": E / 1e6, "nu": nu,
+                                     "rho": lay.rho, "eta": lay.eta})
+                    else:
+                        rows.append({"thickness": h, "cs": lay.cs, "cp": lay.cp,
+                                     "rho": lay.rho, "eta": lay.eta})
+                site._loading_preset = True
+                try:
+                    site.param.update(foundation="layered", preset=CUSTOM, entry_mode=mode)
+                    site.param.update(layers=pd.DataFrame(rows, columns=list(ENTRY_MODES[mode])),
+                                      damping=spec.damping or "hysteretic+viscous")
+                finally:
+                    site._loading_preset = False
+            label = next(k for k, v in TRACK_MODELS.items() if v == scenario.track.model)
+            self.track.model = label
+            if scenario.track.preset is None:
+                self.track.params.param.update(**scenario.track.param_dict())
+            tr = scenario.train
+            if tr.kind is not None:
+                self.train.kind = next(k for k, v in TRAIN_KINDS.items() if v == tr.kind)
+            else:
+                self.train.param.update(custom=pd.DataFrame(
+                    {"x": list(tr.positions), "load_kN": [p / 1e3 for p in tr.loads]}),
+                    kind="custom")
+            upd: dict[str, Any] = {"method": scenario.solver.method,
+                                   "coupling": scenario.solver.coupling}
+            if scenario.solver.f_max is not None:
+                upd["f_max"] = scenario.solver.f_max
+            if scenario.speeds:
+                upd["speed_kmh"] = round(scenario.speeds[0] * 3.6, 9)
+            self.param.update(**upd)
+        finally:
+            self._hold = False
+        site._validate()
+        self.validate()

@@ -31,8 +31,8 @@ def test_table_round_trip_reproduces_preset(mode):
         back = frame_to_profile(profile_to_frame(prof, mode), mode, prof.damping)
         for a, b in zip(prof.layers, back.layers, strict=True):
             assert a.thickness == b.thickness
-            assert math.isclose(a.E, b.E, rel_tol=1e-12)
-            assert math.isclose(a.nu, b.nu, rel_tol=1e-12, abs_tol=1e-15)
+            assert math.isclose(a.E, b.E, rel_tol=1e-10)
+            assert math.isclose(a.nu, b.nu, rel_tol=1e-10, abs_tol=1e-12)
 
 
 def test_wave_speed_table_follows_cs_edit():
@@ -129,7 +129,7 @@ def test_dashboard_state_collects_group_errors_and_keeps_inputs():
     st.site.layers.loc[0, "rho"] = 0.0
     st.site.mark_edited()
     assert st.errors["site"].startswith("Layer 1, ρ:")
-    assert st.inputs is before  # the last valid inputs survive an invalid edit
+    assert before is not None and st.inputs is before  # last valid inputs survive
 
 
 def test_train_csv_parsing_and_errors():
@@ -147,3 +147,58 @@ def test_train_csv_parsing_and_errors():
 def test_frame_needs_its_columns():
     with pytest.raises(SoilInputError):
         frame_to_profile(pd.DataFrame({"thickness": [np.nan]}), "E–ν")
+
+
+def test_scenario_round_trip_restores_every_input():
+    from rail_dyn import scenario
+
+    st = DashboardState(speed_kmh=123.0, method="moving", coupling="width", f_max=25.0)
+    st.site.layers.loc[1, "cs"] = 45.0
+    st.site.mark_edited()
+    st.track.params.EI = 1.5e8
+    st.train.kind = "X2000 bogies"
+    text = scenario.dumps(st.to_scenario())
+    other = DashboardState()
+    other.apply_scenario(scenario.loads(text))
+    assert other.errors == {}
+    assert other.speed_kmh == pytest.approx(123.0, rel=1e-12)
+    assert other.site.preset == CUSTOM and other.site.layers.loc[1, "cs"] == 45.0
+    assert other.track.params.EI == 1.5e8 and other.train.kind == "X2000 bogies"
+    assert (other.coupling, other.f_max) == ("width", 25.0)
+    assert other.inputs.soil == st.inputs.soil and other.inputs.track == st.inputs.track
+    assert other.to_scenario() == st.to_scenario()
+
+
+def test_scenario_of_winkler_and_custom_train():
+    from rail_dyn import scenario
+
+    st = DashboardState()
+    st.site.param.update(foundation="winkler", winkler_k=3e7)
+    st.train.set_custom_csv("x,load\n0,100\n3,150\n")
+    sc = scenario.loads(scenario.dumps(st.to_scenario()))
+    assert sc.site.winkler_k == 3e7 and sc.train.loads == (1e5, 1.5e5)
+    other = DashboardState()
+    other.apply_scenario(sc)
+    assert other.inputs.soil == WinklerFoundation(3e7)
+    assert other.inputs.train == st.inputs.train
+
+
+def test_invalid_state_cannot_be_saved():
+    st = DashboardState()
+    st.site.layers.loc[0, "cs"] = 0.0
+    st.site.mark_edited()
+    with pytest.raises(InputError, match="Layer 1"):
+        st.to_scenario()
+
+
+@pytest.mark.parametrize("model", ["model2", "model3"])
+def test_track_models_expose_their_fields_with_bounds_and_units(model):
+    from rail_dyn.dashboard.state import TRACK_MODELS, track_params
+
+    p = track_params(model)
+    names = [n for n in p.param if n != "name"]
+    assert names and all(p.param[n].bounds is not None for n in names)
+    assert all("(" in p.param[n].label for n in names)  # the unit is in the label
+    st = DashboardState()
+    st.track.model = next(k for k, v in TRACK_MODELS.items() if v == model)
+    assert st.errors == {} and type(st.inputs.track).__name__.startswith("Model")
