@@ -71,21 +71,30 @@ def test_cantilever_eigenfrequencies_euler_bernoulli():
     np.testing.assert_allclose(w, ref, rtol=1e-5)
 
 
+def _ss_timoshenko_frequencies(n_el, EI, GAs, rhoA, rhoI, L):
+    Kg, Mg = _assemble_beam(n_el, L, lambda h: el.timoshenko_beam(EI, GAs, rhoA, rhoI, h))
+    free = [i for i in range(2 * n_el + 2) if i not in (0, 2 * n_el)]  # w = 0 at both ends
+    return np.sqrt(eigh(Kg[np.ix_(free, free)], Mg[np.ix_(free, free)], eigvals_only=True)[:3])
+
+
 def test_simply_supported_timoshenko_eigenfrequencies():
     # Thick beam, simply supported: mode n with k = nπ/L solves (Timoshenko 1921)
     # (ρI·ρA/GAs)ω⁴ − (ρA + ρI k² + EI ρA k²/GAs)ω² + EI k⁴ = 0 (lower root).
+    # Fine IIE elements are shear-dominated (Φ ≫ 1) and converge at O(h²): measure the rate.
     EI, GAs, rhoA, rhoI, L = 8e7, 1e8, 18270.0, 1800.0 * 0.8, 6.0
-    n_el = 40
-    Kg, Mg = _assemble_beam(n_el, L, lambda h: el.timoshenko_beam(EI, GAs, rhoA, rhoI, h))
-    free = [i for i in range(2 * n_el + 2) if i not in (0, 2 * n_el)]  # w = 0 at both ends
-    w = np.sqrt(eigh(Kg[np.ix_(free, free)], Mg[np.ix_(free, free)], eigvals_only=True)[:3])
+    ref = []
     for n in (1, 2, 3):
         k = n * np.pi / L
         a, b, c = rhoI * rhoA / GAs, -(rhoA + rhoI * k**2 + EI * rhoA * k**2 / GAs), EI * k**4
-        ref = np.sqrt((-b - np.sqrt(b * b - 4 * a * c)) / (2 * a))
-        assert w[n - 1] == pytest.approx(ref, rel=1e-3)  # 40 elements: discretisation error
-        # and the shear deformation matters here (the check could fail for an EB element)
-        assert ref < 0.97 * np.sqrt(EI * k**4 / rhoA)
+        ref.append(np.sqrt((-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)))
+        # shear deformation matters here (an EB element could not pass)
+        assert ref[-1] < 0.97 * np.sqrt(EI * k**4 / rhoA)
+    ref = np.array(ref)
+    e20 = np.abs(_ss_timoshenko_frequencies(20, EI, GAs, rhoA, rhoI, L) / ref - 1)
+    e40 = np.abs(_ss_timoshenko_frequencies(40, EI, GAs, rhoA, rhoI, L) / ref - 1)
+    assert np.all(e40 < 2e-3)
+    rate = np.log2(e20 / e40)
+    assert np.all(rate > 1.8), rate
 
 
 def _quad():
