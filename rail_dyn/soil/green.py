@@ -1,0 +1,445 @@
+"""Green's functions of the track–soil coupling built on the surface flexibilities (DESIGN §2.2).
+
+Strip flexibility
+-----------------
+A coupling point loads the soil with a distributed unit load of transform W and its displacement
+is read with the same distribution. Along the track (wavenumber k_x) the *strip flexibility* is
+
+    F_zz(k_x, ω) = (1/2π) ∫ G_zz(√(k_x²+k_y²), ω) · W(k_x, k_y) dk_y                      (m²/N)
+
+with ``coupling="bell"``: W = exp(−(k_x²+k_y²)σ²/2) (the seed's Gaussian bell read at its centre)
+or ``coupling="width"``: W = exp(−k_y²σ²) (Sheng et al. 1999: Gaussian across the width, averaged
+with the same Gaussian). Horizontal (longitudinal) and coupling terms follow from rotating the
+P-SV/SH flexibilities of the kernel: G_xx = rr·k_x²/k² + tt·k_y²/k², G_xz = i·rz·k_x/k (û_x per
+q̂_z; û_z per q̂_x is −G_xz).
+
+Quadrature (exact for linear interpolation)
+--------------------------------------------
+With k = ω·s and k_x = ω·σ (slownesses), dk_y = k dk/√(k²−k_x²) and
+
+    F_zz(σ, ω) = (ω/π) ∫_σ^∞ g(s) · s/√(s²−σ²) ds,      g(s) = G_zz(ωs, ω)·W(ωs).
+
+g is sampled on the fixed slowness grid of :mod:`rail_dyn.soil.grids` (which resolves every pole)
+and integrated by *product integration*: g linear between samples, the weight s/√(s²−σ²) — with
+its integrable singularity at s = σ — integrated in closed form. The weights depend on σ only, so
+F on the ray σ = 1/v of a train at speed v is one weighted sum over a cached table: a new speed
+costs no kernel evaluation.
+
+Nodal flexibility (finite solver)
+---------------------------------
+G(x, ω) = (1/2π) ∫ F(k_x, ω) e^{i k_x x} dk_x between coupling points a distance x apart. F is
+known on the non-uniform points k_x = ω·σ_i; it is integrated exactly (piecewise linear) over the
+cells of a fine uniform grid (so sharp peaks keep their area) and transformed by FFT, with the
+exact cell integral of the cosine (a sinc factor). For the bell the result equals the seed's
+single-axis Hankel transform G(r) = (1/2π)∫ G_zz W J0(kr) k dk (:func:`nodal_flexibility_hankel`,
+an independent route used in the tests). For ``width`` the point in x is smeared uniformly over the
+node's tributary length dx (load and reading), since a load concentrated on a line has a
+logarithmically infinite displacement under it.
+
+Time/space convention of the project: fields ∝ exp(+i(ωt + k_x x)); X(−ω) = conj X(ω).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cache import CACHE
+from .grids import (
+    cutoff_wavenumber,
+    default_rel,
+    ladder_window,
+    moving_frequency_grid,
+    slowness_grid,
+)
+from .kernel import KERNEL_COUNTER, surface_flexibility
+from .layers import SoilProfile
+
+__all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
+           "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
+           "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE"]
+
+V_MAX_TABLE = 200.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
+STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
+
+
+@dataclass(frozen=True)
+class StripFlexibility:
+    """Strip flexibilities on given (k_x, ω) points, m²/N (downward/downward for zz).
+
+    ``zz`` vertical; ``xx`` longitudinal; ``xz`` = û_x per unit q̂_z (û_z per q̂_x is −xz).
+    ``k_max`` (rad/m): beyond it the coupling weight is < 1e-12 and the values are 0.
+    """
+
+    zz: np.ndarray
+    xx: np.ndarray
+    xz: np.ndarray
+    k_max: float = np.inf
+
+
+@dataclass(frozen=True)
+class NodalFlexibility:
+    """Flexibility between coupling points j·dx apart (j = 0..n_nodes−1), m/N.
+
+    ``omega`` (n_omega,) rad/s, ω_m = 2π m/T (m ≥ 0; ω_0 is the mean term). ``zz``, ``xx`` (even in
+    the separation) and ``xz`` (odd: u_x at x_i + j·dx per unit F_z at x_i) of shape
+    (n_omega, n_nodes).
+    """
+
+    omega: np.ndarray
+    zz: np.ndarray
+    xx: np.ndarray
+    xz: np.ndarray
+    dx: float
+    T: float
+
+
+def _check(profile, coupling, sigma):
+    if not isinstance(profile, SoilProfile):
+        raise TypeError(f"soil must be a SoilProfile, got {type(profile).__name__}")
+    if coupling not in ("bell", "width"):
+        raise ValueError(f"coupling must be 'bell' or 'width', got {coupling!r}")
+    sigma = float(sigma)
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise ValueError(f"sigma (coupling standard deviation) must be > 0 m, got {sigma}")
+    return sigma
+
+
+# --------------------------------------------------------------------------- product weights
+def _segment_weights(s: np.ndarray, sigma: float):
+    """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
+
+    Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
+    ∫_σ^∞ g(s)·K(s) ds = Σ_j w_j g_j with K_zz = s/√(s²−σ²), K_rr = σ²/(s√(s²−σ²)),
+    K_tt = K_zz − K_rr, K_rz = σ/√(s²−σ²).
+    """
+    s0, s1 = s[:-1], s[1:]
+    a = np.maximum(s0, sigma)
+    b = np.maximum(s1, sigma)
+    live = b > a
+    ra = np.sqrt(np.maximum(a * a - sigma * sigma, 0.0))
+    rb = np.sqrt(np.maximum(b * b - sigma * sigma, 0.0))
+    if sigma > 0:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dL = np.where(live, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
+            dA = np.where(live, np.arccos(np.clip(sigma / b, -1, 1))
+                          - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
+    else:
+        dL = np.zeros_like(a)
+        dA = np.zeros_like(a)
+    # moments ∫ s^n K ds over [a, b], n = 0, 1
+    zz0 = rb - ra
+    zz1 = 0.5 * (b * rb - a * ra + sigma * sigma * dL)
+    rr0 = sigma * dA
+    rr1 = sigma * sigma * dL
+    rz0 = sigma * dL
+    rz1 = sigma * (rb - ra)
+    h = s1 - s0
+    out = []
+    for m0, m1 in ((zz0, zz1), (rr0, rr1), (zz0 - rr0, zz1 - rr1), (rz0, rz1)):
+        m0 = np.where(live, m0, 0.0)
+        m1 = np.where(live, m1, 0.0)
+        w = np.zeros(s.shape)
+        w[:-1] += (s1 * m0 - m1) / h
+        w[1:] += (m1 - s0 * m0) / h
+        out.append(w)
+    return tuple(out)
+
+
+def _weights_matrix(s: np.ndarray, sigmas: np.ndarray):
+    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
+    W = np.empty((4, sigmas.size, s.size))
+    for i, sg in enumerate(sigmas):
+        for c, w in enumerate(_segment_weights(s, float(sg))):
+            W[c, i] = w
+    return W
+
+
+# --------------------------------------------------------------------------- kernel tables
+def _weight(coupling: str, k, sigma: float):
+    if coupling == "bell":
+        return np.exp(-0.5 * (k * sigma) ** 2)
+    return np.exp(-((k * sigma) ** 2))
+
+
+def _post_factor(coupling: str, kx, sigma: float):
+    """The k_x part taken out of the `width` weight exp(−k_y²σ²) = exp(−k²σ²)·exp(+k_x²σ²)."""
+    if coupling == "bell":
+        return np.ones_like(np.asarray(kx, dtype=float))
+    return np.exp((np.asarray(kx) * sigma) ** 2)
+
+
+@dataclass(frozen=True)
+class KernelTable:
+    """g_c(s_j, ω_m) = G_c(ω_m s_j, ω_m)·W(ω_m s_j) for c = zz, rr, tt, rz; arrays (n_ω, n_s)."""
+
+    omega: np.ndarray
+    s: np.ndarray
+    zz: np.ndarray
+    rr: np.ndarray
+    tt: np.ndarray
+    rz: np.ndarray
+    k_max: float
+
+
+def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
+                  sigma: float, k_max: float) -> KernelTable:
+    n_w, n_s = omega.size, s.size
+    K = omega[:, None] * s[None, :]
+    live = K <= k_max
+    kk = K[live]
+    ww = np.broadcast_to(omega[:, None], K.shape)[live]
+    f = surface_flexibility(profile, kk, ww)
+    wgt = _weight(coupling, kk, sigma)
+    comps = []
+    for name in ("zz", "rr", "tt", "rz"):
+        arr = np.zeros((n_w, n_s), dtype=complex)
+        arr[live] = getattr(f, name) * wgt
+        comps.append(arr)
+    return KernelTable(omega, s, *comps, k_max=k_max)
+
+
+def _profile_key(profile: SoilProfile):
+    return ("profile", profile.layers, profile.damping)
+
+
+def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
+                 rel: float | None = None) -> KernelTable:
+    """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid)."""
+    sigma = _check(profile, coupling, sigma)
+    rel = default_rel(profile) if rel is None else float(rel)
+    k_max = cutoff_wavenumber(coupling, sigma)
+    key = ("moving_table", _profile_key(profile), coupling, sigma, rel)
+
+    def build():
+        omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE)
+        s = slowness_grid(profile, omega[0], k_max, rel)
+        return _kernel_table(profile, omega, s, coupling, sigma, k_max)
+
+    return CACHE.get_or_compute(key, build)
+
+
+def _ray_values(table: KernelTable, sigma_v: float, coupling: str, sigma: float):
+    """F_zz, F_xx, F_xz at k_x = ω_m·σ_v for every ω_m of the table (the ray of speed 1/σ_v)."""
+    w_zz, w_rr, w_tt, w_rz = _segment_weights(table.s, sigma_v)
+    pre = table.omega / np.pi * _post_factor(coupling, table.omega * sigma_v, sigma)
+    zz = pre * (table.zz @ w_zz)
+    xx = pre * (table.rr @ w_rr + table.tt @ w_tt)
+    xz = 1j * pre * (table.rz @ w_rz)
+    return zz, xx, xz
+
+
+def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx, coupling: str = "bell",
+                             sigma: float = 1.5, f_max: float | None = None) -> StripFlexibility:
+    """Strip flexibility F(k_x, ω = −k_x·v) on the ray of a load moving at ``speed`` (m/s).
+
+    ``kx`` (rad/m) may have any sign (F is even in k_x for zz/xx, odd for xz; negative ω are the
+    conjugates). Values come from the cached :func:`moving_table` — no kernel evaluation after the
+    first call per site — by the exact product-integration weights at σ = 1/v and linear
+    interpolation of k_x·F in log k_x between the table's ray points k_x = ω_m/v (relative spacing
+    0.5 %). ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
+    soil, for comparisons with the finite solver's f_max).
+    """
+    speed = float(speed)
+    if not np.isfinite(speed) or speed <= 0:
+        raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
+    table = moving_table(profile, coupling, sigma)
+    zz_r, xx_r, xz_r = _ray_values(table, 1.0 / speed, coupling, float(sigma))
+    kx = np.asarray(kx, dtype=float)
+    kr = table.omega / speed
+    ak = np.abs(kx)
+    lk = np.log(np.maximum(ak, kr[0]))
+    lkr = np.log(kr)
+    out = []
+    for vals in (zz_r, xx_r, xz_r):
+        kv = kr * vals
+        y = (np.interp(lk, lkr, kv.real) + 1j * np.interp(lk, lkr, kv.imag)) / np.maximum(ak,
+                                                                                       kr[0])
+        out.append(y)
+    zz, xx, xz = out
+    # ω = −k_x v: for k_x > 0 the frequency is negative → conjugate; xz is odd in k_x.
+    # xz is odd in k_x, and X(k_x, −ω) = conj X(−k_x, ω): both half-lines flip its sign.
+    pos = kx > 0
+    zz = np.where(pos, np.conj(zz), zz)
+    xx = np.where(pos, np.conj(xx), xx)
+    xz = np.where(pos, -np.conj(xz), -xz)
+    beyond = ak > table.k_max
+    if f_max is not None:
+        beyond |= ak * speed > 2 * np.pi * float(f_max)
+    for arr in (zz, xx, xz):
+        arr[beyond] = 0.0
+    return StripFlexibility(zz=zz, xx=xx, xz=xz, k_max=table.k_max)
+
+
+def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
+                      sigma: float = 1.5, rel: float | None = None) -> StripFlexibility:
+    """Strip flexibility F(k_x, ω) by direct evaluation (kernel calls per distinct ω), m²/N.
+
+    ``kx`` (rad/m) and ``omega`` (rad/s) broadcast together. For checks and dispersion maps; the
+    solvers use the cached :func:`strip_flexibility_on_ray` / :func:`nodal_flexibility`.
+    """
+    sigma = _check(profile, coupling, sigma)
+    kx, omega = np.broadcast_arrays(np.asarray(kx, dtype=float), np.asarray(omega, dtype=float))
+    shape = kx.shape
+    kx, omega = kx.ravel(), omega.ravel()
+    k_max = cutoff_wavenumber(coupling, sigma)
+    rel = default_rel(profile) if rel is None else rel
+    zz = np.zeros(kx.size, complex)
+    xx = np.zeros(kx.size, complex)
+    xz = np.zeros(kx.size, complex)
+    wa = np.abs(omega)
+    w_floor = 1e-6
+    for w in np.unique(wa):
+        sel = wa == w
+        w_eff = max(w, w_floor)
+        s = slowness_grid(profile, w_eff, k_max, rel)
+        tab = _kernel_table(profile, np.array([w_eff]), s, coupling, sigma, k_max)
+        for i in np.flatnonzero(sel):
+            sg = abs(kx[i]) / w_eff
+            a, b, c, d = _segment_weights(s, sg)
+            pre = w_eff / np.pi * _post_factor(coupling, abs(kx[i]), sigma)
+            zz[i] = pre * (tab.zz[0] @ a)
+            xx[i] = pre * (tab.rr[0] @ b + tab.tt[0] @ c)
+            xz[i] = 1j * pre * (tab.rz[0] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
+    neg = omega < 0
+    zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
+    xz[neg] = -np.conj(xz[neg])
+    # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))
+    return StripFlexibility(zz.reshape(shape), xx.reshape(shape), xz.reshape(shape), k_max)
+
+
+# --------------------------------------------------------------------------- nodal flexibility
+_FFT_N = 1 << 15
+
+
+def _cell_integrals(kx_nodes: np.ndarray, F_nodes: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """∫ over each uniform cell [edges_j, edges_j+1] of the piecewise-linear F(kx_nodes)."""
+    dk = np.diff(kx_nodes)
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (F_nodes[1:] + F_nodes[:-1]) * dk)])
+    idx = np.clip(np.searchsorted(kx_nodes, edges, side="right") - 1, 0, kx_nodes.size - 2)
+    t = np.clip(edges - kx_nodes[idx], 0.0, None)
+    slope = (F_nodes[idx + 1] - F_nodes[idx]) / dk[idx]
+    C = cum[idx] + F_nodes[idx] * t + 0.5 * slope * t * t
+    C = np.where(edges >= kx_nodes[-1], cum[-1], C)
+    return np.diff(C)
+
+
+def _nodal_from_strip(kx_nodes, F, n_nodes, dx, odd: bool):
+    """G(j·dx) = (1/2π)∫F e^{ikx}dk for F even (cos) or odd-imaginary (F = i·h, h odd: sin)."""
+    M = _FFT_N
+    dk = 2 * np.pi / (M * dx)
+    n_cells = int(np.ceil(kx_nodes[-1] / dk))
+    # cells beyond M/2 alias exactly onto the integer nodes; M only has to hold them all
+    while n_cells > M:
+        M *= 2
+        dk = 2 * np.pi / (M * dx)
+        n_cells = int(np.ceil(kx_nodes[-1] / dk))
+    edges = dk * np.arange(n_cells + 1)
+    cells = _cell_integrals(kx_nodes, F, edges)          # ≈ F̄_j·dk
+    x = dx * np.arange(n_nodes)
+    # Σ_j c_j e^{i(j+½)dk·x_n}, x_n = n·dx ⇒ phase 2π(j+½)n/M
+    padded = np.zeros(M, complex)
+    padded[:n_cells] = cells
+    S_pos = np.fft.ifft(padded)[:n_nodes] * M * np.exp(1j * np.pi * np.arange(n_nodes) / M)
+    S_neg = np.fft.fft(padded)[:n_nodes] * np.exp(-1j * np.pi * np.arange(n_nodes) / M)
+    sinc = np.sinc(x * dk / (2 * np.pi))                 # exact cell integral of cos/sin
+    if not odd:
+        return (S_pos + S_neg) / 2 * sinc / np.pi         # (1/π)∫_0^∞ F cos(kx) dk
+    # F = i·h, h odd:  G = −(1/π)∫_0^∞ h sin(kx) dk, with Σ c sin = (S_pos − S_neg)/(2i), c = i·h
+    return -(S_pos - S_neg) / (2j) * sinc / np.pi / 1j
+
+
+def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f_max: float,
+                      coupling: str = "bell", sigma: float = 1.5,
+                      rel: float | None = None) -> NodalFlexibility:
+    """Flexibility between coupling points of the finite solver, cached (see module docstring).
+
+    Frequencies ω_m = 2π m/T for m = 0..floor(f_max·T) (T from :func:`ladder_window`); the
+    ω = 0 term is evaluated at 1e-3·2π/T (quasi-static). A table for a longer window of the same
+    site serves shorter windows by taking every (T'/T)-th frequency.
+    """
+    sigma = _check(profile, coupling, sigma)
+    n_nodes, dx, T, f_max = int(n_nodes), float(dx), float(T), float(f_max)
+    if n_nodes < 1 or dx <= 0 or T <= 0 or f_max <= 0:
+        raise ValueError("n_nodes, dx, T and f_max must be positive")
+    rel = default_rel(profile) if rel is None else float(rel)
+    m_max = int(np.floor(f_max * T + 1e-9))
+    base = ("nodal", _profile_key(profile), coupling, sigma, rel, n_nodes, dx, f_max)
+    # a longer window of the same site already cached? slice it (no kernel evaluation)
+    for factor in (2, 4, 8, 16):
+        longer = CACHE.peek(base + (T * factor,))
+        if longer is not None:
+            sl = slice(0, None, factor)
+            return NodalFlexibility(longer.omega[sl], longer.zz[sl], longer.xx[sl],
+                                    longer.xz[sl], dx, T)
+
+    def build():
+        omega = 2 * np.pi * np.arange(m_max + 1) / T
+        w_eval = omega.copy()
+        w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
+        k_max = cutoff_wavenumber(coupling, sigma)
+        s = slowness_grid(profile, w_eval[0], k_max, rel)
+        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max)
+        Wm = CACHE.get_or_compute(("weights", s.tobytes()), lambda: _weights_matrix(s, s))
+        zz_s = tab.zz @ Wm[0].T
+        xx_s = tab.rr @ Wm[1].T + tab.tt @ Wm[2].T
+        xz_s = tab.rz @ Wm[3].T
+        out = np.zeros((3, omega.size, n_nodes), complex)
+        for m, w in enumerate(w_eval):
+            kxn = w * s
+            keep = kxn <= k_max * 1.0000001
+            kxn = kxn[keep]
+            pre = w / np.pi * _post_factor(coupling, kxn, sigma)
+            if coupling == "width":
+                pre = pre * np.sinc(kxn * dx / (2 * np.pi)) ** 2   # tributary length dx
+            out[0, m] = _nodal_from_strip(kxn, pre * zz_s[m, keep], n_nodes, dx, odd=False)
+            out[1, m] = _nodal_from_strip(kxn, pre * xx_s[m, keep], n_nodes, dx, odd=False)
+            out[2, m] = _nodal_from_strip(kxn, 1j * pre * xz_s[m, keep], n_nodes, dx, odd=True)
+        return NodalFlexibility(omega, out[0], out[1], out[2], dx, T)
+
+    return CACHE.get_or_compute(base + (T,), build)
+
+
+def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float = 1.5,
+                             refine: int = 4) -> np.ndarray:
+    """Bell coupling: G(r, ω) = (1/2π) ∫_0^∞ G_zz(k, ω) e^{−k²σ²/2} J0(kr) k dk (m/N).
+
+    The seed's single-axis Hankel route, evaluated independently of the strip/FFT route: the
+    kernel is sampled on the slowness grid refined ``refine`` times and integrated by the
+    trapezoidal rule together with J0 (the grid is fine enough for J0(kr) at the requested r).
+    """
+    from scipy.special import j0
+
+    _check(profile, "bell", sigma)
+    r = np.atleast_1d(np.asarray(r, dtype=float))
+    w = max(abs(float(omega)), 1e-6)
+    k_max = cutoff_wavenumber("bell", sigma)
+    s = slowness_grid(profile, w, k_max)
+    s = s[s * w <= k_max]
+    k = np.interp(np.arange((s.size - 1) * refine + 1) / refine, np.arange(s.size), s) * w
+    # also bound the step by the J0 oscillation at the largest r
+    dk_max = 2 * np.pi / (16 * max(r.max(), 1e-9))
+    k = np.unique(np.concatenate([k, np.arange(0.0, k_max, dk_max)]))
+    g = surface_flexibility(profile, k, w).zz * np.exp(-0.5 * (k * sigma) ** 2)
+    integrand = g[None, :] * j0(k[None, :] * r[:, None]) * k[None, :]
+    G = np.trapezoid(integrand, k, axis=1) / (2 * np.pi)
+    return np.conj(G) if omega < 0 else G
+
+
+def midpoint_error(profile: SoilProfile, omegas, coupling: str = "bell", sigma: float = 1.5,
+                   rel: float | None = None) -> float:
+    """The seed's error criterion on the slowness grid: max over ω and grid intervals of
+    |g(mid) − (g_j + g_j+1)/2| / max|g|, g = G_zz·W (dimensionless)."""
+    sigma = _check(profile, coupling, sigma)
+    k_max = cutoff_wavenumber(coupling, sigma)
+    worst = 0.0
+    for w in np.atleast_1d(omegas):
+        s = slowness_grid(profile, w, k_max, rel)
+        s = s[s * w <= k_max]
+        mid = 0.5 * (s[1:] + s[:-1])
+        g = surface_flexibility(profile, w * s, w).zz * _weight(coupling, w * s, sigma)
+        gm = surface_flexibility(profile, w * mid, w).zz * _weight(coupling, w * mid, sigma)
+        err = np.abs(gm - 0.5 * (g[1:] + g[:-1])) / np.abs(g).max()
+        worst = max(worst, float(err.max()))
+    return worst

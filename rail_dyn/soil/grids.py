@@ -1,0 +1,88 @@
+"""Wavenumber and frequency grids for the soil tables, and their error control.
+
+The soil's surface flexibility G(k, ω) has poles at the modal wavenumbers k = ω/c_m(ω) (sharp
+peaks of relative half-width ≈ η/2 for a loss factor η) and branch points at ω/c_P, ω/c_S of the
+half-space. All of them lie at phase *slownesses* s = k/ω inside a band fixed by the profile's wave
+speeds, whatever the frequency. The radial grid is therefore a fixed grid in slowness s (k = ω·s):
+
+* ``[0, s_a]`` uniform (s_a = 0.8/c_S,max: body-wave region, smooth apart from the P branch points),
+* ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
+  pole; default rel = η_min/5 clipped to [0.05 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
+* ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
+
+Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
+not evaluated. The seed's criterion — the average of two neighbouring samples differs from the
+value midway by < 1 % — is measured by :func:`rail_dyn.soil.green.midpoint_error` and asserted in
+the tests for the preset sites.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .layers import SoilProfile
+
+WEIGHT_FLOOR = 1e-12          # coupling weight below which the kernel is not evaluated
+TAIL_REL = 0.03
+MIN_REL = 5e-4
+
+
+def cutoff_wavenumber(coupling: str, sigma: float) -> float:
+    """k_max (rad/m) where the coupling weight falls below WEIGHT_FLOOR."""
+    ln = -np.log(WEIGHT_FLOOR)
+    if coupling == "bell":            # exp(−k²σ²/2)
+        return float(np.sqrt(2 * ln) / sigma)
+    if coupling == "width":           # exp(−k_y²σ²) (the k_x part has no cut-off, see green.py)
+        return float(np.sqrt(ln) / sigma)
+    raise ValueError(f"coupling must be 'bell' or 'width', got {coupling!r}")
+
+
+def default_rel(profile: SoilProfile) -> float:
+    eta_min = min(lay.eta for lay in profile.layers)
+    return float(np.clip(eta_min / 5, MIN_REL, 4e-3))
+
+
+def _geom(a: float, b: float, rel: float) -> np.ndarray:
+    n = max(int(np.ceil(np.log(b / a) / np.log1p(rel))), 1)
+    return a * (b / a) ** (np.arange(n + 1) / n)
+
+
+def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
+                  rel: float | None = None) -> np.ndarray:
+    """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s."""
+    rel = default_rel(profile) if rel is None else rel
+    s_a = 0.8 / profile.cs_max
+    s_b = 1.2 / (0.85 * profile.cs_min)
+    s_c = max(k_max / omega_min, s_b * 1.01)
+    n_a = 60
+    lo = np.linspace(0.0, s_a, n_a + 1)[:-1]
+    mid = _geom(s_a, s_b, rel)
+    tail = _geom(s_b, s_c, TAIL_REL)[1:]
+    return np.concatenate([lo, mid, tail])
+
+
+def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
+                          rel: float = 7.5e-3) -> np.ndarray:
+    """Angular frequencies (rad/s) of the moving solver's table.
+
+    Geometric, relative step ``rel`` (0.75 %) over 0.2–60 Hz, 3 % outside, from 1e-3 rad/s up to
+    k_max·v_max so that every ray ω = k_x·v with v ≤ v_max reaches the coupling cut-off. Along a
+    ray the strip flexibility has features of relative width ≳ η/(2|d ln c/d ln ω|) ≳ 2 %, so 0.75 %
+    gives ≥ 2 points per half-width for the linear interpolation in log ω.
+    """
+    w_lo, w_a, w_b = 1e-3, 2 * np.pi * 0.2, 2 * np.pi * 60.0
+    w_hi = max(k_max * v_max, w_b * 1.05)
+    return np.concatenate([_geom(w_lo, w_a, TAIL_REL)[:-1], _geom(w_a, w_b, rel)[:-1],
+                           _geom(w_b, w_hi, TAIL_REL)])
+
+
+def ladder_window(duration: float) -> float:
+    """FFT window T (s) of the finite solver: the smallest power of two seconds ≥ ``duration``.
+
+    Its frequencies ω_m = 2π·m/T are shared by every speed whose run fits the same window, and a
+    window's grid is a subset of every longer one, so soil tables are reused across speeds.
+    """
+    duration = float(duration)
+    if not np.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be finite and > 0 s, got {duration}")
+    return float(2.0 ** max(0, int(np.ceil(np.log2(duration) - 1e-12))))
