@@ -1,0 +1,263 @@
+"""The ``rail-dyn`` command line.
+
+::
+
+    rail-dyn run scenario.toml [--out DIR]                 one simulation per scenario speed
+    rail-dyn sweep scenario.toml --speeds 20:300:10        DAF versus speed (km/h)
+    rail-dyn study study.toml --out DIR [--scheduler ADDR | --dask-local N] [--threads N]
+    rail-dyn presets                                       preset sites, tracks, trains
+    rail-dyn reproduce article1|article2 --out DIR [--quick]
+
+Exit codes: 0 ok, 1 failure, 2 bad input (a one-line message on stderr, no traceback).
+Speeds on the command line are in km/h; files and tables inside are SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["main", "parse_speeds", "BadInput"]
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class BadInput(ValueError):
+    """A user error on the command line."""
+
+
+def parse_speeds(text: str) -> list[float]:
+    """``START:STOP:STEP`` (inclusive of STOP when it falls on the grid) or ``V1,V2,...``, km/h →
+    list of km/h values."""
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if step <= 0 or stop < start:
+                raise BadInput(f"--speeds {text!r}: need START <= STOP and STEP > 0")
+            n = int(round((stop - start) / step + 1e-9 * max(1.0, stop))) + 1
+            vals = [start + i * step for i in range(n) if start + i * step <= stop + 1e-9]
+        else:
+            vals = [float(p) for p in text.split(",") if p.strip()]
+    except BadInput:
+        raise
+    except ValueError:
+        raise BadInput(f"--speeds {text!r}: use START:STOP:STEP or V1,V2,... in km/h") from None
+    if not vals:
+        raise BadInput(f"--speeds {text!r}: empty speed list")
+    if any(v <= 0 for v in vals):
+        raise BadInput(f"--speeds {text!r}: speeds must be > 0 km/h")
+    return vals
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="rail-dyn",
+        description="Railway track deflection on soft layered ground: simulations, speed sweeps, "
+                    "parameter studies and thesis reproduction reports.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    r = sub.add_parser("run", help="simulate a scenario at each of its speeds (CSV + PNG)",
+                       description="Simulate the scenario at each of its speeds; write history, "
+                                   "snapshot and spectrum CSV files and a PNG per speed.")
+    r.add_argument("scenario", help="scenario TOML file")
+    r.add_argument("--out", default="rail_dyn_run", help="output directory (default %(default)s)")
+    r.add_argument("--method", choices=("moving", "finite"), help="override the scenario solver")
+
+    s = sub.add_parser("sweep", help="peaks and DAF versus speed for a scenario",
+                       description="Speed sweep of a scenario: peak up/down, peak-to-peak and DAF "
+                                   "(relative to the lowest speed) → sweep.csv and sweep.png.")
+    s.add_argument("scenario", help="scenario TOML file")
+    s.add_argument("--speeds", required=True,
+                   help="km/h: START:STOP:STEP (e.g. 20:300:10) or a list V1,V2,...")
+    s.add_argument("--out", default="rail_dyn_sweep", help="output directory")
+    s.add_argument("--method", choices=("moving", "finite"), help="override the scenario solver")
+
+    st = sub.add_parser("study", help="run a parameter study (resumable)",
+                        description="Run every case of a study file. Finished cases are kept in "
+                                    "OUT/cases/ and skipped when the command is run again.")
+    st.add_argument("study", help="study TOML file")
+    st.add_argument("--out", required=True, help="study directory (created; resumable)")
+    g = st.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address, tcp://host:8786")
+    g.add_argument("--dask-local", metavar="N", type=int,
+                   help="start a local Dask cluster of N worker processes")
+    g.add_argument("--threads", metavar="N", type=int, help="in-process threads (default: CPUs)")
+    st.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    sub.add_parser("presets", help="list the preset sites, tracks and trains",
+                   description="List the preset sites, tracks and trains.")
+
+    rp = sub.add_parser("reproduce", help="regenerate the thesis figures as an HTML report",
+                        description="Regenerate Article I or II figures: OUT/report.html "
+                                    "(self-contained, offline) and OUT/*.png.")
+    rp.add_argument("article", choices=("article1", "article2"))
+    rp.add_argument("--out", required=True, help="output directory")
+    rp.add_argument("--quick", action="store_true",
+                    help="fewer speeds and a coarser resolution (a fast smoke run)")
+    return p
+
+
+def _fmt_mm(v: float) -> str:
+    return f"{v * 1e3:+.2f} mm"
+
+
+def cmd_run(args) -> int:
+    import dataclasses
+
+    from . import scenario as sc
+    from .solvers import simulate
+    from .units import ms_to_kmh
+
+    s = sc.load(args.scenario)
+    if args.method:
+        s = dataclasses.replace(s, solver=dataclasses.replace(s.solver, method=args.method))
+    soil, track, train = s.build()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for v in s.speeds:
+        tag = f"{ms_to_kmh(v):.0f}kmh"
+        res = simulate(soil, track, train, v, method=s.solver.method, **s.solver.kwargs())
+        for kind in ("history", "snapshot", "spectrum", "peaks"):
+            res.to_csv(out / f"{tag}_{kind}.csv", kind=kind)
+        _run_png(res, out / f"{tag}.png")
+        print(f"{ms_to_kmh(v):7.1f} km/h  peak up {_fmt_mm(res.peak_up)}  down "
+              f"{_fmt_mm(res.peak_down)}  peak-to-peak {res.peak_to_peak * 1e3:.2f} mm  "
+              f"→ {out / tag}_*.csv")
+    return EXIT_OK
+
+
+def _run_png(res, path: Path) -> None:
+    from . import plots
+    from .reports.render import ensure_backends, save_png
+
+    hv = ensure_backends()
+    layout = hv.Layout([plots.snapshot_from_result(res), plots.history_from_result(res)]).cols(1)
+    save_png(layout, path)
+
+
+def cmd_sweep(args) -> int:
+    import pandas as pd
+
+    from . import scenario as sc
+    from .studies import _sweep
+    from .units import kmh_to_ms
+
+    s = sc.load(args.scenario)
+    speeds = [float(kmh_to_ms(v)) for v in parse_speeds(args.speeds)]
+    method = args.method or s.solver.method
+    soil, track, train = s.build()
+    tab = pd.DataFrame(_sweep(soil, track, train, speeds, method, **s.solver.kwargs()))
+    tab.insert(1, "speed_kmh", tab["speed"] * 3.6)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    tab.to_csv(out / "sweep.csv", index=False)
+    from . import plots
+    from .reports.render import ensure_backends, save_png
+
+    ensure_backends()
+    save_png(plots.speed_curves_from_table(tab), out / "sweep.png")
+    i = int(tab["daf"].idxmax())
+    print(tab.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    print(f"max DAF {tab['daf'][i]:.2f} at {tab['speed_kmh'][i]:.0f} km/h → {out / 'sweep.csv'}")
+    return EXIT_OK
+
+
+def cmd_study(args) -> int:
+    from .studies import load_study, run_study
+
+    study = load_study(args.study)
+    cluster = client = None
+    t0 = time.perf_counter()
+    try:
+        if args.dask_local is not None:
+            if args.dask_local < 1:
+                raise BadInput("--dask-local N: N must be >= 1")
+            from distributed import Client, LocalCluster
+
+            cluster = LocalCluster(n_workers=args.dask_local, threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+            client = Client(cluster)
+            executor = client
+        elif args.scheduler:
+            executor = args.scheduler
+        elif args.threads is not None:
+            if args.threads < 1:
+                raise BadInput("--threads N: N must be >= 1")
+            executor = args.threads
+        else:
+            executor = None
+        res = run_study(study, out=args.out, executor=executor, progress=not args.no_progress)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    dt = time.perf_counter() - t0
+    print(f"{study.name}: {study.n_cases} cases ({res.n_computed} computed, {res.n_skipped} "
+          f"resumed) in {dt:.1f} s → {Path(args.out) / 'results.csv'}")
+    return EXIT_OK
+
+
+def cmd_presets(args) -> int:
+    from . import presets
+
+    print("sites:")
+    for name, desc in presets.sites().items():
+        print(f"  {name:26s} {desc}")
+    print("tracks:")
+    for name, desc in presets.tracks().items():
+        print(f"  {name:26s} {desc}")
+    print("trains (train.kind):")
+    from .scenario import TRAIN_KINDS
+
+    for kind in TRAIN_KINDS:
+        print(f"  {kind:26s} X2000 test train, {kind} loads")
+    return EXIT_OK
+
+
+def cmd_reproduce(args) -> int:
+    import importlib
+
+    from .reports import REPORTS
+
+    mod = importlib.import_module(REPORTS[args.article])
+    t0 = time.perf_counter()
+    path = mod.build(Path(args.out), quick=args.quick)
+    print(f"{args.article}: report {path} ({time.perf_counter() - t0:.1f} s)")
+    return EXIT_OK
+
+
+COMMANDS = {"run": cmd_run, "sweep": cmd_sweep, "study": cmd_study, "presets": cmd_presets,
+            "reproduce": cmd_reproduce}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rail-dyn`` console script; returns the exit code."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    try:
+        return COMMANDS[args.command](args)
+    except (ValueError, KeyError, FileNotFoundError) as err:  # user errors: one line, code 2
+        msg = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)
+        line = msg.splitlines()[0] if msg else type(err).__name__
+        print(f"rail-dyn {args.command}: error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"rail-dyn {args.command}: interrupted", file=sys.stderr)
+        return EXIT_FAILURE
+    except Exception as err:  # noqa: BLE001 - a failure, not a user error: still one line
+        print(f"rail-dyn {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
