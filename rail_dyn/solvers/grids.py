@@ -24,6 +24,10 @@ The rule (:func:`choose_grid`), from the receptance itself so it works for every
    inverse transform is below ``TAIL_TOL`` (1e-4) of the response. Beyond the soil's band H
    falls like 1/(EI k⁴), and ∫_{k_c}^∞|H|dk ≈ |H(k_c)|·k_c/3; k_c is the smallest probe
    wavenumber with |H(k)|·k/3 ≤ TAIL_TOL·∫₀^∞|H|dk for all larger k (probe: 96 log-spaced k).
+   Δx is also at most λ_rel/``PPW_AUTO`` (12 points on the shortest wavelength 2π/k_rel at which
+   |H| is still 1 % of its maximum), which keeps the sampled extremes accurate (parabolic
+   refinement in :class:`~rail_dyn.results.Result`) when H falls off faster than 1/k⁴ (the bell
+   coupling cuts the soil off beyond ~5/σ rad/m, where the rail is held and H → 0).
 2. **window L** = train length + margins in front and behind. The margin is
    max(``min_margin``, ``N_DECAY``·ℓ_d): ``min_margin`` = 25 m on a Winkler bed (exponential decay)
    and 600 m on a soil profile (1/|x| static tail, error ≈ 2·w(L)); ℓ_d = 2/FWHM is the decay
@@ -50,6 +54,8 @@ MAX_DOUBLINGS = 6
 MAX_N = 2**18
 PPW_MIN = 6.0
 """Fewest grid points per relevant wavelength before the solver warns."""
+PPW_AUTO = 12.0
+"""Points per relevant wavelength (2π/k at which |H| falls to 1 % of its maximum) of the rule."""
 
 
 @dataclass(frozen=True)

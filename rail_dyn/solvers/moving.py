@@ -40,6 +40,7 @@ from .grids import (
     MIN_MARGIN_SOIL,
     MIN_MARGIN_WINKLER,
     N_DECAY,
+    PPW_AUTO,
     PPW_MIN,
     TAIL_TOL,
     MovingGrid,
@@ -96,7 +97,11 @@ class Receptance:
 
             flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
                                                   sigma=self.track.bell_sigma, f_max=self.f_max)
-        return np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
+        # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
+        # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
+        return np.where(np.isfinite(H), H, 0.0)
 
     @property
     def undamped(self) -> bool:
@@ -128,7 +133,8 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
     notes: list[str] = []
     if dx is None:
         H_probe = np.abs(rec(PROBE_K, speed))
-        dx = math.pi / tail_cutoff(PROBE_K, H_probe, TAIL_TOL)
+        dx = min(math.pi / tail_cutoff(PROBE_K, H_probe, TAIL_TOL),
+                 relevant_wavelength(PROBE_K, H_probe) / PPW_AUTO)
         if window is not None and n_k is not None:
             dx = float(window) / int(n_k)
     dx = float(dx)
@@ -181,7 +187,7 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
     length = float(max(train.positions) - min(train.positions))
     grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
     if rec.undamped:
-        D = 1.0 / H
+        D = 1.0 / H[H != 0]  # H = 0 where the bell holds the rail (no singularity there)
         scale = abs(1.0 / rec(np.array([grid.k[0]]), speed)[0])
         if np.any(D.real <= 0) or np.min(np.abs(D)) < SINGULAR_TOL * scale:
             raise SolverInputError(

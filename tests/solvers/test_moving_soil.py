@@ -1,0 +1,98 @@
+"""Moving-frame solver on layered soil: critical speed at c_R for a half-space (Dieterman &
+Metrikine 1996), the Article II reference cases (DATA.md), grid convergence, table reuse
+(no kernel evaluation after the first speed) and the supersonic warning."""
+
+import numpy as np
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.cache import CACHE
+from rail_dyn.soil.green import KERNEL_COUNTER
+from rail_dyn.soil.layers import Layer, SoilProfile
+from rail_dyn.solvers import SolverInputError, simulate
+from rail_dyn.solvers.moving import MovingSolverWarning
+from rail_dyn.sweeps import speed_sweep
+from rail_dyn.track import EulerBernoulliTrack
+from rail_dyn.trains import Train, x2000
+
+MODEL1 = EulerBernoulliTrack()
+X2000 = x2000("axle")
+UNIT = Train([0.0], [1e5])
+
+
+def _daf_at(site, ratios, track=MODEL1, train=X2000):
+    soil = rd.presets.site(site)
+    cr = soil.layers[-1].cr
+    frame = speed_sweep(soil, track, train, np.asarray(ratios) * cr)
+    return frame.assign(ratio=frame.speed / cr)
+
+
+def test_halfspace_stiff_light_beam_critical_speed_at_rayleigh_speed():
+    # Dieterman & Metrikine: a light beam on a half-space has one critical speed, at c_R.
+    soil = rd.presets.site("homogeneous_clay")
+    cr = soil.layers[0].cr
+    beam = EulerBernoulliTrack(EI=1e9, mass=1000.0)
+    ratios = np.r_[0.1, np.linspace(0.6, 1.3, 36)]
+    frame = speed_sweep(soil, beam, UNIT, ratios * cr)
+    v_crit = frame.speed[frame.daf.idxmax()]
+    assert abs(v_crit / cr - 1.0) < 0.05
+    daf = dict(zip(np.round(ratios, 2), frame.daf, strict=True))
+    assert daf[0.98] > 1.4 * daf[0.8] > 1.4  # steep rise as v → c_R
+
+
+@pytest.mark.parametrize("site", ["homogeneous_sand", "homogeneous_clay"])
+def test_article2_homogeneous_daf_rises_strongly_between_0_7_and_0_9(site):
+    f = _daf_at(site, [0.1, 0.3, 0.5, 0.7, 0.9])
+    d = f.daf.to_numpy()
+    assert np.all(np.diff(d) > 0)
+    # gentle below 0.7 c_R, strong between 0.7 and 0.9 (Article II §3)
+    assert d[3] - d[2] < 0.5 * (d[4] - d[3])
+    assert d[4] > 1.25 * d[3]
+
+
+def test_article2_peat_over_sand_peaks_near_0_5_to_0_6_cr_sand():
+    f = _daf_at("peat_over_sand", [0.1, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.7, 0.8, 0.9, 1.0])
+    peak = f.ratio[f.daf.idxmax()]
+    assert 0.45 <= peak <= 0.65
+    sand = _daf_at("homogeneous_sand", [0.1, 0.6]).daf.max()
+    assert f.daf.max() > 2 * sand  # "about twice the homogeneous-sand DAF" (or more)
+
+
+def test_window_and_spacing_convergence_on_ledsgaard():
+    soil = rd.presets.site("ledsgaard")
+    for v in (70 / 3.6, 200 / 3.6):
+        auto = simulate(soil, MODEL1, X2000, v)
+        fine = simulate(soil, MODEL1, X2000, v, dx=0.1, window=8000.0)
+        assert abs(auto.peak_to_peak / fine.peak_to_peak - 1) < 2e-3
+        # the 1/|x| static tail leaves a small uniform offset in the single peaks (grids.py)
+        assert abs(auto.peak_down / fine.peak_down - 1) < 5e-3
+
+
+def test_reuse_no_kernel_evaluation_after_first_speed():
+    soil = rd.presets.site("ledsgaard")
+    simulate(soil, MODEL1, X2000, 50.0)
+    points, computations = KERNEL_COUNTER.points, CACHE.stats()["computations"]
+    simulate(soil, MODEL1, X2000, 41.0)                                   # new speed
+    simulate(soil, EulerBernoulliTrack(EI=160e6), X2000, 50.0)           # new beam stiffness
+    simulate(soil, MODEL1, x2000("bogie"), 50.0)                          # new train
+    speed_sweep(soil, MODEL1, X2000, np.linspace(10.0, 80.0, 8))
+    assert KERNEL_COUNTER.points == points
+    assert CACHE.stats()["computations"] == computations
+
+
+def test_supersonic_speed_warns_and_records_it():
+    soil = SoilProfile([Layer.from_wave_speeds(None, cs=60.0, cp=130.0, rho=1800.0, eta=0.05)])
+    with pytest.warns(MovingSolverWarning, match="supersonic"):
+        res = simulate(soil, MODEL1, UNIT, 140.0)
+    assert any("supersonic" in w for w in res.warnings)
+    assert np.isfinite(res.peak_to_peak) and res.peak_to_peak > 0
+
+
+def test_undamped_soil_at_rayleigh_speed_raises():
+    soil = SoilProfile([Layer.from_wave_speeds(None, cs=60.0, cp=200.0, rho=1800.0, eta=0.0)])
+    track = EulerBernoulliTrack(loss=0.0)
+    slow = simulate(soil, track, UNIT, 0.5 * soil.layers[0].cr)  # subcritical: fine
+    assert np.isfinite(slow.peak_to_peak) and slow.peak_to_peak > 0
+    with pytest.raises(SolverInputError, match="loss factor") as err:
+        simulate(soil, track, UNIT, soil.layers[0].cr)
+    assert err.value.field == "speed"
