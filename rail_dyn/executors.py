@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
+import pickle
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -56,6 +57,11 @@ class ThreadExecutor:
             raise error
 
 
+def _call_pickled(fn_blob: bytes, item_blob: bytes) -> Any:
+    """Run ``fn(item)`` from their pickles (the Dask task)."""
+    return pickle.loads(fn_blob)(pickle.loads(item_blob))
+
+
 class DaskExecutor:
     """A ``distributed.Client``: one task per case; results gathered as they complete."""
 
@@ -71,7 +77,11 @@ class DaskExecutor:
         items = list(items)
         if not items:
             return
-        futures = [self.client.submit(fn, it, pure=False) for it in items]
+        # Items travel as opaque pickles: Dask would otherwise walk into dataclass/tuple
+        # arguments looking for tasks and keys.
+        blob = pickle.dumps(fn)
+        futures = [self.client.submit(_call_pickled, blob, pickle.dumps(it), pure=False)
+                   for it in items]
         owner = {f.key: it for f, it in zip(futures, items, strict=True)}
         error: BaseException | None = None
         pending = set(futures)
@@ -116,8 +126,8 @@ def resolve(executor: Any = None):
         return ThreadExecutor(executor)
     if isinstance(executor, str):
         return DaskExecutor(connect(executor))
-    if hasattr(executor, "run"):
-        return executor
     if hasattr(executor, "submit") and hasattr(executor, "scheduler_info"):
-        return DaskExecutor(executor)
+        return DaskExecutor(executor)  # a Client (it has a .run too: check it first)
+    if isinstance(executor, ThreadExecutor | DaskExecutor) or hasattr(executor, "run"):
+        return executor
     raise TypeError(f"unsupported executor {type(executor).__name__}")

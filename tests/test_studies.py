@@ -1,0 +1,290 @@
+"""Parameter studies: case generation, validation, executors (threads / real Dask cluster),
+resumable output, and the Article II shapes (DATA.md) reproduced through the study layer."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import rail_dyn as rd
+from rail_dyn import scenario as sc
+from rail_dyn import studies as st
+from rail_dyn.executors import SchedulerUnreachable
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+
+def winkler_study(**kw) -> st.Study:
+    """Cheap study: beam on springs (no soil Green's function), 3 EI × 2 trains, 4 speeds."""
+    base = sc.Scenario(site=sc.SiteSpec(winkler_k=1e7))
+    return st.Study(base, (st.Vary("track EI", (4e7, 8e7, 16e7)),
+                           st.Vary("train kind", ("axle", "single"))),
+                    st.StudySpeeds(speeds=(10.0, 30.0, 50.0, 70.0)), name="winkler", **kw)
+
+
+# --------------------------------------------------------------------------- definition
+def test_cases_are_the_cartesian_product_in_order():
+    cases = winkler_study().cases()
+    assert [c.case_id for c in cases] == [f"case{i:04d}" for i in range(6)]
+    assert [dict(c.values)["track EI"] for c in cases] == [4e7, 4e7, 8e7, 8e7, 16e7, 16e7]
+    assert [dict(c.values)["train kind"] for c in cases] == ["axle", "single"] * 3
+    eng = [c.scenario.build() for c in cases]
+    assert [t.EI for _, t, _ in eng] == [4e7, 4e7, 8e7, 8e7, 16e7, 16e7]
+    assert [tr.n_axles for _, _, tr in eng] == [20, 1] * 3
+
+
+def test_relative_speeds_follow_each_cases_own_rayleigh_speed():
+    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"))
+    study = st.Study(base, (st.Vary("site", ("homogeneous_clay", "peat_over_sand")),
+                            st.Vary("layer -1 E", (0.5, 2.0), factors=True)),
+                     st.StudySpeeds(fractions=(0.1, 0.9), relative_to="layer -1"))
+    for c in study.cases():
+        bottom = c.scenario.site.build().layers[-1]
+        v = dict(c.values)
+        site = rd.presets.site(v["site"])
+        assert v["layer -1 E"] == pytest.approx(site.layers[-1].E * v["layer -1 E factor"])
+        # independent: the exact Rayleigh root of the bottom layer's c_S and ν
+        cr = rd.rayleigh_speed(math.sqrt(bottom.E / (2 * (1 + bottom.nu)) / bottom.rho),
+                               bottom.nu)
+        assert c.c_ref == pytest.approx(cr, rel=1e-12)
+        assert c.scenario.speeds == pytest.approx((0.1 * cr, 0.9 * cr), rel=1e-12)
+
+
+@pytest.mark.parametrize("vary,speeds,needle", [
+    (("track stiffness", (1.0,)), st.StudySpeeds(speeds=(1.0,)), "has no field 'stiffness'"),
+    (("layer 3 E", (1e6,)), st.StudySpeeds(speeds=(1.0,)), "no layer 3"),
+    (("layer 1 thickness", (1.0,)), st.StudySpeeds(speeds=(1.0,)), "half-space"),
+    (("layer 0 colour", (1.0,)), st.StudySpeeds(speeds=(1.0,)), "no field 'colour'"),
+    (("layer 0 nu", (0.7,)), st.StudySpeeds(speeds=(1.0,)), "nu"),
+    (("humidity", (1.0,)), st.StudySpeeds(speeds=(1.0,)), "unknown parameter"),
+    (("track EI", ()), st.StudySpeeds(speeds=(1.0,)), "empty list"),
+    (("track EI", (1e8,)), st.StudySpeeds(speeds=()), "empty speed list"),
+    (("track EI", (1e8,)), st.StudySpeeds(fractions=(), relative_to="layer -1"), "empty"),
+    (("track EI", (1e8,)), st.StudySpeeds(fractions=(0.5,), relative_to="layer 7"), "layer 7"),
+])
+def test_bad_study_definitions(vary, speeds, needle):
+    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"))
+    with pytest.raises(st.StudyError, match=None) as info:
+        st.Study(base, (st.Vary(*vary),), speeds)
+    assert needle in str(info.value)
+
+
+def test_bad_study_files_name_file_and_key(tmp_path):
+    p = tmp_path / "bad_study.toml"
+    p.write_text("[study]\nbase='nope.toml'\n[[study.vary]]\nparameter='track EI'\n"
+                 "values=[1e8]\n")
+    with pytest.raises(sc.ScenarioError, match="nope.toml"):
+        st.load_study(p)
+    p.write_text("[study]\nname='x'\nspeedz=[1]\n[[study.vary]]\nparameter='track EI'\n"
+                 "values=[1e8]\n[site]\nwinkler_k=1e7\n[track]\nmodel='model1'\nEI=1e8\n"
+                 "[train]\nkind='axle'\n")
+    with pytest.raises(sc.ScenarioError) as info:
+        st.load_study(p)
+    assert "bad_study.toml" in str(info.value) and "'speedz'" in str(info.value)
+    p.write_text("[study]\n[[study.vary]]\nparameter='track EI'\nvalues=[1e8]\n"
+                 "[study.speeds]\nspeeds_kmh=[]\n[site]\nwinkler_k=1e7\n[track]\nmodel='model1'"
+                 "\nEI=1e8\n[train]\nkind='axle'\n")
+    with pytest.raises(sc.ScenarioError, match="empty"):
+        st.load_study(p)
+    p.write_text("[study]\n[[study.vary]]\nparameter='layer 0 E'\nvalues=[1e8]\n"
+                 "[study.speeds]\nfractions=[0.5]\nrelative_to='layer -1'\n[site]\n"
+                 "winkler_k=1e7\n[track]\nmodel='model1'\nEI=1e8\n[train]\nkind='axle'\n")
+    with pytest.raises(st.StudyError, match="bad_study.toml.*Winkler"):
+        st.load_study(p)
+
+
+def test_example_study_files_load():
+    files = [f for f in sorted(EXAMPLES.glob("*.toml")) if "[study]" in f.read_text()]
+    assert len(files) >= 6
+    for f in files:
+        s = st.load_study(f)
+        assert s.n_cases == len(s.cases()) >= 2
+        # save → load keeps the definition (and the hash that guards a study directory)
+        assert st.Study.from_dict(s.to_dict()).digest() == s.digest()
+
+
+# --------------------------------------------------------------------------- running
+def test_table_layout_and_daf_definition():
+    res = st.run_study(winkler_study(), executor=2)
+    tab = res.table
+    assert list(tab.columns) == ["case_id", "track EI", "train kind", *st.COLUMNS]
+    assert len(tab) == 6 * 4
+    for _cid, g in tab.groupby("case_id"):
+        # DAF = peak-to-peak / peak-to-peak at the lowest speed (DESIGN §2.5)
+        ref = g.loc[g["speed"].idxmin(), "peak_to_peak"]
+        np.testing.assert_allclose(g["daf"], g["peak_to_peak"] / ref, rtol=1e-12)
+        np.testing.assert_allclose(g["peak_to_peak"], g["peak_up"] - g["peak_down"], rtol=1e-12)
+    assert tab["v/c_R"].isna().all()  # a Winkler bed has no Rayleigh speed
+    # the study layer adds nothing to the physics: one case equals a direct simulation
+    row = tab[(tab["track EI"] == 8e7) & (tab["train kind"] == "single")].iloc[2]
+    direct = rd.simulate(rd.WinklerFoundation(1e7), rd.EulerBernoulliTrack(EI=8e7),
+                         rd.trains.x2000("single"), 50.0)
+    assert row["speed"] == 50.0
+    assert row["peak_down"] == pytest.approx(direct.peak_down, rel=1e-12)
+    assert set(res.curves) == {f"case{i:04d}" for i in range(6)}
+
+
+def test_dask_local_cluster_gives_the_same_table_as_threads(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    study = winkler_study()
+    local = st.run_study(study, executor=2).table
+    t0 = time.perf_counter()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = st.run_study(study, out=tmp_path / "dask", executor=client)
+        # the work really ran in two other processes
+        assert len(client.scheduler_info()["workers"]) == 2
+    print(f"\nDask LocalCluster study ({study.n_cases} cases): {time.perf_counter() - t0:.1f} s")
+    pd.testing.assert_frame_equal(remote.table, local)
+    assert sorted(p.name for p in (tmp_path / "dask" / "cases").iterdir()) == \
+        [f"case{i:04d}.csv" for i in range(6)]
+
+
+class Failure(RuntimeError):
+    pass
+
+
+def test_interrupted_study_resumes_without_recomputing(tmp_path):
+    study = winkler_study()
+    reference = st.run_study(study, executor=1).table
+
+    computed: list[str] = []
+    lock = threading.Lock()
+
+    def fail_on_fourth(case_id: str) -> None:
+        with lock:
+            if len(computed) == 3:
+                raise Failure("simulated crash")
+            computed.append(case_id)
+
+    out = tmp_path / "run"
+    with pytest.raises(Failure):
+        st.run_study(study, out=out, executor=1, hook=fail_on_fourth)
+    done = sorted(p.stem for p in (out / "cases").glob("*.csv"))
+    assert done == sorted(computed) and len(done) == 3
+    assert not list((out / "cases").glob(".*tmp"))  # nothing half-written
+    assert not (out / "results.csv").exists()
+
+    def record(case_id: str) -> None:
+        with lock:
+            computed.append(case_id)
+
+    res = st.run_study(study, out=out, executor=2, hook=record)
+    assert res.n_skipped == 3 and res.n_computed == 3
+    assert sorted(computed) == sorted(c.case_id for c in study.cases())  # each exactly once
+    pd.testing.assert_frame_equal(res.table, reference)
+    pd.testing.assert_frame_equal(pd.read_csv(out / "results.csv"), reference)
+    # a third run computes nothing
+    again = st.run_study(study, out=out, hook=record)
+    assert again.n_computed == 0 and len(computed) == 6
+
+
+def test_refuses_to_resume_into_a_different_study(tmp_path):
+    out = tmp_path / "run"
+    st.run_study(winkler_study(), out=out)
+    other = winkler_study(description="different")
+    other = st.Study(other.base, (st.Vary("track EI", (4e7, 8e7)),), other.speeds)
+    before = sorted(p.name for p in (out / "cases").iterdir())
+    with pytest.raises(st.StudyError, match="different study"):
+        st.run_study(other, out=out)
+    assert sorted(p.name for p in (out / "cases").iterdir()) == before
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["hash"] == winkler_study().digest()
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "never"
+    t0 = time.perf_counter()
+    with pytest.raises(SchedulerUnreachable, match="did not answer"):
+        st.run_study(winkler_study(), out=out, executor="tcp://127.0.0.1:9")
+    assert time.perf_counter() - t0 < 8.0
+    assert not out.exists()
+
+
+# --------------------------------------------------------------------------- Article II shapes
+@pytest.fixture(scope="module")
+def reference_table():
+    return st.run_study(st.load_study(EXAMPLES / "article2_reference.toml")).table
+
+
+def _daf(tab, site):
+    g = tab[tab["site"] == site].sort_values("v/c_R")
+    return g["v/c_R"].to_numpy(), g["daf"].to_numpy()
+
+
+@pytest.mark.parametrize("site", ["homogeneous_sand", "homogeneous_clay"])
+def test_homogeneous_daf_rises_late(reference_table, site):
+    """Article II Fig. 7c: on a half-space the DAF stays near 1 up to ~0.7 c_R and rises
+    strongly after. Inequalities: the rise over [0.7, 1.0] c_R is more than three times the rise
+    over [0.1, 0.7] c_R, and the DAF at 0.7 c_R is still below 1.3."""
+    r, d = _daf(reference_table, site)
+    at = dict(zip(np.round(r, 2), d, strict=True))
+    assert at[0.7] < 1.3
+    assert at[1.0] - at[0.7] > 3 * (at[0.7] - at[0.1])
+    assert np.all(np.diff(d) > 0)
+
+
+def test_peat_over_sand_peaks_early_and_twice_as_high(reference_table):
+    """Article II Fig. 7d: 2 m peat over sand peaks near 0.5–0.6 c_R(sand) with about twice the
+    homogeneous-sand DAF. Inequalities: the maximum is at a speed in [0.4, 0.7] c_R(sand) (the
+    grid points around 0.5–0.6), and its DAF is 1.5–3 × the homogeneous-sand maximum."""
+    r, d = _daf(reference_table, "peat_over_sand")
+    _, d_sand = _daf(reference_table, "homogeneous_sand")
+    assert 0.4 <= r[np.argmax(d)] <= 0.7
+    assert 1.5 < d.max() / d_sand.max() < 3.0
+
+
+def _family(parameter, values, sites, factors=False):
+    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"))
+    fr = (0.1, 0.4, 0.55, 0.7, 0.85, 1.0)
+    study = st.Study(base, (st.Vary("site", sites), st.Vary(parameter, values, factors)),
+                     st.StudySpeeds(fractions=fr, relative_to="layer -1"))
+    return st.run_study(study).table
+
+
+def _onset(r, d, level=1.3):
+    """First v/c_R at which the DAF exceeds ``level`` (linear interpolation)."""
+    i = int(np.argmax(d > level))
+    return r[i - 1] + (level - d[i - 1]) * (r[i] - r[i - 1]) / (d[i] - d[i - 1])
+
+
+def test_nu_and_eta_move_the_onset_little():
+    """Article II Figs. 9–10: ν and η of the soil hardly move the speed where amplification
+    starts (relative to c_R). Inequality: on homogeneous clay the onset (DAF = 1.3) moves by
+    less than 0.1 c_R across ν ∈ {0.3, 0.4, 0.48} and across η ∈ {0.02, 0.08}."""
+    for param, values in (("layer 0 nu", (0.3, 0.4, 0.48)), ("layer 0 eta", (0.02, 0.08))):
+        tab = _family(param, values, ("homogeneous_clay",))
+        onsets = [_onset(*(g.sort_values("v/c_R")[["v/c_R", "daf"]].to_numpy().T))
+                  for _, g in tab.groupby(param)]
+        assert max(onsets) - min(onsets) < 0.1, (param, onsets)
+
+
+def test_larger_ei_lowers_the_amplification():
+    """Article II Fig. 12: a stiffer embankment lowers the amplification on a half-space, the
+    more so the closer the speed is to c_R. Inequality: on homogeneous sand and clay the DAF at
+    0.85 and 0.95 c_R falls monotonically with EI ∈ {40, 80, 160}e6 N·m², and the relative drop
+    from 40e6 to 160e6 is larger at 0.95 than at 0.85 c_R. (On 2 m peat over sand the moving
+    solver finds the peak *shifting* with EI rather than falling — the thesis also says EI
+    "moves the point where the dynamic amplification increases" there; the report shows it.)"""
+    base = sc.Scenario(site=sc.SiteSpec(preset="homogeneous_sand"))
+    study = st.Study(base, (st.Vary("site", ("homogeneous_sand", "homogeneous_clay")),
+                            st.Vary("track EI", (40e6, 80e6, 160e6))),
+                     st.StudySpeeds(fractions=(0.1, 0.85, 0.95), relative_to="layer -1"))
+    tab = st.run_study(study).table
+    for site, g in tab.groupby("site"):
+        drops = []
+        for r in (0.85, 0.95):
+            d = g[np.isclose(g["v/c_R"], r)].sort_values("track EI")["daf"].to_numpy()
+            assert np.all(np.diff(d) < 0), (site, r, d)
+            drops.append((d[0] - d[-1]) / d[0])
+        assert drops[1] > drops[0], (site, drops)
