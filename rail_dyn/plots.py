@@ -220,20 +220,27 @@ def measured_traces() -> hv.Overlay:
                                    legend_position="bottom_right")
 
 
-def speed_curves(speeds, peak_up, peak_down, daf, *, current_speed: float | None = None,
-                 ledsgaard: bool = False) -> hv.Layout:
-    """DAF and peak up/down versus speed (speeds in m/s, peaks in m, up +).
-
-    ``current_speed`` (m/s) is marked with a vertical line; ``ledsgaard=True`` overlays the
-    Ledsgaard measurements of DATA.md (digitised extremes at 70/185 km/h, the thesis's ranges at
-    70/200 km/h). Returns Layout[Overlay(DAF curve, VLine), Overlay(up, down, VLine, measured…)].
-    """
+def daf_vs_speed(speeds, daf, *, current_speed: float | None = None) -> hv.Overlay:
+    """DAF versus speed (speeds m/s → km/h) with the current speed (m/s) as a dashed line.
+    Returns Overlay[Curve, Scatter, VLine]."""
     v = _f32(ms_to_kmh(np.asarray(speeds, float)))
     vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
     marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
-    daf_plot = (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2)
-                * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=4)
-                * marker).opts(title="Dynamic amplification factor", show_legend=False)
+    return (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2)
+            * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=4)
+            * marker).opts(title="Dynamic amplification factor", show_legend=False)
+
+
+def peaks_vs_speed(speeds, peak_up, peak_down, *, current_speed: float | None = None,
+                   ledsgaard: bool = False) -> hv.Overlay:
+    """Peak upward and downward displacement versus speed (m/s → km/h, m → mm, up +).
+
+    ``ledsgaard=True`` overlays the Ledsgaard measurements of DATA.md (digitised extremes at
+    70/185 km/h, the thesis's ranges at 70/200 km/h); otherwise those scatters are empty.
+    Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine]."""
+    v = _f32(ms_to_kmh(np.asarray(speeds, float)))
+    vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
+    marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
     up = hv.Curve((v, _f32(_mm(peak_up))), V, U_PEAK, label="peak up").opts(color=UP_COLOR,
                                                                           line_width=2)
     down = hv.Curve((v, _f32(_mm(peak_down))), V, U_PEAK, label="peak down").opts(
@@ -251,9 +258,16 @@ def speed_curves(speeds, peak_up, peak_down, daf, *, current_speed: float | None
     meas2 = hv.Scatter((thesis[:, 0], thesis[:, 1]), V, U_PEAK,
                        label="Ledsgaard measured (thesis)").opts(marker="square", size=8,
                                                                  color="#16a085")
-    peaks = (up * down * meas1 * meas2 * marker).opts(title="Peak displacement versus speed",
-                                                      legend_position="bottom_left")
-    return (daf_plot + peaks).cols(2)
+    return (up * down * meas1 * meas2 * marker).opts(title="Peak displacement versus speed",
+                                                     legend_position="bottom_left")
+
+
+def speed_curves(speeds, peak_up, peak_down, daf, *, current_speed: float | None = None,
+                 ledsgaard: bool = False) -> hv.Layout:
+    """:func:`daf_vs_speed` + :func:`peaks_vs_speed` side by side (speeds m/s, peaks m)."""
+    return (daf_vs_speed(speeds, daf, current_speed=current_speed)
+            + peaks_vs_speed(speeds, peak_up, peak_down, current_speed=current_speed,
+                             ledsgaard=ledsgaard)).cols(2)
 
 
 def speed_curves_from_table(table: pd.DataFrame, *, current_speed: float | None = None,
