@@ -47,6 +47,7 @@ import numpy as np
 
 from ..cache import CACHE
 from .grids import (
+    MIDPOINT_TOL,
     cutoff_wavenumber,
     default_rel,
     ladder_window,
@@ -200,6 +201,54 @@ def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupli
     return KernelTable(omega, s, *comps, k_max=k_max)
 
 
+def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray, coupling: str,
+                         sigma: float, k_max: float, tol: float = MIDPOINT_TOL,
+                         n_sample: int = 24, max_passes: int = 8) -> np.ndarray:
+    """Insert midpoints where the seed's criterion fails (see :mod:`rail_dyn.soil.grids`).
+
+    The criterion is checked at ``n_sample`` log-spaced frequencies of ``omegas`` (rad/s, > 0).
+    """
+    w_pos = np.asarray(omegas, dtype=float)
+    w_pos = w_pos[w_pos > 0]
+    sample = np.geomspace(max(w_pos.min(), 2 * np.pi * 0.05), w_pos.max(), n_sample)
+    g = None
+    for _ in range(max_passes):
+        mid = 0.5 * (s[1:] + s[:-1])
+        if g is None:
+            g = _sample_g(profile, sample, s, coupling, sigma, k_max)
+        gm = _sample_g(profile, sample, mid, coupling, sigma, k_max)
+        scale = np.abs(g).max(axis=1, keepdims=True)
+        scale[scale == 0] = 1.0
+        err = (np.abs(gm - 0.5 * (g[:, 1:] + g[:, :-1])) / scale).max(axis=0)
+        bad = np.flatnonzero(err > tol)
+        if bad.size == 0:
+            break
+        s = np.insert(s, bad + 1, mid[bad])
+        g = np.insert(g, bad + 1, gm[:, bad], axis=1)
+    return s
+
+
+def _sample_g(profile, omegas, s, coupling, sigma, k_max):
+    K = omegas[:, None] * s[None, :]
+    live = K <= k_max
+    out = np.zeros(K.shape, complex)
+    f = surface_flexibility(profile, K[live], np.broadcast_to(omegas[:, None], K.shape)[live])
+    out[live] = f.zz * _weight(coupling, K[live], sigma)
+    return out
+
+
+def _grid(profile, omegas, coupling, sigma, k_max, rel):
+    """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls)."""
+    w_min = float(np.min(omegas[omegas > 0]))
+    key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)))
+
+    def build():
+        base = slowness_grid(profile, w_min, k_max, rel)
+        return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max)
+
+    return CACHE.get_or_compute(key, build)
+
+
 def _profile_key(profile: SoilProfile):
     return ("profile", profile.layers, profile.damping)
 
@@ -214,7 +263,7 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
 
     def build():
         omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE)
-        s = slowness_grid(profile, omega[0], k_max, rel)
+        s = _grid(profile, omega, coupling, sigma, k_max, rel)
         return _kernel_table(profile, omega, s, coupling, sigma, k_max)
 
     return CACHE.get_or_compute(key, build)
@@ -379,7 +428,7 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
         w_eval = omega.copy()
         w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
         k_max = cutoff_wavenumber(coupling, sigma)
-        s = slowness_grid(profile, w_eval[0], k_max, rel)
+        s = _grid(profile, w_eval, coupling, sigma, k_max, rel)
         tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max)
         Wm = CACHE.get_or_compute(("weights", s.tobytes()), lambda: _weights_matrix(s, s))
         zz_s = tab.zz @ Wm[0].T
@@ -429,14 +478,16 @@ def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float
 
 def midpoint_error(profile: SoilProfile, omegas, coupling: str = "bell", sigma: float = 1.5,
                    rel: float | None = None) -> float:
-    """The seed's error criterion on the slowness grid: max over ω and grid intervals of
-    |g(mid) − (g_j + g_j+1)/2| / max|g|, g = G_zz·W (dimensionless)."""
+    """The seed's error criterion on the refined slowness grid of a table over ``omegas``: max
+    over ω and grid intervals of |g(mid) − (g_j + g_j+1)/2| / max|g|, g = G_zz·W."""
     sigma = _check(profile, coupling, sigma)
     k_max = cutoff_wavenumber(coupling, sigma)
     worst = 0.0
-    for w in np.atleast_1d(omegas):
-        s = slowness_grid(profile, w, k_max, rel)
-        s = s[s * w <= k_max]
+    omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
+    rel = default_rel(profile) if rel is None else rel
+    s_all = _grid(profile, omegas, coupling, sigma, k_max, rel)
+    for w in omegas:
+        s = s_all[s_all * w <= k_max]
         mid = 0.5 * (s[1:] + s[:-1])
         g = surface_flexibility(profile, w * s, w).zz * _weight(coupling, w * s, sigma)
         gm = surface_flexibility(profile, w * mid, w).zz * _weight(coupling, w * mid, sigma)

@@ -5,15 +5,17 @@ peaks of relative half-width ≈ η/2 for a loss factor η) and branch points at
 half-space. All of them lie at phase *slownesses* s = k/ω inside a band fixed by the profile's wave
 speeds, whatever the frequency. The radial grid is therefore a fixed grid in slowness s (k = ω·s):
 
-* ``[0, s_a]`` uniform (s_a = 0.8/c_S,max: body-wave region, smooth apart from the P branch points),
+* ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with 5 % steps (s_0 = 0.05/c_P,max,
+  s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
   pole; default rel = η_min/5 clipped to [0.05 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
 * ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
-not evaluated. The seed's criterion — the average of two neighbouring samples differs from the
-value midway by < 1 % — is measured by :func:`rail_dyn.soil.green.midpoint_error` and asserted in
-the tests for the preset sites.
+not evaluated. This base grid is then refined by the seed's criterion (:func:`refine_slowness_grid`
+in :mod:`rail_dyn.soil.green`): wherever the average of two neighbouring samples of G_zz·W differs
+from the value midway by more than 1 % of the largest sample, at any of a log-spaced sample of
+the table's frequencies, the midpoint is inserted; repeated until none fails (at most 8 passes).
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from .layers import SoilProfile
 
 WEIGHT_FLOOR = 1e-12          # coupling weight below which the kernel is not evaluated
 TAIL_REL = 0.03
+BODY_REL = 0.05
+MIDPOINT_TOL = 0.01       # the seed's criterion: 1 % of the largest sample
 MIN_REL = 5e-4
 
 
@@ -54,11 +58,12 @@ def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
     s_a = 0.8 / profile.cs_max
     s_b = 1.2 / (0.85 * profile.cs_min)
     s_c = max(k_max / omega_min, s_b * 1.01)
-    n_a = 60
-    lo = np.linspace(0.0, s_a, n_a + 1)[:-1]
+    s_0 = 0.05 / max(lay.cp for lay in profile.layers)
+    lo = np.linspace(0.0, s_0, 11)[:-1]
+    body = _geom(s_0, s_a, BODY_REL)[:-1]
     mid = _geom(s_a, s_b, rel)
     tail = _geom(s_b, s_c, TAIL_REL)[1:]
-    return np.concatenate([lo, mid, tail])
+    return np.concatenate([lo, body, mid, tail])
 
 
 def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,

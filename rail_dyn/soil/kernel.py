@@ -140,8 +140,9 @@ def _nu(k2, kc2):
     return np.where(v.real < 0, -v, v)
 
 
-def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray):
-    """Flexibilities for 1-D arrays k ≥ 0, w ≥ 0 (already regularised)."""
+def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: bool = False):
+    """Flexibilities for 1-D arrays k ≥ 0, w ≥ 0; with ``stiffness`` the condensed P-SV surface
+    stiffness blocks (K11, K12, K21, K22) instead."""
     layers = profile.layers
     n = k.shape[0]
     k2 = k * k
@@ -170,8 +171,10 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray):
         c = mu * nus / (1 - Es * Es)
         diag, off = c * (1 + Es * Es), -2 * c * Es
         Ksh = diag - off * off / (diag + Ksh)
-    F11, F12, F21, F22 = _inv2(K11, K12, K21, K22)
     KERNEL_COUNTER.add(n)
+    if stiffness:
+        return K11, K12, K21, K22
+    F11, F12, F21, F22 = _inv2(K11, K12, K21, K22)
     return F22, F11, 0.5 * (F12 + F21), 1.0 / Ksh
 
 
@@ -193,7 +196,8 @@ def surface_flexibility(profile: SoilProfile, k, omega) -> SurfaceFlexibility:
     out = [np.empty(kf.shape, dtype=complex) for _ in range(4)]
     for start in range(0, kf.size, _CHUNK):
         sl = slice(start, start + _CHUNK)
-        res = _evaluate(profile, kf[sl], wa[sl])
+        with np.errstate(divide="ignore", invalid="ignore"):   # only at k = ω = 0, set below
+            res = _evaluate(profile, kf[sl], wa[sl])
         for o, r in zip(out, res, strict=True):
             o[sl] = r
     singular = (kf == 0) & (wa == 0)
@@ -202,3 +206,16 @@ def surface_flexibility(profile: SoilProfile, k, omega) -> SurfaceFlexibility:
         o[singular] = np.inf
     zz, rr, rz, tt = (o.reshape(shape) for o in out)
     return SurfaceFlexibility(zz=zz, rr=rr, rz=rz, tt=tt)
+
+
+def surface_stiffness_determinant(profile: SoilProfile, k, omega) -> np.ndarray:
+    """det of the condensed P-SV surface stiffness, normalised by (μ_hs·k)² (dimensionless).
+
+    Its zeros for real k, ω of an undamped profile are the Rayleigh modes (free-surface
+    solutions); it also has poles (resonances of clamped sub-stacks), which callers must tell
+    apart from roots. k > 0, ω ≥ 0, broadcast together.
+    """
+    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), np.asarray(omega, dtype=float))
+    K11, K12, K21, K22 = _evaluate(profile, k_arr.ravel(), np.abs(w_arr.ravel()), stiffness=True)
+    scale = (profile.layers[-1].mu * k_arr.ravel()) ** 2
+    return ((K11 * K22 - K12 * K21) / scale).reshape(k_arr.shape)

@@ -78,7 +78,8 @@ def rayleigh_speed(cs: float, nu: float) -> float:
 
 
 def rayleigh_speed_approx(cs: float, nu: float) -> float:
-    """Viktorov's approximation c_R ≈ (0.87 + 1.12ν)/(1 + ν)·c_S (m/s), shown beside the exact root."""
+    """Viktorov's approximation c_R ≈ (0.87 + 1.12ν)/(1 + ν)·c_S (m/s), shown beside the exact
+    root."""
     return (0.87 + 1.12 * nu) / (1.0 + nu) * cs
 
 
@@ -274,7 +275,8 @@ class SoilProfile:
         return SoilProfile(self.layers, damping=damping, name=self.name)
 
     def replace_layer(self, index: int, **changes) -> SoilProfile:
-        """A copy with one layer's fields changed (``thickness``, ``E``, ``nu``, ``rho``, ``eta``)."""
+        """A copy with one layer's fields changed (``thickness``, ``E``, ``nu``, ``rho``,
+        ``eta``)."""
         layers = list(self.layers)
         old = layers[index]
         fields = dict(thickness=old.thickness, E=old.E, nu=old.nu, rho=old.rho, eta=old.eta)
