@@ -269,56 +269,84 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
     return CACHE.get_or_compute(key, build)
 
 
-def _ray_values(table: KernelTable, sigma_v: float, coupling: str, sigma: float):
-    """F_zz, F_xx, F_xz at k_x = ω_m·σ_v for every ω_m of the table (the ray of speed 1/σ_v)."""
-    w_zz, w_rr, w_tt, w_rz = _segment_weights(table.s, sigma_v)
-    pre = table.omega / np.pi * _post_factor(coupling, table.omega * sigma_v, sigma)
-    zz = pre * (table.zz @ w_zz)
-    xx = pre * (table.rr @ w_rr + table.tt @ w_tt)
-    xz = 1j * pre * (table.rz @ w_rz)
-    return zz, xx, xz
+class _RayStrip:
+    """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
+    only ``zz``; the longitudinal terms cost three more table products)."""
+
+    def __init__(self, table, speed, kx, coupling, sigma, f_max):
+        self._table, self._speed, self._coupling, self._sigma = table, speed, coupling, sigma
+        self._kx = kx
+        self._weights = _segment_weights(table.s, 1.0 / speed)
+        self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
+        self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
+        self._pre = table.omega / np.pi * _post_factor(coupling, table.omega / speed, sigma)
+        ak = np.abs(kx)
+        kr = table.omega / speed
+        self._kr, self._lkr = kr, np.log(kr)
+        self._ak = np.maximum(ak, kr[0])
+        self._lk = np.log(self._ak)
+        beyond = ak > table.k_max
+        if f_max is not None:
+            beyond |= ak * speed > 2 * np.pi * float(f_max)
+        self._beyond = beyond
+        self._pos = kx > 0
+        self.k_max = table.k_max
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _on_grid(self, ray_values, odd):
+        kv = self._kr * ray_values
+        y = (np.interp(self._lk, self._lkr, kv.real)
+             + 1j * np.interp(self._lk, self._lkr, kv.imag)) / self._ak
+        # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
+        # xz is odd in k_x, which flips its sign on both half-lines.
+        y = np.where(self._pos, np.conj(y), y)
+        if odd:
+            y = -y
+        y[self._beyond] = 0.0
+        return y
+
+    def _get(self, name):
+        if name not in self._cache:
+            t, (w_zz, w_rr, w_tt, w_rz) = self._table, self._weights
+            # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
+            m, j = self._rows, self._col0
+
+            def dot(tab, w):
+                out = np.zeros(t.omega.size, complex)
+                out[:m] = tab[:m, j:] @ w[j:].astype(complex)
+                return out
+
+            if name == "zz":
+                vals, odd = self._pre * dot(t.zz, w_zz), False
+            elif name == "xx":
+                vals, odd = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt)), False
+            else:
+                vals, odd = 1j * self._pre * dot(t.rz, w_rz), True
+            self._cache[name] = self._on_grid(vals, odd)
+        return self._cache[name]
+
+    zz = property(lambda self: self._get("zz"))
+    xx = property(lambda self: self._get("xx"))
+    xz = property(lambda self: self._get("xz"))
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx, coupling: str = "bell",
-                             sigma: float = 1.5, f_max: float | None = None) -> StripFlexibility:
+                             sigma: float = 1.5, f_max: float | None = None):
     """Strip flexibility F(k_x, ω = −k_x·v) on the ray of a load moving at ``speed`` (m/s).
 
     ``kx`` (rad/m) may have any sign (F is even in k_x for zz/xx, odd for xz; negative ω are the
     conjugates). Values come from the cached :func:`moving_table` — no kernel evaluation after the
     first call per site — by the exact product-integration weights at σ = 1/v and linear
     interpolation of k_x·F in log k_x between the table's ray points k_x = ω_m/v (relative spacing
-    0.5 %). ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
-    soil, for comparisons with the finite solver's f_max).
+    0.75 %). ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
+    soil, for comparisons with the finite solver's f_max). Returns an object with the attributes
+    of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
     speed = float(speed)
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
     table = moving_table(profile, coupling, sigma)
-    zz_r, xx_r, xz_r = _ray_values(table, 1.0 / speed, coupling, float(sigma))
-    kx = np.asarray(kx, dtype=float)
-    kr = table.omega / speed
-    ak = np.abs(kx)
-    lk = np.log(np.maximum(ak, kr[0]))
-    lkr = np.log(kr)
-    out = []
-    for vals in (zz_r, xx_r, xz_r):
-        kv = kr * vals
-        y = (np.interp(lk, lkr, kv.real) + 1j * np.interp(lk, lkr, kv.imag)) / np.maximum(ak,
-                                                                                       kr[0])
-        out.append(y)
-    zz, xx, xz = out
-    # ω = −k_x v: for k_x > 0 the frequency is negative → conjugate; xz is odd in k_x.
-    # xz is odd in k_x, and X(k_x, −ω) = conj X(−k_x, ω): both half-lines flip its sign.
-    pos = kx > 0
-    zz = np.where(pos, np.conj(zz), zz)
-    xx = np.where(pos, np.conj(xx), xx)
-    xz = np.where(pos, -np.conj(xz), -xz)
-    beyond = ak > table.k_max
-    if f_max is not None:
-        beyond |= ak * speed > 2 * np.pi * float(f_max)
-    for arr in (zz, xx, xz):
-        arr[beyond] = 0.0
-    return StripFlexibility(zz=zz, xx=xx, xz=xz, k_max=table.k_max)
+    return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
 
 
 def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
