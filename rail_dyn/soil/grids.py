@@ -9,7 +9,7 @@ speeds, whatever the frequency. The radial grid is therefore a fixed grid in slo
   s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
   pole; default rel = η_min/5 clipped to [0.05 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
-* ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
+* ``[s_b, k_max/ω_min]`` geometric with 5 % steps (evanescent region, smooth, decaying).
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
 not evaluated. This base grid is then refined by the seed's criterion (:func:`refine_slowness_grid`
@@ -25,7 +25,8 @@ import numpy as np
 from .layers import SoilProfile
 
 WEIGHT_FLOOR = 1e-12          # coupling weight below which the kernel is not evaluated
-TAIL_REL = 0.03
+TAIL_REL = 0.05
+OMEGA_TAIL_REL = 0.03
 BODY_REL = 0.05
 MIDPOINT_TOL = 0.01       # the seed's criterion: 1 % of the largest sample
 MIN_REL = 5e-4
@@ -77,8 +78,8 @@ def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
     """
     w_lo, w_a, w_b = 1e-3, 2 * np.pi * 0.2, 2 * np.pi * 60.0
     w_hi = max(k_max * v_max, w_b * 1.05)
-    return np.concatenate([_geom(w_lo, w_a, TAIL_REL)[:-1], _geom(w_a, w_b, rel)[:-1],
-                           _geom(w_b, w_hi, TAIL_REL)])
+    return np.concatenate([_geom(w_lo, w_a, OMEGA_TAIL_REL)[:-1], _geom(w_a, w_b, rel)[:-1],
+                           _geom(w_b, w_hi, OMEGA_TAIL_REL)])
 
 
 def ladder_window(duration: float) -> float:
