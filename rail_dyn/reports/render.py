@@ -4,6 +4,7 @@ self-contained HTML page through Bokeh with inline resources (no CDN: it must re
 from __future__ import annotations
 
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,16 @@ table{border-collapse:collapse} td,th{border:1px solid #ccc;padding:2px 8px;text
 """
 
 
+_EXTERNAL_TAG = re.compile(r"<script[^>]*\bsrc=[^>]*>\s*</script>|<link[^>]*\bhref=[^>]*>",
+                           re.IGNORECASE)
+
+
+def _inline_resources(text: str) -> str:
+    """Bokeh's inline resources without the file references that extensions (Panel's module
+    shims) register: the report must not load anything (it is opened offline, from a file)."""
+    return _EXTERNAL_TAG.sub("", text)
+
+
 class HtmlReport:
     """Collects sections and writes one HTML file with Bokeh JS/CSS inlined."""
 
@@ -81,7 +92,7 @@ class HtmlReport:
         script, divs = components(models) if models else ("", ())
         parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
                  f"<title>{html.escape(self.title)}</title><style>{_CSS}</style>",
-                 INLINE.render(), script, "</head><body>",
+                 _inline_resources(INLINE.render()), script, "</head><body>",
                  f"<h1>{html.escape(self.title)}</h1>"]
         if self.intro:
             parts.append(f"<p>{self.intro}</p>")

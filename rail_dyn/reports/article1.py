@@ -1,0 +1,240 @@
+"""Reproduction of Article I (*Modelling of dynamic amplification …*): the Ledsgaard case.
+
+Ledsgaard site (DATA.md site values), the three track models (Article I Table 2), X2000 axle and
+bogie loads and a single bogie, moving-frame (steady-state) solver. Sections: the wave-speed
+table (Table 3), snapshots along the track (Fig. 7), histories and spectra at 70 and 200 km/h
+(Figs. 8–9) against the Ledsgaard measurements, DAF versus speed (Fig. 10) and the dispersion
+diagram with the 180 km/h line (Fig. 11). Every number is computed at run time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .. import plots
+from ..presets import site as preset_site
+from ..presets import track as preset_track
+from .common import (
+    curves,
+    dim,
+    history_overlay,
+    mm,
+    profile_overlay,
+    spectrum_overlay,
+    verdict,
+)
+from .render import HtmlReport, Section, ensure_backends, save_png
+
+SNAP_KMH = (70.0, 120.0, 180.0, 200.0, 280.0)
+QUICK_SNAP_KMH = (70.0, 200.0, 280.0)
+THESIS_CS_KMH = (259, 148, 234, 313, 360)  # Article I Table 3
+THESIS_CR_KMH = (247, 141, 223, 299, 344)
+MEASURED = {70: (0.0, -6e-3), 200: (6e-3, -15e-3)}  # thesis: Ledsgaard track displacement, m
+DIGITISED_185 = (6.5e-3, -10.9e-3)  # Madshus & Kaynia 2000 trace extremes (DATA.md), m
+
+
+def _sim(soil, track, train, v_kmh):
+    import rail_dyn as rd
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return rd.simulate(soil, track, train, v_kmh / 3.6)
+
+
+def _wave_speeds(report: HtmlReport, soil) -> None:
+    hv = ensure_backends()
+    rows, devs = [], []
+    for i, w in enumerate(soil.wave_speeds()):
+        rows.append((i + 1, round(w.cs * 3.6, 1), THESIS_CS_KMH[i], round(w.cr * 3.6, 1),
+                     THESIS_CR_KMH[i], round(w.cp * 3.6, 1)))
+        devs.append(abs(w.cr * 3.6 / THESIS_CR_KMH[i] - 1))
+    table = hv.Table(rows, ["layer"], ["c_S km/h", "c_S thesis", "c_R km/h", "c_R thesis",
+                                       "c_P km/h"]).opts(title="Table 3: wave speeds")
+    report.add(Section(
+        "Table 3 — wave speeds of the Ledsgaard layers", table,
+        thesis=("c_S = 259, 148, 234, 313, 360 km/h; c_R = 247, 141, 223, 299, 344 km/h; the "
+                "critical speed (~180 km/h) is hard to identify from this table."),
+        measured=[f"c_R computed from the exact Rayleigh root with the site's ν: largest "
+                  f"difference to the printed c_R {max(devs):.1%} (the thesis used ν = 0.49 "
+                  "for every layer)",
+                  f"lowest c_R (layer 2): {soil.layers[1].cr * 3.6:.0f} km/h"]))
+
+
+def _snapshots(report: HtmlReport, out: Path, soil, speeds) -> dict:
+    import rail_dyn as rd
+
+    hv = ensure_backends()
+    panels, peaks = [], {}
+    for model in ("model1", "model2", "model3"):
+        track = preset_track(model)
+        for kind in ("axle", "bogie"):
+            train = rd.trains.x2000(kind)
+            res = {f"{v:.0f} km/h": _sim(soil, track, train, v) for v in speeds}
+            peaks[(model, kind)] = {v: r for v, r in zip(speeds, res.values(), strict=True)}
+            panels.append(profile_overlay(res, f"{model}, {kind} loads"))
+    fig = hv.Layout(panels).cols(2).opts(title="Fig. 7: snapshots along the track")
+    png = save_png(fig, out / "article1_fig07.png").name
+    hi = max(speeds)
+    p = {m: peaks[(m, "axle")] for m in ("model1", "model2", "model3")}
+    r21 = p["model2"][200.0].peak_to_peak / p["model1"][200.0].peak_to_peak
+    r31 = p["model3"][200.0].peak_to_peak / p["model1"][200.0].peak_to_peak
+    rb = peaks[("model1", "bogie")][200.0].peak_to_peak / p["model1"][200.0].peak_to_peak
+    dyn3 = p["model3"][200.0].peak_to_peak / p["model3"][70.0].peak_to_peak
+    dyn1 = p["model1"][200.0].peak_to_peak / p["model1"][70.0].peak_to_peak
+    lines = [f"peak-to-peak at 200 km/h (axles): model 1 {p['model1'][200.0].peak_to_peak*1e3:.2f}"
+             f" mm, model 2 {p['model2'][200.0].peak_to_peak*1e3:.2f} mm, model 3 "
+             f"{p['model3'][200.0].peak_to_peak*1e3:.2f} mm",
+             f"model 2 / model 1 = {r21:.2f} (thesis: identical) — {verdict(abs(r21 - 1) < 0.1)}",
+             f"model 3 / model 1 = {r31:.2f} (thesis: model 3 underestimates) — "
+             f"{verdict(r31 < 0.9)}",
+             f"bogie / axle loads (model 1, 200 km/h) = {rb:.2f}: same pattern, different "
+             "amplitude",
+             f"200/70 km/h peak-to-peak: model 1 ×{dyn1:.2f}, model 3 ×{dyn3:.2f} (thesis: model 3 "
+             f"static except at 280 km/h) — {verdict(dyn3 < dyn1)}",
+             f"highest speed shown: {hi:.0f} km/h"]
+    report.add(Section("Fig. 7 — snapshots of the train along the track", fig,
+                       thesis=("Models 1 and 2 give identical responses; bogie and axle loads "
+                               "differ only in amplitude; model 3 underestimates and stays "
+                               "static except at 280 km/h; models 1–2 become dynamic above "
+                               "120 km/h with a tail of free oscillations 50–100 m behind the "
+                               "train."),
+                       measured=lines, png=png))
+    return peaks
+
+
+def _histories(report: HtmlReport, out: Path, soil, peaks) -> None:
+    import rail_dyn as rd
+
+    hv = ensure_backends()
+    track1 = preset_track("model1")
+    train = rd.trains.x2000("axle")
+    r185 = _sim(soil, track1, train, 185.0)
+    for fig_no, v in ((8, 70.0), (9, 200.0)):
+        res = {f"{m}": peaks[(m, "axle")][v] for m in ("model1", "model2", "model3")}
+        res["model1 bogie"] = peaks[("model1", "bogie")][v]
+        h = history_overlay(res, f"history at a point, {v:.0f} km/h")
+        s = spectrum_overlay(res, f"spectrum, {v:.0f} km/h", f_max=30.0)
+        fig = hv.Layout([h, s, plots.measured_traces()]).cols(1).opts(
+            title=f"Fig. {fig_no}: response at a point, {v:.0f} km/h")
+        png = save_png(fig, out / f"article1_fig{fig_no:02d}.png").name
+        m1 = res["model1"]
+        up_m, down_m = MEASURED[int(v)]
+        f, a = m1.spectrum()
+        keep = (f > 0.2) & (f <= 30)
+        f_peak = float(f[keep][np.argmax(a[keep])])
+        lines = [f"model 1 (axles): {mm(m1.peak_up)} / {mm(m1.peak_down)}; measured at "
+                 f"Ledsgaard {up_m * 1e3:+.0f} / {down_m * 1e3:+.0f} mm",
+                 f"model 2: {mm(res['model2'].peak_up)} / {mm(res['model2'].peak_down)}; "
+                 f"model 3: {mm(res['model3'].peak_up)} / {mm(res['model3'].peak_down)}",
+                 f"model 1 spectrum peak at {f_peak:.2f} Hz"]
+        if v == 200.0:
+            ratio = m1.peak_to_peak / peaks[("model1", "axle")][70.0].peak_to_peak
+            lines.append(f"peak-to-peak 200/70 km/h: ×{ratio:.2f} (measured ×3.5) — "
+                         f"{verdict(ratio > 2)} (thesis: the models overestimate at 200 km/h)")
+            lines.append(f"at 185 km/h model 1 gives {mm(r185.peak_up)} / {mm(r185.peak_down)}; "
+                         f"the digitised trace {DIGITISED_185[0] * 1e3:+.1f} / "
+                         f"{DIGITISED_185[1] * 1e3:+.1f} mm")
+        report.add(Section(f"Fig. {fig_no} — response at a point, {v:.0f} km/h", fig,
+                           thesis=("Ledsgaard measurements: 0 to −6 mm at 70 km/h, +6 to −15 mm "
+                                   "at 200 km/h (peak-to-peak ×3.5); models 1–2 agree in pattern, "
+                                   "amplitudes agree at low speed and are overestimated at high "
+                                   "speed; the response concentrates at low frequency (2–4 Hz "
+                                   "at 180 km/h)."),
+                           measured=lines, png=png))
+
+
+def _daf(report: HtmlReport, out: Path, soil, step: float) -> float:
+    import rail_dyn as rd
+
+    hv = ensure_backends()
+    speeds_kmh = np.arange(20.0, 300.0 + 1e-9, step)
+    cr2 = soil.layers[1].cr
+    groups, ups, lines = {}, {}, []
+    crit = math.nan
+    for model, kind in (("model1", "axle"), ("model1", "bogie"), ("model2", "axle"),
+                        ("model2", "bogie"), ("model1", "single")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tab = rd.speed_sweep(soil, preset_track(model), rd.trains.x2000(kind),
+                                 speeds_kmh / 3.6)
+        v = tab["speed"].to_numpy()
+        groups[f"{model} {kind}"] = (v / cr2, tab["daf"])
+        if (model, kind) == ("model1", "axle"):
+            ups["up"] = (v * 3.6, tab["peak_up"] * 1e3)
+            ups["|down|"] = (v * 3.6, -tab["peak_down"] * 1e3)
+        i = int(np.argmax(tab["daf"].to_numpy()))
+        if (model, kind) == ("model1", "axle"):
+            crit = float(v[i])
+        lines.append(f"{model} {kind}: maximum DAF {tab['daf'].iloc[i]:.2f} at {v[i] * 3.6:.0f} "
+                     f"km/h ({v[i] / cr2:.2f} c_R of layer 2)")
+    lines.append(f"critical speed (model 1, axles, {step:.0f} km/h steps): {crit * 3.6:.0f} km/h; "
+                 f"thesis ≈ 180 km/h — {verdict(abs(crit * 3.6 - 180) <= max(20, step))}")
+    fa = curves(ups, plots.V, dim("u_abs", "|peak displacement|", "mm"),
+                "Fig. 10a: peak up / |down| (model 1, axles)")
+    fb = curves(groups, dim("v_ratio", "v / c_R (layer 2)"), plots.DAF, "Fig. 10b: DAF",
+                points=False)
+    fig = hv.Layout([fa, fb]).cols(1)
+    png = save_png(fig, out / "article1_fig10.png").name
+    report.add(Section("Fig. 10 — dynamic amplification versus speed", fig,
+                       thesis=("The upward amplitude grows dramatically with speed; models 1–2 "
+                               "with bogie or axle loads give closely related DAF curves, also "
+                               "reproduced by a single load; the critical speed is around "
+                               "180 km/h."),
+                       measured=lines, png=png))
+    return crit
+
+
+def _dispersion(report: HtmlReport, out: Path, soil, crit: float, quick: bool) -> None:
+    import rail_dyn as rd
+
+    hv = ensure_backends()
+    n_k, n_f = (60, 45) if quick else (160, 120)
+    dm = rd.dispersion_map(soil, k=np.linspace(0.01, 2.0, n_k), f=np.linspace(0.25, 30.0, n_f),
+                           n_modes=2)
+    modes = [(dm.mode_f, dm.mode_c[i], f"Rayleigh mode {i + 1}") for i in range(dm.mode_c.shape[0])]
+    fig = plots.dispersion_diagram(dm.k, dm.f, dm.magnitude, speed=180 / 3.6, modes=modes,
+                                   wave_speeds=plots.wave_speed_guides(soil))
+    fig = fig.opts(hv.opts.Image(logz=True, backend="matplotlib"))
+    png = save_png(fig, out / "article1_fig11.png").name
+    c1 = dm.mode_c[0]
+    band = (dm.mode_f >= 2.0) & (dm.mode_f <= 20.0) & np.isfinite(c1)
+    c_min = float(np.min(c1[band]))
+    f_min = float(dm.mode_f[band][int(np.argmin(c1[band]))])
+    lines = [f"lowest phase velocity of the first Rayleigh mode over 2–20 Hz: {c_min:.1f} m/s = "
+             f"{c_min * 3.6:.0f} km/h at {f_min:.1f} Hz (DATA.md: about 45–47 m/s); at "
+             f"{dm.mode_f[-1]:.0f} Hz it is {c1[-1]:.1f} m/s",
+             f"critical speed of the model-1 sweep: {crit * 3.6:.0f} km/h; the 180 km/h line "
+             f"(drawn) meets the first mode where c = 50 m/s: "
+             + ("it crosses it" if np.nanmin(c1) < 50 < np.nanmax(c1) else "it does not cross")]
+    report.add(Section("Fig. 11 — dispersion diagram with the 180 km/h line", fig,
+                       thesis=("The 180 km/h line crosses and then follows the high-amplitude "
+                               "curve of the ground; the peak amplitude fades out around 10 Hz "
+                               "and the crossing is near 5 Hz."),
+                       measured=lines, png=png))
+
+
+def build(out: Path, quick: bool = False) -> Path:
+    """Compute every section, write ``out/article1_*.png`` and ``out/article1.html``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    soil = preset_site("ledsgaard")
+    report = HtmlReport(
+        "rail_dyn — reproduction of Article I (Ledsgaard)",
+        intro=("Ledsgaard site values (DATA.md), track models 1–3 (Article I Table 2), X2000 "
+               "loads, moving-frame steady-state solver (the fully developed response). All "
+               "numbers are computed when this report is generated."
+               + (" QUICK MODE: fewer speeds, coarser maps." if quick else "")))
+    _wave_speeds(report, soil)
+    speeds = QUICK_SNAP_KMH if quick else SNAP_KMH
+    peaks = _snapshots(report, out, soil, speeds)
+    _histories(report, out, soil, peaks)
+    crit = _daf(report, out, soil, step=40.0 if quick else 10.0)
+    _dispersion(report, out, soil, crit, quick)
+    report.intro += f" Generated in {time.perf_counter() - t0:.1f} s."
+    return report.write(out / "article1.html")

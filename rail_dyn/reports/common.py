@@ -1,0 +1,124 @@
+"""Figure builders and small measurements shared by the reproduction reports.
+
+Figures are HoloViews elements in display units (mm, km/h) built on :mod:`rail_dyn.plots`
+dimensions; measurements are computed from the results at run time, never hard-coded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .. import plots
+
+__all__ = ["profile_overlay", "history_overlay", "spectrum_overlay", "curves", "onset",
+           "verdict", "mm", "kmh"]
+
+V_RATIO = None  # created lazily (needs holoviews)
+
+
+def _hv():
+    from .render import ensure_backends
+
+    return ensure_backends()
+
+
+def mm(v: float) -> str:
+    """A displacement (m) as a signed mm string."""
+    return f"{v * 1e3:+.2f} mm"
+
+
+def kmh(v: float) -> str:
+    """A speed (m/s) as km/h."""
+    return f"{v * 3.6:.0f} km/h"
+
+
+def _window(res, ahead: float = 60.0, behind: float = 150.0):
+    """Moving-frame profile of ``res`` cropped to [−(train length + behind), ahead] m."""
+    x, u = np.asarray(res.profile_x), np.asarray(res.profile)
+    keep = (x >= -(res.train.length + behind)) & (x <= ahead)
+    return x[keep], u[keep]
+
+
+def profile_overlay(results: Mapping[str, object], title: str, *, ahead: float = 60.0,
+                    behind: float = 150.0):
+    """Deflection along the track in the train's frame (x′ = 0: leading axle), one curve per
+    result (label → Result), axles marked; mm, upward positive."""
+    hv = _hv()
+    items = []
+    first = None
+    for label, res in results.items():
+        x, u = _window(res, ahead, behind)
+        items.append(hv.Curve((x, u * 1e3), plots.X_PRIME, plots.U_SNAP, label=label))
+        first = first or res
+    if first is not None:
+        ax = -np.asarray(first.train.positions, float)
+        items.append(hv.Scatter((ax, np.zeros_like(ax)), plots.X_PRIME, plots.U_SNAP,
+                                label="axles").opts(color="black"))
+    return hv.Overlay(items).opts(title=title)
+
+
+def history_overlay(results: Mapping[str, object], title: str, *, ahead: float = 60.0,
+                    behind: float = 150.0):
+    """Displacement history at a fixed point, t = 0 when the leading axle passes (mm)."""
+    hv = _hv()
+    items = []
+    for label, res in results.items():
+        x, u = _window(res, ahead, behind)
+        t = -x / res.speed
+        order = np.argsort(t)
+        items.append(hv.Curve((t[order], u[order] * 1e3), plots.T, plots.U_HIST, label=label))
+    return hv.Overlay(items).opts(title=title)
+
+
+def spectrum_overlay(results: Mapping[str, object], title: str, f_max: float = 30.0):
+    """Amplitude spectra |ũ(f)| of the histories (mm·s), up to ``f_max`` Hz."""
+    hv = _hv()
+    items = []
+    for label, res in results.items():
+        f, a = res.spectrum()
+        keep = f <= f_max
+        fs, as_ = plots.decimate(f[keep], a[keep])
+        items.append(hv.Curve((fs, as_ * 1e3), plots.F, plots.AMP, label=label))
+    return hv.Overlay(items).opts(title=title)
+
+
+def curves(groups: Mapping[str, tuple[Sequence[float], Sequence[float]]], xdim, ydim, title: str,
+           points: bool = True):
+    """Overlay of labelled curves (x, y) already in display units."""
+    hv = _hv()
+    items = []
+    for label, (x, y) in groups.items():
+        items.append(hv.Curve((np.asarray(x, float), np.asarray(y, float)), xdim, ydim,
+                              label=str(label)))
+        if points:
+            items.append(hv.Scatter((np.asarray(x, float), np.asarray(y, float)), xdim, ydim,
+                                    label=str(label)))
+    return hv.Overlay(items).opts(title=title)
+
+
+def onset(ratio: Sequence[float], daf: Sequence[float], level: float = 1.3) -> float:
+    """First speed (same unit as ``ratio``) at which the DAF reaches ``level`` (linear
+    interpolation between the sweep points); NaN if it never does."""
+    r, d = np.asarray(ratio, float), np.asarray(daf, float)
+    order = np.argsort(r)
+    r, d = r[order], d[order]
+    above = np.nonzero(d >= level)[0]
+    if above.size == 0:
+        return math.nan
+    i = int(above[0])
+    if i == 0:
+        return float(r[0])
+    return float(r[i - 1] + (level - d[i - 1]) * (r[i] - r[i - 1]) / (d[i] - d[i - 1]))
+
+
+def verdict(ok: bool) -> str:
+    """Plain-language comparison outcome."""
+    return "consistent with the thesis" if ok else "DIFFERS from the thesis"
+
+
+def dim(name: str, label: str, unit: str | None = None):
+    hv = _hv()
+    return hv.Dimension(name, label=label, unit=unit)
