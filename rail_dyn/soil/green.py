@@ -210,7 +210,8 @@ def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray
     """
     w_pos = np.asarray(omegas, dtype=float)
     w_pos = w_pos[w_pos > 0]
-    sample = np.geomspace(max(w_pos.min(), 2 * np.pi * 0.05), w_pos.max(), n_sample)
+    lo = min(max(w_pos.min(), 2 * np.pi * 0.05), w_pos.max())
+    sample = np.unique(np.geomspace(lo, w_pos.max(), n_sample))
     g = None
     for _ in range(max_passes):
         mid = 0.5 * (s[1:] + s[:-1])
@@ -365,20 +366,17 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     zz = np.zeros(kx.size, complex)
     xx = np.zeros(kx.size, complex)
     xz = np.zeros(kx.size, complex)
-    wa = np.abs(omega)
-    w_floor = 1e-6
-    for w in np.unique(wa):
-        sel = wa == w
-        w_eff = max(w, w_floor)
-        s = slowness_grid(profile, w_eff, k_max, rel)
-        tab = _kernel_table(profile, np.array([w_eff]), s, coupling, sigma, k_max)
-        for i in np.flatnonzero(sel):
-            sg = abs(kx[i]) / w_eff
-            a, b, c, d = _segment_weights(s, sg)
-            pre = w_eff / np.pi * _post_factor(coupling, abs(kx[i]), sigma)
-            zz[i] = pre * (tab.zz[0] @ a)
-            xx[i] = pre * (tab.rr[0] @ b + tab.tt[0] @ c)
-            xz[i] = 1j * pre * (tab.rz[0] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
+    w_eff = np.maximum(np.abs(omega), 1e-6)
+    wu, row = np.unique(w_eff, return_inverse=True)
+    s = _grid(profile, wu, coupling, sigma, k_max, rel)
+    tab = _kernel_table(profile, wu, s, coupling, sigma, k_max)
+    for i in range(kx.size):
+        m = row[i]
+        a, b, c, d = _segment_weights(s, abs(kx[i]) / wu[m])
+        pre = wu[m] / np.pi * _post_factor(coupling, abs(kx[i]), sigma)
+        zz[i] = pre * (tab.zz[m] @ a)
+        xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
+        xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
     neg = omega < 0
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])

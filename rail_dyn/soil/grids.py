@@ -9,7 +9,7 @@ speeds, whatever the frequency. The radial grid is therefore a fixed grid in slo
   s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
   pole; default rel = η_min/5 clipped to [0.05 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
-* ``[s_b, k_max/ω_min]`` geometric with 5 % steps (evanescent region, smooth, decaying).
+* ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
 not evaluated. This base grid is then refined by the seed's criterion (:func:`refine_slowness_grid`
@@ -25,7 +25,7 @@ import numpy as np
 from .layers import SoilProfile
 
 WEIGHT_FLOOR = 1e-12          # coupling weight below which the kernel is not evaluated
-TAIL_REL = 0.05
+TAIL_REL = 0.03
 OMEGA_TAIL_REL = 0.03
 BODY_REL = 0.05
 MIDPOINT_TOL = 0.01       # the seed's criterion: 1 % of the largest sample
