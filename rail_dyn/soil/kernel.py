@@ -40,7 +40,7 @@ import numpy as np
 from .layers import SoilProfile
 
 STATIC_RATIO = 1e-3
-_CHUNK = 1 << 15
+_CHUNK = 1 << 12
 
 
 @dataclass(frozen=True)
