@@ -36,7 +36,7 @@ U_PEAK = hv.Dimension("u_peak", label="Peak displacement (up +)", unit="mm")
 U_MEAS = hv.Dimension("u_measured", label="Measured displacement (up +)", unit="mm")
 AMP = hv.Dimension("amplitude", label="Amplitude |ũ(f)|", unit="mm·s")
 DAF = hv.Dimension("daf", label="DAF = peak-to-peak / quasi-static", unit="–")
-MAG = hv.Dimension("magnitude", label="|response|", unit="m/N")
+MAG = hv.Dimension("magnitude", label="|response|", unit="m²/N")
 
 SNAPSHOT_COLOR = "#1f4e79"
 UP_COLOR = "#c0392b"
@@ -61,7 +61,7 @@ def _f32(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float32)
 
 
-def decimate(x, *ys, max_points: int = 2000):
+def decimate(x, *ys, max_points: int = 5000):
     """Keep every n-th sample so that at most ``max_points`` remain (screen resolution).
 
     Min/max of each block would be exact for peaks; the plotted curves are smooth (≥ 8 samples

@@ -161,63 +161,51 @@ class DispersionData:
     estimates: dict
 
 
-def _map_arrays(m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(k, f, magnitude) of whatever ``rd.dispersion_map`` returns (attributes or mapping)."""
-    get = (lambda n: m[n]) if isinstance(m, dict) else (lambda n: getattr(m, n))
-    k = np.asarray(get("k"), float)
-    f = np.asarray(get("f"), float)
-    for name in ("magnitude", "amplitude", "values", "abs"):
-        try:
-            mag = np.abs(np.asarray(get(name)))
-            break
-        except (KeyError, AttributeError):
-            continue
-    else:
-        raise AttributeError("dispersion_map result has no magnitude array")
-    if mag.shape == (k.size, f.size):
-        mag = mag.T
-    return k, f, mag
-
-
 def dispersion(inputs: Inputs) -> DispersionData | None:
-    """Cached dispersion-diagram data (None for a Winkler bed: no waves, nothing to map).
-
-    Requires ``rail_dyn.dispersion``; raises ImportError while it is not available."""
+    """Cached dispersion-diagram data (None for a Winkler bed: no waves, nothing to map)."""
     soil = inputs.soil
     if not isinstance(soil, SoilProfile):
         return None
-    key = ("dashboard.dispersion", soil, inputs.track, inputs.f_max)
+    key = ("dashboard.dispersion", soil, inputs.track, inputs.train, inputs.coupling,
+           inputs.f_max)
     return cached(key, lambda: _dispersion(inputs))
 
 
+CRITICAL_NAMES = {"sweep": "fine sweep, DAF max", "track_soil_dispersion":
+                  "track–soil dispersion", "soil_rayleigh_min": "soil fundamental mode, min c"}
+
+
 def _dispersion(inputs: Inputs) -> DispersionData:
+    """``rd.dispersion_map`` on an even (k, f) grid up to f_max plus ``rd.critical_speed``."""
     import rail_dyn as rd
 
     from ..plots import wave_speed_guides
 
     soil = inputs.soil
-    f = np.linspace(0.0, inputs.f_max, 61)
-    k_max = 2 * np.pi * inputs.f_max / (0.8 * soil.cs_min)
-    k = np.linspace(k_max / 120, k_max, 120)
-    m = rd.dispersion_map(soil, inputs.track, k=k, f=f)
-    k, f, mag = _map_arrays(m)
+    f = np.linspace(inputs.f_max / 60, inputs.f_max, 60)
+    k_max = min(2 * np.pi * inputs.f_max / (0.8 * soil.cs_min), 4.0)
+    k = np.linspace(k_max / 100, k_max, 100)
+    m = rd.dispersion_map(soil, inputs.track, k=k, f=f, coupling=inputs.coupling)
+    mag = np.abs(np.asarray(m.magnitude))
+    if mag.shape == (k.size, f.size):
+        mag = mag.T
     modes = []
-    try:
-        fm = np.linspace(max(f[1], 0.5), f[-1], 40)
-        c = np.atleast_2d(rd.modal_dispersion(soil, fm, n_modes=1))
-        modes.append((fm, c[0], "fundamental Rayleigh mode"))
-    except (ImportError, AttributeError, ValueError) as err:
-        log.info("modal curves unavailable: %s", err)
+    mode_c = np.atleast_2d(np.asarray(m.mode_c, float))
+    for i, c in enumerate(mode_c):
+        if np.isfinite(c).any():
+            modes.append((np.asarray(m.mode_f, float), c,
+                          "fundamental mode" if i == 0 else f"mode {i + 1}"))
     estimates: dict[str, float] = {}
     try:
-        est = rd.critical_speed(soil, inputs.track)
-        items = est.items() if isinstance(est, dict) else vars(est).items()
-        for name, val in items:
+        est = rd.critical_speed(soil, inputs.track, inputs.train, coupling=inputs.coupling)
+        for name, label in CRITICAL_NAMES.items():
+            val = getattr(est, name, float("nan"))
             if isinstance(val, int | float) and math.isfinite(val):
-                estimates[name] = float(val)
-    except (ImportError, AttributeError, ValueError, TypeError) as err:
+                estimates[label] = float(val)
+    except (ValueError, TypeError) as err:
         log.info("critical-speed estimates unavailable: %s", err)
-    return DispersionData(k, f, mag, tuple(modes), wave_speed_guides(soil), estimates)
+    return DispersionData(np.asarray(m.k, float), np.asarray(m.f, float), mag, tuple(modes),
+                          wave_speed_guides(soil), estimates)
 
 
 def daf_at(result, table: pd.DataFrame | None) -> float:

@@ -1,0 +1,100 @@
+"""Start the real ``app.py`` with ``panel serve`` on a free port (browser tests, benchmarks).
+
+Also the Chromium launch arguments for this closed network and the JavaScript snippets that read
+plotted data back from the page's Bokeh documents. No Panel import.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+# Read the arrays of the first ColumnDataSource that has all the given columns (per document).
+JS_SOURCE_DATA = """(cols) => {
+  const out = [];
+  for (const doc of window.Bokeh.documents) {
+    for (const m of doc.all_models) {
+      if (m.data === undefined || m.selected === undefined) continue;
+      const keys = Object.keys(m.data);
+      if (cols.every(c => keys.includes(c))) {
+        const d = {};
+        for (const c of cols) d[c] = Array.from(m.data[c]);
+        out.push(d);
+      }
+    }
+  }
+  return out;
+}"""
+
+
+class Server:
+    """``python -m panel serve app.py --port 0 …`` as a subprocess; ``url`` once it runs."""
+
+    def __init__(self, *extra: str, app: Path | None = None, timeout: float = 90.0):
+        app = app or ROOT / "app.py"
+        cmd = [sys.executable, "-m", "panel", "serve", str(app), "--port", "0",
+               "--num-threads", "4", "--unused-session-lifetime", "2000",
+               "--check-unused-sessions", "500", *extra]
+        env = dict(os.environ, PYTHONUNBUFFERED="1", BOKEH_LOG_LEVEL="info")
+        self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, env=env)
+        self.lines: list[str] = []
+        self.port: int | None = None
+        ready = threading.Event()
+
+        def reader() -> None:
+            for line in self.proc.stdout:
+                self.lines.append(line)
+                m = re.search(r"Bokeh app running at: http://localhost:(\d+)/", line)
+                if m and self.port is None:
+                    self.port = int(m.group(1))
+                    ready.set()
+            ready.set()
+
+        threading.Thread(target=reader, daemon=True).start()
+        if not ready.wait(timeout) or self.port is None:
+            self.stop()
+            raise RuntimeError("panel serve did not start:\n" + "".join(self.lines[-30:]))
+        self.url = f"http://localhost:{self.port}/app"
+
+    @property
+    def log(self) -> str:
+        return "".join(self.lines)
+
+    def rss_mb(self) -> float:
+        """Resident memory of the server process, MB (Linux /proc)."""
+        with open(f"/proc/{self.proc.pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+        return float("nan")
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+
+
+def wait_until(predicate, timeout: float = 30.0, interval: float = 0.05):
+    """Poll ``predicate()`` until truthy (returns it) or raise TimeoutError."""
+    t_end = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > t_end:
+            raise TimeoutError("condition not met in time")
+        time.sleep(interval)
