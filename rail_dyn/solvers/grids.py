@@ -23,7 +23,9 @@ The rule (:func:`choose_grid`), from the receptance itself so it works for every
 1. **k_max** (hence Δx = π/k_max): the smallest k beyond which the neglected tail of the
    inverse transform is below ``TAIL_TOL`` (1e-4) of the response. Beyond the soil's band H
    falls like 1/(EI k⁴), and ∫_{k_c}^∞|H|dk ≈ |H(k_c)|·k_c/3; k_c is the smallest probe
-   wavenumber with |H(k)|·k/3 ≤ TAIL_TOL·∫₀^∞|H|dk for all larger k (probe: 96 log-spaced k).
+   wavenumber with |H(k)|·k/3 ≤ TAIL_TOL·∫₀^∞|H|dk for all larger k. H is evaluated once per
+   window on its wavenumbers (n+½)·2π/L up to π/``DX_MIN``; every power-of-two grid on that
+   window uses a prefix of them, so choosing Δx costs no second soil evaluation.
    Δx is also at most λ_rel/``PPW_AUTO`` (12 points on the shortest wavelength 2π/k_rel at which
    |H| is still 1 % of its maximum), which keeps the sampled extremes accurate (parabolic
    refinement in :class:`~rail_dyn.results.Result`) when H falls off faster than 1/k⁴ (the bell
@@ -35,8 +37,8 @@ The rule (:func:`choose_grid`), from the receptance itself so it works for every
    at half power FWHM decays as exp(−FWHM·|x|/2)); ``N_DECAY`` = 8 keeps the wrap-around below
    e^{−8} ≈ 3e-4 of the wave amplitude. The window is doubled (≤ ``MAX_DOUBLINGS`` times) while
    the resonance is narrower than 4 Δk (unresolved).
-3. N = the next power of two ≥ L/Δx (then L = N·Δx exactly); x₀ is a multiple of Δx so the
-   leading axle (x′ = 0) is a grid point.
+3. N = the next power of two ≥ L/Δx_rule, Δx = L/N; the train sits in the middle of the window
+   and x₀ is a multiple of Δx so the leading axle (x′ = 0) is a grid point.
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 
 TAIL_TOL = 1e-4
+DX_MIN = 0.1
+"""Finest spacing the rule may choose, m (k ≤ π/DX_MIN ≈ 31 rad/m is evaluated once per window)."""
 N_DECAY = 8.0
 MIN_MARGIN_WINKLER = 25.0
 MIN_MARGIN_SOIL = 600.0
@@ -92,19 +96,24 @@ class MovingGrid:
         return self.k[-1]
 
 
-def make_grid(train_length: float, dx: float, margin_front: float, margin_back: float,
-              n: int | None = None) -> MovingGrid:
-    """Grid covering [−train_length − margin_back, margin_front] with spacing ``dx`` (m); ``n``
-    forces the number of points (power of two ≥ 8 recommended)."""
-    if n is None:
-        need = (train_length + margin_front + margin_back) / dx
-        n = 1 << max(3, math.ceil(math.log2(max(need, 8.0))))
-        n = min(n, MAX_N)
-    back = math.ceil((train_length + margin_back) / dx)
-    # keep the front margin when n was forced small: centre the train in the window instead
-    if back >= n:
-        back = (n + round(train_length / dx)) // 2
-    return MovingGrid(n=int(n), dx=float(dx), x0=-back * dx)
+def centred_grid(train_length: float, length: float, n: int) -> MovingGrid:
+    """``n`` samples over a window of ``length`` m (Δx = length/n) with the train
+    (x′ ∈ [−train_length, 0]) in the middle; x₀ is a multiple of Δx."""
+    dx = float(length) / int(n)
+    back = math.ceil((0.5 * train_length + 0.5 * length) / dx)
+    return MovingGrid(n=int(n), dx=dx, x0=-back * dx)
+
+
+def window_wavenumbers(length: float, k_cap: float) -> np.ndarray:
+    """(n+½)·2π/length for every n with k ≤ ``k_cap`` (rad/m): the positive wavenumbers of
+    every grid on this window — a grid of N points uses the first N/2 of them."""
+    dk = 2.0 * math.pi / float(length)
+    return (np.arange(max(int(k_cap / dk), 4)) + 0.5) * dk
+
+
+def power_of_two_at_least(x: float) -> int:
+    """Smallest power of two ≥ x (at least 8, at most MAX_N)."""
+    return min(1 << max(3, math.ceil(math.log2(max(x, 8.0)))), MAX_N)
 
 
 def transform_profile(grid: MovingGrid, Y: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ from ..soil.layers import SoilProfile
 from ..soil.winkler import WinklerFoundation
 from . import SolverInputError, check_speed
 from .grids import (
+    DX_MIN,
     MAX_DOUBLINGS,
     MIN_MARGIN_SOIL,
     MIN_MARGIN_WINKLER,
@@ -44,16 +45,16 @@ from .grids import (
     PPW_MIN,
     TAIL_TOL,
     MovingGrid,
-    make_grid,
+    centred_grid,
+    power_of_two_at_least,
     relevant_wavelength,
     resonance_width,
     tail_cutoff,
     transform_profile,
+    window_wavenumbers,
 )
 
 COUPLINGS = ("bell", "width")
-PROBE_K = np.logspace(-3.0, math.log10(60.0), 96)
-"""Log-spaced probe wavenumbers (rad/m) for the k_max rule (grids.py rule 1)."""
 SINGULAR_TOL = 1e-3
 """Undamped system: min|1/H| below this fraction of |1/H(k→0)| counts as the critical speed."""
 
@@ -131,42 +132,44 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
                   dx=None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
     """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
     notes: list[str] = []
-    if dx is None:
-        H_probe = np.abs(rec(PROBE_K, speed))
-        dx = min(math.pi / tail_cutoff(PROBE_K, H_probe, TAIL_TOL),
-                 relevant_wavelength(PROBE_K, H_probe) / PPW_AUTO)
-        if window is not None and n_k is not None:
-            dx = float(window) / int(n_k)
-    dx = float(dx)
-    if dx <= 0 or not math.isfinite(dx):
-        raise SolverInputError(f"must be finite and > 0 m, got {dx}", field="dx")
-    forced = n_k is not None or window is not None
     min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
     if window is not None:
         window = float(window)
-        if not window > train_length:
+        if not (math.isfinite(window) and window > train_length):
             raise SolverInputError(f"must exceed the train length {train_length:g} m, got "
                                    f"{window:g} m", field="window")
-        margin = 0.5 * (window - train_length)
-        n = int(n_k) if n_k is not None else None
-        grid = make_grid(train_length, dx, margin, margin, n=n or
-                         1 << math.ceil(math.log2(window / dx)))
-    else:
-        margin = min_margin
-        grid = make_grid(train_length, dx, margin, margin, n=int(n_k) if n_k else None)
-    H = rec(grid.k, speed)
-    k_pk, fwhm = resonance_width(grid.k, np.abs(H))
-    decay = 2.0 / fwhm
-    for _ in range(0 if forced else MAX_DOUBLINGS):
-        need = max(min_margin, N_DECAY * decay)
-        resolved = fwhm >= 4.0 * grid.dk
-        if resolved and grid.length >= train_length + 2.0 * need:
-            break
-        margin = max(need, grid.length) if not resolved else need
-        grid = make_grid(train_length, dx, margin, margin)
-        H = rec(grid.k, speed)
+    if dx is not None:
+        dx = float(dx)
+        if not (math.isfinite(dx) and dx > 0):
+            raise SolverInputError(f"must be finite and > 0 m, got {dx}", field="dx")
+    if n_k is not None:
+        if isinstance(n_k, bool) or int(n_k) != n_k or int(n_k) < 8:
+            raise SolverInputError(f"must be an integer >= 8, got {n_k!r}", field="n_k")
+        n_k = int(n_k)
+    length = window if window is not None else train_length + 2.0 * min_margin
+    for _ in range(MAX_DOUBLINGS + 1):
+        if n_k is None and dx is None:
+            k_all = window_wavenumbers(length, math.pi / DX_MIN)
+            H_all = rec(k_all, speed)
+            a = np.abs(H_all)
+            dx_rule = min(math.pi / tail_cutoff(k_all, a, TAIL_TOL),
+                          relevant_wavelength(k_all, a) / PPW_AUTO)
+            n = min(power_of_two_at_least(length / dx_rule), 2 * k_all.size)
+            grid = centred_grid(train_length, length, n)
+            H = H_all[: n // 2]
+        else:
+            n = n_k if n_k is not None else power_of_two_at_least(length / dx)
+            grid = centred_grid(train_length, length, n)
+            H = rec(grid.k, speed)
         k_pk, fwhm = resonance_width(grid.k, np.abs(H))
         decay = 2.0 / fwhm
+        if window is not None:
+            break
+        need = max(min_margin, N_DECAY * decay)
+        resolved = fwhm >= 4.0 * grid.dk
+        if resolved and length >= train_length + 2.0 * need - 1e-9:
+            break
+        length = max(train_length + 2.0 * need, 2.0 * length if not resolved else 0.0)
     lam = relevant_wavelength(grid.k, np.abs(H))
     ppw = lam / grid.dx
     if ppw < PPW_MIN:
