@@ -1,0 +1,87 @@
+"""Critical-speed estimates and dispersion-map data against closed forms: beam on a Winkler bed
+(c(k)² = (EIk⁴ + k_w)/(m k²), min = v_cr) and a homogeneous half-space (one critical speed at c_R,
+Dieterman & Metrikine 1996; Rayleigh ridge of the soil's strip flexibility)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.dispersion import critical_speed, dispersion_map, track_soil_dispersion_curve
+from rail_dyn.soil.winkler import WinklerFoundation
+from rail_dyn.solvers import SolverInputError
+from rail_dyn.track import EulerBernoulliTrack
+
+
+@pytest.mark.parametrize("EI, m, kw", [(1e8, 1e4, 1e7), (1e7, 5e3, 3e7), (1e9, 2e4, 3e7)])
+def test_winkler_dispersion_curve_and_minimum_match_closed_form(EI, m, kw):
+    track = EulerBernoulliTrack(EI=EI, mass=m, width=3.0, loss=0.01)
+    k, c = track_soil_dispersion_curve(WinklerFoundation(kw), track)
+    exact = np.sqrt((EI * k**4 + kw) / (m * k**2))
+    ok = np.isfinite(c)
+    assert ok.sum() > 50
+    # the resonance locus lies within one 2 %-candidate step of the closed-form curve
+    assert np.max(np.abs(c[ok] / exact[ok] - 1)) < 0.01
+    v_cr = (4 * kw * EI / m**2) ** 0.25
+    assert np.nanmin(c) == pytest.approx(v_cr, rel=1e-3)
+
+
+def test_winkler_critical_speed_sweep_and_dispersion_agree_with_vcr():
+    EI, m, kw = 1e8, 1e4, 1e7
+    res = critical_speed(WinklerFoundation(kw), EulerBernoulliTrack(EI=EI, mass=m, width=3.0),
+                         n_speeds=16, n_refine=2)
+    v_cr = (4 * kw * EI / m**2) ** 0.25
+    assert res.track_soil_dispersion == pytest.approx(v_cr, rel=1e-3)
+    assert res.sweep == pytest.approx(v_cr, rel=1e-2)
+    assert math.isnan(res.soil_rayleigh_min)
+    assert res.sweep_daf > 5
+
+
+def test_halfspace_critical_speed_estimates_near_rayleigh_speed():
+    soil = rd.presets.site("homogeneous_clay")
+    cr = soil.layers[0].cr
+    res = critical_speed(soil, EulerBernoulliTrack(EI=1e9, mass=1000.0), n_speeds=16,
+                         n_refine=2)
+    assert res.soil_rayleigh_min == pytest.approx(cr, rel=5e-3)
+    assert abs(res.sweep / cr - 1) < 0.05
+    assert abs(res.track_soil_dispersion / cr - 1) < 0.05
+
+
+def test_soil_map_has_rayleigh_ridge_and_modal_curve():
+    soil = rd.presets.site("homogeneous_clay")
+    cr = soil.layers[0].cr
+    f = np.array([6.0, 12.0, 18.0])
+    k = np.linspace(0.3, 3.0, 271)
+    # a narrow coupling (σ = 0.3 m) so the bell does not filter the ridge away at 18 Hz
+    m = dispersion_map(soil, k=k, f=f, n_modes=1, sigma=0.3)
+    assert m.magnitude.shape == (f.size, k.size)
+    assert m.quantity.startswith("soil")
+    for row, fi in zip(m.magnitude, f, strict=True):
+        kr = 2 * np.pi * fi / cr
+        window = (k > 0.8 * kr) & (k < 1.2 * kr)
+        j = int(np.argmax(np.where(window, row, 0.0)))
+        assert k[j] == pytest.approx(kr, rel=0.02)  # the Rayleigh pole k = ω/c_R
+        assert row[j] > 1.5 * max(row[window][0], row[window][-1])  # a real peak
+    np.testing.assert_allclose(m.mode_c[0], cr, rtol=5e-3)
+    np.testing.assert_allclose(m.mode_k[0], 2 * np.pi * m.mode_f / m.mode_c[0])
+    assert m.layers[0].cr == pytest.approx(cr) and m.layers[0].cp > m.layers[0].cs > cr
+    np.testing.assert_allclose(m.speed_line(cr, k), cr * k / (2 * np.pi))
+
+
+def test_track_map_ridge_on_winkler_follows_beam_dispersion():
+    EI, m_, kw = 1e8, 1e4, 1e7
+    track = EulerBernoulliTrack(EI=EI, mass=m_, width=3.0, loss=0.01)
+    k = np.array([0.2, 0.5, 1.0])
+    f = np.linspace(0.5, 40.0, 3951)
+    m = dispersion_map(WinklerFoundation(kw), track, k=k, f=f)
+    ridge_f = f[np.argmax(m.magnitude, axis=0)]
+    exact = np.sqrt((EI * k**4 + kw) / m_) / (2 * np.pi)  # free vibration ω² = (EIk⁴ + k_w)/m
+    np.testing.assert_allclose(ridge_f, exact, atol=0.02)
+    assert m.layers == () and m.quantity.startswith("track")
+
+
+def test_bad_map_grid_names_field():
+    with pytest.raises(SolverInputError) as err:
+        dispersion_map(WinklerFoundation(1e7), k=[-1.0, 1.0])
+    assert err.value.field == "k"
