@@ -181,8 +181,9 @@ class Model2Track:
     Sleepers, one every ``sleeper_spacing`` (m): vertical ``sleeper_kv`` and horizontal
     ``sleeper_kh`` (N/m per sleeper), loss ``sleeper_loss``.
     Embankment (Timoshenko beam): ``emb_E`` (Pa), ``emb_A`` (m²), ``emb_EI`` (N·m²), ``emb_nu``,
-    ``emb_ks`` (shear factor), ``emb_rho`` (kg/m³), ``emb_loss``, ``emb_height`` (m; its axis
-    is at mid-height: the sleepers act ``emb_height/2`` above it, the ground springs as far below).
+    ``emb_ks`` (shear factor), ``emb_rho`` (kg/m³), ``emb_loss``.
+    All springs connect the beam axes node to node (the seed's beam model): the longitudinal
+    links couple the axial motions only, with no composite bending action.
     Ground springs (per ``spring_spacing`` m of track): ``spring_kv``, ``spring_kh`` (N/m),
     ``spring_loss``. ``width``: bottom width in contact with the soil (m).
     Defaults: DATA.md Table 2 (rail EI 6.38e6 N·m² with the printed sign typo corrected).
@@ -204,7 +205,6 @@ class Model2Track:
     emb_ks: float = 0.85
     emb_rho: float = 1800.0
     emb_loss: float = 0.01
-    emb_height: float = 1.4
     spring_spacing: float = 0.67
     spring_kv: float = 0.38e9
     spring_kh: float = 0.46e9
@@ -216,7 +216,7 @@ class Model2Track:
     def __post_init__(self) -> None:
         _check_fields(self, positive=("rail_E", "rail_A", "rail_EI", "rail_rho", "sleeper_spacing",
                                       "sleeper_kv", "sleeper_kh", "emb_E", "emb_A", "emb_EI",
-                                      "emb_ks", "emb_rho", "emb_height", "spring_spacing",
+                                      "emb_ks", "emb_rho", "spring_spacing",
                                       "spring_kv", "spring_kh", "width"),
                       nonneg=("rail_loss", "sleeper_loss", "emb_loss", "spring_loss", "emb_nu"))
         if not 0 <= self.emb_nu < 0.5:
@@ -257,7 +257,7 @@ class Model2Track:
 
         Sleepers and ground springs are smeared (k/spacing, N/m²). Timoshenko embankment: strains
         (ψ', w' − ψ, u₀') with D = [[0, ik, 0], [ik, −1, 0], [0, 0, ik]] on (w, ψ, u₀),
-        K = Dᴴ diag(EI, k_s G A, EA) D; axial displacement at height offset z (down) is u₀ − zψ.
+        K = Dᴴ diag(EI, k_s G A, EA) D. Springs act between the beam axes.
         ``soil`` (optional) adds its 2×2 stiffness on (w_soil, u_soil).
         """
         kx, omega = _bcast(kx, omega)
@@ -280,15 +280,14 @@ class Model2Track:
         Ke = np.einsum("...ji,j,...jk->...ik", D.conj(), C, D) * fe[..., None, None]
         Me = np.diag([self.emb_mass, self.emb_rotary_inertia, self.emb_mass])
         S[..., 2:5, 2:5] += Ke - w2[..., None, None] * Me
-        e = 0.5 * self.emb_height
-        # sleepers: vertical w_rail - w_emb; horizontal u_rail - (u0 + e psi) (top at z = -e)
+        # sleepers: vertical w_rail − w_emb, horizontal u_rail − u_emb
         fs = hysteretic_factor(self.sleeper_loss, omega)
         _add_spring(S, (0, 2), (1.0, -1.0), self.sleeper_kv / self.sleeper_spacing * fs)
-        _add_spring(S, (1, 4, 3), (1.0, -1.0, -e), self.sleeper_kh / self.sleeper_spacing * fs)
-        # ground springs: w_emb - w_soil; (u0 - e psi) - u_soil (bottom at z = +e)
+        _add_spring(S, (1, 4), (1.0, -1.0), self.sleeper_kh / self.sleeper_spacing * fs)
+        # ground springs: w_emb − w_soil, u_emb − u_soil
         fg = hysteretic_factor(self.spring_loss, omega)
         _add_spring(S, (2, 5), (1.0, -1.0), self.spring_kv / self.spring_spacing * fg)
-        _add_spring(S, (4, 3, 6), (1.0, -e, -1.0), self.spring_kh / self.spring_spacing * fg)
+        _add_spring(S, (4, 6), (1.0, -1.0), self.spring_kh / self.spring_spacing * fg)
         if soil is not None:
             S[..., 5:7, 5:7] += soil_stiffness_matrix(soil, shp)
         return S

@@ -1,0 +1,208 @@
+"""Finite-track solver (DESIGN §2.4): closed forms on a Winkler bed, the static limit,
+reciprocity, convergence, model equivalence, and the Ledsgaard site with the X2000 train."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.soil.winkler import WinklerFoundation
+from rail_dyn.solvers import SolverInputError
+from rail_dyn.solvers import finite as fin
+from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track
+from rail_dyn.track.assembly import assemble, to_banded, winkler_matrix
+
+# DATA.md closed-form example: EI = 1e8 N·m², k = 1e7 N/m², m = 1e4 kg/m, P = 1e5 N.
+EI, K, MASS, P = 1e8, 1e7, 1e4, 1e5
+BETA = (K / (4 * EI)) ** 0.25
+V_CR = (4 * K * EI / MASS**2) ** 0.25
+OBS = (150.0, 185.0)  # around mid-track of the 335 m model
+ONE = rd.Train([0.0], [P])
+
+
+def closed_form(v: float) -> float:
+    """Deflection under a load moving at v on an undamped Winkler beam, Pβ/(2k√(1−α²)), m."""
+    a = v / V_CR
+    return P * BETA / (2 * K * math.sqrt(1 - a * a))
+
+
+def test_slow_load_matches_winkler_closed_form():
+    # 5 m/s = 0.06 v_cr: quasi-static, the dynamic correction (1−α²)^{-1/2} is 2e-3 of the
+    # static value. f_max = 5 Hz holds the whole response: a node feels the load for
+    # ~2π/(βv) ≈ 3 s, so its spectrum has decayed by orders of magnitude below 5 Hz.
+    beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=0.0)
+    res = fin.simulate_finite(WinklerFoundation(K), beam, ONE, 5.0, f_max=5.0, observation=OBS)
+    assert -res.peak_down == pytest.approx(closed_form(5.0), rel=0.01)
+    assert closed_form(0.0) == pytest.approx(1.98818e-3, rel=1e-5)
+
+
+def _damped_reference(beam, v):
+    """Independent steady state: the numeric inverse FT of Model 1's receptance on ω = −k_x v
+    (hysteretic loss included), at the load."""
+    kx = np.linspace(-15, 15, 300001)
+    H = beam.rail_receptance(kx, -kx * v, WinklerFoundation(K))
+    return float(np.sum(H).real * (kx[1] - kx[0]) / (2 * np.pi)) * P
+
+
+@pytest.mark.slow
+def test_moving_load_at_0_6_vcr_matches_undamped_closed_form():
+    # Light damping (beam loss 0.1: a Winkler bed has no damping and the free modes near the
+    # cut-off frequency √(k/m) must decay within the window); a long tail (T = 64 s) so that the
+    # exit transient does not wrap around. f_max = 20 Hz: at 0.6 v_cr the response under the load
+    # lasts ~1/(βv) ≈ 0.1 s, its spectrum is negligible above ~10 Hz.
+    v = 0.6 * V_CR
+    beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=0.1)
+    res = fin.simulate_finite(WinklerFoundation(K), beam, ONE, v, f_max=20.0, observation=OBS,
+                              tail=30.0)
+    assert -res.peak_down == pytest.approx(closed_form(v), rel=0.03)
+    assert -res.peak_down == pytest.approx(_damped_reference(beam, v), rel=0.01)
+    # the dynamic amplification itself is resolved (25 % above static at α = 0.6)
+    assert -res.peak_down > 1.2 * closed_form(0.0)
+
+
+def test_zero_speed_limit_is_the_static_fe_solution():
+    # At 0.5 m/s (α = 0.006) the dynamic correction is 2e-5: each node's largest deflection is
+    # the static FE deflection under the load standing on that node.
+    beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=0.0)
+    n_el, dx = 120, 1.0
+    res = fin.simulate_finite(WinklerFoundation(K), beam, ONE, 0.5, n_elements=n_el, dx=dx,
+                              f_max=1.0, observation=(60.0, 60.0), tail=0.0)
+    s = assemble(beam, n_el, dx)
+    Ks = (s.K + winkler_matrix(s, K, beam)).toarray()
+    f = np.zeros(s.n_dof)
+    f[s.rail_w[60]] = P
+    static = np.linalg.solve(Ks, f)[s.rail_w[60]]
+    assert -res.peak_down == pytest.approx(static, rel=1e-3)
+
+
+def _toeplitz_soil(n, omega):
+    """A symmetric, complex, decaying Toeplitz flexibility standing in for the soil (m/N)."""
+    j = np.arange(n)
+    c = 1e-8 * (1.0 + 0.3j) / (1.0 + 0.4 * j) * np.exp(-1j * 0.05 * omega * j)
+    from scipy.linalg import toeplitz
+
+    return toeplitz(c, c)
+
+
+@pytest.mark.parametrize("track", [EulerBernoulliTrack(), Model2Track()])
+@pytest.mark.parametrize("omega", [0.0, 12.0])
+def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
+    # u_i due to a unit force at j equals u_j due to a unit force at i (Maxwell–Betti), through
+    # the Schur-complement coupling (and the ω = 0 Woodbury regularisation).
+    s = assemble(track, 40, 0.67)
+    bw = s.bandwidth
+    sgn = 1.0 if omega > 0 else 0.0
+    ab = to_banded(s.K, bw) + 1j * sgn * to_banded(s.K_loss, bw) - omega**2 * to_banded(s.M, bw)
+    nz = s.n_nodes
+    Gz = _toeplitz_soil(nz, omega)
+    if s.coupling_dir.size == nz:
+        G = Gz
+    else:
+        G = np.zeros((2 * nz, 2 * nz), complex)
+        G[0::2, 0::2] = Gz
+        G[1::2, 1::2] = 2 * Gz
+        G = G + np.diag(1.0 / s.series_k)
+    K_r = None
+    if omega == 0.0:
+        K_r = fin.REGULARISATION / np.real(np.diag(G))
+        import scipy.sparse as sp
+
+        ab = ab + to_banded(s.B @ sp.diags(K_r) @ s.B.T, bw)
+    i, j = s.rail_w[5], s.rail_theta[31]
+    f = np.zeros((s.n_dof, 2), complex)
+    f[i, 0] = 1.0
+    f[j, 1] = 1.0
+    u = fin.coupled_solve(ab, bw, s.B.toarray(), f, G, K_r)
+    assert abs(u[j, 0]) > 0
+    assert u[j, 0] == pytest.approx(u[i, 1], rel=1e-8)
+    # and the flexibility formulation equals the direct global solve with the soil stiffness
+    dense = (s.K + 1j * sgn * s.K_loss - omega**2 * s.M).toarray()
+    Bd = s.B.toarray()
+    direct = np.linalg.solve(dense + Bd @ np.linalg.inv(G) @ Bd.T, f)
+    np.testing.assert_allclose(u, direct, rtol=1e-6, atol=1e-9 * np.abs(direct).max())
+
+
+def test_bad_speed_and_options():
+    beam = EulerBernoulliTrack()
+    for v in (0.0, -3.0, math.nan, math.inf):
+        with pytest.raises(SolverInputError, match="speed"):
+            fin.simulate_finite(WinklerFoundation(K), beam, ONE, v)
+    with pytest.raises(SolverInputError, match="observation"):
+        fin.simulate_finite(WinklerFoundation(K), beam, ONE, 10.0, observation=(300, 400))
+    with pytest.raises(SolverInputError, match="n_elements"):
+        fin.simulate_finite(WinklerFoundation(K), beam, ONE, 10.0, n_elements=1)
+    with pytest.raises(SolverInputError, match="bogus"):
+        fin.simulate_finite(WinklerFoundation(K), beam, ONE, 10.0, bogus=1)
+
+
+def test_warnings_name_lengths_and_resolution():
+    beam = EulerBernoulliTrack()
+    long_train = rd.Train([0.0, 150.0], [P, P])
+    with pytest.warns(fin.TrackLengthWarning, match="150 m exceeds the track length 100 m"):
+        fin.simulate_finite(WinklerFoundation(K), beam, long_train, 30.0, n_elements=100,
+                            dx=1.0, f_max=2.0, observation=(60.0, 70.0))
+    with pytest.warns(fin.TrackLengthWarning, match="closer than 60 m"):
+        fin.simulate_finite(WinklerFoundation(K), beam, ONE, 30.0, n_elements=100, dx=1.0,
+                            f_max=2.0, observation=(20.0, 30.0))
+    with pytest.warns(fin.MeshResolutionWarning, match="f_max = 30 Hz"):
+        fin.simulate_finite(WinklerFoundation(K), beam, ONE, 30.0, n_elements=100, dx=2.0,
+                            f_max=30.0, observation=(90.0, 110.0))
+    # the seed's default mesh (0.67 m, 30 Hz) resolves Model 1's bending waves: no warning
+    assert fin.shortest_wavelength(beam, 30.0) / 0.67 + 1 >= fin.MIN_NODES_PER_WAVELENGTH
+
+
+def test_progress_hook_reports_every_block():
+    calls = []
+    beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fin.TrackLengthWarning)
+        res = fin.simulate_finite(WinklerFoundation(K), beam, ONE, 20.0, n_elements=100, dx=1.0,
+                                  f_max=4.0, observation=(40.0, 60.0),
+                                  progress=lambda d, t: calls.append((d, t)), block=8)
+    n = res.meta["n_frequencies"]
+    assert calls[-1] == (n, n) and len(calls) == math.ceil(n / 8)
+    assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
+
+
+@pytest.mark.slow
+def test_convergence_halving_dx_and_doubling_f_max():
+    # Winkler beam at 0.5 v_cr with the X2000-like pair of loads; damping 0.1 as above.
+    beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=0.1)
+    train = rd.Train([0.0, 2.9], [P, P])
+    v = 0.5 * V_CR
+    coarse = fin.simulate_finite(WinklerFoundation(K), beam, train, v, n_elements=250, dx=1.34,
+                                 f_max=10.0, observation=OBS)
+    fine = fin.simulate_finite(WinklerFoundation(K), beam, train, v, n_elements=500, dx=0.67,
+                               f_max=20.0, observation=OBS)
+    assert fine.peak_down == pytest.approx(coarse.peak_down, rel=0.02)
+    assert fine.peak_to_peak == pytest.approx(coarse.peak_to_peak, rel=0.02)
+
+
+def _wavenumber_deflection(track, v, k=1e7):
+    kx = np.linspace(-15, 15, 300001)
+    H = track.rail_receptance(kx, -kx * v, WinklerFoundation(k))
+    return float(np.sum(H).real * (kx[1] - kx[0]) / (2 * np.pi)) * P
+
+
+def test_models_1_2_3_finite_match_their_wavenumber_form_and_model1_matches_model2():
+    # Quasi-static (2 m/s: no entry transient on the undamped bed; f_max = 2 Hz holds the
+    # response, which lasts ~8 s at a node). Independent routes: the finite assembly vs the
+    # infinite-track receptance of the same model (numeric inverse FT), within 1 % (the finite
+    # model lumps the bed and the sleepers at the nodes).
+    soil = WinklerFoundation(1e7)
+    m2 = Model2Track()
+    m1 = EulerBernoulliTrack(EI=m2.emb_EI + m2.rail_EI, mass=m2.emb_mass + m2.rail_mass)
+    peaks = {}
+    for name, tr in (("m1", m1), ("m2", m2), ("m3", Model3Track())):
+        res = fin.simulate_finite(soil, tr, ONE, 2.0, n_elements=200, dx=0.67, f_max=2.0,
+                                  observation=(62.0, 72.0))
+        peaks[name] = -res.peak_down
+        assert peaks[name] == pytest.approx(_wavenumber_deflection(tr, 2.0), rel=0.01)
+    # Model 1 vs Model 2 (rail EI included in Model 1): Model 2 adds the Timoshenko shear
+    # compliance (EIβ²/(k_s G A) ≈ 0.04) and the ground springs in series with the bed
+    # (k/k_spring ≈ 1.8 %, deflection ∝ k^{-3/4}); together < 8 %, and Model 2 is softer.
+    assert peaks["m1"] < peaks["m2"] < 1.08 * peaks["m1"]
+    # Model 3 is stiffer: the continuum trapezoid (E·I = 1.6e8 N·m²) bonded to the bed
+    assert peaks["m3"] < peaks["m1"]
