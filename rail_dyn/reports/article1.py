@@ -195,7 +195,7 @@ def _dispersion(report: HtmlReport, out: Path, soil, crit: float, quick: bool) -
     hv = ensure_backends()
     n_k, n_f = (60, 45) if quick else (160, 120)
     dm = rd.dispersion_map(soil, k=np.linspace(0.01, 2.0, n_k), f=np.linspace(0.25, 30.0, n_f),
-                           n_modes=2)
+                           n_modes=1 if quick else 2)
     modes = [(dm.mode_f, dm.mode_c[i], f"Rayleigh mode {i + 1}") for i in range(dm.mode_c.shape[0])]
     fig = plots.dispersion_diagram(dm.k, dm.f, dm.magnitude, speed=180 / 3.6, modes=modes,
                                    wave_speeds=plots.wave_speed_guides(soil))
@@ -208,9 +208,19 @@ def _dispersion(report: HtmlReport, out: Path, soil, crit: float, quick: bool) -
     lines = [f"lowest phase velocity of the first Rayleigh mode over 2–20 Hz: {c_min:.1f} m/s = "
              f"{c_min * 3.6:.0f} km/h at {f_min:.1f} Hz (DATA.md: about 45–47 m/s); at "
              f"{dm.mode_f[-1]:.0f} Hz it is {c1[-1]:.1f} m/s",
-             f"critical speed of the model-1 sweep: {crit * 3.6:.0f} km/h; the 180 km/h line "
-             f"(drawn) meets the first mode where c = 50 m/s: "
-             + ("it crosses it" if np.nanmin(c1) < 50 < np.nanmax(c1) else "it does not cross")]
+             f"critical speed of the model-1 sweep: {crit * 3.6:.0f} km/h"]
+    ok = np.isfinite(c1) & (dm.mode_f <= 20.0)  # modal curves verified up to 20 Hz
+    diff = c1[ok] - 180 / 3.6
+    cross = np.flatnonzero(np.sign(diff[:-1]) * np.sign(diff[1:]) < 0)
+    if cross.size:
+        fc = dm.mode_f[ok][cross]
+        lines.append("the 180 km/h line (c = 50 m/s) crosses the first Rayleigh mode at "
+                     + ", ".join(f"{x:.1f} Hz" for x in fc)
+                     + f" (thesis: near 5 Hz) — {verdict(bool(np.any(np.abs(fc - 5) < 2.5)))}")
+    else:
+        lines.append("the 180 km/h line (c = 50 m/s) does not cross the first Rayleigh mode "
+                     f"between {dm.mode_f[0]:.1f} and 20 Hz — DIFFERS from the "
+                     "thesis")
     report.add(Section("Fig. 11 — dispersion diagram with the 180 km/h line", fig,
                        thesis=("The 180 km/h line crosses and then follows the high-amplitude "
                                "curve of the ground; the peak amplitude fades out around 10 Hz "

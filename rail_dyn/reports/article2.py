@@ -29,8 +29,11 @@ QUICK_FRACTIONS = (0.1, 0.25, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.
 SNAP_FRACTIONS = (0.1, 0.4, 0.7, 1.0)
 ALL_SITES = ("homogeneous_sand", "homogeneous_clay", "peat_over_sand", "peat_over_clay")
 LAYERED = ("peat_over_sand", "peat_over_clay")
-QUICK_SITES = {8: ("peat_over_sand",), 9: ("homogeneous_clay",), 10: ("homogeneous_clay",),
-               11: ("peat_over_sand",), 12: ("homogeneous_sand", "peat_over_sand")}
+# --quick: one or two sites and two values per family, chosen so that most cases reuse a soil
+# table already built (the reference value), since each new soil costs a table build.
+QUICK = {8: (("peat_over_sand",), (0.5, 1.0)), 9: (("homogeneous_clay",), (0.30, 0.48)),
+         10: (("peat_over_sand",), (0.02, 0.05)), 11: (("peat_over_sand",), (2.0, 4.0)),
+         12: (("homogeneous_sand", "peat_over_sand"), (40e6, 160e6))}
 LEVEL = 1.3  # DAF level that marks the onset of amplification in the measurements below
 
 # (figure, title, parameter, values or factors, is_factor, sites, thesis statement)
@@ -175,8 +178,7 @@ def _family(report: HtmlReport, out: Path, fig_no, title, param, values, factors
     from .. import plots
 
     if quick:  # every new soil costs a strip-table build (seconds): keep few
-        values = (values[0], values[-1])
-        sites = QUICK_SITES[fig_no]
+        sites, values = QUICK[fig_no]
     res = st.run_study(_study(f"article2_fig{fig_no:02d}",
                               (st.Vary("site", sites), st.Vary(param, values, factors)),
                               fractions))

@@ -1,5 +1,10 @@
-"""Rendering HoloViews figures for reports: PNG through the matplotlib backend, one
-self-contained HTML page through Bokeh with inline resources (no CDN: it must render offline)."""
+"""Rendering HoloViews figures for reports: PNG drawn with matplotlib, one self-contained HTML
+page through Bokeh with inline resources (no CDN: it must render offline).
+
+The figures are HoloViews elements (from :mod:`rail_dyn.plots` and the report modules); they are
+converted here element by element (Curve, Scatter, VLine, Image, Table; Overlays; Layouts)
+straight to matplotlib and Bokeh — HoloViews' own renderers cost about a second per figure,
+which dominated the reports' run time."""
 
 from __future__ import annotations
 
@@ -9,7 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ensure_backends", "save_png", "Section", "HtmlReport"]
+import numpy as np
+
+__all__ = ["ensure_backends", "save_png", "to_bokeh", "Section", "HtmlReport"]
 
 _LOADED = False
 
@@ -31,13 +38,159 @@ def ensure_backends() -> Any:
     return hv
 
 
-def save_png(obj: Any, path: str | Path) -> Path:
-    """Write a HoloViews object as PNG (matplotlib backend)."""
+def _panels(obj: Any) -> tuple[list[Any], int]:
+    """Panels of a Layout (or the object itself) and the number of columns."""
     hv = ensure_backends()
+    if isinstance(obj, hv.Layout):
+        return list(obj), int(getattr(obj, "_max_cols", 1) or 1)
+    return [obj], 1
+
+
+def _elements(panel: Any) -> list[Any]:
+    hv = ensure_backends()
+    return list(panel) if isinstance(panel, hv.Overlay) else [panel]
+
+
+def _title(obj: Any) -> str:
+    try:
+        return str(obj.opts.get("plot").kwargs.get("title", "") or "")
+    except Exception:  # noqa: BLE001 - options lookup is best effort
+        return ""
+
+
+def _image(el: Any):
+    """(data with row 0 at the bottom, (left, bottom, right, top), (low, high) > 0)."""
+    data = np.asarray(el.dimension_values(2, flat=False), float)  # row 0: lowest y
+    left, bottom, right, top = el.bounds.lbrt()
+    pos = data[data > 0]
+    hi = float(pos.max()) if pos.size else 1.0
+    return np.clip(data, hi * 1e-3, None), (left, bottom, right, top), (hi * 1e-3, hi)
+
+
+def save_png(obj: Any, path: str | Path) -> Path:
+    """Write a HoloViews object (Curve/Scatter/VLine/Image/Table, Overlays, Layouts) as a PNG,
+    drawn directly with matplotlib (HoloViews' own matplotlib backend costs ~1 s a figure)."""
+    hv = ensure_backends()
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    hv.save(obj, path, backend="matplotlib", fmt="png")
+    panels, ncols = _panels(obj)
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 3.4 * nrows), squeeze=False)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, panel in zip(axes.flat, panels, strict=False):
+        labelled = False
+        limits = None
+        for el in _elements(panel):
+            if isinstance(el, hv.Table):
+                ax.axis("off")
+                cols = [d.pprint_label for d in el.dimensions()]
+                rows = [[f"{v:g}" if isinstance(v, float) else str(v) for v in r]
+                        for r in el.array().tolist()]
+                ax.table(cellText=rows, colLabels=cols, loc="center")
+                continue
+            if isinstance(el, hv.VLine):
+                ax.axvline(float(el.data), color="black", ls="--", lw=1)
+                continue
+            if isinstance(el, hv.Image):
+                data, (l, b, r, t), (lo, hi) = _image(el)
+                im = ax.imshow(data, extent=(l, r, b, t), origin="lower", aspect="auto",
+                               norm=LogNorm(lo, hi), cmap="viridis")
+                fig.colorbar(im, ax=ax, label=el.vdims[0].pprint_label)
+                limits = ((l, r), (b, t))
+            elif isinstance(el, hv.Scatter):
+                ax.scatter(el.dimension_values(0), el.dimension_values(1), s=10,
+                           color="black" if el.label == "axles" else None, zorder=3)
+            elif isinstance(el, hv.Curve):
+                ax.plot(el.dimension_values(0), el.dimension_values(1), lw=1.5,
+                        label=el.label or None)
+                labelled |= bool(el.label)
+            ax.set_xlabel(el.kdims[0].pprint_label)
+            ax.set_ylabel(el.vdims[0].pprint_label if el.vdims else el.kdims[1].pprint_label)
+        if limits is not None:  # an image fixes the frame; lines drawn over it are clipped
+            ax.set_xlim(*limits[0])
+            ax.set_ylim(*limits[1])
+        ax.set_title(_title(panel) or panel.label or "", fontsize=10)
+        if labelled:
+            ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3)
+    title = _title(obj) if len(panels) > 1 else ""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
     return path
+
+
+def to_bokeh(obj: Any):
+    """Bokeh model of a HoloViews object (same element set as :func:`save_png`), built
+    directly (a fraction of the cost of HoloViews' renderer)."""
+    hv = ensure_backends()
+    from bokeh.layouts import gridplot
+    from bokeh.models import (
+        ColorBar,
+        ColumnDataSource,
+        DataTable,
+        LogColorMapper,
+        Range1d,
+        Span,
+        TableColumn,
+    )
+    from bokeh.palettes import Category10_10, Viridis256
+    from bokeh.plotting import figure
+
+    panels, ncols = _panels(obj)
+    models = []
+    for panel in panels:
+        els = _elements(panel)
+        if len(els) == 1 and isinstance(els[0], hv.Table):
+            el = els[0]
+            cols = [d.pprint_label for d in el.dimensions()]
+            arr = el.array().tolist()
+            src = ColumnDataSource({f"c{i}": [r[i] for r in arr] for i in range(len(cols))})
+            models.append(DataTable(source=src, columns=[TableColumn(field=f"c{i}", title=c)
+                                                         for i, c in enumerate(cols)],
+                                    width=700, height=40 + 28 * len(arr), index_position=None))
+            continue
+        first = next(e for e in els if not isinstance(e, hv.VLine))
+        ylab = first.vdims[0].pprint_label if first.vdims else first.kdims[1].pprint_label
+        p = figure(width=1000 // ncols, height=320, title=_title(panel) or panel.label or "",
+                   x_axis_label=first.kdims[0].pprint_label, y_axis_label=ylab,
+                   tools="pan,wheel_zoom,box_zoom,reset,save,hover")
+        n_curves = 0
+        image_frame = None
+        for el in els:
+            if isinstance(el, hv.VLine):
+                p.add_layout(Span(location=float(el.data), dimension="height",
+                                  line_dash="dashed", line_color="black"))
+            elif isinstance(el, hv.Image):
+                data, (l, b, r, t), (lo, hi) = _image(el)
+                mapper = LogColorMapper(palette=Viridis256, low=lo, high=hi)
+                p.image(image=[data], x=l, y=b, dw=r - l, dh=t - b, color_mapper=mapper)
+                p.add_layout(ColorBar(color_mapper=mapper, title=el.vdims[0].pprint_label),
+                             "right")
+                image_frame = (l, r, b, t)
+            elif isinstance(el, hv.Scatter):
+                color = "black" if el.label == "axles" else Category10_10[(n_curves - 1) % 10]
+                p.scatter(el.dimension_values(0), el.dimension_values(1), size=5, color=color)
+            elif isinstance(el, hv.Curve):
+                kw = {"legend_label": el.label} if el.label else {}
+                p.line(el.dimension_values(0), el.dimension_values(1), line_width=2,
+                       color=Category10_10[n_curves % 10], **kw)
+                n_curves += 1
+        if image_frame is not None:
+            p.x_range = Range1d(image_frame[0], image_frame[1])
+            p.y_range = Range1d(image_frame[2], image_frame[3])
+        if p.legend:
+            p.legend.location = "top_left"
+            p.legend.click_policy = "hide"
+            p.legend.label_text_font_size = "8pt"
+        models.append(p)
+    return models[0] if len(models) == 1 else gridplot(models, ncols=ncols)
 
 
 @dataclass
@@ -83,12 +236,11 @@ class HtmlReport:
         return section
 
     def write(self, path: str | Path) -> Path:
-        hv = ensure_backends()
+        ensure_backends()
         from bokeh.embed import components
         from bokeh.resources import INLINE
 
-        renderer = hv.renderer("bokeh")
-        models = [renderer.get_plot(s.figure).state for s in self.sections]
+        models = [to_bokeh(s.figure) for s in self.sections]
         script, divs = components(models) if models else ("", ())
         parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
                  f"<title>{html.escape(self.title)}</title><style>{_CSS}</style>",
