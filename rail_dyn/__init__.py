@@ -31,8 +31,8 @@ _EXPORTS = {
     "critical_speed": "rail_dyn.dispersion",
     "dispersion_map": "rail_dyn.dispersion",
 }
-_SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies", "sweeps",
-               "dispersion", "scenario", "plots", "units"}
+_SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies",
+               "sweeps", "dispersion", "scenario", "plots", "units"}
 
 __all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)
 
