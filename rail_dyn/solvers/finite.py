@@ -37,6 +37,7 @@ the nodes inside ``observation`` (default 201–235 m) of each node's max and mi
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from collections.abc import Callable
@@ -166,24 +167,32 @@ def soil_flexibility_matrix(structure: FiniteStructure, nodal, m: int) -> np.nda
     return G
 
 
-def coupled_solve(ab: np.ndarray, bw: int, Bd: np.ndarray, f: np.ndarray, G: np.ndarray | None,
-                  K_r: np.ndarray | None = None) -> np.ndarray:
+def coupled_solve(ab: np.ndarray, bw: int, B, f: np.ndarray, G: np.ndarray | None,
+                  K_r: np.ndarray | None = None, rows: np.ndarray | None = None,
+                  B_dense: np.ndarray | None = None) -> np.ndarray:
     """Displacements u (n_dof, n_rhs) of the structure (band storage ``ab``, half-bandwidth ``bw``)
-    coupled to a soil of flexibility G at the columns of ``Bd`` (dense n_dof × n_c), for loads f
+    coupled to a soil of flexibility G at the columns of ``B`` (sparse n_dof × n_c), for loads f
     (n_dof, n_rhs), by the flexibility (Schur-complement) formulation of the module docstring.
 
     ``K_r`` (n_c,): reference springs already added to ``ab`` as B·diag(K_r)·Bᵀ (ω = 0
     regularisation); the soil flexibility is corrected to (I − G K_r)⁻¹G (Woodbury, exact).
-    ``G`` None: no soil (``ab`` holds everything)."""
+    ``G`` None: no soil (``ab`` holds everything). ``rows``: return only these DOFs;
+    ``B_dense``: B as a dense array (reused across frequencies)."""
     if G is None:
-        return sla.solve_banded((bw, bw), ab, f, check_finite=False)
-    nc = Bd.shape[1]
-    Y = sla.solve_banded((bw, bw), ab, np.concatenate([Bd, f], axis=1), check_finite=False)
-    C = Bd.T @ Y[:, :nc]
-    r = Bd.T @ Y[:, nc:]
+        u = sla.solve_banded((bw, bw), ab, f, check_finite=False)
+        return u if rows is None else u[rows]
+    nc = B.shape[1]
+    Bd = B.toarray() if B_dense is None else B_dense
+    rhs = np.concatenate([Bd, f], axis=1).astype(complex)
+    Y = sla.solve_banded((bw, bw), ab, rhs, overwrite_b=True, check_finite=False)
+    BtY = B.T @ Y                      # sparse selection: (n_c, n_c + n_rhs)
+    C = BtY[:, :nc]
+    r = BtY[:, nc:]
     if K_r is not None:
         G = np.linalg.solve(np.eye(nc) - G * K_r[None, :], G)
     q = np.linalg.solve(G + C, r)
+    if rows is not None:
+        Y = Y[rows]
     return Y[:, nc:] - Y[:, :nc] @ q
 
 
@@ -246,8 +255,10 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
     tail : s of zero padding after the last axle has left, before the window is rounded up to
         the ladder (free oscillation decays there instead of wrapping around).
     progress : callable(done, total) called after every block of frequencies, or None.
-    options : ``block`` (frequencies per progress call, default 16); ``rel`` forwarded to the
-        soil table; unknown options raise SolverInputError.
+    options : ``block`` (frequencies per progress call, default 16); ``threads`` (BLAS threads
+        in the frequency loop, default 1: the many small dense solves run fastest
+        single-threaded, and a shared machine is not oversubscribed; None: leave as is);
+        ``rel`` forwarded to the soil table; unknown options raise SolverInputError.
 
     Returns a :class:`rail_dyn.results.Result` (``from_histories``): x (n_nodes,) m, t (n_fft,) s
     over the whole window T, displacement (n_t, n_nodes) m of the rail, upward positive;
@@ -257,6 +268,7 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
     n_el, dx, f_max, obs, tail = _check_options(n_elements, dx, f_max, coupling, observation,
                                                 tail)
     block = int(options.pop("block", 16))
+    threads = options.pop("threads", 1)
     rel = options.pop("rel", None)
     if options:
         raise SolverInputError(f"unknown option(s) {sorted(options)}", field=sorted(options)[0])
@@ -291,7 +303,6 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
 
     winkler = isinstance(soil, WinklerFoundation)
     nodal = None
-    Bd = None
     if winkler:
         abK = abK + to_banded(winkler_matrix(structure, soil.k, track), bw)
     else:
@@ -302,11 +313,34 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
                                   sigma=track.bell_sigma, **kw)
         if nodal.omega.size != n_w or not np.allclose(nodal.omega, omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
-        Bd = structure.B.toarray()
 
+    with _blas_threads(threads):
+        U = _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal,
+                            progress, block)
+    return _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
+                   winkler, track)
+
+
+def _blas_threads(threads):
+    """Context limiting the BLAS thread pool (threadpoolctl), or a no-op."""
+    if threads is None:
+        return contextlib.nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional speed-up
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=int(threads), user_api="blas")
+
+
+def _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal, progress,
+                    block) -> np.ndarray:
+    """Rail displacement spectra U (n_omega, n_nodes), m·s, downward positive."""
+    n_w = omega.size
+    n_nodes = structure.n_nodes
+    Bt = None if winkler else structure.B.tocsr()
+    Bd = None if winkler else Bt.toarray()
     U = np.zeros((n_w, n_nodes), dtype=complex)
     f = np.zeros((structure.n_dof, 1), dtype=complex)
-    done = 0
     for m in range(n_w):
         w = omega[m]
         s = 1.0 if m > 0 else 0.0
@@ -315,7 +349,7 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
         f[structure.rail_w, 0] = Sw[m]
         f[structure.rail_theta, 0] = Sm[m]
         if winkler:
-            u = coupled_solve(ab, bw, None, f, None)
+            u = coupled_solve(ab, bw, None, f, None, rows=structure.rail_w)
         else:
             G = soil_flexibility_matrix(structure, nodal, m)
             if structure.series_k is not None:
@@ -324,12 +358,17 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
             if m == 0:
                 K_r = REGULARISATION / np.real(np.diag(G))
                 ab = ab + to_banded(structure.B @ _diag_sparse(K_r) @ structure.B.T, bw)
-            u = coupled_solve(ab, bw, Bd, f, G, K_r)
-        U[m] = u[structure.rail_w, 0]
+            u = coupled_solve(ab, bw, Bt, f, G, K_r, rows=structure.rail_w, B_dense=Bd)
+        U[m] = u[:, 0]
         if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
-            done = m + 1
-            progress(done, n_w)
+            progress(m + 1, n_w)
+    return U
 
+
+def _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling, winkler,
+            track) -> Result:
+    n_nodes = structure.n_nodes
+    n_w = U.shape[0]
     n_fft, dt = plan["n_fft"], plan["dt"]
     full = np.zeros((n_fft // 2 + 1, n_nodes), dtype=complex)
     full[:n_w] = U

@@ -114,7 +114,7 @@ def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
     f = np.zeros((s.n_dof, 2), complex)
     f[i, 0] = 1.0
     f[j, 1] = 1.0
-    u = fin.coupled_solve(ab, bw, s.B.toarray(), f, G, K_r)
+    u = fin.coupled_solve(ab, bw, s.B, f, G, K_r)
     assert abs(u[j, 0]) > 0
     assert u[j, 0] == pytest.approx(u[i, 1], rel=1e-8)
     # and the flexibility formulation equals the direct global solve with the soil stiffness
