@@ -288,3 +288,23 @@ def test_larger_ei_lowers_the_amplification():
             assert np.all(np.diff(d) < 0), (site, r, d)
             drops.append((d[0] - d[-1]) / d[0])
         assert drops[1] > drops[0], (site, drops)
+
+
+def test_cases_on_one_soil_share_its_cached_table():
+    """Varying only the track or the train re-evaluates no Green's function: the second study
+    on the same soil does no kernel evaluation at all (rail_dyn.soil.kernel.KERNEL_COUNTER)."""
+    from rail_dyn.soil.kernel import KERNEL_COUNTER
+
+    layers = (sc.LayerSpec(None, 1900.0, 0.05, E=123.4e6, nu=0.35),)  # a soil no other test uses
+    base = sc.Scenario(site=sc.SiteSpec(layers=layers))
+    speeds = st.StudySpeeds(fractions=(0.2, 0.6, 0.9), relative_to="layer 0")
+    first = st.Study(base, (st.Vary("track EI", (4e7, 16e7)), st.Vary("train kind",
+                                                                      ("axle", "single"))),
+                     speeds)
+    p0 = KERNEL_COUNTER.points
+    st.run_study(first, executor=2)
+    p1 = KERNEL_COUNTER.points
+    second = st.Study(base, (st.Vary("track mass", (9000.0, 27000.0)),), speeds)
+    st.run_study(second, executor=2)
+    assert p1 > p0
+    assert KERNEL_COUNTER.points == p1
