@@ -332,7 +332,7 @@ class SolverSpec:
         if self.f_max is not None:
             d["f_max"] = self.f_max
         if self.options:
-            d["options"] = dict(self.options)
+            d["options"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.options}
         return d
 
 
@@ -549,9 +549,12 @@ def _parse_solver(d: Any, ctx: _Ctx) -> SolverSpec:
         for k, v in opts.items():
             if k in ("method", "coupling", "f_max", "progress"):
                 raise octx.error("set this in [solver] itself, not in [solver.options]", k)
-            if isinstance(v, Mapping | list):
-                raise octx.error(f"must be a number, string or boolean, got {v!r}", k)
-        options = tuple(sorted(opts.items()))
+            if isinstance(v, Mapping) or (isinstance(v, list) and not all(
+                    isinstance(x, int | float) and not isinstance(x, bool) for x in v)):
+                raise octx.error("must be a number, string, boolean or a list of numbers, "
+                                 f"got {v!r}", k)
+        options = tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                               for k, v in opts.items()))
     return SolverSpec(method=method, coupling=coupling, f_max=f_max, options=options)
 
 

@@ -308,3 +308,47 @@ def test_cases_on_one_soil_share_its_cached_table():
     st.run_study(second, executor=2)
     assert p1 > p0
     assert KERNEL_COUNTER.points == p1
+
+
+def test_finite_solver_on_request_with_solver_options(tmp_path):
+    """``method = "finite"`` in [study] runs the finite-track solver with the scenario's
+    [solver.options] (lists become tuples); the rows equal direct rd.simulate calls."""
+    text = """
+[study]
+name = "finite"
+method = "finite"
+[study.speeds]
+speeds = [20.0, 40.0]
+[[study.vary]]
+parameter = "track EI"
+values = [8e7]
+[site]
+winkler_k = 1e7
+[track]
+model = "model1"
+EI = 8e7
+mass = 18270.0
+width = 9.0
+[train]
+kind = "single"
+[solver]
+f_max = 10.0
+[solver.options]
+n_elements = 150
+observation = [50.0, 60.0]
+"""
+    p = tmp_path / "finite.toml"
+    p.write_text(text)
+    study = st.load_study(p)
+    assert study.cases()[0].method == "finite"
+    tab = st.run_study(study).table
+    for _, row in tab.iterrows():
+        r = rd.simulate(rd.WinklerFoundation(1e7), rd.EulerBernoulliTrack(EI=8e7),
+                        rd.trains.x2000("single"), row["speed"], method="finite", f_max=10.0,
+                        n_elements=150, observation=(50.0, 60.0))
+        assert row["peak_down"] == pytest.approx(r.peak_down, rel=1e-12)
+        assert row["peak_up"] == pytest.approx(r.peak_up, rel=1e-12)
+    # the options survive a save → load round trip exactly
+    again = tmp_path / "again.toml"
+    st.save_study(study, again)
+    assert st.load_study(again).digest() == study.digest()
