@@ -137,8 +137,16 @@ def _run_png(res, path: Path) -> None:
     from .reports.render import ensure_backends, save_png
 
     hv = ensure_backends()
-    layout = hv.Layout([plots.snapshot_from_result(res), plots.history_from_result(res)]).cols(1)
-    save_png(layout, path)
+    if res.is_moving:  # the steady-state profile, cropped around the train
+        from .reports.common import history_overlay, profile_overlay
+
+        label = f"{res.speed * 3.6:.0f} km/h"
+        panels = [profile_overlay({label: res}, "Deflection along the track (train frame)"),
+                  history_overlay({label: res}, "History at a fixed point")]
+    else:
+        panels = [plots.snapshot_from_result(res, float(res.t[len(res.t) // 2])),
+                  plots.history_from_result(res)]
+    save_png(hv.Layout(panels).cols(1), path)
 
 
 def cmd_sweep(args) -> int:
