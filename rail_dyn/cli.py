@@ -15,6 +15,7 @@ Speeds on the command line are in km/h; files and tables inside are SI.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -259,6 +260,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         line = msg.splitlines()[0] if msg else type(err).__name__
         print(f"rail-dyn {args.command}: error: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # e.g. `rail-dyn presets | head`: the reader went away
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print(f"rail-dyn {args.command}: interrupted", file=sys.stderr)
         return EXIT_FAILURE

@@ -200,3 +200,12 @@ def test_a_failure_is_exit_code_1(scenario_file, tmp_path):
     proc = rail_dyn("run", scenario_file, "--out", blocker)
     assert proc.returncode == 1
     assert one_line_error(proc).startswith("rail-dyn run: failed:")
+
+
+def test_console_script_is_installed():
+    """`make test` installs the package (pip install -e), which creates the `rail-dyn` script
+    declared in pyproject.toml."""
+    script = Path(sys.executable).parent / "rail-dyn"
+    assert script.exists(), "run `pip install -e .` (make test does)"
+    proc = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "reproduce" in proc.stdout
