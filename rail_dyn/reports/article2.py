@@ -23,9 +23,10 @@ from ..presets import site as preset_site
 from .common import curves, dim, history_overlay, kmh, mm, onset, profile_overlay, verdict
 from .render import HtmlReport, Section, save_png
 
-FRACTIONS = tuple(round(0.1 + 0.05 * i, 2) for i in range(19))  # 0.1 … 1.0 c_R
-"""Speeds of the report: finer than the thesis's seven (a speed costs milliseconds here)."""
-QUICK_FRACTIONS = (0.1, 0.25, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0)
+FRACTIONS = (0.1, 0.25, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0)
+"""Speeds of the report (× c_R of the bottom layer): the thesis's seven are 0.1, 0.25, …, 1.0;
+these add points where the curves bend (around the layered peak and just below c_R)."""
+QUICK_FRACTIONS = (0.1, 0.25, 0.4, 0.55, 0.7, 0.85, 0.95, 1.0)
 SNAP_FRACTIONS = (0.1, 0.4, 0.7, 1.0)
 ALL_SITES = ("homogeneous_sand", "homogeneous_clay", "peat_over_sand", "peat_over_clay")
 LAYERED = ("peat_over_sand", "peat_over_clay")
