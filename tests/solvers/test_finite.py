@@ -206,3 +206,78 @@ def test_models_1_2_3_finite_match_their_wavenumber_form_and_model1_matches_mode
     assert peaks["m1"] < peaks["m2"] < 1.08 * peaks["m1"]
     # Model 3 is stiffer: the continuum trapezoid (E·I = 1.6e8 N·m²) bonded to the bed
     assert peaks["m3"] < peaks["m1"]
+
+
+# ----------------------------------------------------------------------------- Ledsgaard
+# Reduced model for the test suite: 300 elements × 0.67 m (201 m) observed at 125–140 m (≥ 60 m
+# from both ends) and f_max = 12 Hz. The checks still hold: the 70 km/h trough is quasi-static
+# (a node feels a bogie for ~1 s: content < 5 Hz), the 200 km/h wave train has its energy near
+# v/λ ≈ 3–6 Hz, and the full 500-element / 30 Hz run gives the same trough at 70 km/h
+# (−4.83 mm vs −4.82 mm here; see the benchmark). The same f_max for every speed lets all runs
+# share one soil table (T = 32, 16, 8 s are slices of the 32 s ladder).
+LEDS = dict(n_elements=300, dx=0.67, f_max=12.0, observation=(125.0, 140.0))
+
+
+@pytest.fixture(scope="module")
+def ledsgaard():
+    return rd.presets.site("ledsgaard")
+
+
+def _tail(res) -> float:
+    """Largest |u| at the observation node 0.3–1.3 s after the last axle has passed it, m."""
+    t_last = (res.observation_x + res.train.positions[-1]) / res.speed
+    sel = (res.t > t_last + 0.3) & (res.t < t_last + 1.3)
+    return float(np.abs(res.history[sel]).max())
+
+
+@pytest.mark.slow
+def test_ledsgaard_x2000_quasi_static_at_70_and_waves_at_200_kmh(ledsgaard):
+    m1 = rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    slow = fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **LEDS)
+    fast = fin.simulate_finite(ledsgaard, m1, train, 200 / 3.6, **LEDS)
+    # measured (DATA.md): 70 km/h 0 … −6 mm; 200 km/h +6 … −15 mm, peak-to-peak ×3.5
+    assert -12e-3 < slow.peak_down < -3e-3
+    assert slow.peak_up < 0.1 * -slow.peak_down          # a trough, hardly any uplift
+    assert fast.peak_up > 0.3 * -fast.peak_down          # upward motion at 200 km/h
+    assert _tail(fast) > 0.2 * fast.peak_to_peak         # free oscillation behind the train
+    assert _tail(fast) / fast.peak_to_peak > 2 * _tail(slow) / slow.peak_to_peak
+    assert fast.peak_to_peak / slow.peak_to_peak > 2
+
+
+@pytest.mark.slow
+def test_second_speed_evaluates_no_soil_kernel(ledsgaard):
+    from rail_dyn.cache import CACHE
+    from rail_dyn.soil.green import KERNEL_COUNTER
+
+    # the shorter window's frequencies are every 2nd of the cached 32 s table (a slice)
+
+    m1 = rd.presets.track("model1")
+    train = rd.trains.x2000("bogie")
+    fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **LEDS)      # T = 32 s table
+    points, computations = KERNEL_COUNTER.points, CACHE.stats()["computations"]
+    res = fin.simulate_finite(ledsgaard, m1, train, 160 / 3.6, **LEDS)  # T = 16 s: a slice
+    assert res.meta["T"] < 32.0
+    assert KERNEL_COUNTER.points == points
+    assert CACHE.stats()["computations"] == computations
+
+
+@pytest.mark.slow
+def test_axle_bogie_single_same_daf_pattern(ledsgaard):
+    # Article I Fig. 10b: the three load models give the same DAF-versus-speed pattern with
+    # different amplitudes. DAF = p2p(v)/p2p(70 km/h); the maximum lies at the same speed.
+    m1 = rd.presets.track("model1")
+    speeds = np.array([70.0, 140.0, 180.0, 220.0]) / 3.6
+    daf, p2p = {}, {}
+    for kind in ("axle", "bogie", "single"):
+        train = rd.trains.x2000(kind)
+        pp = np.array([fin.simulate_finite(ledsgaard, m1, train, v, **LEDS).peak_to_peak
+                       for v in speeds])
+        p2p[kind] = pp
+        daf[kind] = pp / pp[0]
+    for kind, d in daf.items():
+        assert np.argmax(d) == 2, (kind, d)                 # strongest near 180 km/h
+        assert d[2] > 3 and d[1] < 2, (kind, d)             # sharp rise between 140 and 180
+    # different amplitudes: the single bogie is not the whole train
+    assert not np.allclose(p2p["single"], p2p["axle"], rtol=0.05)
+    assert not np.allclose(p2p["bogie"], p2p["axle"], rtol=0.05)
