@@ -61,16 +61,20 @@ def _f32(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float32)
 
 
-def decimate(x, *ys, max_points: int = 5000):
-    """Keep every n-th sample so that at most ``max_points`` remain (screen resolution).
-
-    Min/max of each block would be exact for peaks; the plotted curves are smooth (≥ 8 samples
-    per shortest wavelength), so stride decimation loses < 1 % of a peak and keeps it simple."""
+def decimate(x, *ys, max_points: int = 2000):
+    """Keep every n-th sample so that about ``max_points`` remain (screen resolution), plus the
+    samples of each ``y``'s minimum and maximum, so the plotted extremes are exact."""
     x = np.asarray(x)
     step = max(1, int(np.ceil(x.size / max_points)))
     if step == 1:
         return (x, *ys)
-    return (x[::step], *(np.asarray(y)[::step] for y in ys))
+    ys = [np.asarray(y) for y in ys]
+    keep = [np.arange(0, x.size, step)]
+    for y in ys:
+        if y.size:
+            keep.append([int(np.argmin(y)), int(np.argmax(y))])
+    idx = np.unique(np.concatenate(keep))
+    return (x[idx], *(y[idx] for y in ys))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -171,10 +175,7 @@ def dispersion_diagram(k, f, magnitude, *, speed: float | None = None,
     kline = np.array([k[0], k[-1]])
     fmax = f[-1]
     if speed is not None and speed > 0:
-        ks = np.linspace(k[0], min(k[-1], 2 * np.pi * fmax / speed), 50)
-        elements.append(hv.Curve((ks, speed * ks / (2 * np.pi)), K, F,
-                                 label=f"train speed {ms_to_kmh(speed):.0f} km/h").opts(
-            color="white", line_width=2, line_dash="dashed"))
+        elements.append(speed_line(speed, (k[0], k[-1]), fmax))
     for fm, cm, label in modes or ():
         fm = np.asarray(fm, float)
         cm = np.asarray(cm, float)
@@ -187,6 +188,24 @@ def dispersion_diagram(k, f, magnitude, *, speed: float | None = None,
             color="lightgray", line_width=1, line_dash="dotted"))
     return hv.Overlay(elements).opts(title="Dispersion diagram (log colour scale)",
                                      legend_position="top_left")
+
+
+def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
+    """The train-speed line f = v·k/(2π) (speed m/s, k rad/m, f Hz) over ``k_range``, cut at
+    ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
+    if speed is None or not np.isfinite(speed) or speed <= 0:
+        ks = np.empty(0)
+    else:
+        ks = np.linspace(k_range[0], min(k_range[1], 2 * np.pi * f_max / speed), 50)
+    label = f"train speed {ms_to_kmh(speed):.0f} km/h" if ks.size else "train speed"
+    return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label=label).opts(
+        color="white", line_width=2, line_dash="dashed")
+
+
+def speed_marker(speed: float | None) -> hv.VLine:
+    """A dashed vertical line at the current speed (m/s → km/h) for the versus-speed plots."""
+    at = float(ms_to_kmh(speed)) if speed else float("nan")
+    return hv.VLine(at).opts(color="black", line_dash="dashed", line_width=1)
 
 
 # ---------------------------------------------------------------------------------------------

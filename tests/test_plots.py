@@ -30,10 +30,14 @@ def test_snapshot_converts_to_mm_and_marks_axles():
     assert fig.yaxis.axis_label == "Displacement (up +) (mm)"
 
 
-def test_decimation_bounds_points_and_keeps_ends_of_grid():
+def test_decimation_bounds_points_and_keeps_exact_extremes():
     x = np.arange(10001.0)
-    xs, ys = plots.decimate(x, x ** 2, max_points=2000)
-    assert xs.size <= 2000 and xs[0] == 0 and np.all(ys == xs ** 2)
+    y = np.sin(x / 50.0)
+    y[4321] = -3.0  # a one-sample spike a stride would miss
+    xs, ys = plots.decimate(x, y, max_points=2000)
+    assert xs.size <= 2002 and xs[0] == 0 and np.all(ys == y[xs.astype(int)])
+    assert ys.min() == -3.0 and ys.max() == y.max()
+    assert np.all(np.diff(xs) > 0)
 
 
 def test_history_and_spectrum_axes_are_distinct_dimensions():

@@ -21,6 +21,7 @@ import json
 import logging
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +56,15 @@ grows and becomes a wave train: the *critical speed*. Choose a site, a track and
 the speed; watch the plots. The *Lessons* tab has guided scenarios.
 """
 
-PLOT_OPTS = dict(responsive=True, height=300, tools=["hover"], active_tools=["wheel_zoom"],
-                 show_grid=True, framewise=True, axiswise=True)
+PLOT_OPTS = dict(responsive=True, height=300, tools=["hover"], show_grid=True)
+NORM = dict(framewise=True, axiswise=True)
+
+
+def _live_opts():
+    """Options of every live plot: axis ranges follow each new frame (framewise)."""
+    return (hv.opts.Curve(**PLOT_OPTS, **NORM), hv.opts.Scatter(**NORM),
+            hv.opts.Overlay(**NORM), hv.opts.Image(responsive=True, height=380, tools=["hover"],
+                                                   **NORM))
 
 _EDITORS_E = {"thickness": {"type": "number", "step": 0.1, "min": 0},
               "E_MPa": {"type": "number", "step": 0.5}, "nu": {"type": "number", "step": 0.01},
@@ -67,6 +75,7 @@ _EDITORS_C = {"thickness": {"type": "number", "step": 0.1, "min": 0},
 EDITORS = {"E–ν": _EDITORS_E, "c_S–c_P": _EDITORS_C}
 
 _SESSIONS_LOCK = threading.Lock()
+_WARMED = False
 SESSIONS: dict[int, Session] = {}
 """Live sessions by id (cleared in on_session_destroyed); the status pane reports their number."""
 
@@ -75,6 +84,9 @@ def _ensure_extension() -> None:
     if "tabulator" not in pn.extension._loaded_extensions:
         pn.extension("tabulator", notifications=True, sizing_mode="stretch_width")
     hv.extension("bokeh", logo=False)
+    # Canvas, not WebGL: a few thousand points per line draw fast on canvas, and WebGL falls
+    # back to slow software rendering in browsers without a GPU (headless, remote desktops).
+    hv.renderer("bokeh").webgl = False
 
 
 def _empty_snapshot():
@@ -100,6 +112,7 @@ class Session:
         self.id = id(self)
         self._gen = 0
         self._lock = threading.Lock()
+        self._push_lock = threading.Lock()  # one thread at a time updates this session's plots
         self._syncing = False
         self.result = None            # last valid Result shown
         self.table: pd.DataFrame | None = None
@@ -107,6 +120,7 @@ class Session:
         self.study: dict[str, pd.DataFrame] = {}
         self.last_server_ms = float("nan")
         self.updates = 0
+        self.busy = False
         self._last_full: Inputs | None = None
         self._build_streams()
         self._build_widgets()
@@ -115,6 +129,9 @@ class Session:
         self.state.site.param.watch(self._on_site_table, ["layers", "entry_mode"])
         self.state.track.param.watch(self._on_track_params, "params")
         self._on_errors()
+
+    def start(self) -> None:
+        """First computation (called once the page is served: ``pn.state.onload``)."""
         if self.state.inputs is not None:
             self.submit(self.state.inputs, full=True)
 
@@ -125,7 +142,8 @@ class Session:
         self.disp_pipe = hv.streams.Pipe(data=None)
         self.study_pipe = hv.streams.Pipe(data={})
         self.frame = hv.streams.Stream.define("Frame", frame=0)()
-        opts = PLOT_OPTS
+        # The current speed alone (markers, speed line): a speed change re-sends only these.
+        self.speed_stream = hv.streams.Stream.define("Speed", speed=float("nan"))()
 
         def snap(data):
             if data is None:
@@ -147,14 +165,13 @@ class Session:
             if data is None:
                 return plots.daf_vs_speed([1.0, 2.0], [1.0, 1.0])
             tab = data["table"]
-            return plots.daf_vs_speed(tab["speed"], tab["daf"], current_speed=data["speed"])
+            return plots.daf_vs_speed(tab["speed"], tab["daf"])
 
         def peaks(data):
             if data is None:
                 return plots.peaks_vs_speed([1.0, 2.0], [0.0, 0.0], [0.0, 0.0])
             tab = data["table"]
             return plots.peaks_vs_speed(tab["speed"], tab["peak_up"], tab["peak_down"],
-                                        current_speed=data["speed"],
                                         ledsgaard=data["ledsgaard"])
 
         def disp(data):
@@ -163,8 +180,17 @@ class Session:
                 f = np.linspace(0.0, 1.0, 3)
                 return plots.dispersion_diagram(k, f, np.ones((3, 4)))
             d = data["disp"]
-            return plots.dispersion_diagram(d.k, d.f, d.magnitude, speed=data["speed"],
-                                            modes=d.modes, wave_speeds=d.guides)
+            return plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
+                                            wave_speeds=d.guides)
+
+        def marker(speed):
+            return plots.speed_marker(speed)
+
+        def line(speed):
+            d = self.disp
+            if d is None:
+                return plots.speed_line(None, (0.1, 1.0), 1.0)
+            return plots.speed_line(speed, (float(d.k[0]), float(d.k[-1])), float(d.f[-1]))
 
         def anim(data, frame):
             if data is None:
@@ -182,18 +208,20 @@ class Session:
         self._study_ref = None
         mk = hv.DynamicMap
         self.dm = {
-            "snapshot": mk(snap, streams=[self.case_pipe]).opts(hv.opts.Curve(**opts)),
-            "history": mk(hist, streams=[self.case_pipe]).opts(**opts),
-            "spectrum": mk(spec, streams=[self.case_pipe]).opts(**opts),
-            "daf": mk(daf, streams=[self.sweep_pipe]).opts(hv.opts.Curve(**opts)),
-            "peaks": mk(peaks, streams=[self.sweep_pipe]).opts(hv.opts.Curve(**opts)),
-            "dispersion": mk(disp, streams=[self.disp_pipe]).opts(
-                hv.opts.Image(responsive=True, height=380, framewise=True, axiswise=True,
-                              tools=["hover"])),
-            "animation": mk(anim, streams=[self.case_pipe, self.frame]).opts(
-                hv.opts.Curve(**opts)),
-            "study": mk(study, streams=[self.study_pipe]).opts(hv.opts.Curve(**opts)),
+            "snapshot": mk(snap, streams=[self.case_pipe]),
+            "history": mk(hist, streams=[self.case_pipe]),
+            "spectrum": mk(spec, streams=[self.case_pipe]),
+            "daf": mk(daf, streams=[self.sweep_pipe])
+            * mk(marker, streams=[self.speed_stream]),
+            "peaks": mk(peaks, streams=[self.sweep_pipe])
+            * mk(marker, streams=[self.speed_stream]),
+            "dispersion": mk(disp, streams=[self.disp_pipe])
+            * mk(line, streams=[self.speed_stream]),
+            "animation": mk(anim, streams=[self.case_pipe, self.frame]),
+            "study": mk(study, streams=[self.study_pipe]),
         }
+        for dm in self.dm.values():
+            dm.opts(*_live_opts())
         self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
                       for name, dm in self.dm.items()}
 
@@ -210,9 +238,10 @@ class Session:
         w["entry_mode"] = pn.widgets.RadioButtonGroup.from_param(site.param.entry_mode)
         w["damping"] = pn.widgets.Select.from_param(site.param.damping, name="Soil damping")
         self.layer_table = pn.widgets.Tabulator(
-            site.layers.copy(), show_index=False, layout="fit_data_fill",
+            site.layers.copy(), show_index=False, layout="fit_columns",
             titles=ENTRY_MODES[site.entry_mode], editors=EDITORS[site.entry_mode],
             selectable=1, sizing_mode="stretch_width", css_classes=["rd-layers"],
+            stylesheets=[":host .tabulator {font-size: 0.85em}"],
             formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
         self.layer_table.on_edit(self._on_table_edit)
         w["add_layer"] = pn.widgets.Button(name="Add layer", button_type="light", width=100)
@@ -335,6 +364,8 @@ class Session:
                                          sizing_mode="stretch_width")]
 
     def _on_speed_param(self, event) -> None:
+        self._t_event = compute.Timer()
+        self.last_event_wall = time.time()
         if self.w["speed"].value != event.new:
             self.w["speed"].value = event.new
         self._update_speed_info()
@@ -389,6 +420,7 @@ class Session:
             gen = self._gen
         if full:
             self._last_full = inputs
+            self.busy = True
             for name in ("snapshot", "daf", "peaks", "dispersion"):
                 self.panes[name].loading = True
         compute.EXECUTOR.submit(self._work, gen, inputs, full)
@@ -409,6 +441,8 @@ class Session:
                 return
             self._push(inputs, res, table, timer)
             if full:
+                for name in ("snapshot", "daf", "peaks"):
+                    self.panes[name].loading = False
                 self._push_dispersion(inputs, gen)
         except Exception as err:
             log.exception("computation failed")
@@ -419,19 +453,26 @@ class Session:
             if self._current(gen):
                 for name in ("snapshot", "daf", "peaks", "dispersion"):
                     self.panes[name].loading = False
+                self.busy = False
+                self._update_status()
 
     def _push(self, inputs: Inputs, res, table, timer) -> None:
-        with pn.io.hold():
+        with self._push_lock, pn.io.hold():
             if res is not None:
                 self.result = res
                 self._send_case(res, inputs)
-            self.table = table
-            ledsgaard = getattr(inputs.soil, "name", "") in ("ledsgaard", "ledsgaard_thesis_table1")
-            self.sweep_pipe.send({"table": table, "speed": inputs.speed, "ledsgaard": ledsgaard})
-            if self.disp is not None:
-                self.disp_pipe.send({"disp": self.disp, "speed": inputs.speed})
+            if table is not self.table or self.sweep_pipe.data is None:
+                self.table = table
+                ledsgaard = getattr(inputs.soil, "name", "") in ("ledsgaard",
+                                                                 "ledsgaard_thesis_table1")
+                self.sweep_pipe.send({"table": table, "ledsgaard": ledsgaard})
+            self.speed_stream.event(speed=inputs.speed)
             self.alert.visible = False
             self.last_server_ms = timer.ms
+            self.last_push_wall = time.time()
+            t_ev = getattr(self, "_t_event", None)
+            self.last_event_ms = t_ev.ms if t_ev is not None else float("nan")
+            self._t_event = None
             self.updates += 1
             self._update_headline(inputs)
             self._update_status()
@@ -451,9 +492,9 @@ class Session:
         if not self._current(gen):
             return
         self.disp = d
-        with pn.io.hold():
-            if d is not None:
-                self.disp_pipe.send({"disp": d, "speed": inputs.speed})
+        with self._push_lock, pn.io.hold():
+            self.disp_pipe.send(None if d is None else {"disp": d})
+            self.speed_stream.event(speed=inputs.speed)
             self._update_headline(inputs)
             self._update_status()
 
@@ -467,7 +508,13 @@ class Session:
         vmax = compute.sweep_maximum(self.table)
         rows = [("speed", f"{inputs.speed * 3.6:.0f} km/h"),
                 ("v/c_R (softest layer)", f"{rmin:.2f}" if np.isfinite(rmin) else "–"),
-                ("v/c_R (half-space)", f"{ratio:.2f}" if np.isfinite(ratio) else "–"),
+                ("v/c_R (half-space)", f"{ratio:.2f}" if np.isfinite(ratio) else "–")]
+        c_mode = (self.disp.estimates.get(compute.CRITICAL_NAMES["soil_rayleigh_min"])
+                  if self.disp is not None else None)
+        if c_mode:
+            rows.append(("v / min phase velocity of the fundamental mode",
+                         f"{inputs.speed / c_mode:.2f}"))
+        rows += [
                 ("peak up", f"{res.peak_up * 1e3:+.2f} mm"),
                 ("peak down", f"{res.peak_down * 1e3:+.2f} mm"),
                 ("peak-to-peak", f"{res.peak_to_peak * 1e3:.2f} mm"),
@@ -489,8 +536,12 @@ class Session:
     def status_dict(self) -> dict[str, Any]:
         with _SESSIONS_LOCK:
             n = len(SESSIONS)
-        return {"rd_status": 1, "sessions": n, "updates": self.updates,
-                "last_server_ms": round(self.last_server_ms, 3), **compute.cache_stats()}
+        return {"rd_status": 1, "sessions": n, "updates": self.updates, "busy": self.busy,
+                "last_server_ms": round(self.last_server_ms, 3),
+                "last_event_ms": round(getattr(self, "last_event_ms", float("nan")), 3),
+                "last_event_wall": getattr(self, "last_event_wall", None),
+                "last_push_wall": getattr(self, "last_push_wall", None),
+                **compute.cache_stats()}
 
     def _update_status(self) -> None:
         self.status.object = (f"<code class='rd-status-json'>"
@@ -652,7 +703,12 @@ def _card(title: str, *objs, collapsed: bool = False) -> pn.Card:
 
 def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     """Build one session's template (call once per session; ``panel serve app.py``)."""
+    global _WARMED
     _ensure_extension()
+    with _SESSIONS_LOCK:
+        first, _WARMED = not _WARMED, True
+    if first:  # fill the shared cache for the default site as soon as the server starts
+        compute.EXECUTOR.submit(warm)
     s = Session(state)
     with _SESSIONS_LOCK:
         SESSIONS[s.id] = s
@@ -661,11 +717,13 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
             pn.state.on_session_destroyed(lambda ctx, s=s: s.destroy())
         except Exception:  # not in a server context (tests, notebooks)
             pass
+    # Compute after the page is served, so no worker thread touches a plot being rendered.
+    pn.state.onload(s.start)
     w = s.w
     site_card = _card(
         "Site", w["preset"], w["foundation"], w["winkler_k"], w["entry_mode"],
         pn.pane.Markdown("Layers from the surface down; the **last row is the half-space** "
-                         "(its thickness is ignored). Edit a cell to change it.",
+                         "(thickness NaN: ignored). Click a cell to edit it.",
                          styles={"font-size": "0.8em"}),
         s.layer_table, pn.Row(w["add_layer"], w["remove_layer"]), s.site_alert, w["damping"],
         pn.pane.Markdown("**Wave speeds** (derived)", margin=(0, 10)), s.wave_table)
@@ -701,7 +759,7 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         hv.opts.Curve(responsive=True, height=320)), linked_axes=False),
         sizing_mode="stretch_width")
     tabs = pn.Tabs(("Live", live), ("Animation", animation), ("Study", study),
-                   ("Lessons", lessons), ("Measurements", measured), dynamic=False,
+                   ("Lessons", lessons), ("Measurements", measured), dynamic=True,
                    sizing_mode="stretch_width")
     template = pn.template.BootstrapTemplate(
         title="rail_dyn — track deflection at critical speed",
@@ -723,6 +781,7 @@ def warm() -> None:
         try:
             compute.run_case(st.inputs, method="moving")
             compute.sweep(st.inputs)
+            compute.dispersion(st.inputs)
         except Exception:
             log.exception("warming the default site failed")
 

@@ -84,6 +84,11 @@ def test_page_loads_without_errors_and_screenshot(page, server):
     assert not errors, f"console errors: {errors}"
     assert min(snapshot(page)) < 0  # a downward trough is plotted
     assert "Traceback" not in page.content()
+    for _ in range(600):  # the dispersion map takes a few seconds on a cold cache
+        if not status(page)["busy"]:
+            break
+        page.wait_for_timeout(200)
+    page.wait_for_timeout(1000)
     page.screenshot(path=str(ROOT / "assets" / "dashboard.png"))
 
 
