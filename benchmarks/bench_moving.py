@@ -1,0 +1,97 @@
+"""Moving-solver benchmark (issue 4): prints figures, asserts nothing.
+
+1. cold strip-stiffness (moving table) build for the Ledsgaard profile (target ≤ 3 s);
+2. with the soil cached: one X2000 speed evaluation, Model 1 (target ≤ 20 ms per speed);
+3. a 50-speed sweep 20–300 km/h (target ≤ 1 s);
+4. the ratio to the finite solver's time at the same speed (``--finite``; minutes).
+
+Run: ``.venv/bin/python benchmarks/bench_moving.py [--finite]``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+import warnings
+
+import numpy as np
+
+
+def _best(fn, repeat: int = 7) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), statistics.median(times)
+
+
+def main(argv: list[str]) -> None:
+    import rail_dyn as rd
+    from rail_dyn.cache import CACHE
+    from rail_dyn.soil.green import KERNEL_COUNTER, moving_table
+    from rail_dyn.solvers import simulate
+    from rail_dyn.sweeps import speed_sweep
+    from rail_dyn.track import EulerBernoulliTrack
+    from rail_dyn.trains import x2000
+
+    warnings.simplefilter("ignore")
+    soil = rd.presets.site("ledsgaard")
+    track = EulerBernoulliTrack()
+    train = x2000("axle")
+
+    CACHE.clear()
+    t0 = time.perf_counter()
+    moving_table(soil, "bell", track.bell_sigma)
+    cold = time.perf_counter() - t0
+    print(f"cold strip-stiffness table, Ledsgaard:  {cold:8.3f} s   (target ≤ 3 s; "
+          f"{KERNEL_COUNTER.points} kernel points)")
+
+    v = 200 / 3.6
+    simulate(soil, track, train, v)  # warm
+    points = KERNEL_COUNTER.points
+    best, med = _best(lambda: simulate(soil, track, train, v))
+    res = simulate(soil, track, train, v)
+    print(f"one X2000 speed (200 km/h), cached:     {best * 1e3:8.2f} ms best, {med * 1e3:.2f} ms "
+          f"median (target ≤ 20 ms; grid N = {res.meta['n_k']}, dx = {res.meta['dx']:.3f} m, "
+          f"window = {res.meta['window']:.0f} m)")
+
+    speeds = np.linspace(20, 300, 50) / 3.6
+    best, med = _best(lambda: speed_sweep(soil, track, train, speeds), repeat=3)
+    print(f"50-speed sweep 20–300 km/h, cached:     {best:8.3f} s best, {med:.3f} s median "
+          f"(target ≤ 1 s)")
+    print(f"kernel evaluations after the cold build: {KERNEL_COUNTER.points - points}")
+
+    frame = speed_sweep(soil, track, train, np.arange(20, 301, 5) / 3.6)
+    i = int(frame.daf.idxmax())
+    d200 = float(np.interp(200 / 3.6, frame.speed, frame.daf))
+    print(f"Ledsgaard sweep 20–300 km/h (5 km/h steps): DAF max {frame.daf[i]:.2f} at "
+          f"{frame.speed[i] * 3.6:.0f} km/h; DAF(200 km/h) = {d200:.2f} "
+          f"(thesis: critical ≈ 180 km/h; measured p2p ×3.5 at 200 km/h)")
+    local = [j for j in range(1, len(frame) - 1)
+             if frame.daf[j] > frame.daf[j - 1] and frame.daf[j] > frame.daf[j + 1]]
+    print("  local DAF maxima: " + ", ".join(f"{frame.speed[j] * 3.6:.0f} km/h ({frame.daf[j]:.2f})"
+                                             for j in local))
+
+    if "--finite" in argv:
+        for kmh in (70, 150, 200):
+            v = kmh / 3.6
+            t0 = time.perf_counter()
+            fin = simulate(soil, track, train, v, method="finite")
+            tf = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            fin2 = simulate(soil, track, train, v, method="finite")
+            tf2 = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            mov = simulate(soil, track, train, v, f_max=30.0)
+            tm = time.perf_counter() - t0
+            print(f"finite vs moving at {kmh} km/h: p2p {fin.peak_to_peak * 1e3:.3f} / "
+                  f"{mov.peak_to_peak * 1e3:.3f} mm (moving/finite − 1 = "
+                  f"{mov.peak_to_peak / fin2.peak_to_peak - 1:+.2%}); time finite "
+                  f"{tf:.1f} s cold, {tf2:.2f} s cached, moving {tm * 1e3:.1f} ms "
+                  f"(ratio cached {tf2 / tm:.0f}×)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
