@@ -337,31 +337,80 @@ def _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal,
     """Rail displacement spectra U (n_omega, n_nodes), m·s, downward positive."""
     n_w = omega.size
     n_nodes = structure.n_nodes
-    Bt = None if winkler else structure.B.tocsr()
-    Bd = None if winkler else Bt.toarray()
     U = np.zeros((n_w, n_nodes), dtype=complex)
     f = np.zeros((structure.n_dof, 1), dtype=complex)
-    for m in range(n_w):
-        w = omega[m]
-        s = 1.0 if m > 0 else 0.0
-        ab = abK + 1j * s * abL - (w * w) * abM
+
+    def load(m):
         f[:] = 0.0
         f[structure.rail_w, 0] = Sw[m]
         f[structure.rail_theta, 0] = Sm[m]
-        if winkler:
-            u = coupled_solve(ab, bw, None, f, None, rows=structure.rail_w)
-        else:
+        return f
+
+    if winkler:
+        for m in range(n_w):
+            s = 1.0 if m > 0 else 0.0
+            ab = abK + 1j * s * abL - omega[m] ** 2 * abM
+            U[m] = coupled_solve(ab, bw, None, load(m), None, rows=structure.rail_w)[:, 0]
+            if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
+                progress(m + 1, n_w)
+        return U
+    return _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block)
+
+
+def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block):
+    """Soil-coupled frequency loop: the structure's flexibility at the coupling and rail DOFs
+    from the batched block-tridiagonal selected inverse (:mod:`rail_dyn.solvers._blocks`),
+    K_b⁻¹f from one banded solve, then the Schur-complement solve on the coupling DOFs."""
+    from ._blocks import node_blocks, selected_inverse
+
+    d = structure.dofs_per_node
+    N = structure.n_nodes
+    Bc = structure.B.tocsc()
+    c_dof = Bc.indices[Bc.indptr[:-1]]             # unit columns: the DOF of each coupling point
+    if not (np.all(np.diff(Bc.indptr) == 1) and np.allclose(Bc.data, 1.0)):
+        raise ValueError("coupling columns must select single DOFs")
+    sel = np.unique(np.concatenate([c_dof % d, structure.rail_w % d]))
+    ns = sel.size
+    pos = {int(l): k for k, l in enumerate(sel)}
+    c_pos = (c_dof // d) * ns + np.array([pos[int(l)] for l in c_dof % d])
+    r_pos = (structure.rail_w // d) * ns + pos[int(structure.rail_w[0] % d)]
+    DK, UK = node_blocks(structure.K, d)
+    DL, UL = node_blocks(structure.K_loss, d)
+    DM, UM = node_blocks(structure.M, d)
+    n_w = omega.size
+    nb = int(max(1, min(block, 2.5e8 // (16 * (N * ns) ** 2))))
+    U = np.zeros((n_w, N), dtype=complex)
+    nc = c_dof.size
+    for m0 in range(0, n_w, nb):
+        ms = np.arange(m0, min(m0 + nb, n_w))
+        w = omega[ms][:, None, None, None]
+        sg = (ms > 0).astype(float)[:, None, None, None]
+        D = DK[None] + 1j * sg * DL[None] - w**2 * DM[None]
+        Ub = UK[None] + 1j * sg * UL[None] - w**2 * UM[None]
+        Gs = np.empty((ms.size, nc, nc), dtype=complex)
+        rhs = np.empty((ms.size, nc), dtype=complex)
+        yr = np.empty((ms.size, N), dtype=complex)
+        for b, m in enumerate(ms):
             G = soil_flexibility_matrix(structure, nodal, m)
+            sgn = 1.0 if m > 0 else 0.0
             if structure.series_k is not None:
-                G = G + np.diag(1.0 / (structure.series_k * (1 + 1j * s * structure.series_loss)))
-            K_r = None
+                G = G + np.diag(1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss)))
+            ab = abK + 1j * sgn * abL - omega[m] ** 2 * abM
             if m == 0:
                 K_r = REGULARISATION / np.real(np.diag(G))
+                np.add.at(D[b], (c_dof // d, c_dof % d, c_dof % d), K_r)
                 ab = ab + to_banded(structure.B @ _diag_sparse(K_r) @ structure.B.T, bw)
-            u = coupled_solve(ab, bw, Bt, f, G, K_r, rows=structure.rail_w, B_dense=Bd)
-        U[m] = u[:, 0]
-        if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
-            progress(m + 1, n_w)
+                G = np.linalg.solve(np.eye(nc) - G * K_r[None, :], G)
+            y = sla.solve_banded((bw, bw), ab, load(m), check_finite=False)[:, 0]
+            Gs[b] = G
+            rhs[b] = y[c_dof]
+            yr[b] = y[structure.rail_w]
+        X = selected_inverse(D, Ub, sel)
+        C = X[:, c_pos][:, :, c_pos]
+        q = np.linalg.solve(Gs + C, rhs[..., None])[..., 0]
+        U[ms] = yr - np.einsum("brc,bc->br", X[:, r_pos][:, :, c_pos], q)
+        if progress is not None:
+            progress(int(ms[-1]) + 1, n_w)
     return U
 
 

@@ -281,3 +281,26 @@ def test_axle_bogie_single_same_daf_pattern(ledsgaard):
     # different amplitudes: the single bogie is not the whole train
     assert not np.allclose(p2p["single"], p2p["axle"], rtol=0.05)
     assert not np.allclose(p2p["bogie"], p2p["axle"], rtol=0.05)
+
+
+@pytest.mark.parametrize("name", ["model1", "model2", "model3"])
+def test_block_selected_inverse_matches_dense_inverse(name):
+    # The soil-coupled loop takes the structure's flexibility at the coupling/rail DOFs from the
+    # block-tridiagonal recursion; it must equal the dense inverse (batched, two frequencies).
+    from rail_dyn.solvers._blocks import node_blocks, selected_inverse
+
+    tr = rd.presets.track(name)
+    s = assemble(tr, 30, 0.67)
+    d = s.dofs_per_node
+    sel = np.array(sorted({0, d - 2, d - 1}))
+    Ds, Us, refs = [], [], []
+    for w in (0.5, 60.0):
+        A = (s.K + 1j * s.K_loss - w * w * s.M).tocsr()
+        D, U = node_blocks(A, d)
+        Ds.append(D)
+        Us.append(U)
+        idx = np.ravel([[j * d + loc for loc in sel] for j in range(s.n_nodes)])
+        refs.append(np.linalg.inv(A.toarray())[np.ix_(idx, idx)])
+    X = selected_inverse(np.array(Ds), np.array(Us), sel)
+    for b, ref in enumerate(refs):
+        np.testing.assert_allclose(X[b], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
