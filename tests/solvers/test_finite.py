@@ -294,7 +294,7 @@ def test_block_selected_inverse_matches_dense_inverse(name):
     d = s.dofs_per_node
     sel = np.array(sorted({0, d - 2, d - 1}))
     Ds, Us, refs = [], [], []
-    for w in (0.5, 60.0):
+    for w in (15.0, 60.0):  # away from the free structure's near-singular ω → 0
         A = (s.K + 1j * s.K_loss - w * w * s.M).tocsr()
         D, U = node_blocks(A, d)
         Ds.append(D)
