@@ -34,11 +34,13 @@ def test_moving_matches_finite_on_damped_winkler(ratio):
 
 @pytest.mark.slow
 def test_moving_matches_finite_on_ledsgaard_at_200_kmh():
-    # the most dynamic of the three Ledsgaard speeds (70/150 km/h: see the module docstring and
-    # benchmarks/bench_moving.py --finite; each finite run costs minutes on 2 cores)
+    # the most dynamic of the three speeds; 70 and 150 km/h (measured figures in the module
+    # docstring) cost ~2 min of finite runs more and are printed by
+    # `benchmarks/bench_moving.py --finite` instead of slowing the suite
+    kmh = 200
     soil = rd.presets.site("ledsgaard")
     track = EulerBernoulliTrack()
-    v = 200 / 3.6
+    v = kmh / 3.6
     fin = simulate(soil, track, X2000, v, method="finite")
     mov = simulate(soil, track, X2000, v, f_max=30.0)
     assert mov.peak_to_peak == pytest.approx(fin.peak_to_peak, rel=0.02)
