@@ -65,8 +65,7 @@ def selected_inverse(D: np.ndarray, U: np.ndarray, sel: np.ndarray) -> np.ndarra
         lo = (i + 1) * s
         Z[:, :, lo:] = Ti @ Z[:, :, lo:]
         Z[:, :, i * s:lo] = Gd[:, :, sel]
-        X[:, i * s:lo, i * s:] = Z[:, sel, i * s:]
-    blk = np.arange(N * s) // s
-    lower = blk[:, None] > blk[None, :]
-    X[:, lower] = np.swapaxes(X, 1, 2)[:, lower]
+        row = Z[:, sel, i * s:]
+        X[:, i * s:lo, i * s:] = row
+        X[:, lo:, i * s:lo] = np.swapaxes(row[:, :, s:], 1, 2)   # G_ji = G_ijᵀ
     return X

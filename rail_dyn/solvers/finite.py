@@ -21,8 +21,12 @@ has left the model. Procedure:
 
        K_b u = f − B q,   Bᵀu = G q   ⇒   (G + Bᵀ K_b⁻¹ B) q = Bᵀ K_b⁻¹ f,   u = K_b⁻¹(f − B q)
 
-   with the banded solves K_b⁻¹[B | f] (scipy.linalg.solve_banded) and one dense solve of the
-   size of the coupling DOFs — never a dense inverse of the global matrix. At ω = 0 the free
+   never a dense inverse of the global matrix: K_b⁻¹f is one banded solve
+   (scipy.linalg.solve_banded); the structure's flexibility Bᵀ K_b⁻¹ B between the coupling
+   points (and to the rail) comes from the block-tridiagonal recursion of
+   :mod:`rail_dyn.solvers._blocks` (O(N²) per frequency, batched over blocks of frequencies;
+   :func:`coupled_solve` is the equivalent many-right-hand-side banded route, kept as the
+   reference); then one dense solve of the size of the coupling DOFs. At ω = 0 the free
    structure is singular (rigid-body modes), so there a small reference spring K_r is moved from
    the soil to the structure (Woodbury identity; exact):
    ((I − G K_r)⁻¹G + Bᵀ(K_b + B K_r Bᵀ)⁻¹B) q = Bᵀ(K_b + B K_r Bᵀ)⁻¹ f.
@@ -378,6 +382,7 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
     DL, UL = node_blocks(structure.K_loss, d)
     DM, UM = node_blocks(structure.M, d)
     n_w = omega.size
+    same = np.array_equal(c_pos, np.arange(N * ns)) and np.array_equal(r_pos, c_pos)
     nb = int(max(1, min(block, 2.5e8 // (16 * (N * ns) ** 2))))
     U = np.zeros((n_w, N), dtype=complex)
     nc = c_dof.size
@@ -406,9 +411,17 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
             rhs[b] = y[c_dof]
             yr[b] = y[structure.rail_w]
         X = selected_inverse(D, Ub, sel)
-        C = X[:, c_pos][:, :, c_pos]
-        q = np.linalg.solve(Gs + C, rhs[..., None])[..., 0]
-        U[ms] = yr - np.einsum("brc,bc->br", X[:, r_pos][:, :, c_pos], q)
+        if same:
+            # Model 1: coupling = rail DOFs, so X q = rhs − G q and X can be overwritten
+            X += Gs
+            q = np.linalg.solve(X, rhs[..., None])
+            U[ms] = yr - rhs + (Gs @ q)[..., 0]
+        else:
+            Xrc = X[:, r_pos[:, None], c_pos[None, :]]
+            A = X[:, c_pos[:, None], c_pos[None, :]]
+            A += Gs
+            q = np.linalg.solve(A, rhs[..., None])
+            U[ms] = yr - (Xrc @ q)[..., 0]
         if progress is not None:
             progress(int(ms[-1]) + 1, n_w)
     return U
