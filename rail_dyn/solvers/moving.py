@@ -114,7 +114,24 @@ def load_spectrum(train, k: np.ndarray) -> np.ndarray:
     """P̂(k) = Σ_i P_i e^{−i k x′_i} with x′_i = −positions_i (N), complex, shape of ``k``."""
     d = np.asarray(train.positions, dtype=float)
     P = np.asarray(train.loads, dtype=float)
-    return np.exp(1j * np.multiply.outer(k, d)) @ P
+    phase = np.multiply.outer(k, d)
+    # real cos/sin and a plain reduction: no complex exp, no BLAS call (whose thread pool is
+    # slow when the machine is oversubscribed)
+    return (np.cos(phase) * P).sum(axis=-1) + 1j * (np.sin(phase) * P).sum(axis=-1)
+
+
+def load_spectrum_on_grid(train, grid: MovingGrid) -> np.ndarray:
+    """:func:`load_spectrum` on ``grid.k`` = (n+½)Δk by the recurrence e^{ik_{n+1}d} =
+    e^{ik_n d}·e^{iΔk d} (cumulative product; relative round-off ≈ n·1e-16)."""
+    d = np.asarray(train.positions, dtype=float)
+    P = np.asarray(train.loads, dtype=float)
+    n = grid.n // 2
+    step = np.exp(1j * grid.dk * d)
+    z = np.empty((n, d.size), dtype=complex)
+    z[0] = np.exp(0.5j * grid.dk * d)
+    z[1:] = step
+    np.cumprod(z, axis=0, out=z)
+    return (z * P).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -198,7 +215,7 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
                 f"above its critical speed; {speed:.4g} m/s is there. Give the soil a loss "
                 f"factor eta > 0 (or the track a loss > 0) to get a finite steady state",
                 field="speed")
-    Y = -H * load_spectrum(train, grid.k)  # upward displacement
+    Y = -H * load_spectrum_on_grid(train, grid)  # upward displacement
     w = transform_profile(grid, Y)
     return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
 
@@ -253,4 +270,5 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
 
 
 __all__ = ["MovingSolverWarning", "MovingSolution", "Receptance", "load_spectrum",
+           "load_spectrum_on_grid",
            "simulate_moving", "solve_moving", "track_is_undamped"]

@@ -116,3 +116,14 @@ def test_progress_callback_is_called():
     calls = []
     simulate(SOIL, TRACK, LOAD, 30.0, progress=lambda d, t: calls.append((d, t)))
     assert calls[0] == (0, 1) and calls[-1] == (1, 1)
+
+
+def test_load_spectrum_recurrence_matches_direct_sum():
+    from rail_dyn.solvers.grids import centred_grid
+    from rail_dyn.solvers.moving import load_spectrum, load_spectrum_on_grid
+    from rail_dyn.trains import x2000
+
+    train = x2000("axle")
+    grid = centred_grid(train.positions[-1], 2000.0, 8192)
+    np.testing.assert_allclose(load_spectrum_on_grid(train, grid), load_spectrum(train, grid.k),
+                               rtol=0, atol=1e-10 * sum(train.loads))
