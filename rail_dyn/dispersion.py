@@ -34,6 +34,8 @@ from .sweeps import speed_sweep
 
 DISPERSION_K = np.geomspace(0.02, 4.0, 240)
 """Wavenumbers (rad/m) on which the track–soil dispersion curve is traced."""
+N_PEAKS = 3
+"""Local maxima of the coarse sweep that critical_speed refines."""
 RELEVANCE = 0.05
 """Dispersion curve only where the quasi-static |H(k)| is ≥ this fraction of its maximum."""
 
@@ -128,14 +130,15 @@ def soil_rayleigh_min(soil, frequencies=None) -> float:
 
 
 def critical_speed(soil, track, train=None, *, coupling: str = "bell",
-                   speed_range: tuple[float, float] | None = None, n_speeds: int = 40,
+                   speed_range: tuple[float, float] | None = None, n_speeds: int = 60,
                    n_refine: int = 3, f_max: float | None = None) -> CriticalSpeed:
     """Critical-speed estimates of ``track`` on ``soil`` (module docstring), m/s.
 
     The sweep covers ``speed_range`` (m/s; default 0.1·c_low … 1.3·c_high with c_low the lowest of
     the dispersion estimate and the layers' Rayleigh speeds, c_high the highest) with ``n_speeds``
-    speeds, then ``n_refine`` times 11 speeds between the neighbours of the current maximum (so the
-    final resolution is the coarse step / 5^n_refine). ``train=None``: one unit load."""
+    speeds; around each of the ``N_PEAKS`` highest local maxima, ``n_refine`` times 11 speeds
+    between the neighbours of the current maximum (final resolution: coarse step / 5^n_refine);
+    the highest refined peak wins. ``train=None``: one unit load."""
     from .trains import Train
 
     _soil(soil)
@@ -162,15 +165,22 @@ def critical_speed(soil, track, train=None, *, coupling: str = "bell",
         speeds = np.linspace(lo, hi, int(n_speeds))
         frame = speed_sweep(soil, track, train, speeds, **opts)
         ref_p2p = float(frame.peak_to_peak[0])
-        v, p2p = frame.speed.to_numpy(), frame.peak_to_peak.to_numpy()
-        for _ in range(int(n_refine)):
-            i = int(np.argmax(p2p))
-            a, b = v[max(i - 1, 0)], v[min(i + 1, v.size - 1)]
-            v = np.linspace(a, b, 11)
-            p2p = speed_sweep(soil, track, train, v, **opts).peak_to_peak.to_numpy()
-    i = int(np.argmax(p2p))
-    return CriticalSpeed(sweep=float(v[i]), track_soil_dispersion=c_disp,
-                         soil_rayleigh_min=c_ray, sweep_daf=float(p2p[i] / ref_p2p),
+        v0, p0 = frame.speed.to_numpy(), frame.peak_to_peak.to_numpy()
+        # refine the N_PEAKS highest local maxima (a train's axle pattern gives several)
+        inner = [i for i in range(v0.size) if (i == 0 or p0[i] >= p0[i - 1])
+                 and (i == v0.size - 1 or p0[i] >= p0[i + 1])]
+        best_v, best_p = float(v0[int(np.argmax(p0))]), float(p0.max())
+        for i0 in sorted(inner, key=lambda i: -p0[i])[:N_PEAKS]:
+            v, p2p, i = v0, p0, i0
+            for _ in range(int(n_refine)):
+                a, b = v[max(i - 1, 0)], v[min(i + 1, v.size - 1)]
+                v = np.linspace(a, b, 11)
+                p2p = speed_sweep(soil, track, train, v, **opts).peak_to_peak.to_numpy()
+                i = int(np.argmax(p2p))
+            if p2p[i] > best_p:
+                best_v, best_p = float(v[i]), float(p2p[i])
+    return CriticalSpeed(sweep=best_v, track_soil_dispersion=c_disp,
+                         soil_rayleigh_min=c_ray, sweep_daf=best_p / ref_p2p,
                          reference_speed=float(lo))
 
 
