@@ -107,7 +107,7 @@ def _snapshots(report: HtmlReport, out: Path, soil, speeds) -> dict:
     return peaks
 
 
-def _histories(report: HtmlReport, out: Path, soil, peaks) -> None:
+def _histories(report: HtmlReport, out: Path, soil, peaks, finite: bool) -> None:
     import rail_dyn as rd
 
     hv = ensure_backends()
@@ -132,6 +132,13 @@ def _histories(report: HtmlReport, out: Path, soil, peaks) -> None:
                  f"model 2: {mm(res['model2'].peak_up)} / {mm(res['model2'].peak_down)}; "
                  f"model 3: {mm(res['model3'].peak_up)} / {mm(res['model3'].peak_down)}",
                  f"model 1 spectrum peak at {f_peak:.2f} Hz"]
+        if finite:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                fr = rd.simulate(soil, track1, train, v / 3.6, method="finite")
+            lines.append(f"thesis method (finite track, 500 × 0.67 m, nodes 201–235 m): "
+                         f"{mm(fr.peak_up)} / {mm(fr.peak_down)}; peak-to-peak finite/moving = "
+                         f"{fr.peak_to_peak / m1.peak_to_peak:.3f}")
         if v == 200.0:
             ratio = m1.peak_to_peak / peaks[("model1", "axle")][70.0].peak_to_peak
             lines.append(f"peak-to-peak 200/70 km/h: ×{ratio:.2f} (measured ×3.5) — "
@@ -237,13 +244,14 @@ def build(out: Path, quick: bool = False) -> Path:
     report = HtmlReport(
         "rail_dyn — reproduction of Article I (Ledsgaard)",
         intro=("Ledsgaard site values (DATA.md), track models 1–3 (Article I Table 2), X2000 "
-               "loads, moving-frame steady-state solver (the fully developed response). All "
+               "loads, moving-frame steady-state solver (the fully developed response; the full "
+               "report also runs the thesis's finite-track method at 70 and 200 km/h). All "
                "numbers are computed when this report is generated."
                + (" QUICK MODE: fewer speeds, coarser maps." if quick else "")))
     _wave_speeds(report, soil)
     speeds = QUICK_SNAP_KMH if quick else SNAP_KMH
     peaks = _snapshots(report, out, soil, speeds)
-    _histories(report, out, soil, peaks)
+    _histories(report, out, soil, peaks, finite=not quick)
     crit = _daf(report, out, soil, step=40.0 if quick else 10.0)
     _dispersion(report, out, soil, crit, quick)
     report.intro += f" Generated in {time.perf_counter() - t0:.1f} s."
