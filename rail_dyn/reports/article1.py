@@ -174,11 +174,14 @@ def _daf(report: HtmlReport, out: Path, soil, step: float) -> float:
         if (model, kind) == ("model1", "axle"):
             ups["up"] = (v * 3.6, tab["peak_up"] * 1e3)
             ups["|down|"] = (v * 3.6, -tab["peak_down"] * 1e3)
-        i = int(np.argmax(tab["daf"].to_numpy()))
+        d = tab["daf"].to_numpy()
+        i = int(np.argmax(d))
         if (model, kind) == ("model1", "axle"):
             crit = float(v[i])
-        lines.append(f"{model} {kind}: maximum DAF {tab['daf'].iloc[i]:.2f} at {v[i] * 3.6:.0f} "
-                     f"km/h ({v[i] / cr2:.2f} c_R of layer 2)")
+        local = [j for j in range(1, d.size - 1) if d[j] > d[j - 1] and d[j] >= d[j + 1]]
+        lines.append(f"{model} {kind}: maximum DAF {d[i]:.2f} at {v[i] * 3.6:.0f} km/h "
+                     f"({v[i] / cr2:.2f} c_R of layer 2); local maxima at "
+                     + ", ".join(f"{v[j] * 3.6:.0f} km/h (DAF {d[j]:.2f})" for j in local))
     lines.append(f"critical speed (model 1, axles, {step:.0f} km/h steps): {crit * 3.6:.0f} km/h; "
                  f"thesis ≈ 180 km/h — {verdict(abs(crit * 3.6 - 180) <= max(20, step))}")
     fa = curves(ups, plots.V, dim("u_abs", "|peak displacement|", "mm"),
