@@ -182,6 +182,15 @@ def _daf(report: HtmlReport, out: Path, soil, step: float) -> float:
         lines.append(f"{model} {kind}: maximum DAF {d[i]:.2f} at {v[i] * 3.6:.0f} km/h "
                      f"({v[i] / cr2:.2f} c_R of layer 2); local maxima at "
                      + ", ".join(f"{v[j] * 3.6:.0f} km/h (DAF {d[j]:.2f})" for j in local))
+    if step <= 20:  # full report only: the estimates cost a minute on this machine
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cs = rd.critical_speed(soil, preset_track("model1"), rd.trains.x2000("axle"),
+                                   speed_range=(20 / 3.6, 300 / 3.6))
+        lines.append(f"rd.critical_speed (model 1, axles, refined sweep 20–300 km/h): "
+                     f"{cs.sweep * 3.6:.0f} km/h (DAF {cs.sweep_daf:.2f}); lowest phase velocity "
+                     f"of the coupled track–soil system {cs.track_soil_dispersion * 3.6:.0f} "
+                     f"km/h; soil's first-mode minimum {cs.soil_rayleigh_min * 3.6:.0f} km/h")
     lines.append(f"critical speed (model 1, axles, {step:.0f} km/h steps): {crit * 3.6:.0f} km/h; "
                  f"thesis ≈ 180 km/h — {verdict(abs(crit * 3.6 - 180) <= max(20, step))}")
     fa = curves(ups, plots.V, dim("u_abs", "|peak displacement|", "mm"),
