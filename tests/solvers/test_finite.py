@@ -139,10 +139,10 @@ def test_bad_speed_and_options():
 
 def test_warnings_name_lengths_and_resolution():
     beam = EulerBernoulliTrack()
-    long_train = rd.Train([0.0, 150.0], [P, P])
-    with pytest.warns(fin.TrackLengthWarning, match="150 m exceeds the track length 100 m"):
-        fin.simulate_finite(WinklerFoundation(K), beam, long_train, 30.0, n_elements=100,
-                            dx=1.0, f_max=2.0, observation=(60.0, 70.0))
+    long_train = rd.Train([0.0, 250.0], [P, P])
+    with pytest.warns(fin.TrackLengthWarning, match="250 m exceeds the track length 200 m"):
+        fin.simulate_finite(WinklerFoundation(K), beam, long_train, 30.0, n_elements=200,
+                            dx=1.0, f_max=2.0, observation=(80.0, 120.0))
     with pytest.warns(fin.TrackLengthWarning, match="closer than 60 m"):
         fin.simulate_finite(WinklerFoundation(K), beam, ONE, 30.0, n_elements=100, dx=1.0,
                             f_max=2.0, observation=(20.0, 30.0))
