@@ -304,3 +304,21 @@ def test_block_selected_inverse_matches_dense_inverse(name):
     X = selected_inverse(np.array(Ds), np.array(Us), sel)
     for b, ref in enumerate(refs):
         np.testing.assert_allclose(X[b], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.slow
+def test_model1_and_model2_same_pattern_on_ledsgaard(ledsgaard):
+    # The seed: Models 1 and 2 give identical patterns. Model 2 adds the rail (EI 6.38e6 on top
+    # of the embankment's 80e6), Timoshenko shear and the ground springs in series with the soil
+    # (each a few % softer or stiffer), and the longitudinal coupling; near the critical speed
+    # the response is sensitive to such changes, so peak-to-peak within 15 % and the same
+    # character (trough with uplift ≥ 30 % of it).
+    train = rd.trains.x2000("axle")
+    v = 200 / 3.6
+    r1 = fin.simulate_finite(ledsgaard, rd.presets.track("model1"), train, v, **LEDS)
+    r2 = fin.simulate_finite(ledsgaard, rd.presets.track("model2"), train, v, **LEDS)
+    assert r2.peak_to_peak == pytest.approx(r1.peak_to_peak, rel=0.15)
+    assert r2.peak_up > 0.3 * -r2.peak_down
+    # the two histories at the observation node are strongly correlated
+    corr = np.corrcoef(r1.history, r2.history)[0, 1]
+    assert corr > 0.95
