@@ -35,8 +35,9 @@ The rule (:func:`choose_grid`), from the receptance itself so it works for every
    and 600 m on a soil profile (1/|x| static tail, error ≈ 2·w(L)); ℓ_d = 2/FWHM is the decay
    length of the sharpest resonance of |H(k)| on the speed line (a Lorentzian peak of full width
    at half power FWHM decays as exp(−FWHM·|x|/2)); ``N_DECAY`` = 8 keeps the wrap-around below
-   e^{−8} ≈ 3e-4 of the wave amplitude. The window is doubled (≤ ``MAX_DOUBLINGS`` times) while
-   the resonance is narrower than 4 Δk (unresolved).
+   e^{−8} ≈ 3e-4 of the wave amplitude. The window is doubled (≤ ``MAX_DOUBLINGS`` times, up to
+   ``MAX_WINDOW``) while the resonance is narrower than 4 Δk (unresolved); a longer window keeps
+   the spacing chosen on the first one.
 3. N = the next power of two ≥ L/Δx_rule, Δx = L/N; the train sits in the middle of the window
    and x₀ is a multiple of Δx so the leading axle (x′ = 0) is a grid point.
 """
@@ -55,6 +56,8 @@ N_DECAY = 8.0
 MIN_MARGIN_WINKLER = 25.0
 MIN_MARGIN_SOIL = 600.0
 MAX_DOUBLINGS = 6
+MAX_WINDOW = 20000.0
+"""Longest window the rule grows to, m (beyond it the solver warns that Δk is too coarse)."""
 MAX_N = 2**18
 PPW_MIN = 6.0
 """Fewest grid points per relevant wavelength before the solver warns."""

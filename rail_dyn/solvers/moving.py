@@ -38,6 +38,7 @@ from . import SolverInputError, check_speed
 from .grids import (
     DX_MIN,
     MAX_DOUBLINGS,
+    MAX_WINDOW,
     MIN_MARGIN_SOIL,
     MIN_MARGIN_WINKLER,
     N_DECAY,
@@ -145,6 +146,21 @@ class MovingSolution:
     warnings: tuple[str, ...]
 
 
+def _check_not_singular(rec: Receptance, speed: float, H: np.ndarray) -> None:
+    """Undamped system: the dynamic stiffness 1/H must stay positive and away from 0 on the
+    speed line; a zero (or sign change) means the speed is at/above the critical speed."""
+    D = 1.0 / H[H != 0]  # H = 0 where the bell holds the rail (no singularity there)
+    if D.size == 0:
+        return
+    scale = abs(D[0])
+    if np.any(D.real <= 0) or np.min(np.abs(D)) < SINGULAR_TOL * scale:
+        raise SolverInputError(
+            f"the undamped system (soil and track loss factors all 0) is singular at or "
+            f"above its critical speed; {speed:.4g} m/s is there. Give the soil a loss "
+            f"factor eta > 0 (or the track a loss > 0) to get a finite steady state",
+            field="speed")
+
+
 def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=None, window=None,
                   dx=None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
     """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
@@ -164,9 +180,10 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
             raise SolverInputError(f"must be an integer >= 8, got {n_k!r}", field="n_k")
         n_k = int(n_k)
     length = window if window is not None else train_length + 2.0 * min_margin
-    for _ in range(MAX_DOUBLINGS + 1):
+    k_cap = math.pi / DX_MIN
+    for attempt in range(MAX_DOUBLINGS + 1):
         if n_k is None and dx is None:
-            k_all = window_wavenumbers(length, math.pi / DX_MIN)
+            k_all = window_wavenumbers(length, k_cap)
             H_all = rec(k_all, speed)
             a = np.abs(H_all)
             dx_rule = min(math.pi / tail_cutoff(k_all, a, TAIL_TOL),
@@ -174,19 +191,23 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
             n = min(power_of_two_at_least(length / dx_rule), 2 * k_all.size)
             grid = centred_grid(train_length, length, n)
             H = H_all[: n // 2]
+            k_cap = 1.01 * grid.k_max  # a longer window keeps this spacing: evaluate no further
         else:
             n = n_k if n_k is not None else power_of_two_at_least(length / dx)
             grid = centred_grid(train_length, length, n)
             H = rec(grid.k, speed)
+        if attempt == 0 and rec.undamped:
+            _check_not_singular(rec, speed, H)
         k_pk, fwhm = resonance_width(grid.k, np.abs(H))
         decay = 2.0 / fwhm
-        if window is not None:
+        if window is not None or length >= MAX_WINDOW:
             break
         need = max(min_margin, N_DECAY * decay)
         resolved = fwhm >= 4.0 * grid.dk
         if resolved and length >= train_length + 2.0 * need - 1e-9:
             break
-        length = max(train_length + 2.0 * need, 2.0 * length if not resolved else 0.0)
+        length = min(max(train_length + 2.0 * need, 2.0 * length if not resolved else 0.0),
+                     MAX_WINDOW)
     lam = relevant_wavelength(grid.k, np.abs(H))
     ppw = lam / grid.dx
     if ppw < PPW_MIN:
@@ -206,15 +227,6 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
     """The moving-frame profile of ``train`` at ``speed`` (m/s) for the receptance ``rec``."""
     length = float(max(train.positions) - min(train.positions))
     grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
-    if rec.undamped:
-        D = 1.0 / H[H != 0]  # H = 0 where the bell holds the rail (no singularity there)
-        scale = abs(1.0 / rec(np.array([grid.k[0]]), speed)[0])
-        if np.any(D.real <= 0) or np.min(np.abs(D)) < SINGULAR_TOL * scale:
-            raise SolverInputError(
-                f"the undamped system (soil and track loss factors all 0) is singular at or "
-                f"above its critical speed; {speed:.4g} m/s is there. Give the soil a loss "
-                f"factor eta > 0 (or the track a loss > 0) to get a finite steady state",
-                field="speed")
     Y = -H * load_spectrum_on_grid(train, grid)  # upward displacement
     w = transform_profile(grid, Y)
     return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))

@@ -7,12 +7,12 @@ import pytest
 
 import rail_dyn as rd
 from rail_dyn.cache import CACHE
-from rail_dyn.soil.green import KERNEL_COUNTER
+from rail_dyn.soil.green import KERNEL_COUNTER, strip_flexibility, strip_flexibility_on_ray
 from rail_dyn.soil.layers import Layer, SoilProfile
 from rail_dyn.solvers import SolverInputError, simulate
 from rail_dyn.solvers.moving import MovingSolverWarning
 from rail_dyn.sweeps import speed_sweep
-from rail_dyn.track import EulerBernoulliTrack
+from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track
 from rail_dyn.trains import Train, x2000
 
 MODEL1 = EulerBernoulliTrack()
@@ -50,11 +50,17 @@ def test_article2_homogeneous_daf_rises_strongly_between_0_7_and_0_9(site):
     assert d[4] > 1.25 * d[3]
 
 
+ARTICLE2_RATIOS = np.linspace(0.1, 1.0, 7)  # Article II: seven speeds 0.1 … 1.0 c_R(bottom)
+
+
 def test_article2_peat_over_sand_peaks_near_0_5_to_0_6_cr_sand():
-    f = _daf_at("peat_over_sand", [0.1, 0.3, 0.4, 0.5, 0.55, 0.6, 0.65, 0.7, 0.8, 0.9, 1.0])
+    # On the thesis's seven speeds the DAF peaks at 0.55 c_R(sand). (A fine sweep also shows a
+    # narrow resonance at ≈ 0.36 c_R(sand) = 57 m/s, the minimum phase velocity of the coupled
+    # track–soil system; the seven-speed grid steps over it — see dispersion.critical_speed.)
+    f = _daf_at("peat_over_sand", ARTICLE2_RATIOS)
     peak = f.ratio[f.daf.idxmax()]
-    assert 0.45 <= peak <= 0.65
-    sand = _daf_at("homogeneous_sand", [0.1, 0.6]).daf.max()
+    assert 0.5 <= peak <= 0.6
+    sand = _daf_at("homogeneous_sand", ARTICLE2_RATIOS[:4]).daf.max()
     assert f.daf.max() > 2 * sand  # "about twice the homogeneous-sand DAF" (or more)
 
 
@@ -75,6 +81,8 @@ def test_reuse_no_kernel_evaluation_after_first_speed():
     simulate(soil, MODEL1, X2000, 41.0)                                   # new speed
     simulate(soil, EulerBernoulliTrack(EI=160e6), X2000, 50.0)           # new beam stiffness
     simulate(soil, MODEL1, x2000("bogie"), 50.0)                          # new train
+    simulate(soil, Model2Track(), X2000, 50.0)                            # new model (x terms)
+    simulate(soil, Model3Track(), X2000, 50.0)
     speed_sweep(soil, MODEL1, X2000, np.linspace(10.0, 80.0, 8))
     assert KERNEL_COUNTER.points == points
     assert CACHE.stats()["computations"] == computations
@@ -96,3 +104,25 @@ def test_undamped_soil_at_rayleigh_speed_raises():
     with pytest.raises(SolverInputError, match="loss factor") as err:
         simulate(soil, track, UNIT, soil.layers[0].cr)
     assert err.value.field == "speed"
+
+
+def test_cached_ray_matches_direct_strip_flexibility():
+    # the moving solver reads F on the speed line from the cached table (exact product
+    # integration at σ = 1/v, linear in log k between the table's ray points); measured against
+    # the direct evaluation (kernel calls) around the Ledsgaard critical speed
+    soil = rd.presets.site("ledsgaard")
+    v = 50.0
+    k = np.array([0.05, 0.2, 0.4, 0.5, 0.55, 0.6, 0.8, 1.2, 2.0])
+    cached = strip_flexibility_on_ray(soil, v, k, sigma=1.5).zz
+    direct = strip_flexibility(soil, k, -k * v, sigma=1.5).zz
+    np.testing.assert_allclose(cached, direct, rtol=5e-3)
+
+
+def test_model2_close_to_model1_and_amplifies_near_critical_speed():
+    # Article I: Models 1 and 2 give nearly the same track response at Ledsgaard (the rail and
+    # sleepers add little flexibility to the embankment on soft soil)
+    soil = rd.presets.site("ledsgaard")
+    m1 = speed_sweep(soil, MODEL1, X2000, [70 / 3.6, 175 / 3.6])
+    m2 = speed_sweep(soil, Model2Track(), X2000, [70 / 3.6, 175 / 3.6])
+    assert m2.peak_to_peak[0] == pytest.approx(m1.peak_to_peak[0], rel=0.05)
+    assert m2.daf[1] > 3 and m1.daf[1] > 3
