@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import warnings
 from collections.abc import Callable
 
@@ -262,6 +263,8 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
     options : ``block`` (frequencies per progress call, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
+        ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
+        default min(2, CPU count));
         ``rel`` forwarded to the soil table; unknown options raise SolverInputError.
 
     Returns a :class:`rail_dyn.results.Result` (``from_histories``): x (n_nodes,) m, t (n_fft,) s
@@ -273,6 +276,7 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
                                                 tail)
     block = int(options.pop("block", 16))
     threads = options.pop("threads", 1)
+    workers = int(options.pop("workers", min(2, os.cpu_count() or 1)))
     rel = options.pop("rel", None)
     if options:
         raise SolverInputError(f"unknown option(s) {sorted(options)}", field=sorted(options)[0])
@@ -320,7 +324,7 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
 
     with _blas_threads(threads):
         U = _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal,
-                            progress, block)
+                            progress, block, workers)
     return _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
                    winkler, track)
 
@@ -337,15 +341,14 @@ def _blas_threads(threads):
 
 
 def _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal, progress,
-                    block) -> np.ndarray:
+                    block, workers=1) -> np.ndarray:
     """Rail displacement spectra U (n_omega, n_nodes), m·s, downward positive."""
     n_w = omega.size
     n_nodes = structure.n_nodes
     U = np.zeros((n_w, n_nodes), dtype=complex)
-    f = np.zeros((structure.n_dof, 1), dtype=complex)
 
     def load(m):
-        f[:] = 0.0
+        f = np.zeros((structure.n_dof, 1), dtype=complex)
         f[structure.rail_w, 0] = Sw[m]
         f[structure.rail_theta, 0] = Sm[m]
         return f
@@ -358,10 +361,11 @@ def _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal,
             if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
         return U
-    return _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block)
+    return _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block,
+                         workers)
 
 
-def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block):
+def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block, workers):
     """Soil-coupled frequency loop: the structure's flexibility at the coupling and rail DOFs
     from the batched block-tridiagonal selected inverse (:mod:`rail_dyn.solvers._blocks`),
     K_b⁻¹f from one banded solve, then the Schur-complement solve on the coupling DOFs."""
@@ -386,7 +390,8 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
     nb = int(max(1, min(block, 2.5e8 // (16 * (N * ns) ** 2))))
     U = np.zeros((n_w, N), dtype=complex)
     nc = c_dof.size
-    for m0 in range(0, n_w, nb):
+
+    def batch(m0: int) -> tuple[np.ndarray, np.ndarray]:
         ms = np.arange(m0, min(m0 + nb, n_w))
         w = omega[ms][:, None, None, None]
         sg = (ms > 0).astype(float)[:, None, None, None]
@@ -415,15 +420,31 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
             # Model 1: coupling = rail DOFs, so X q = rhs − G q and X can be overwritten
             X += Gs
             q = np.linalg.solve(X, rhs[..., None])
-            U[ms] = yr - rhs + (Gs @ q)[..., 0]
         else:
             Xrc = X[:, r_pos[:, None], c_pos[None, :]]
             A = X[:, c_pos[:, None], c_pos[None, :]]
             A += Gs
             q = np.linalg.solve(A, rhs[..., None])
-            U[ms] = yr - (Xrc @ q)[..., 0]
-        if progress is not None:
-            progress(int(ms[-1]) + 1, n_w)
+            return ms, yr - (Xrc @ q)[..., 0]
+        return ms, yr - rhs + (Gs @ q)[..., 0]
+
+    starts = range(0, n_w, nb)
+    if workers > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            done = 0
+            for ms, ub in pool.map(batch, starts):
+                U[ms] = ub
+                done += ms.size
+                if progress is not None:
+                    progress(done, n_w)
+    else:
+        for m0 in starts:
+            ms, ub = batch(m0)
+            U[ms] = ub
+            if progress is not None:
+                progress(int(ms[-1]) + 1, n_w)
     return U
 
 
