@@ -8,7 +8,7 @@ speeds, whatever the frequency. The radial grid is therefore a fixed grid in slo
 * ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with 5 % steps (s_0 = 0.05/c_P,max,
   s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
-  pole; default rel = η_min/5 clipped to [0.05 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
+  pole; default rel = η_min/5 clipped to [0.1 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
 * ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
@@ -29,7 +29,7 @@ TAIL_REL = 0.03
 OMEGA_TAIL_REL = 0.03
 BODY_REL = 0.05
 MIDPOINT_TOL = 0.01       # the seed's criterion: 1 % of the largest sample
-MIN_REL = 5e-4
+MIN_REL = 1e-3           # an undamped pole is a true singularity: no grid resolves it
 
 
 def cutoff_wavenumber(coupling: str, sigma: float) -> float:
