@@ -19,7 +19,6 @@ import html
 import io
 import json
 import logging
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -230,13 +229,13 @@ class Session:
         st = self.state
         site = st.site
         w: dict[str, Any] = {}
-        w["preset"] = pn.widgets.Select.from_param(site.param.preset, name="Site preset")
+        w["preset"] = pn.widgets.Select.from_param(site.param.preset, label="Site preset")
         w["foundation"] = pn.widgets.RadioButtonGroup.from_param(site.param.foundation,
-                                                                 button_type="default")
+                                                                 color="default")
         w["winkler_k"] = pn.widgets.FloatInput.from_param(site.param.winkler_k,
-                                                          name="Winkler k (N/m²)")
+                                                          label="Winkler k (N/m²)")
         w["entry_mode"] = pn.widgets.RadioButtonGroup.from_param(site.param.entry_mode)
-        w["damping"] = pn.widgets.Select.from_param(site.param.damping, name="Soil damping")
+        w["damping"] = pn.widgets.Select.from_param(site.param.damping, label="Soil damping")
         self.layer_table = pn.widgets.Tabulator(
             site.layers.copy(), show_index=False, layout="fit_columns",
             titles=ENTRY_MODES[site.entry_mode], editors=EDITORS[site.entry_mode],
@@ -244,8 +243,8 @@ class Session:
             stylesheets=[":host .tabulator {font-size: 0.85em}"],
             formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
         self.layer_table.on_edit(self._on_table_edit)
-        w["add_layer"] = pn.widgets.Button(name="Add layer", button_type="light", width=100)
-        w["remove_layer"] = pn.widgets.Button(name="Remove layer", button_type="light",
+        w["add_layer"] = pn.widgets.Button(label="Add layer", color="light", width=100)
+        w["remove_layer"] = pn.widgets.Button(label="Remove layer", color="light",
                                               width=110)
         w["add_layer"].on_click(lambda e: self._guard(site.add_layer))
         w["remove_layer"].on_click(lambda e: self._guard(self._remove_selected))
@@ -254,18 +253,18 @@ class Session:
         self.wave_table = pn.pane.HTML(_wave_table_html(site.wave_speeds()),
                                        css_classes=["rd-wave-table"])
         # track
-        w["track_model"] = pn.widgets.Select.from_param(st.track.param.model, name="Track model")
+        w["track_model"] = pn.widgets.Select.from_param(st.track.param.model, label="Track model")
         self.track_params = pn.Column()
         self._on_track_params()
         self.track_alert = pn.pane.Alert("", alert_type="danger", visible=False)
         # train
-        w["train"] = pn.widgets.Select.from_param(st.train.param.kind, name="Train")
-        w["train_upload"] = pn.widgets.FileInput(accept=".csv", name="Custom train CSV")
+        w["train"] = pn.widgets.Select.from_param(st.train.param.kind, label="Train")
+        w["train_upload"] = pn.widgets.FileInput(accept=".csv", label="Custom train CSV")
         w["train_upload"].param.watch(self._on_train_upload, "value")
         self.train_alert = pn.pane.Alert("", alert_type="danger", visible=False)
         # speed
         b = st.param.speed_kmh.bounds
-        w["speed"] = pn.widgets.FloatSlider(name="Speed (km/h)", start=b[0], end=b[1], step=1.0,
+        w["speed"] = pn.widgets.FloatSlider(label="Speed (km/h)", start=b[0], end=b[1], step=1.0,
                                             value=st.speed_kmh, css_classes=["rd-speed"])
         w["speed"].param.watch(lambda e: setattr(st, "speed_kmh", float(e.new)),
                                "value_throttled")
@@ -273,11 +272,11 @@ class Session:
         self.speed_info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
         # solver
         w["method"] = pn.widgets.RadioButtonGroup.from_param(st.param.method)
-        w["coupling"] = pn.widgets.Select.from_param(st.param.coupling, name="Soil coupling")
-        w["f_max"] = pn.widgets.FloatInput.from_param(st.param.f_max, name="f_max (Hz)")
+        w["coupling"] = pn.widgets.Select.from_param(st.param.coupling, label="Soil coupling")
+        w["f_max"] = pn.widgets.FloatInput.from_param(st.param.f_max, label="f_max (Hz)")
         w["observation_x"] = pn.widgets.FloatInput.from_param(
-            st.param.observation_x, name="Observation point, finite solver (m)")
-        w["run"] = pn.widgets.Button(name="Run finite solver", button_type="primary",
+            st.param.observation_x, label="Observation point, finite solver (m)")
+        w["run"] = pn.widgets.Button(label="Run finite solver", color="primary",
                                      disabled=st.method != "finite")
         w["run"].on_click(lambda e: self.run_finite())
         st.param.watch(lambda e: setattr(w["run"], "disabled", e.new != "finite"), "method")
@@ -290,20 +289,20 @@ class Session:
         self.headline = pn.pane.HTML("", css_classes=["rd-headline"])
         self.status = pn.pane.HTML("", css_classes=["rd-status"], styles={"font-size": "0.7em"})
         # player
-        self.player = pn.widgets.Player(name="Train passing", start=0, end=59, value=0,
+        self.player = pn.widgets.Player(label="Train passing", start=0, end=59, value=0,
                                         interval=120, loop_policy="loop", width=520)
         self.player.param.watch(lambda e: self.frame.event(frame=e.new), "value")
         # lessons
-        self.lesson = pn.widgets.Select(name="Lesson", options={"—": ""} | {
+        self.lesson = pn.widgets.Select(label="Lesson", options={"—": ""} | {
             lesson.title: key for key, lesson in LESSONS.items()})
         self.lesson_text = pn.pane.Markdown("Choose a guided scenario.")
         self.lesson.param.watch(self._on_lesson, "value")
         # study
-        self.study_param = pn.widgets.Select(name="Parameter",
+        self.study_param = pn.widgets.Select(label="Parameter",
                                              options=list(compute.STUDY_PARAMETERS))
-        self.study_values = pn.widgets.TextInput(name="Values (factors for E and EI)",
+        self.study_values = pn.widgets.TextInput(label="Values (factors for E and EI)",
                                                  value="0.5, 1, 2")
-        self.study_run = pn.widgets.Button(name="Run study", button_type="primary")
+        self.study_run = pn.widgets.Button(label="Run study", color="primary")
         self.study_progress = pn.indicators.Progress(value=0, max=100, visible=False,
                                                      sizing_mode="stretch_width")
         self.study_msg = pn.pane.Alert("", alert_type="danger", visible=False)
@@ -311,16 +310,16 @@ class Session:
         # export
         self.downloads = [
             pn.widgets.FileDownload(callback=lambda k=k: self._csv(k), filename=f"{k}.csv",
-                                    label=f"{k}.csv", button_type="light",
+                                    label=f"{k}.csv", color="light",
                                     css_classes=[f"rd-dl-{k}"])
             for k in ("snapshot", "history", "spectrum", "speed_sweep", "dispersion", "study")]
         self.dl_html = pn.widgets.FileDownload(callback=self._html, filename="rail_dyn_plots.html",
                                                label="plots.html (self-contained)",
-                                               button_type="light", css_classes=["rd-dl-html"])
+                                               color="light", css_classes=["rd-dl-html"])
         self.dl_toml = pn.widgets.FileDownload(callback=self._toml, filename="scenario.toml",
-                                               label="scenario.toml", button_type="success",
+                                               label="scenario.toml", color="success",
                                                css_classes=["rd-dl-toml"])
-        self.up_toml = pn.widgets.FileInput(accept=".toml", name="Upload scenario",
+        self.up_toml = pn.widgets.FileInput(accept=".toml", label="Upload scenario",
                                             css_classes=["rd-up-toml"])
         self.up_toml.param.watch(self._on_toml_upload, "value")
         self.toml_alert = pn.pane.Alert("", alert_type="danger", visible=False)
@@ -598,9 +597,12 @@ class Session:
         def progress(done, total):
             self.study_progress.value = int(100 * (done - 0.5) / max(total, 1))
 
+        winkler = inputs is not None and self._study_ref is None
+        speeds = compute.sweep_speeds(inputs) if winkler else None
+
         def work():
             try:
-                fam = compute.run_study(base, label, values, fractions, progress)
+                fam = compute.run_study(base, label, values, fractions, progress, speeds=speeds)
                 self.study = fam
                 self.study_pipe.send(fam)
             except Exception as err:
@@ -652,15 +654,15 @@ class Session:
     def _html(self) -> io.BytesIO:
         from bokeh.resources import INLINE
 
-        layout = hv.Layout([self.dm[k].last
-                            for k in ("snapshot", "history", "spectrum", "daf", "peaks",
-                                      "dispersion") if self.dm[k].last is not None]).cols(2)
+        # Evaluate each DynamicMap with its streams' current values: static, current plots.
+        layout = hv.Layout([self.dm[k][()] for k in ("snapshot", "history", "spectrum", "daf",
+                                                     "peaks", "dispersion")]).cols(2)
         layout = layout.opts(hv.opts.Curve(responsive=False, width=520, height=300),
                              hv.opts.Image(responsive=False, width=520, height=320))
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "plots.html"
-            hv.save(layout, path, resources=INLINE, title="rail_dyn plots")
-            return io.BytesIO(path.read_bytes())
+        from bokeh.embed import file_html
+
+        text = file_html(hv.render(layout, backend="bokeh"), INLINE, title="rail_dyn plots")
+        return io.BytesIO(text.encode("utf-8"))
 
     def _toml(self) -> io.StringIO:
         from .. import scenario
@@ -693,7 +695,10 @@ class Session:
             self._gen += 1
         self.result = self.table = self.disp = None
         for dm in self.dm.values():
-            dm.clear()
+            dm.data.clear()  # cached frames
+        for stream in (self.case_pipe, self.sweep_pipe, self.disp_pipe, self.study_pipe,
+                       self.frame, self.speed_stream):
+            stream.clear()  # drop subscribers (plots of the closed page)
 
 
 def _card(title: str, *objs, collapsed: bool = False) -> pn.Card:

@@ -234,18 +234,22 @@ STUDY_PARAMETERS = {
 """Study parameters offered by the dashboard → (rail_dyn.studies parameter, values are factors)."""
 
 
-def run_study(scenario, label: str, values, fractions, progress=None) -> dict[str, pd.DataFrame]:
+def run_study(scenario, label: str, values, fractions=None, progress=None,
+              speeds=None) -> dict[str, pd.DataFrame]:
     """A one-parameter study with :mod:`rail_dyn.studies` (threads) → {label: sweep table}.
 
     ``values``: factors or absolute values (see :data:`STUDY_PARAMETERS`); ``fractions`` of the
-    half-space's Rayleigh speed; ``progress(done, total)`` is called as cases start."""
+    half-space's Rayleigh speed, or absolute ``speeds`` (m/s; a Winkler bed has no c_R);
+    ``progress(done, total)`` is called as cases start."""
     from .. import studies
 
     parameter, factors = STUDY_PARAMETERS[label]
+    if speeds is not None:
+        sp = studies.StudySpeeds(speeds=tuple(float(v) for v in speeds))
+    else:
+        sp = studies.StudySpeeds(fractions=tuple(fractions), relative_to="layer -1")
     study = studies.Study(base=scenario, vary=(studies.Vary(parameter, tuple(values), factors),),
-                          speeds=studies.StudySpeeds(fractions=tuple(fractions),
-                                                     relative_to="layer -1"),
-                          name="dashboard", method="moving")
+                          speeds=sp, name="dashboard", method="moving")
     total = study.n_cases
     done = [0]
 
