@@ -157,6 +157,7 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: boo
     nup, nus = _nu(k2, kp2), _nu(k2, ks2)
     K11, K12, K21, K22 = _psv_halfspace_stiffness(k, nup, nus, mu, ks2)
     Ksh = mu * nus
+    pivots = np.ones(n, dtype=complex)     # Π det(K_bb + K_below)/(μk)²: det K_global / det K_top
     for lay in reversed(layers[:-1]):
         mu, lam = lay.complex_moduli(w, profile.damping)
         ks2 = lay.rho * w2 / mu
@@ -164,7 +165,10 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: boo
         nup, nus = _nu(k2, kp2), _nu(k2, ks2)
         Ktt, Ktb, Kbt, Kbb = _psv_layer_stiffness(k, nup, nus, mu, ks2, lay.thickness)
         # Schur complement onto the top interface: K_tt − K_tb (K_bb + K_below)⁻¹ K_bt
-        Binv = _inv2(*_add(Kbb, (K11, K12, K21, K22)))
+        P = _add(Kbb, (K11, K12, K21, K22))
+        if stiffness:
+            pivots = pivots * (P[0] * P[3] - P[1] * P[2]) / (lay.mu * np.maximum(k, 1e-300)) ** 2
+        Binv = _inv2(*P)
         K11, K12, K21, K22 = _add(Ktt, tuple(-x for x in _mul(_mul(Ktb, Binv), Kbt)))
         # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
         Es = np.exp(-nus * lay.thickness)
@@ -173,7 +177,7 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: boo
         Ksh = diag - off * off / (diag + Ksh)
     KERNEL_COUNTER.add(n)
     if stiffness:
-        return K11, K12, K21, K22
+        return K11, K12, K21, K22, pivots
     F11, F12, F21, F22 = _inv2(K11, K12, K21, K22)
     return F22, F11, 0.5 * (F12 + F21), 1.0 / Ksh
 
@@ -209,13 +213,17 @@ def surface_flexibility(profile: SoilProfile, k, omega) -> SurfaceFlexibility:
 
 
 def surface_stiffness_determinant(profile: SoilProfile, k, omega) -> np.ndarray:
-    """det of the condensed P-SV surface stiffness, normalised by (μ_hs·k)² (dimensionless).
+    """det of the *assembled* P-SV stiffness of the whole stack, normalised (dimensionless).
 
-    Its zeros for real k, ω of an undamped profile are the Rayleigh modes (free-surface
-    solutions); it also has poles (resonances of clamped sub-stacks), which callers must tell
-    apart from roots. k > 0, ω ≥ 0, broadcast together.
+    Computed as det(K_top) × Π det(pivot blocks) of the condensation (the Schur-complement
+    determinant identity), each block normalised by (μk)². Condensing alone would give det(K_top),
+    whose zeros (the Rayleigh modes of an undamped profile) can sit right next to poles — the
+    resonances of the clamped sub-stacks, e.g. a mode trapped in a soft buried layer — so that a
+    root and a pole cancel inside one scan step. The assembled determinant has no such poles
+    (only the rarer clamped resonances of single layers remain). k > 0, ω ≥ 0, broadcast.
     """
     k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), np.asarray(omega, dtype=float))
-    K11, K12, K21, K22 = _evaluate(profile, k_arr.ravel(), np.abs(w_arr.ravel()), stiffness=True)
+    K11, K12, K21, K22, piv = _evaluate(profile, k_arr.ravel(), np.abs(w_arr.ravel()),
+                                        stiffness=True)
     scale = (profile.layers[-1].mu * k_arr.ravel()) ** 2
-    return ((K11 * K22 - K12 * K21) / scale).reshape(k_arr.shape)
+    return ((K11 * K22 - K12 * K21) / scale * piv).reshape(k_arr.shape)

@@ -4,10 +4,13 @@ A Rayleigh mode at frequency ω and phase velocity c is a non-trivial free-surfa
 condensed P-SV surface stiffness K(k = ω/c, ω) of the *undamped* profile is singular,
 det K = 0 (Kausel & Roësset 1981). Guided modes exist for c below the half-space shear speed.
 
-det K is real there but has poles as well as zeros (resonances of the clamped layer stacks). The
-roots are bracketed by sign changes on a fine scan in c, refined with Brent's method, and a
-bracket is kept only if |det K| at the refined point is smaller than at both ends (a pole makes
-it larger). This is robust for low-velocity layers under a stiffer crust (Ledsgaard).
+The secular function is the determinant of the assembled stack stiffness (real for an undamped
+profile), see :func:`rail_dyn.soil.kernel.surface_stiffness_determinant`: unlike the condensed
+surface stiffness it has no poles at the resonances of clamped sub-stacks, which otherwise sit
+next to the roots of modes trapped in a soft buried layer (Ledsgaard above ~20 Hz). Roots are
+bracketed by sign changes on a fine scan in c, refined with Brent's method, and a bracket is kept
+only if |det| at the refined point is smaller than at both ends (the few remaining poles, single
+clamped layers, make it larger).
 """
 
 from __future__ import annotations

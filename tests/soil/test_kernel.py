@@ -69,7 +69,7 @@ def test_reciprocity_psv_flexibility_matrix_symmetric():
     k = np.linspace(0.05, 3.0, 60)
     w = np.full_like(k, 2 * np.pi * 8)
     K = _evaluate(p, k, w, stiffness=True)
-    F11, F12, F21, F22 = _inv2(*K)
+    F11, F12, F21, F22 = _inv2(*K[:4])
     np.testing.assert_allclose(F12, F21, rtol=1e-8, atol=1e-10 * np.abs(F22).max())
 
 

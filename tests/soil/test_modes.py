@@ -26,7 +26,9 @@ NORMAL = rd.SoilProfile([rd.Layer.from_wave_speeds(2.0, 80, 300, 1700, 0.03),
 @pytest.mark.parametrize("profile", [rd.presets.site("ledsgaard"), NORMAL],
                          ids=["ledsgaard", "normally_dispersive"])
 def test_fundamental_and_first_higher_mode_agree_with_disba(profile):
-    f = np.linspace(2.0, 20.0, 10)
+    # 2–40 Hz: above ~20 Hz the Ledsgaard fundamental mode is trapped in the soft buried layer,
+    # where a secular function built on the condensed surface stiffness loses the root
+    f = np.linspace(2.0, 40.0, 20)
     ours = modal_dispersion(profile, f, n_modes=2)
     for mode in (0, 1):
         fd, cd = _disba(profile, f, mode)
