@@ -92,14 +92,17 @@ class Receptance:
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
         omega = -k * speed
-        if isinstance(self.soil, WinklerFoundation):
-            flex = self.soil
-        else:
-            from ..soil import green
+        # (the `width` coupling's factor exp(k_x²σ²) overflows far beyond the cut-off, where the
+        # table zeroes the flexibility anyway)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            if isinstance(self.soil, WinklerFoundation):
+                flex = self.soil
+            else:
+                from ..soil import green
 
-            flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
-                                                  sigma=self.track.bell_sigma, f_max=self.f_max)
-        with np.errstate(divide="ignore", invalid="ignore"):
+                flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
+                                                      sigma=self.track.bell_sigma,
+                                                      f_max=self.f_max)
             H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
