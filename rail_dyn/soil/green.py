@@ -270,6 +270,18 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
     return CACHE.get_or_compute(key, build)
 
 
+_BLAS = None
+
+
+def _single_thread_blas():
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
 class _RayStrip:
     """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
     only ``zz``; the longitudinal terms cost three more table products)."""
@@ -314,7 +326,10 @@ class _RayStrip:
 
             def dot(tab, w):
                 out = np.zeros(t.omega.size, complex)
-                out[:m] = tab[:m, j:] @ w[j:].astype(complex)
+                # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
+                # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
+                with _single_thread_blas():
+                    out[:m] = tab[:m, j:] @ w[j:].astype(complex)
                 return out
 
             if name == "zz":

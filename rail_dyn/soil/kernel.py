@@ -115,12 +115,12 @@ def _psv_layer_stiffness(k, nup, nus, mu, ks2, h):
     a_b = tuple(-x for x in _mul(Ainv, _mul(BE, b_b)))
     Sa = (sp, beta, -beta, -ss)                    # forces on top from down-going waves
     SbE = _coldiag((-sp, beta, -beta, ss), Ep, Es)  # … from up-going waves
-    ScE = _coldiag((-sp, -beta, beta, ss), Ep, Es)  # forces at the bottom from down-going
-    Sd = (sp, -beta, beta, -ss)                    # … from up-going
     Ktt = _add(_mul(Sa, a_t), _mul(SbE, b_t))
     Ktb = _add(_mul(Sa, a_b), _mul(SbE, b_b))
-    Kbt = _add(_mul(ScE, a_t), _mul(Sd, b_t))
-    Kbb = _add(_mul(ScE, a_b), _mul(Sd, b_b))
+    # Reciprocity (K_bt = K_tbᵀ) and the layer's mirror symmetry z → h − z, which flips u_z
+    # (K_bb = R K_tt R, R = diag(1, −1)), give the other two blocks for free.
+    Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
+    Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
     return Ktt, Ktb, Kbt, Kbb
 
 
@@ -136,8 +136,9 @@ def _psv_halfspace_stiffness(k, nup, nus, mu, ks2):
 
 def _nu(k2, kc2):
     """Vertical wavenumber sqrt(k² − k_c²) on the radiating branch (Re ≥ 0) for ω ≥ 0."""
-    v = np.sqrt(k2 - kc2)
-    return np.where(v.real < 0, -v, v)
+    # principal branch: Re ν ≥ 0; "+ 0j" turns a −0.0 imaginary part into +0.0 so that an
+    # undamped propagating wave gets ν = +i·|k_z| (outgoing with exp(+iωt)), not −i·|k_z|
+    return np.sqrt(k2 - kc2 + 0j)
 
 
 def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: bool = False):
