@@ -61,7 +61,7 @@ __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
            "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE"]
 
-V_MAX_TABLE = 200.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
+V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
 
 
@@ -298,7 +298,9 @@ class _RayStrip:
         self._kr, self._lkr = kr, np.log(kr)
         self._ak = np.maximum(ak, kr[0])
         self._lk = np.log(self._ak)
-        beyond = ak > table.k_max
+        # beyond the cut-off (weight < 1e-12), or — only for speeds above V_MAX_TABLE — beyond
+        # the table's top frequency: the soil is treated as rigid there
+        beyond = (ak > table.k_max) | (ak > kr[-1])
         if f_max is not None:
             beyond |= ak * speed > 2 * np.pi * float(f_max)
         self._beyond = beyond
