@@ -56,7 +56,7 @@ the speed; watch the plots. The *Lessons* tab has guided scenarios.
 """
 
 PLOT_OPTS = dict(responsive=True, height=300, tools=["hover"], show_grid=True)
-NORM = dict(framewise=True, axiswise=True)
+NORM = dict(framewise=True)  # (axiswise=True stops framewise ranges updating here)
 
 
 def _live_opts():
@@ -219,8 +219,8 @@ class Session:
             "animation": mk(anim, streams=[self.case_pipe, self.frame]),
             "study": mk(study, streams=[self.study_pipe]),
         }
-        for dm in self.dm.values():
-            dm.opts(*_live_opts())
+        # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
+        self.dm = {k: dm.opts(*_live_opts()) for k, dm in self.dm.items()}
         self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
                       for name, dm in self.dm.items()}
 
@@ -386,6 +386,7 @@ class Session:
                             ("train", self.train_alert)):
             msg = errs.get(group, "")
             pane.param.update(object=msg or " ", visible=bool(msg))
+        self._update_status()
 
     def _on_train_upload(self, event) -> None:
         if event.new:
@@ -536,6 +537,7 @@ class Session:
         with _SESSIONS_LOCK:
             n = len(SESSIONS)
         return {"rd_status": 1, "sessions": n, "updates": self.updates, "busy": self.busy,
+                "errors": dict(self.state.errors),
                 "last_server_ms": round(self.last_server_ms, 3),
                 "last_event_ms": round(getattr(self, "last_event_ms", float("nan")), 3),
                 "last_event_wall": getattr(self, "last_event_wall", None),
