@@ -121,3 +121,20 @@ def test_lessons_set_valid_inputs(key):
     LESSONS[key].apply(st)
     assert st.errors == {} and st.inputs is not None
     assert len(LESSONS[key].explanation) > 100
+
+
+def test_failed_computation_shows_alert_keeps_result_and_logs(session, monkeypatch, caplog):
+    s = session
+    res0 = s.result
+
+    def boom(*a, **k):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(compute, "run_case", boom)
+    with caplog.at_level("ERROR", logger="rail_dyn.dashboard"):
+        s.state.speed_kmh = 222.0
+        wait(lambda: s.alert.visible)
+    assert "failed" in s.alert.object and "Traceback" not in s.alert.object
+    assert "solver exploded" not in s.alert.object  # the detail goes to the log only
+    assert s.result is res0
+    assert any("solver exploded" in (r.exc_text or str(r.exc_info)) for r in caplog.records)

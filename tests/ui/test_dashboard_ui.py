@@ -193,8 +193,8 @@ def test_two_sessions_are_independent_and_share_the_soil_table(browser, server):
 
 
 def test_memory_returns_after_20_sessions(browser, server):
-    """Open and close 20 sessions; the server's RSS must come back within 150 MB of its
-    level after the first session (report the figure)."""
+    """Open and close 20 sessions; the server's RSS must come back within 100 MB of its
+    level after the first session (measured: +28…30 MB)."""
     ctx = browser.new_context()
     open_app(ctx.new_page(), server)
     ctx.close()
@@ -213,5 +213,4 @@ def test_memory_returns_after_20_sessions(browser, server):
     server_page_wait.close()
     print(f"\nserver RSS: {base:.0f} MB before, {end:.0f} MB after 20 sessions "
           f"(+{end - base:.0f} MB)")
-    assert "sessions" in server.log or True
-    assert end - base < 150.0
+    assert end - base < 100.0
