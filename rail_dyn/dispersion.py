@@ -10,7 +10,8 @@
   c(k)² = (EIk⁴ + k_w)/(m k²), whose minimum is v_cr = (4k_wEI/m²)^{1/4}. The speed lines use
   the cached soil table (no kernel evaluation);
 - ``soil_rayleigh_min`` — the minimum phase velocity of the soil's first Rayleigh mode
-  (Madshus & Kaynia 2000) from :func:`rail_dyn.soil.modes.modal_dispersion` (NaN for Winkler).
+  (Madshus & Kaynia 2000) from :func:`rail_dyn.soil.modes.modal_dispersion`, over the
+  wavenumbers the embankment excites (k ≤ 2/σ; NaN for Winkler).
 
 ``dispersion_map(soil, track=None, k=..., f=...)`` returns the magnitude of the soil's strip
 flexibility |F_zz(k, ω)| (direct evaluation, :func:`rail_dyn.soil.green.strip_flexibility`) or,
@@ -117,15 +118,24 @@ def _min_curve(soil, track, coupling) -> float:
     return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
 
 
-def soil_rayleigh_min(soil, frequencies=None) -> float:
+def soil_rayleigh_min(soil, frequencies=None, k_max: float | None = None) -> float:
     """Minimum phase velocity (m/s) of the soil's first Rayleigh mode over ``frequencies`` (Hz;
-    default 0.5–60 Hz, 120 log-spaced); NaN for a Winkler bed (no waves)."""
+    default 0.5–60 Hz, 120 log-spaced), counting only wavenumbers k = 2πf/c ≤ ``k_max`` (rad/m)
+    when given; NaN for a Winkler bed (no waves).
+
+    Why ``k_max``: in a profile with a soft buried layer (Ledsgaard) the fundamental mode at high
+    frequency is trapped in that layer and its phase velocity falls towards the layer's shear
+    speed, at wavenumbers the embankment cannot excite. :func:`critical_speed` passes the
+    wavenumber where the bell coupling weight exp(−k²σ²/2) has fallen to e⁻² (k = 2/σ).
+    """
     if isinstance(soil, WinklerFoundation):
         return math.nan
     from .soil.modes import modal_dispersion
 
     f = np.geomspace(0.5, 60.0, 120) if frequencies is None else np.asarray(frequencies, float)
     c = np.asarray(modal_dispersion(soil, f, n_modes=1), dtype=float)
+    if k_max is not None:
+        c = np.where(2 * np.pi * f / c <= k_max, c, np.nan)
     return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
 
 
@@ -144,7 +154,7 @@ def critical_speed(soil, track, train=None, *, coupling: str = "bell",
     _soil(soil)
     train = Train((0.0,), (1.0,)) if train is None else train
     c_disp = _min_curve(soil, track, coupling)
-    c_ray = soil_rayleigh_min(soil)
+    c_ray = soil_rayleigh_min(soil, k_max=2.0 / track.bell_sigma)
     if speed_range is None:
         if isinstance(soil, SoilProfile):
             crs = [lay.cr for lay in soil.layers]

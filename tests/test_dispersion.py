@@ -85,3 +85,13 @@ def test_bad_map_grid_names_field():
     with pytest.raises(SolverInputError) as err:
         dispersion_map(WinklerFoundation(1e7), k=[-1.0, 1.0])
     assert err.value.field == "k"
+
+
+def test_ledsgaard_soil_mode_minimum_over_excitable_wavenumbers():
+    """DATA.md: the lowest fundamental-mode phase velocity is about 45–47 m/s. Above ~20 Hz the
+    mode is trapped in the soft organic clay (c → 41 m/s) at k beyond what the bell excites."""
+    from rail_dyn.dispersion import soil_rayleigh_min
+
+    p = rd.presets.site("ledsgaard")
+    assert 45.0 <= soil_rayleigh_min(p, k_max=2.0 / 1.5) <= 47.5
+    assert soil_rayleigh_min(p) < 43.0
