@@ -30,6 +30,9 @@ log = logging.getLogger("rail_dyn.dashboard")
 EXECUTOR = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rail_dyn-dashboard")
 """Process-wide worker threads for the dashboard's computations."""
 
+OBSERVATION_HALF_WIDTH = 17.0
+"""m: half the finite solver's peak-averaging window around the observation point."""
+
 N_SWEEP = 24
 """Number of speeds of the dashboard's DAF sweep."""
 
@@ -75,8 +78,11 @@ def run_case(inputs: Inputs, method: str | None = None, progress=None):
     method = method or inputs.method
     opts = solver_options(inputs)
     if method == "finite":
-        # The finite solver reports peaks over an x-range; centre it on the observation point.
-        opts["progress"] = progress
+        # Article II averages the peaks over the nodes of 201–235 m of the 335 m model: keep that
+        # 34 m window, centred on the observation point (default 218 m gives exactly 201–235 m).
+        x = inputs.observation_x
+        opts.update(progress=progress,
+                    observation=(x - OBSERVATION_HALF_WIDTH, x + OBSERVATION_HALF_WIDTH))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = simulate(inputs.soil, inputs.track, inputs.train, inputs.speed, method=method,

@@ -510,10 +510,12 @@ class DashboardState(param.Parameterized):
                                 "thesis's finite track, run on demand.")
     f_max = param.Number(default=30.0, bounds=(5.0, 100.0), label="f_max (Hz)",
                          doc="Highest frequency of the solution, Hz.")
-    observation_x = param.Number(default=0.0, bounds=(-200.0, 400.0), label="Observation point (m)",
-                                 doc="Point along the track where the history is read, m. "
-                                     "Moving solver: distance behind the first axle at t = 0; "
-                                     "finite solver: position on the 335 m model.")
+    observation_x = param.Number(default=218.0, bounds=(20.0, 315.0),
+                                 label="Observation point (m)",
+                                 doc="Finite solver: position on the 335 m model (m) where the "
+                                     "history is read; peaks are averaged over the nodes within "
+                                     "±17 m (default 218 m: Article II's 201–235 m). The moving "
+                                     "solver's steady state is the same at every point.")
     coupling = param.Selector(default="bell", objects=["bell", "width"], label="Soil coupling",
                               doc="Track–soil coupling weight (DESIGN §2.2): the seed's Gaussian "
                                   "bell, or a width-averaged Gaussian (Sheng et al. 1999).")

@@ -79,6 +79,8 @@ def test_finite_run_on_demand_with_progress(session):
     wait(lambda: s.result.method == "finite", timeout=120)
     wait(lambda: not s.progress.visible)
     assert s.result.peak_down < 0
+    # default observation point 218 m → Article II's averaging window 201–235 m
+    assert s.result.observation == pytest.approx((201.0, 235.0))
 
 
 def test_exports_csv_html_and_toml_round_trip(session):
