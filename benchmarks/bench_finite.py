@@ -2,10 +2,12 @@
 
 Runs one 500-element Model 1 simulation cold (soil table computed) and warm (cached), then
 Model 2 and Model 3 (warm soil table), and prints wall-clock seconds and peak memory
-(tracemalloc: peak of Python/numpy allocations; ru_maxrss: resident set of the process).
-Targets on the 2-core reference machine: warm Model 1 ≤ 10 s, peak memory ≤ 2 GiB.
+(ru_maxrss: the process's peak resident set so far — monotonic over the runs; with ``--trace``
+also tracemalloc's peak of the run's allocations, which slows the run down, so timings are
+taken without it by default). Targets on the 2-core reference machine: warm Model 1 ≤ 10 s,
+peak memory ≤ 2 GiB.
 
-    .venv/bin/python benchmarks/bench_finite.py [--quick]
+    .venv/bin/python benchmarks/bench_finite.py [--quick] [--trace]
 
 ``--quick`` runs Models 2 and 3 at f_max = 15 Hz (half the frequencies) to save time.
 """
@@ -20,16 +22,22 @@ import tracemalloc
 import rail_dyn as rd
 from rail_dyn.solvers.finite import simulate_finite
 
+TRACE = "--trace" in sys.argv
+
 
 def run(label: str, soil, track, train, speed: float, **options) -> None:
-    tracemalloc.start()
+    if TRACE:
+        tracemalloc.start()
     t0 = time.perf_counter()
     res = simulate_finite(soil, track, train, speed, **options)
     dt = time.perf_counter() - t0
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+    traced = ""
+    if TRACE:
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        traced = f"   peak traced {peak / 2**20:8.1f} MiB"
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB → MiB (Linux)
-    print(f"{label:<28s} {dt:8.2f} s   peak traced {peak / 2**20:8.1f} MiB   max RSS "
+    print(f"{label:<28s} {dt:8.2f} s{traced}   max RSS "
           f"{rss:8.1f} MiB   down {res.peak_down * 1e3:7.2f} mm  up {res.peak_up * 1e3:6.2f} mm  "
           f"p-p {res.peak_to_peak * 1e3:6.2f} mm  ({res.meta['n_frequencies']} frequencies)",
           flush=True)
