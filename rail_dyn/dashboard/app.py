@@ -239,7 +239,7 @@ class Session:
         self.layer_table = pn.widgets.Tabulator(
             site.layers.copy(), show_index=False, layout="fit_columns",
             titles=ENTRY_MODES[site.entry_mode], editors=EDITORS[site.entry_mode],
-            selectable=1, sizing_mode="stretch_width", css_classes=["rd-layers"],
+            selectable="checkbox", sizing_mode="stretch_width", css_classes=["rd-layers"],
             stylesheets=[":host .tabulator {font-size: 0.85em}"],
             formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
         self.layer_table.on_edit(self._on_table_edit)

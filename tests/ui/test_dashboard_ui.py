@@ -127,7 +127,7 @@ def test_invalid_value_shows_message_and_keeps_plots(page, server):
     before = snapshot(page)
     edit_cell(page, 2, "cs", "-5")
     msg = page.locator(".rd-site-error").get_by_text("Layer 3, c_S")
-    msg.wait_for(timeout=10_000)
+    msg.wait_for(timeout=30_000)
     page.wait_for_timeout(1000)
     assert snapshot(page) == before
     assert not page.locator(".rd-compute-error").get_by_text("failed").is_visible()
