@@ -365,8 +365,11 @@ class Session:
     def _on_speed_param(self, event) -> None:
         self._t_event = compute.Timer()
         self.last_event_wall = time.time()
-        if self.w["speed"].value != event.new:
-            self.w["speed"].value = event.new
+        slider = self.w["speed"]
+        # Only echo changes that did not come from the slider (lessons, uploads): echoing the
+        # slider's own throttled value would reset a handle the user has already moved on.
+        if event.new not in (slider.value, slider.value_throttled):
+            slider.value = event.new
         self._update_speed_info()
 
     def _update_speed_info(self) -> None:

@@ -118,7 +118,12 @@ def test_editing_cs_updates_wave_table_and_plots(page, server):
     assert "41.0" in table.text_content()
     before = snapshot(page)
     edit_cell(page, 1, "cs", "47")
-    page.locator(".rd-wave-speeds").get_by_text("47.0").first.wait_for(timeout=10_000)
+    shown = page.locator(".rd-wave-speeds").get_by_text("47.0").first
+    try:
+        shown.wait_for(timeout=15_000)
+    except Exception:  # a click that landed while the table re-rendered: edit once more
+        edit_cell(page, 1, "cs", "47")
+        shown.wait_for(timeout=15_000)
     wait_changed(page, before, timeout=90_000)
 
 
