@@ -131,6 +131,16 @@ def test_invalid_value_shows_message_and_keeps_plots(page, server):
     open_app(page, server)
     before = snapshot(page)
     edit_cell(page, 2, "cs", "-5")
+    for _attempt in range(2):  # a click that landed while the table re-rendered: edit again
+        for _ in range(75):
+            if "site" in status(page)["errors"]:
+                break
+            page.wait_for_timeout(200)
+        else:
+            edit_cell(page, 2, "cs", "-5")
+            continue
+        break
+    assert status(page)["errors"]["site"].startswith("Layer 3, c_S")
     msg = page.locator(".rd-site-error").get_by_text("Layer 3, c_S")
     msg.wait_for(timeout=30_000)
     page.wait_for_timeout(1000)
