@@ -123,9 +123,27 @@ def _bcast(kx, omega) -> tuple[np.ndarray, np.ndarray]:
     return np.broadcast_arrays(kx, omega)
 
 
+class _SoilContact:
+    """The coupling geometry every track shares (DESIGN §2.2)."""
+
+    @property
+    def bell_sigma(self) -> float:
+        """Standard deviation of the seed's Gaussian load bell, bottom_width/6 (m)."""
+        return self.bottom_width / 6.0
+
+
+class _RailOnSleepers(_SoilContact):
+    """Models 2 and 3: a rail beam on discrete sleepers."""
+
+    @property
+    def rail_mass(self) -> float:
+        """Rail mass per unit length, kg/m."""
+        return self.rail_rho * self.rail_A
+
+
 # ----------------------------------------------------------------------------- Model 1
 @dataclass(frozen=True)
-class EulerBernoulliTrack:
+class EulerBernoulliTrack(_SoilContact):
     """Model 1: rail + embankment as one Euler–Bernoulli beam (Article I Table 2).
 
     Parameters
@@ -151,11 +169,6 @@ class EulerBernoulliTrack:
         """Width of the contact with the soil, m."""
         return self.width
 
-    @property
-    def bell_sigma(self) -> float:
-        """Standard deviation of the seed's Gaussian load bell, bottom_width/6 (m)."""
-        return self.bottom_width / 6.0
-
     def critical_speed_winkler(self, k: float) -> float:
         """v_cr = (4kEI/m²)^{1/4} (m/s) of this beam on a Winkler bed k (N/m²) (DATA.md)."""
         return (4.0 * k * self.EI / self.mass**2) ** 0.25
@@ -174,7 +187,7 @@ class EulerBernoulliTrack:
 
 # ----------------------------------------------------------------------------- Model 2
 @dataclass(frozen=True)
-class Model2Track:
+class Model2Track(_RailOnSleepers):
     """Model 2 (Article I Table 2): rail (EB) — sleepers — Timoshenko embankment — springs — soil.
 
     Rail: ``rail_E`` (Pa), ``rail_A`` (m²), ``rail_EI`` (N·m²), ``rail_rho`` (kg/m³), ``rail_loss``.
@@ -226,15 +239,6 @@ class Model2Track:
     @property
     def bottom_width(self) -> float:
         return self.width
-
-    @property
-    def bell_sigma(self) -> float:
-        return self.bottom_width / 6.0
-
-    @property
-    def rail_mass(self) -> float:
-        """Rail mass per unit length, kg/m."""
-        return self.rail_rho * self.rail_A
 
     @property
     def emb_mass(self) -> float:
@@ -300,7 +304,7 @@ class Model2Track:
 
 # ----------------------------------------------------------------------------- Model 3
 @dataclass(frozen=True)
-class Model3Track:
+class Model3Track(_RailOnSleepers):
     """Model 3 (Article I Table 2): rail (EB) — sleepers — plane-stress continuum embankment.
 
     Rail and sleepers as :class:`Model2Track` (same field names and defaults). Embankment:
@@ -345,14 +349,6 @@ class Model3Track:
         if self.bottom_width < self.top_width:
             raise TrackInputError(f"bottom width {self.bottom_width} m must be >= the top width "
                                   f"{self.top_width} m", field="bottom_width")
-
-    @property
-    def bell_sigma(self) -> float:
-        return self.bottom_width / 6.0
-
-    @property
-    def rail_mass(self) -> float:
-        return self.rail_rho * self.rail_A
 
     @property
     def emb_area(self) -> float:
