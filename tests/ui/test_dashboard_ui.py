@@ -26,6 +26,11 @@ def open_app(page, server, errors=None, failed=None):
         page.on("requestfailed", lambda r: failed.append(r.url))
     page.goto(server.url)
     page.locator(".rd-headline").get_by_text("peak up").wait_for(timeout=120_000)
+    for _ in range(300):  # let the first computation finish (plots re-render, layout settles)
+        if not status(page)["busy"]:
+            break
+        page.wait_for_timeout(200)
+    page.wait_for_timeout(500)
     return page
 
 
