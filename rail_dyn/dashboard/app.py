@@ -113,6 +113,7 @@ class Session:
         self._lock = threading.Lock()
         self._push_lock = threading.Lock()  # one thread at a time updates this session's plots
         self._syncing = False
+        self._pushing_table = False
         self.result = None            # last valid Result shown
         self.table: pd.DataFrame | None = None
         self.disp: compute.DispersionData | None = None
@@ -243,6 +244,9 @@ class Session:
             stylesheets=[":host .tabulator {font-size: 0.85em}"],
             formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
         self.layer_table.on_edit(self._on_table_edit)
+        # Panel may process the table-edit event before the edited data (served with threads,
+        # the two messages can race): the value event fires once the data has arrived.
+        self.layer_table.param.watch(self._on_table_value, "value")
         w["add_layer"] = pn.widgets.Button(label="Add layer", color="light", width=100)
         w["remove_layer"] = pn.widgets.Button(label="Remove layer", color="light",
                                               width=110)
@@ -344,13 +348,22 @@ class Session:
         finally:
             self._syncing = False
 
+    def _on_table_value(self, event) -> None:
+        if not self._pushing_table:
+            self._on_table_edit(event)
+
     def _on_site_table(self, *_):
         site = self.state.site
         if not self._syncing:
             mode = site.entry_mode
-            with pn.io.hold():
-                self.layer_table.param.update(titles=ENTRY_MODES[mode], editors=EDITORS[mode],
-                                              value=site.layers.copy())
+            self._pushing_table = True
+            try:
+                with pn.io.hold():
+                    self.layer_table.param.update(titles=ENTRY_MODES[mode],
+                                                  editors=EDITORS[mode],
+                                                  value=site.layers.copy())
+            finally:
+                self._pushing_table = False
         self.wave_table.object = _wave_table_html(site.wave_speeds())
         self._update_speed_info()
 
