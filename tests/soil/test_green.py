@@ -130,3 +130,21 @@ def test_bad_coupling_and_sigma():
         green.strip_flexibility(p, 0.1, 1.0, sigma=-1)
     with pytest.raises(ValueError, match="speed"):
         green.strip_flexibility_on_ray(p, 0.0, [0.1])
+
+
+def test_two_threads_asking_for_one_site_build_its_table_once():
+    import threading
+
+    p = rd.SoilProfile([rd.Layer(1.5, 2.5e7, 0.3, 1700, 0.035),
+                        rd.Layer(None, 7e7, 0.3, 1900, 0.035)])
+    before = CACHE.stats()["computations"]
+    out = []
+    threads = [threading.Thread(target=lambda: out.append(green.moving_table(p)))
+               for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert out[0] is out[1]
+    # one slowness grid + one table, whichever thread got there first
+    assert CACHE.stats()["computations"] - before == 2
