@@ -132,8 +132,19 @@ class _SoilContact:
         return self.bottom_width / 6.0
 
 
+@dataclass(frozen=True)
 class _RailOnSleepers(_SoilContact):
-    """Models 2 and 3: a rail beam on discrete sleepers."""
+    """Models 2 and 3: a rail beam on discrete sleepers (fields shared by both, Table 2)."""
+
+    rail_E: float = 210e9
+    rail_A: float = 7.67e-3
+    rail_EI: float = 6.38e6
+    rail_rho: float = 7850.0
+    rail_loss: float = 0.01
+    sleeper_spacing: float = 0.67
+    sleeper_kv: float = 63.00e9
+    sleeper_kh: float = 18.75e9
+    sleeper_loss: float = 0.01
 
     @property
     def rail_mass(self) -> float:
@@ -202,15 +213,6 @@ class Model2Track(_RailOnSleepers):
     Defaults: DATA.md Table 2 (rail EI 6.38e6 N·m² with the printed sign typo corrected).
     """
 
-    rail_E: float = 210e9
-    rail_A: float = 7.67e-3
-    rail_EI: float = 6.38e6
-    rail_rho: float = 7850.0
-    rail_loss: float = 0.01
-    sleeper_spacing: float = 0.67
-    sleeper_kv: float = 63.00e9
-    sleeper_kh: float = 18.75e9
-    sleeper_loss: float = 0.01
     emb_E: float = 100e6
     emb_A: float = 10.15
     emb_EI: float = 80e6
@@ -314,15 +316,6 @@ class Model3Track(_RailOnSleepers):
     The bottom nodes couple directly to the soil (vertical and longitudinal).
     """
 
-    rail_E: float = 210e9
-    rail_A: float = 7.67e-3
-    rail_EI: float = 6.38e6
-    rail_rho: float = 7850.0
-    rail_loss: float = 0.01
-    sleeper_spacing: float = 0.67
-    sleeper_kv: float = 63.00e9
-    sleeper_kh: float = 18.75e9
-    sleeper_loss: float = 0.01
     emb_E: float = 100e6
     emb_nu: float = 0.3
     emb_rho: float = 1800.0
