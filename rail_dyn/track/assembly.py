@@ -110,6 +110,18 @@ def _spring(b: _Builder, dofs, coef, k: float, alpha: float) -> None:
     b.add_kl(dofs, k * np.outer(a, a), alpha)
 
 
+def _add_sleepers(b: _Builder, tr, n_nodes: int, dx: float, d: int, emb_wu) -> None:
+    """Sleeper springs (Models 2, 3) between the rail's (w, u) at each node and the embankment
+    DOFs ``emb_wu(node) -> (w, u)``, scaled by tributary length over the sleeper spacing."""
+    trib = _tributary(n_nodes, dx)
+    for j in range(n_nodes):
+        o = d * j
+        s = trib[j] / tr.sleeper_spacing
+        w, u = emb_wu(j)
+        _spring(b, [o, w], [1.0, -1.0], tr.sleeper_kv * s, tr.sleeper_loss)
+        _spring(b, [o + 2, u], [1.0, -1.0], tr.sleeper_kh * s, tr.sleeper_loss)
+
+
 def assemble(track, n_elements: int, dx: float) -> FiniteStructure:
     """Assemble ``track`` (Model 1, 2 or 3) on ``n_elements`` elements of length ``dx`` (m)."""
     if isinstance(track, EulerBernoulliTrack):
@@ -165,13 +177,9 @@ def _assemble_model2(tr: Model2Track, n_el: int, dx: float) -> FiniteStructure:
         b.add("M", bend, Mt)
         b.add_kl(ax, Kb, tr.emb_loss)
         b.add("M", ax, Mb)
+    # springs between the beam axes (node to node, as the seed's beam model)
+    _add_sleepers(b, tr, n_nodes, dx, d, lambda j: (d * j + 3, d * j + 5))
     trib = _tributary(n_nodes, dx)
-    for j in range(n_nodes):
-        o = d * j
-        s = trib[j] / tr.sleeper_spacing
-        # springs between the beam axes (node to node, as the seed's beam model)
-        _spring(b, [o, o + 3], [1.0, -1.0], tr.sleeper_kv * s, tr.sleeper_loss)
-        _spring(b, [o + 2, o + 5], [1.0, -1.0], tr.sleeper_kh * s, tr.sleeper_loss)
     # coupling: the embankment's w_e (z) and u_e (x) at every node, through the ground springs
     rows = np.ravel([[d * j + 3, d * j + 5] for j in range(n_nodes)])
     B = sp.csr_matrix((np.ones(2 * n_nodes), (rows, np.arange(2 * n_nodes))),
@@ -212,13 +220,7 @@ def _assemble_model3(tr: Model3Track, n_el: int, dx: float) -> FiniteStructure:
                 dofs += [u, w]          # quad DOF order (u, w) per node
             b.add_kl(dofs, Kq, tr.emb_loss)
             b.add("M", dofs, Mq)
-    trib = _tributary(n_nodes, dx)
-    for j in range(n_nodes):
-        o = d * j
-        s = trib[j] / tr.sleeper_spacing
-        w0, u0 = wu(j, 0)
-        _spring(b, [o, w0], [1.0, -1.0], tr.sleeper_kv * s, tr.sleeper_loss)
-        _spring(b, [o + 2, u0], [1.0, -1.0], tr.sleeper_kh * s, tr.sleeper_loss)
+    _add_sleepers(b, tr, n_nodes, dx, d, lambda j: wu(j, 0))
     rows = []
     for j in range(n_nodes):
         rows += list(wu(j, nr - 1))
