@@ -46,11 +46,11 @@ def main(argv: list[str]) -> None:
     moving_table(soil, "bell", track.bell_sigma)
     cold = time.perf_counter() - t0
     print(f"cold strip-stiffness table, Ledsgaard:  {cold:8.3f} s   (target ≤ 3 s; "
-          f"{KERNEL_COUNTER.points} kernel points)")
+          f"{KERNEL_COUNTER.value} kernel points)")
 
     v = 200 / 3.6
     simulate(soil, track, train, v)  # warm
-    points = KERNEL_COUNTER.points
+    points = KERNEL_COUNTER.value
     best, med = _best(lambda: simulate(soil, track, train, v))
     res = simulate(soil, track, train, v)
     print(f"one X2000 speed (200 km/h), cached:     {best * 1e3:8.2f} ms best, {med * 1e3:.2f} ms "
@@ -61,7 +61,7 @@ def main(argv: list[str]) -> None:
     best, med = _best(lambda: speed_sweep(soil, track, train, speeds), repeat=3)
     print(f"50-speed sweep 20–300 km/h, cached:     {best:8.3f} s best, {med:.3f} s median "
           f"(target ≤ 1 s)")
-    print(f"kernel evaluations after the cold build: {KERNEL_COUNTER.points - points}")
+    print(f"kernel evaluations after the cold build: {KERNEL_COUNTER.value - points}")
 
     frame = speed_sweep(soil, track, train, np.arange(20, 301, 5) / 3.6)
     i = int(frame.daf.idxmax())

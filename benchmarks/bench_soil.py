@@ -35,11 +35,11 @@ def main() -> None:
     print(f"kernel (homogeneous half-space): {k.size / t / 1e3:.0f} k evaluations/s")
 
     CACHE.clear()
-    n0 = KERNEL_COUNTER.points
+    n0 = KERNEL_COUNTER.value
     t, tab = _time(lambda: green.moving_table(p))
     print(f"cold strip table, Ledsgaard, bell σ=1.5 m: {t:.2f} s "
           f"({tab.omega.size} frequencies 1e-3…{tab.omega[-1]:.0f} rad/s × {tab.s.size} "
-          f"slownesses; {KERNEL_COUNTER.points - n0} kernel points)")
+          f"slownesses; {KERNEL_COUNTER.value - n0} kernel points)")
     kx = (np.arange(-2048, 2048) + 0.5) * 2 * np.pi / 2000.0
     t, _ = _time(lambda: green.strip_flexibility_on_ray(p, 50.0, kx), repeat=5)
     print(f"strip flexibility on one speed's ray (4096 k_x, cached table): {t * 1e3:.1f} ms")

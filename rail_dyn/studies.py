@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from . import executors as _executors
+from .counters import Counter
 from .scenario import (
     METHODS,
     TRAIN_KINDS,
@@ -66,27 +67,8 @@ class StudyError(ValueError):
     """Invalid study definition or output directory (message names the field / path)."""
 
 
-class _Counter:
-    """Thread-safe count of case computations (tests prove that no case is computed twice)."""
-
-    def __init__(self) -> None:
-        self._n = 0
-        self._lock = threading.Lock()
-
-    def increment(self) -> None:
-        with self._lock:
-            self._n += 1
-
-    @property
-    def value(self) -> int:
-        return self._n
-
-    def reset(self) -> None:
-        with self._lock:
-            self._n = 0
-
-
-CASE_COUNTER = _Counter()
+CASE_COUNTER = Counter("study cases")
+"""Case computations (tests prove that no case is computed twice)."""
 
 
 # --------------------------------------------------------------------------- definitions
@@ -467,7 +449,7 @@ def compute_case(case: Case) -> str:
     soil, track, train = case.scenario.build()
     tab = _sweep(soil, track, train, case.scenario.speeds, case.method,
                  **case.scenario.solver.kwargs())
-    CASE_COUNTER.increment()
+    CASE_COUNTER.add()
     tab.insert(1, "speed_kmh", tab["speed"] * 3.6)
     tab.insert(2, "v/c_R", tab["speed"] / case.c_ref)
     for j, (k, v) in enumerate(case.values):

@@ -301,13 +301,13 @@ def test_cases_on_one_soil_share_its_cached_table():
     first = st.Study(base, (st.Vary("track EI", (4e7, 16e7)), st.Vary("train kind",
                                                                       ("axle", "single"))),
                      speeds)
-    p0 = KERNEL_COUNTER.points
+    p0 = KERNEL_COUNTER.value
     st.run_study(first, executor=2)
-    p1 = KERNEL_COUNTER.points
+    p1 = KERNEL_COUNTER.value
     second = st.Study(base, (st.Vary("track mass", (9000.0, 27000.0)),), speeds)
     st.run_study(second, executor=2)
     assert p1 > p0
-    assert KERNEL_COUNTER.points == p1
+    assert KERNEL_COUNTER.value == p1
 
 
 def test_finite_solver_on_request_with_solver_options(tmp_path):

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..counters import Counter
 from .layers import SoilProfile
 
 STATIC_RATIO = 1e-3
@@ -53,19 +54,8 @@ class SurfaceFlexibility:
     tt: np.ndarray
 
 
-class _Counter:
-    """Counts kernel evaluations (points), so tests can prove that cached paths do no work."""
-
-    def __init__(self) -> None:
-        self.points = 0
-        self.calls = 0
-
-    def add(self, n: int) -> None:
-        self.points += int(n)
-        self.calls += 1
-
-
-KERNEL_COUNTER = _Counter()
+KERNEL_COUNTER = Counter("kernel points")
+"""Kernel evaluations: ``value`` = (k, ω) points evaluated, ``calls`` = kernel calls."""
 
 
 def _inv2(a, b, c, d):

@@ -96,19 +96,19 @@ def test_second_speed_evaluates_no_kernel_and_cache_counts():
     p = rd.SoilProfile([rd.Layer(3.0, 2e7, 0.35, 1700, 0.03),
                         rd.Layer(None, 8e7, 0.3, 1900, 0.03)])
     green.strip_flexibility_on_ray(p, 30.0, np.linspace(-2, 2, 64))
-    before, hits = KERNEL_COUNTER.points, CACHE.stats()["hits"]
+    before, hits = KERNEL_COUNTER.value, CACHE.stats()["hits"]
     for v in (35.0, 50.0, 70.0):
         green.strip_flexibility_on_ray(p, v, np.linspace(-2, 2, 64))
-    assert KERNEL_COUNTER.points == before
+    assert KERNEL_COUNTER.value == before
     assert CACHE.stats()["hits"] >= hits + 3
 
 
 def test_shorter_window_served_from_longer_table():
     p = rd.SoilProfile([rd.Layer(2.0, 3e7, 0.3, 1700, 0.04), rd.Layer(None, 9e7, 0.3, 1900, 0.04)])
     long = green.nodal_flexibility(p, 50, 0.67, 8.0, 5.0)
-    before = KERNEL_COUNTER.points
+    before = KERNEL_COUNTER.value
     short = green.nodal_flexibility(p, 50, 0.67, 4.0, 5.0)
-    assert KERNEL_COUNTER.points == before
+    assert KERNEL_COUNTER.value == before
     np.testing.assert_array_equal(short.zz, long.zz[::2])
     np.testing.assert_allclose(short.omega, 2 * np.pi * np.arange(short.omega.size) / 4.0)
 

@@ -255,10 +255,10 @@ def test_second_speed_evaluates_no_soil_kernel(ledsgaard):
     m1 = rd.presets.track("model1")
     train = rd.trains.x2000("bogie")
     fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **LEDS)      # T = 32 s table
-    points, computations = KERNEL_COUNTER.points, CACHE.stats()["computations"]
+    points, computations = KERNEL_COUNTER.value, CACHE.stats()["computations"]
     res = fin.simulate_finite(ledsgaard, m1, train, 160 / 3.6, **LEDS)  # T = 16 s: a slice
     assert res.meta["T"] < 32.0
-    assert KERNEL_COUNTER.points == points
+    assert KERNEL_COUNTER.value == points
     assert CACHE.stats()["computations"] == computations
 
 

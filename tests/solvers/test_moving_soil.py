@@ -77,14 +77,14 @@ def test_window_and_spacing_convergence_on_ledsgaard():
 def test_reuse_no_kernel_evaluation_after_first_speed():
     soil = rd.presets.site("ledsgaard")
     simulate(soil, MODEL1, X2000, 50.0)
-    points, computations = KERNEL_COUNTER.points, CACHE.stats()["computations"]
+    points, computations = KERNEL_COUNTER.value, CACHE.stats()["computations"]
     simulate(soil, MODEL1, X2000, 41.0)                                   # new speed
     simulate(soil, EulerBernoulliTrack(EI=160e6), X2000, 50.0)           # new beam stiffness
     simulate(soil, MODEL1, x2000("bogie"), 50.0)                          # new train
     simulate(soil, Model2Track(), X2000, 50.0)                            # new model (x terms)
     simulate(soil, Model3Track(), X2000, 50.0)
     speed_sweep(soil, MODEL1, X2000, np.linspace(10.0, 80.0, 8))
-    assert KERNEL_COUNTER.points == points
+    assert KERNEL_COUNTER.value == points
     assert CACHE.stats()["computations"] == computations
 
 
