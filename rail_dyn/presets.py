@@ -2,12 +2,13 @@
 clearly named presets).
 
 ``site(name)`` / ``sites()`` — soil profiles; ``track(name)`` / ``tracks()`` — track models
-(defined in :mod:`rail_dyn.track.presets`); trains are in :mod:`rail_dyn.trains`.
+(the registry :mod:`rail_dyn.track.registry`); trains are in :mod:`rail_dyn.trains`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from .soil.layers import Layer, SoilProfile
 
@@ -85,18 +86,24 @@ def site(name: str) -> SoilProfile:
 
 
 def tracks() -> dict[str, str]:
-    """Names of the preset tracks → descriptions."""
-    from .track.presets import TRACKS
+    """Names of the preset tracks → descriptions (the registry :data:`~rail_dyn.track.registry.
+    TRACK_MODELS`: each model's class defaults are its DATA.md preset)."""
+    from .track.registry import TRACK_MODELS
 
-    return {name: desc for name, (_, desc) in TRACKS.items()}
+    return {key: m.description for key, m in TRACK_MODELS.items()}
 
 
-def track(name: str):
-    """The preset track ``name`` (see :func:`tracks`)."""
-    from .track.presets import TRACKS
+def track(name: str) -> Any:
+    """The preset track ``name`` (see :func:`tracks`): the model's DATA.md defaults.
+
+    >>> track("model1").EI
+    80000000.0
+    """
+    from .track.registry import TRACK_MODELS
 
     try:
-        factory, _ = TRACKS[name]
-    except KeyError:
-        raise PresetError(f"unknown track {name!r}; choose one of {sorted(TRACKS)}") from None
-    return factory()
+        model = TRACK_MODELS[name]
+    except (KeyError, TypeError):
+        raise PresetError(f"unknown track {name!r}; choose one of {sorted(TRACK_MODELS)}"
+                          ) from None
+    return model.build()

@@ -51,13 +51,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .track.models import TrackInputError
+from .track.registry import TRACK_MODELS, model_key, track_model
+
 __all__ = ["Scenario", "ScenarioError", "SiteSpec", "LayerSpec", "TrackSpec", "TrainSpec",
            "SolverSpec", "load", "save", "loads", "dumps", "TRACK_MODELS", "METHODS",
            "COUPLINGS", "TRAIN_KINDS"]
 
-TRACK_MODELS = {"model1": "EulerBernoulliTrack", "model2": "Model2Track",
-                "model3": "Model3Track"}
-MODEL1_FIELDS = ("EI", "mass", "width", "loss")  # DESIGN §5, used while rail_dyn.track is absent
 METHODS = ("moving", "finite")
 COUPLINGS = ("bell", "width")
 TRAIN_KINDS = ("axle", "bogie", "single")
@@ -227,29 +227,19 @@ class SiteSpec:
         return d
 
 
-def track_class(model: str):
-    """The engine class of a track model name (``model1`` …), or None if not importable."""
-    try:
-        from . import track as track_mod
-    except ImportError:
-        return None
-    return getattr(track_mod, TRACK_MODELS[model], None)
+def track_class(model: str) -> type:
+    """The engine class of a registered track model (``"model1"`` …; TrackInputError 'model')."""
+    return track_model(model).cls
 
 
 def track_fields(model: str) -> tuple[str, ...]:
-    """Names of the parameters a track model accepts (its dataclass fields)."""
-    cls = track_class(model)
-    if cls is None or not dataclasses.is_dataclass(cls):
-        return MODEL1_FIELDS if model == "model1" else ()
-    return tuple(f.name for f in dataclasses.fields(cls) if f.init)
+    """Names of the parameters a track model accepts (its dataclass fields, declaration order)."""
+    return tuple(track_model(model).fields)
 
 
 def track_int_fields(model: str) -> tuple[str, ...]:
-    """Names of the integer-valued parameters of a track model (e.g. a layer count)."""
-    cls = track_class(model)
-    if cls is None or not dataclasses.is_dataclass(cls):
-        return ()
-    return tuple(f.name for f in dataclasses.fields(cls) if f.type in (int, "int"))
+    """Names of the integer-valued parameters of a track model (metadata ``integer=True``)."""
+    return tuple(name for name, info in track_model(model).fields.items() if info.integer)
 
 
 @dataclass(frozen=True)
@@ -266,9 +256,6 @@ class TrackSpec:
     def build(self):
         """The engine track object (``EulerBernoulliTrack``, ``Model2Track``, ``Model3Track``)."""
         cls = track_class(self.model)
-        if cls is None:
-            raise ScenarioError(f"track model {self.model!r} is not available in this build",
-                                table="track", key="model")
         if self.preset is not None:
             from . import presets
 
@@ -473,18 +460,20 @@ def _parse_site(d: Any, ctx: _Ctx) -> SiteSpec:
 def _parse_track(d: Any, ctx: _Ctx) -> TrackSpec:
     if not isinstance(d, Mapping):
         raise ctx.error(f"must be a table, got {type(d).__name__}")
-    model = ctx.string(d, "model", tuple(TRACK_MODELS)) if "model" in d else "model1"
-    allowed_fields = set(track_fields(model))
-    d = ctx.table_of(d, {"model", "preset"} | allowed_fields)
     preset = None
     if "preset" in d:
         from . import presets
 
-        try:
-            names = tuple(presets.tracks())
-        except ImportError:
-            names = None
-        preset = ctx.string(d, "preset", names)
+        preset = ctx.string(d, "preset", tuple(presets.tracks()))
+    preset_model = model_key(presets.track(preset)) if preset is not None else None
+    if "model" in d:
+        model = ctx.string(d, "model", tuple(TRACK_MODELS))
+        if preset_model is not None and model != preset_model:
+            raise ctx.error(f"preset {preset!r} is a {preset_model} track, not {model}", "preset")
+    else:
+        model = preset_model or "model1"
+    allowed_fields = set(track_fields(model))
+    d = ctx.table_of(d, {"model", "preset"} | allowed_fields)
     if preset is None and not (set(d) - {"model", "preset"}):
         raise ctx.error("give a 'preset' or the model's parameters "
                         f"({', '.join(sorted(allowed_fields))})", "preset")
@@ -499,13 +488,10 @@ def _parse_track(d: Any, ctx: _Ctx) -> TrackSpec:
             params.append((k, ctx.number(d, k)))
     params = tuple(params)
     spec = TrackSpec(model=model, preset=preset, params=params)
-    if track_class(model) is not None:
-        try:
-            spec.build()
-        except ScenarioError:
-            raise
-        except (ValueError, TypeError) as err:
-            raise ctx.error(str(err), getattr(err, "field", None)) from None
+    try:
+        spec.build()
+    except TrackInputError as err:
+        raise ctx.error(err.reason, err.field) from None
     return spec
 
 

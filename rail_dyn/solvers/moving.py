@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -71,9 +71,18 @@ def _check_soil(soil):
                            f"{type(soil).__name__}", field="soil")
 
 
-def track_is_undamped(track) -> bool:
-    """True when every loss factor of the track (fields whose name contains 'loss') is 0."""
-    losses = [getattr(track, f.name) for f in fields(track) if "loss" in f.name]
+def track_is_undamped(track: object) -> bool:
+    """True when the track has loss factors and every one of them is 0 (fields whose
+    :class:`~rail_dyn.track.fields.FieldInfo` says ``loss_factor``; False for a track object
+    that is not a registered dataclass, which cannot say)."""
+    from dataclasses import is_dataclass
+
+    from ..track.fields import field_info
+
+    if not is_dataclass(track):
+        return False
+    losses = [getattr(track, name) for name, info in field_info(track).items()
+              if info.loss_factor]
     return bool(losses) and all(float(v) == 0.0 for v in losses)
 
 

@@ -35,10 +35,12 @@ longitudinal stiffness of its own, but the track must be held longitudinally).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from .fields import POSITIVE, field_info, track_field
 
 __all__ = ["TrackInputError", "EulerBernoulliTrack", "Model2Track", "Model3Track",
            "soil_stiffness_matrix", "soil_vertical_stiffness", "hysteretic_factor"]
@@ -53,25 +55,15 @@ class TrackInputError(ValueError):
         self.reason = message
 
 
-def _check_fields(obj, positive: tuple[str, ...], nonneg: tuple[str, ...] = ()) -> None:
-    """Coerce every float field to float and check finiteness and sign (raises TrackInputError)."""
-    for f in fields(obj):
-        if f.name in ("name",):
-            continue
-        val = getattr(obj, f.name)
-        if f.type in ("int",) or isinstance(val, bool):
-            continue
+def _check_fields(obj: Any) -> None:
+    """Coerce every field to its declared type and check it against the bounds of its
+    :class:`~rail_dyn.track.fields.FieldInfo` (raises TrackInputError naming the field)."""
+    for name, info in field_info(obj).items():
         try:
-            x = float(val)
-        except (TypeError, ValueError):
-            raise TrackInputError(f"must be a number, got {val!r}", field=f.name) from None
-        if not math.isfinite(x):
-            raise TrackInputError(f"must be finite, got {x}", field=f.name)
-        if f.name in positive and x <= 0:
-            raise TrackInputError(f"must be > 0, got {x}", field=f.name)
-        if f.name in nonneg and x < 0:
-            raise TrackInputError(f"must be >= 0, got {x}", field=f.name)
-        object.__setattr__(obj, f.name, x)
+            value = info.coerce(getattr(obj, name))
+        except ValueError as err:
+            raise TrackInputError(str(err), field=name) from None
+        object.__setattr__(obj, name, value)
 
 
 def hysteretic_factor(alpha: float, omega) -> np.ndarray:
@@ -136,15 +128,28 @@ class _SoilContact:
 class _RailOnSleepers(_SoilContact):
     """Models 2 and 3: a rail beam on discrete sleepers (fields shared by both, Table 2)."""
 
-    rail_E: float = 210e9
-    rail_A: float = 7.67e-3
-    rail_EI: float = 6.38e6
-    rail_rho: float = 7850.0
-    rail_loss: float = 0.01
-    sleeper_spacing: float = 0.67
-    sleeper_kv: float = 63.00e9
-    sleeper_kh: float = 18.75e9
-    sleeper_loss: float = 0.01
+    rail_E: float = track_field(210e9, unit="Pa", label="rail E (Pa)", **POSITIVE,
+                                softbounds=(1e9, 1e12), doc="Young's modulus of the rail.")
+    rail_A: float = track_field(7.67e-3, unit="m²", label="rail A (m²)", **POSITIVE,
+                                softbounds=(1e-4, 0.05), doc="Cross-section area of the rail.")
+    rail_EI: float = track_field(6.38e6, unit="N·m²", label="rail EI (N·m²)", **POSITIVE,
+                                 softbounds=(1e5, 1e8), doc="Bending stiffness of the rail.")
+    rail_rho: float = track_field(7850.0, unit="kg/m³", label="rail ρ (kg/m³)", **POSITIVE,
+                                  softbounds=(1e3, 2e4), doc="Density of the rail steel.")
+    rail_loss: float = track_field(0.01, unit="–", label="rail loss factor (–)",
+                                   loss_factor=True, softbounds=(0.0, 0.5),
+                                   doc="Hysteretic loss factor of the rail.")
+    sleeper_spacing: float = track_field(0.67, unit="m", label="sleeper spacing (m)", **POSITIVE,
+                                         softbounds=(0.1, 5.0), doc="Distance between sleepers.")
+    sleeper_kv: float = track_field(63.00e9, unit="N/m", label="sleeper kv (N/m)", **POSITIVE,
+                                    softbounds=(1e4, 1e13),
+                                    doc="Vertical stiffness of one sleeper support.")
+    sleeper_kh: float = track_field(18.75e9, unit="N/m", label="sleeper kh (N/m)", **POSITIVE,
+                                    softbounds=(1e4, 1e13),
+                                    doc="Longitudinal stiffness of one sleeper support.")
+    sleeper_loss: float = track_field(0.01, unit="–", label="sleeper loss factor (–)",
+                                      loss_factor=True, softbounds=(0.0, 0.5),
+                                      doc="Hysteretic loss factor of the sleeper supports.")
 
     @property
     def rail_mass(self) -> float:
@@ -165,13 +170,22 @@ class EulerBernoulliTrack(_SoilContact):
     loss : hysteretic loss factor α of the beam, – (K̃ = K(1 + iα) − ω²M; default 0.01).
     """
 
-    EI: float = 80e6
-    mass: float = 18270.0
-    width: float = 9.0
-    loss: float = 0.01
+    EI: float = track_field(80e6, unit="N·m²", label="EI (N·m²)", **POSITIVE,
+                            softbounds=(1e5, 1e11),
+                            doc="Bending stiffness of the track–embankment beam.")
+    mass: float = track_field(18270.0, unit="kg/m", label="mass (kg/m)", **POSITIVE,
+                              softbounds=(10.0, 1e5), doc="Mass per metre of track.")
+    width: float = track_field(9.0, unit="m", label="bottom width (m)", **POSITIVE,
+                               softbounds=(0.5, 30.0),
+                               doc="Bottom width in contact with the soil (bell σ = width/6).")
+    loss: float = track_field(0.01, unit="–", label="loss factor α (–)", loss_factor=True,
+                              softbounds=(0.0, 0.5), doc="Hysteretic loss factor of the beam.")
+    EA: float | None = track_field(None, unit="N", label="EA (N)", **POSITIVE, optional=True,
+                                   softbounds=(1e6, 1e12),
+                                   doc="Axial stiffness of the beam (None: vertical only).")
 
     def __post_init__(self) -> None:
-        _check_fields(self, positive=("EI", "mass", "width"), nonneg=("loss",))
+        _check_fields(self)
 
     model = 1
 
@@ -213,30 +227,41 @@ class Model2Track(_RailOnSleepers):
     Defaults: DATA.md Table 2 (rail EI 6.38e6 N·m² with the printed sign typo corrected).
     """
 
-    emb_E: float = 100e6
-    emb_A: float = 10.15
-    emb_EI: float = 80e6
-    emb_nu: float = 0.3
-    emb_ks: float = 0.85
-    emb_rho: float = 1800.0
-    emb_loss: float = 0.01
-    spring_spacing: float = 0.67
-    spring_kv: float = 0.38e9
-    spring_kh: float = 0.46e9
-    spring_loss: float = 0.01
-    width: float = 9.0
+    emb_E: float = track_field(100e6, unit="Pa", label="embankment E (Pa)", **POSITIVE,
+                               softbounds=(1e6, 1e10), doc="Young's modulus of the embankment.")
+    emb_A: float = track_field(10.15, unit="m²", label="embankment A (m²)", **POSITIVE,
+                               softbounds=(0.1, 100.0), doc="Cross-section area of the embankment.")
+    emb_EI: float = track_field(80e6, unit="N·m²", label="embankment EI (N·m²)", **POSITIVE,
+                                softbounds=(1e5, 1e11), doc="Bending stiffness of the embankment.")
+    emb_nu: float = track_field(0.3, unit="–", label="embankment ν (–)", bounds=(0.0, 0.5),
+                                inclusive_bounds=(True, False), softbounds=(0.0, 0.499),
+                                doc="Poisson's ratio of the embankment.")
+    emb_ks: float = track_field(0.85, unit="–", label="shear factor k_s (–)", **POSITIVE,
+                                softbounds=(0.1, 1.0), doc="Timoshenko shear correction factor.")
+    emb_rho: float = track_field(1800.0, unit="kg/m³", label="embankment ρ (kg/m³)", **POSITIVE,
+                                 softbounds=(100.0, 5000.0), doc="Density of the embankment.")
+    emb_loss: float = track_field(0.01, unit="–", label="embankment loss factor (–)",
+                                  loss_factor=True, softbounds=(0.0, 0.5),
+                                  doc="Hysteretic loss factor of the embankment.")
+    spring_spacing: float = track_field(0.67, unit="m", label="ground spring spacing (m)",
+                                        **POSITIVE, softbounds=(0.1, 5.0),
+                                        doc="Track length per ground spring.")
+    spring_kv: float = track_field(0.38e9, unit="N/m", label="ground spring kv (N/m)", **POSITIVE,
+                                   softbounds=(1e4, 1e13),
+                                   doc="Vertical stiffness of one ground spring.")
+    spring_kh: float = track_field(0.46e9, unit="N/m", label="ground spring kh (N/m)", **POSITIVE,
+                                   softbounds=(1e4, 1e13),
+                                   doc="Longitudinal stiffness of one ground spring.")
+    spring_loss: float = track_field(0.01, unit="–", label="ground spring loss factor (–)",
+                                     loss_factor=True, softbounds=(0.0, 0.5),
+                                     doc="Hysteretic loss factor of the ground springs.")
+    width: float = track_field(9.0, unit="m", label="bottom width (m)", **POSITIVE,
+                               softbounds=(0.5, 30.0), doc="Bottom width in contact with the soil.")
 
     model = 2
 
     def __post_init__(self) -> None:
-        _check_fields(self, positive=("rail_E", "rail_A", "rail_EI", "rail_rho", "sleeper_spacing",
-                                      "sleeper_kv", "sleeper_kh", "emb_E", "emb_A", "emb_EI",
-                                      "emb_ks", "emb_rho", "spring_spacing",
-                                      "spring_kv", "spring_kh", "width"),
-                      nonneg=("rail_loss", "sleeper_loss", "emb_loss", "spring_loss", "emb_nu"))
-        if not 0 <= self.emb_nu < 0.5:
-            raise TrackInputError(f"Poisson's ratio must be in [0, 0.5), got {self.emb_nu}",
-                                  field="emb_nu")
+        _check_fields(self)
 
     @property
     def bottom_width(self) -> float:
@@ -316,29 +341,31 @@ class Model3Track(_RailOnSleepers):
     The bottom nodes couple directly to the soil (vertical and longitudinal).
     """
 
-    emb_E: float = 100e6
-    emb_nu: float = 0.3
-    emb_rho: float = 1800.0
-    emb_loss: float = 0.01
-    height: float = 1.4
-    top_width: float = 5.5
-    bottom_width: float = 9.0
-    n_layers: int = 4
+    emb_E: float = track_field(100e6, unit="Pa", label="embankment E (Pa)", **POSITIVE,
+                               softbounds=(1e6, 1e10), doc="Young's modulus of the embankment.")
+    emb_nu: float = track_field(0.3, unit="–", label="embankment ν (–)", bounds=(0.0, 0.5),
+                                inclusive_bounds=(True, False), softbounds=(0.0, 0.499),
+                                doc="Poisson's ratio of the embankment.")
+    emb_rho: float = track_field(1800.0, unit="kg/m³", label="embankment ρ (kg/m³)", **POSITIVE,
+                                 softbounds=(100.0, 5000.0), doc="Density of the embankment.")
+    emb_loss: float = track_field(0.01, unit="–", label="embankment loss factor (–)",
+                                  loss_factor=True, softbounds=(0.0, 0.5),
+                                  doc="Hysteretic loss factor of the embankment.")
+    height: float = track_field(1.4, unit="m", label="height (m)", **POSITIVE,
+                                softbounds=(0.1, 10.0), doc="Height of the embankment.")
+    top_width: float = track_field(5.5, unit="m", label="top width (m)", **POSITIVE,
+                                   softbounds=(0.5, 30.0), doc="Width of the embankment top.")
+    bottom_width: float = track_field(9.0, unit="m", label="bottom width (m)", **POSITIVE,
+                                      softbounds=(0.5, 30.0),
+                                      doc="Bottom width in contact with the soil.")
+    n_layers: int = track_field(4, unit="–", label="element rows (–)", bounds=(1, None),
+                                integer=True, softbounds=(1, 20),
+                                doc="Element rows over the embankment height (discretisation).")
 
     model = 3
 
     def __post_init__(self) -> None:
-        n = self.n_layers
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise TrackInputError(f"must be an integer >= 1, got {n!r}", field="n_layers")
-        object.__setattr__(self, "n_layers", int(n))
-        _check_fields(self, positive=("rail_E", "rail_A", "rail_EI", "rail_rho", "sleeper_spacing",
-                                      "sleeper_kv", "sleeper_kh", "emb_E", "emb_rho", "height",
-                                      "top_width", "bottom_width"),
-                      nonneg=("rail_loss", "sleeper_loss", "emb_loss", "emb_nu"))
-        if not 0 <= self.emb_nu < 0.5:
-            raise TrackInputError(f"Poisson's ratio must be in [0, 0.5), got {self.emb_nu}",
-                                  field="emb_nu")
+        _check_fields(self)
         if self.bottom_width < self.top_width:
             raise TrackInputError(f"bottom width {self.bottom_width} m must be >= the top width "
                                   f"{self.top_width} m", field="bottom_width")
