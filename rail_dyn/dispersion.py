@@ -2,7 +2,8 @@
 
 ``critical_speed(soil, track, train=None)`` returns three labelled estimates (m/s):
 
-- ``sweep`` — the speed of the DAF maximum of a refining moving-solver sweep (the definition of
+- ``sweep`` — the speed of the DAF maximum of a refined moving-solver sweep
+  (:func:`rail_dyn.sweeps.speed_sweep` with ``refine=True``) (the definition of
   the critical speed used in the thesis); ``train=None`` means one unit load;
 - ``track_soil_dispersion`` — the lowest phase velocity of the coupled track–soil system. Its
   dispersion curve c(k) is the resonance locus of the rail receptance: for each wavenumber k the
@@ -23,7 +24,8 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,12 +33,13 @@ from .soil.layers import SoilProfile
 from .soil.winkler import WinklerFoundation
 from .solvers import SolverInputError
 from .solvers.moving import MovingSolverWarning, Receptance
-from .sweeps import speed_sweep
+from .sweeps import REFINE_TOL, speed_sweep
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 DISPERSION_K = np.geomspace(0.02, 4.0, 240)
 """Wavenumbers (rad/m) on which the track–soil dispersion curve is traced."""
-N_PEAKS = 3
-"""Local maxima of the coarse sweep that critical_speed refines."""
 RELEVANCE = 0.05
 """Dispersion curve only where the quasi-static |H(k)| is ≥ this fraction of its maximum."""
 
@@ -51,6 +54,8 @@ class CriticalSpeed:
     soil_rayleigh_min: float
     sweep_daf: float
     reference_speed: float
+    sweep_table: pd.DataFrame | None = field(default=None, compare=False, repr=False)
+    """The refined sweep (:func:`rail_dyn.sweeps.speed_sweep` with ``refine=True``)."""
 
 
 def _soil(soil):
@@ -139,16 +144,25 @@ def soil_rayleigh_min(soil, frequencies=None, k_max: float | None = None) -> flo
     return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
 
 
-def critical_speed(soil, track, train=None, *, coupling: str = "bell",
-                   speed_range: tuple[float, float] | None = None, n_speeds: int = 60,
-                   n_refine: int = 3, f_max: float | None = None) -> CriticalSpeed:
+def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any = None, *,
+                   coupling: str = "bell", speed_range: tuple[float, float] | None = None,
+                   n_speeds: int = 60, refine_tol: float = REFINE_TOL,
+                   f_max: float | None = None, **solver_options: Any) -> CriticalSpeed:
     """Critical-speed estimates of ``track`` on ``soil`` (module docstring), m/s.
 
     The sweep covers ``speed_range`` (m/s; default 0.1·c_low … 1.3·c_high with c_low the lowest of
     the dispersion estimate and the layers' Rayleigh speeds, c_high the highest) with ``n_speeds``
-    speeds; around each of the ``N_PEAKS`` highest local maxima, ``n_refine`` times 11 speeds
-    between the neighbours of the current maximum (final resolution: coarse step / 5^n_refine);
-    the highest refined peak wins. ``train=None``: one unit load."""
+    speeds and refines every local DAF maximum to ``refine_tol`` (m/s; default 1 km/h) with
+    :func:`rail_dyn.sweeps.speed_sweep` (``refine=True``); the highest refined maximum is the
+    ``sweep`` estimate and the refined table is ``sweep_table``. ``train=None``: one unit load.
+    ``solver_options`` go to the moving solver (e.g. ``soil_table``).
+
+    >>> import rail_dyn as rd
+    >>> beam = rd.EulerBernoulliTrack(EI=1e8, mass=1e4, width=3.0)
+    >>> est = critical_speed(rd.WinklerFoundation(1e7), beam, n_speeds=16)
+    >>> round(est.track_soil_dispersion, 1), abs(est.sweep - 79.5) < 0.5   # (4kEI/m²)^¼ = 79.53
+    (79.5, True)
+    """
     from .trains import Train
 
     _soil(soil)
@@ -169,29 +183,19 @@ def critical_speed(soil, track, train=None, *, coupling: str = "bell",
         if not 0 < lo < hi:
             raise SolverInputError(f"needs 0 < v_min < v_max, got {speed_range}",
                                    field="speed_range")
-    opts = {"coupling": coupling, "f_max": f_max}
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore", MovingSolverWarning)
-        speeds = np.linspace(lo, hi, int(n_speeds))
-        frame = speed_sweep(soil, track, train, speeds, **opts)
-        ref_p2p = float(frame.peak_to_peak[0])
-        v0, p0 = frame.speed.to_numpy(), frame.peak_to_peak.to_numpy()
-        # refine the N_PEAKS highest local maxima (a train's axle pattern gives several)
-        inner = [i for i in range(v0.size) if (i == 0 or p0[i] >= p0[i - 1])
-                 and (i == v0.size - 1 or p0[i] >= p0[i + 1])]
-        best_v, best_p = float(v0[int(np.argmax(p0))]), float(p0.max())
-        for i0 in sorted(inner, key=lambda i: -p0[i])[:N_PEAKS]:
-            v, p2p, i = v0, p0, i0
-            for _ in range(int(n_refine)):
-                a, b = v[max(i - 1, 0)], v[min(i + 1, v.size - 1)]
-                v = np.linspace(a, b, 11)
-                p2p = speed_sweep(soil, track, train, v, **opts).peak_to_peak.to_numpy()
-                i = int(np.argmax(p2p))
-            if p2p[i] > best_p:
-                best_v, best_p = float(v[i]), float(p2p[i])
+        frame = speed_sweep(soil, track, train, np.linspace(lo, hi, int(n_speeds)), refine=True,
+                            refine_tol=refine_tol, coupling=coupling, f_max=f_max,
+                            **solver_options)
+    if frame.attrs["maxima"]:
+        best_v, best_daf = frame.attrs["maxima"][0]
+    else:  # the maximum is at an end of the range (attrs["warnings"] says so)
+        i = int(frame.daf.idxmax())
+        best_v, best_daf = float(frame.speed[i]), float(frame.daf[i])
     return CriticalSpeed(sweep=best_v, track_soil_dispersion=c_disp,
-                         soil_rayleigh_min=c_ray, sweep_daf=best_p / ref_p2p,
-                         reference_speed=float(lo))
+                         soil_rayleigh_min=c_ray, sweep_daf=best_daf,
+                         reference_speed=float(lo), sweep_table=frame)
 
 
 @dataclass(frozen=True)

@@ -8,22 +8,52 @@
   (the quasi-static reference; Article II uses 0.1·c_R). Include a low speed in the sweep if the
   DAF is to mean "relative to quasi-static".
 
+With ``refine=True`` every interior local maximum of the DAF on the given speeds is bracketed by
+its two neighbours and refined by Brent's bounded search (golden section with parabolic steps,
+:func:`scipy.optimize.minimize_scalar`) until the bracket is below ``refine_tol``; the extra
+speeds become rows of the table (``refined`` True) and the refined maxima are listed in
+``frame.attrs["maxima"]``. A coarse grid can step over a narrow resonance peak (light damping);
+the refined maximum is what a report should quote.
+
 With ``method="moving"`` the soil table is built once (first speed) and every further speed is
 arithmetic plus one FFT (:mod:`rail_dyn.solvers.moving`); with ``"finite"`` each speed is a full
 finite-track run. Peaks of the finite solver are the Article II averages over the observation
 range (:class:`rail_dyn.results.Result`).
+
+>>> import rail_dyn as rd
+>>> beam = rd.EulerBernoulliTrack(EI=1e8, mass=1e4, width=3.0, loss=0.05)
+>>> frame = speed_sweep(rd.WinklerFoundation(1e7), beam, rd.Train([0.0], [1e5]),
+...                     [10.0, 40.0, 80.0, 120.0], refine=True)
+>>> v_max, daf_max = frame.attrs["maxima"][0]
+>>> abs(v_max - (4 * 1e7 * 1e8 / 1e4**2) ** 0.25) < 2.0   # v_cr = (4kEI/m²)^¼ ≈ 79.5 m/s
+True
+>>> bool(frame.refined.any()), list(frame.columns)[-1]
+(True, 'refined')
 """
 
 from __future__ import annotations
 
 import math
+import warnings as _warnings
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.signal import find_peaks
 
 from .solvers import SolverInputError, check_speed, solver_for
+from .units import kmh_to_ms, ms_to_kmh
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 COLUMNS = ("speed", "peak_up", "peak_down", "peak_to_peak", "daf")
+"""The physical columns of a sweep table (a ``refined`` flag column follows them)."""
+REFINE_TOL = kmh_to_ms(1.0)
+"""Default bracket width (m/s) to which ``refine=True`` narrows every DAF maximum: 1 km/h."""
+
+__all__ = ["COLUMNS", "REFINE_TOL", "check_speeds", "daf", "local_maxima", "speed_sweep"]
 
 
 def check_speeds(speeds: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -42,47 +72,137 @@ def check_speeds(speeds: Sequence[float] | np.ndarray) -> np.ndarray:
 
 
 def daf(peak_to_peak: np.ndarray, speeds: np.ndarray) -> np.ndarray:
-    """DAF = p2p / p2p at the lowest speed (DESIGN §2.5), dimensionless."""
+    """DAF = p2p / p2p at the lowest speed (DESIGN §2.5), dimensionless.
+
+    >>> daf(np.array([2.0, 1.0, 3.0]), np.array([20.0, 10.0, 30.0])).tolist()
+    [2.0, 1.0, 3.0]
+    """
     ref = peak_to_peak[int(np.argmin(speeds))]
     return peak_to_peak / ref if ref > 0 and math.isfinite(ref) else np.full_like(peak_to_peak,
                                                                                    np.nan)
 
 
-def speed_sweep(soil, track, train, speeds, method: str = "moving",
-                progress: Callable[[int, int], None] | None = None, **options):
+def local_maxima(values: np.ndarray) -> np.ndarray:
+    """Indices of the interior local maxima of ``values`` (plateaus: their middle; NaN ignored).
+
+    >>> local_maxima(np.array([1.0, 3.0, 2.0, 2.0, 5.0, 4.0])).tolist()
+    [1, 4]
+    """
+    x = np.where(np.isfinite(values), values, -np.inf)
+    peaks, _ = find_peaks(x)
+    return peaks
+
+
+class _MemoSolver:
+    """One solver call per distinct speed: ``rows[speed] = (peak_up, peak_down, peak_to_peak)``
+    (m), solver messages in ``notes``, ``progress(done, total)`` after every solve."""
+
+    def __init__(self, solve: Callable[..., Any], soil: Any, track: Any, train: Any,
+                 options: dict[str, Any], progress: Callable[[int, int], None] | None) -> None:
+        self.solve, self.args, self.options = solve, (soil, track, train), options
+        self.progress = progress
+        self.rows: dict[float, tuple[float, float, float]] = {}
+        self.notes: list[str] = []
+        self.total = 0
+        self.last_report: tuple[int, int] | None = None
+
+    def __call__(self, speed: float) -> float:
+        """Peak-to-peak displacement (m) at ``speed`` (m/s)."""
+        speed = float(speed)
+        if speed not in self.rows:
+            res = self.solve(*self.args, speed, **self.options)
+            self.rows[speed] = (res.peak_up, res.peak_down, res.peak_to_peak)
+            self.notes.extend(res.warnings)
+            if self.progress:
+                self.last_report = (len(self.rows), max(self.total, len(self.rows)))
+                self.progress(*self.last_report)
+        return self.rows[speed][2]
+
+
+def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.ndarray,
+                method: str = "moving", *, refine: bool = False,
+                refine_tol: float = REFINE_TOL,
+                progress: Callable[[int, int], None] | None = None,
+                **solver_options: Any) -> pd.DataFrame:
     """Peaks and DAF of ``train`` on ``track`` over ``soil`` for every speed in ``speeds`` (m/s).
 
-    Returns a pandas DataFrame with columns speed (m/s), peak_up, peak_down, peak_to_peak (m) and
-    daf (–), one row per speed in the given order. ``options`` go to the solver (coupling, f_max,
-    grid overrides, …). ``progress(done, total)`` is called after each speed. Messages of the
-    solver (supersonic speed, coarse grid) are collected in ``frame.attrs["warnings"]``; the
-    reference speed of the DAF is ``frame.attrs["daf_reference_speed"]``.
-    """
-    import warnings as _warnings
+    Returns a pandas DataFrame with columns speed (m/s), peak_up, peak_down, peak_to_peak (m),
+    daf (–) and refined (bool: a speed added by the refinement), sorted by speed.
+    ``solver_options`` go to the solver unchanged (coupling, f_max, soil_table, grid overrides…).
 
+    ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` and
+    narrow it to ``refine_tol`` (m/s, default 1 km/h) by Brent's bounded search;
+    ``frame.attrs["maxima"]`` lists the refined maxima as (speed m/s, daf), highest first (empty
+    without ``refine``). A maximum at the first or last speed cannot be bracketed: it is not in
+    ``maxima`` and ``attrs["warnings"]`` says so.
+
+    ``progress(done, total)`` is called after each solve (``total`` grows by the refinement's
+    estimate once the grid is done). Messages of the solver (supersonic speed, coarse grid) are
+    collected in ``frame.attrs["warnings"]``; the reference speed of the DAF is
+    ``frame.attrs["daf_reference_speed"]``; ``attrs["n_solves"]`` counts the solver runs.
+    """
     import pandas as pd
 
-    v = check_speeds(speeds)
-    solve = solver_for(method)
-    rows = np.empty((v.size, 3))
-    notes: list[str] = []
+    v = np.unique(check_speeds(speeds))  # sorted; a speed given twice is solved once
+    if not (isinstance(refine_tol, int | float) and math.isfinite(refine_tol)
+            and refine_tol > 0):
+        raise SolverInputError(f"must be a finite speed > 0 in m/s, got {refine_tol!r}",
+                               field="refine_tol")
+    run = _MemoSolver(solver_for(method), soil, track, train, solver_options, progress)
+    run.total = v.size
     if progress:
         progress(0, v.size)
+    maxima: list[tuple[float, float]] = []
     with _warnings.catch_warnings():
         # collected in attrs instead of one warning per speed
         _warnings.simplefilter("ignore", UserWarning)
-        for i, vi in enumerate(v):
-            res = solve(soil, track, train, float(vi), **options)
-            rows[i] = res.peak_up, res.peak_down, res.peak_to_peak
-            notes.extend(res.warnings)
-            if progress:
-                progress(i + 1, v.size)
-    frame = pd.DataFrame({"speed": v, "peak_up": rows[:, 0], "peak_down": rows[:, 1],
-                          "peak_to_peak": rows[:, 2], "daf": daf(rows[:, 2], v)})
+        p2p = np.array([run(float(vi)) for vi in v])
+        if refine and v.size >= 3:
+            peaks = local_maxima(p2p)
+            # golden-section steps to narrow the widest bracket to refine_tol, plus Brent's setup
+            widest = max((v[i + 1] - v[i - 1] for i in peaks), default=0.0)
+            per_peak = math.ceil(math.log(max(widest / refine_tol, 1.0)) / math.log(1.618)) + 3
+            run.total = v.size + per_peak * len(peaks)
+            for i in peaks:
+                maxima.append(_refine_bracket(run, float(v[i - 1]), float(v[i]),
+                                              float(v[i + 1]), refine_tol))
+            g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
+            if g in (0, v.size - 1):
+                end = "first" if g == 0 else "last"
+                run.notes.append(f"the DAF maximum of the sweep is at its {end} speed"
+                                 f" ({ms_to_kmh(v[g]):.1f} km/h) and cannot be bracketed: "
+                                 "extend the speed range")
+    rows, notes = run.rows, run.notes
+    speed = np.array(sorted(rows))
+    table = np.array([rows[s] for s in speed]).reshape(-1, 3)
+    d = daf(table[:, 2], speed)
+    ref = table[0, 2] if table[0, 2] > 0 else math.nan
+    frame = pd.DataFrame({"speed": speed, "peak_up": table[:, 0], "peak_down": table[:, 1],
+                          "peak_to_peak": table[:, 2], "daf": d,
+                          "refined": ~np.isin(speed, v)})
+    frame.attrs["maxima"] = sorted(((float(s), float(p / ref)) for s, p in maxima),
+                                   key=lambda m: -m[1])
     frame.attrs["warnings"] = tuple(dict.fromkeys(notes))
-    frame.attrs["daf_reference_speed"] = float(v.min())
+    frame.attrs["daf_reference_speed"] = float(speed[0])
     frame.attrs["method"] = method
+    frame.attrs["n_solves"] = len(rows)
+    frame.attrs["refine_tol"] = float(refine_tol) if refine else None
+    if progress and run.last_report != (len(rows), len(rows)):
+        progress(len(rows), len(rows))
     return frame
 
 
-__all__ = ["COLUMNS", "check_speeds", "daf", "speed_sweep"]
+def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float,
+                    tol: float) -> tuple[float, float]:
+    """The maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
+
+    Brent's bounded method (golden section + parabolic interpolation) stops when
+    |x − midpoint| ≤ 2·tol₁ − (bracket)/2 with tol₁ = √ε·|x| + xatol/3 (SciPy's ``fminbound``),
+    i.e. a final bracket ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol + 4√ε·|x| < tol.
+    The best speed ever solved in [a, c] (grid point b included) is returned, so a bracket
+    holding two peaks never returns less than the grid maximum.
+    """
+    minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
+                    options={"xatol": 0.5 * tol, "maxiter": 200})
+    inside = [(s, r[2]) for s, r in run.rows.items() if a <= s <= c and math.isfinite(r[2])]
+    return max(inside, key=lambda sp: sp[1], default=(b, run(b)))

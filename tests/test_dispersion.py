@@ -30,10 +30,15 @@ def test_winkler_dispersion_curve_and_minimum_match_closed_form(EI, m, kw):
 def test_winkler_critical_speed_sweep_and_dispersion_agree_with_vcr():
     EI, m, kw = 1e8, 1e4, 1e7
     res = critical_speed(WinklerFoundation(kw), EulerBernoulliTrack(EI=EI, mass=m, width=3.0),
-                         n_speeds=16, n_refine=2)
+                         n_speeds=16)
     v_cr = (4 * kw * EI / m**2) ** 0.25
     assert res.track_soil_dispersion == pytest.approx(v_cr, rel=1e-3)
-    assert res.sweep == pytest.approx(v_cr, rel=1e-2)
+    # the refined sweep maximum: within the 1 km/h refinement bracket of v_cr (+ the small
+    # shift of the maximum by the beam's loss factor 0.01)
+    assert abs(res.sweep - v_cr) < rd.units.kmh_to_ms(1.0)
+    tab = res.sweep_table
+    assert tab.refined.any() and res.sweep in set(tab.speed)
+    assert res.sweep_daf == pytest.approx(tab.daf.max(), rel=1e-12)
     assert math.isnan(res.soil_rayleigh_min)
     assert res.sweep_daf > 5
 
@@ -41,8 +46,7 @@ def test_winkler_critical_speed_sweep_and_dispersion_agree_with_vcr():
 def test_halfspace_critical_speed_estimates_near_rayleigh_speed():
     soil = rd.presets.site("homogeneous_clay")
     cr = soil.layers[0].cr
-    res = critical_speed(soil, EulerBernoulliTrack(EI=1e9, mass=1000.0), n_speeds=16,
-                         n_refine=2)
+    res = critical_speed(soil, EulerBernoulliTrack(EI=1e9, mass=1000.0), n_speeds=16)
     assert res.soil_rayleigh_min == pytest.approx(cr, rel=5e-3)
     assert abs(res.sweep / cr - 1) < 0.05
     assert abs(res.track_soil_dispersion / cr - 1) < 0.05

@@ -1,38 +1,52 @@
-"""speed_sweep: table layout, DAF definition (DESIGN §2.5), single-run agreement, bad input."""
+"""speed_sweep: table layout, DAF against the closed form of a moving load on a Winkler beam
+(Frýba 1972; DATA.md), refinement of the DAF maxima (COORD interface 2), bad input."""
 
 import math
 
 import numpy as np
 import pytest
 
+import rail_dyn as rd
 from rail_dyn.soil.winkler import WinklerFoundation
 from rail_dyn.solvers import SolverInputError, simulate
-from rail_dyn.sweeps import COLUMNS, speed_sweep
+from rail_dyn.sweeps import COLUMNS, local_maxima, speed_sweep
 from rail_dyn.track import EulerBernoulliTrack
 from rail_dyn.trains import Train
+from rail_dyn.units import kmh_to_ms, ms_to_kmh
 
 EI, K, M, P = 1e8, 1e7, 1e4, 1e5
 TRACK = EulerBernoulliTrack(EI=EI, mass=M, width=3.0, loss=0.0)
 SOIL = WinklerFoundation(K)
 LOAD = Train([0.0], [P])
 V_CR = (4 * K * EI / M**2) ** 0.25
+BETA = (K / (4 * EI)) ** 0.25
 
 
-def test_sweep_columns_and_daf_against_closed_form():
-    speeds = [50.0, 1.0, 30.0]  # unsorted on purpose: the reference is the lowest speed
+def winkler_peaks(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped beam on a Winkler bed, sub-critical moving load (Frýba 1972, §1.3):
+    w(ξ) = w₀ e^{−a|ξ|}(cos bξ + (a/b) sin b|ξ|), a = β√(1−α²), b = β√(1+α²),
+    w₀ = Pβ/(2k√(1−α²)), α = v/v_cr. w′ ∝ sin bξ, so the upward extreme is at bξ = π:
+    peak_down = −w₀, peak_up = w₀ e^{−πa/b} (upward positive)."""
+    alpha = np.asarray(v) / V_CR
+    a, b = BETA * np.sqrt(1 - alpha**2), BETA * np.sqrt(1 + alpha**2)
+    w0 = P * BETA / (2 * K * np.sqrt(1 - alpha**2))
+    return w0 * np.exp(-np.pi * a / b), -w0
+
+
+def test_sweep_columns_peaks_and_daf_against_closed_form():
+    speeds = [50.0, 1.0, 30.0, 70.0]  # unsorted on purpose: the table is sorted, ref = lowest
     frame = speed_sweep(SOIL, TRACK, LOAD, speeds)
-    assert tuple(frame.columns) == COLUMNS
-    np.testing.assert_allclose(frame.speed, speeds)
-    # undamped Winkler: DAF = w(v)/w(v_ref) = √((1−α_ref²)/(1−α²)) (DATA.md closed form)
-    alpha = np.asarray(speeds) / V_CR
-    exact = np.sqrt((1 - alpha[1] ** 2) / (1 - alpha**2))
-    # p2p includes the small upward lobes, so compare the downward peaks ratio exactly and the
-    # DAF (p2p ratio) loosely
-    ratio = frame.peak_down / frame.peak_down[1]
-    np.testing.assert_allclose(ratio, exact, rtol=2e-3)
-    assert frame.daf[1] == 1.0
+    assert tuple(frame.columns) == (*COLUMNS, "refined")
+    np.testing.assert_array_equal(frame.speed, sorted(speeds))
+    assert not frame.refined.any() and frame.attrs["maxima"] == []
+    up, down = winkler_peaks(frame.speed.to_numpy())
+    # the moving solver's grid resolves the peaks to ~1e-4 (measured ≤ 1.2e-4): 1e-3 is 8× that
+    np.testing.assert_allclose(frame.peak_down, down, rtol=1e-3)
+    np.testing.assert_allclose(frame.peak_up, up, rtol=1e-3)
+    exact_daf = (up - down) / (up[0] - down[0])
+    np.testing.assert_allclose(frame.daf, exact_daf, rtol=2e-3)
+    assert exact_daf[-1] > 1.5  # the check is not a comparison of ones: α = 0.88 at 70 m/s
     assert frame.attrs["daf_reference_speed"] == 1.0
-    assert np.all(frame.peak_to_peak == frame.peak_up - frame.peak_down)
 
 
 def test_sweep_rows_equal_single_runs_and_progress():
@@ -49,3 +63,63 @@ def test_bad_speeds_name_the_field(speeds):
     with pytest.raises(SolverInputError) as err:
         speed_sweep(SOIL, TRACK, LOAD, speeds)
     assert err.value.field == "speeds"
+
+
+@pytest.mark.parametrize("tol", [0.0, -1.0, math.nan, "1"])
+def test_bad_refine_tol_names_the_field(tol):
+    with pytest.raises(SolverInputError) as err:
+        speed_sweep(SOIL, TRACK, LOAD, [10.0, 20.0, 30.0], refine=True, refine_tol=tol)
+    assert err.value.field == "refine_tol"
+
+
+def test_local_maxima():
+    assert local_maxima(np.array([1.0, 2.0, 1.0, 3.0, 3.0, 3.0, 0.0])).tolist() == [1, 4]
+    assert local_maxima(np.array([3.0, 2.0, 1.0])).tolist() == []
+    assert local_maxima(np.array([1.0, np.nan, 2.0, 1.0])).tolist() == [2]
+
+
+def test_refinement_finds_a_narrow_peak_the_coarse_grid_steps_over():
+    # light damping (α = 0.002): the resonance at v_cr is ~0.1 m/s wide; a 10 m/s grid sees DAF
+    # ≈ 18 at its best point, the true peak is ~3× higher and within 1 km/h of v_cr
+    beam = EulerBernoulliTrack(EI=EI, mass=M, width=3.0, loss=0.002)
+    grid = np.arange(10.0, 151.0, 10.0)
+    frame = speed_sweep(SOIL, beam, LOAD, grid, refine=True)
+    coarse = frame[~frame.refined]
+    v_best, daf_best = frame.attrs["maxima"][0]
+    assert abs(v_best - V_CR) < kmh_to_ms(1.0)
+    assert daf_best > 2.5 * coarse.daf.max()
+    # brute force on a 0.01 m/s scan around v_cr (not aligned with the refined speeds)
+    scan = speed_sweep(SOIL, beam, LOAD, np.concatenate([[10.0], np.arange(78.003, 81.0, 0.01)]))
+    v_scan = scan.speed[scan.daf.idxmax()]
+    assert abs(v_best - v_scan) < kmh_to_ms(1.0)
+    assert daf_best >= 0.98 * scan.daf.max()
+    # few extra solves: Brent's search needs ~10 per maximum for a 20 m/s → 1 km/h bracket
+    n_max = len(frame.attrs["maxima"])
+    assert frame.attrs["n_solves"] <= grid.size + 14 * n_max
+    assert frame.refined.sum() == frame.attrs["n_solves"] - grid.size
+    assert [m[1] for m in frame.attrs["maxima"]] == sorted((m[1] for m in frame.attrs["maxima"]),
+                                                           reverse=True)
+
+
+def test_edge_maximum_is_reported_not_refined():
+    frame = speed_sweep(SOIL, TRACK, LOAD, [10.0, 20.0, 30.0, 40.0], refine=True)
+    assert frame.attrs["maxima"] == [] and not frame.refined.any()
+    assert any("last speed" in w for w in frame.attrs["warnings"])
+
+
+@pytest.mark.slow
+def test_ledsgaard_refined_maxima_equal_a_brute_force_scan():
+    soil, track, train = (rd.presets.site("ledsgaard"), rd.presets.track("model1"),
+                          rd.trains.x2000("axle"))
+    frame = speed_sweep(soil, track, train, kmh_to_ms(np.arange(20.0, 301.0, 20.0)), refine=True)
+    maxima = frame.attrs["maxima"]
+    assert len(maxima) >= 1
+    v0, d0 = maxima[0]
+    assert 150 < ms_to_kmh(v0) < 210  # the thesis: critical speed ≈ 180 km/h (Article I)
+    # 0.25 km/h scan over ±10 km/h, offset from the coarse grid and from v0
+    c = round(ms_to_kmh(v0))
+    scan = speed_sweep(soil, track, train, kmh_to_ms(np.arange(c - 10.1, c + 10.0, 0.25)))
+    v_scan = scan.speed[scan.peak_to_peak.idxmax()]
+    assert abs(ms_to_kmh(v0) - ms_to_kmh(v_scan)) <= 1.0
+    p_best = frame.peak_to_peak[frame.speed == v0].iloc[0]
+    assert p_best >= scan.peak_to_peak.max() * (1 - 1e-3)
