@@ -20,6 +20,12 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .units import kmh_to_ms, m_to_mm, ms_to_kmh
+
+if TYPE_CHECKING:
+    from .results import Result
 
 __all__ = ["main", "parse_speeds", "BadInput"]
 
@@ -78,6 +84,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="km/h: START:STOP:STEP (e.g. 20:300:10) or a list V1,V2,...")
     s.add_argument("--out", default="rail_dyn_sweep", help="output directory")
     s.add_argument("--method", choices=("moving", "finite"), help="override the scenario solver")
+    s.add_argument("--refine", action=argparse.BooleanOptionalAction, default=True,
+                   help="refine every local DAF maximum to 1 km/h (default: on)")
 
     st = sub.add_parser("study", help="run a parameter study (resumable)",
                         description="Run every case of a study file. Finished cases are kept in "
@@ -105,15 +113,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _fmt_mm(v: float) -> str:
-    return f"{v * 1e3:+.2f} mm"
+    return f"{m_to_mm(v):+.2f} mm"
 
 
-def cmd_run(args) -> int:
+def cmd_run(args: argparse.Namespace) -> int:
+    """``rail-dyn run``: one simulation per scenario speed → CSV files and a PNG per speed."""
     import dataclasses
 
     from . import scenario as sc
     from .solvers import simulate
-    from .units import ms_to_kmh
 
     s = sc.load(args.scenario)
     if args.method:
@@ -128,12 +136,12 @@ def cmd_run(args) -> int:
             res.to_csv(out / f"{tag}_{kind}.csv", kind=kind)
         _run_png(res, out / f"{tag}.png")
         print(f"{ms_to_kmh(v):7.1f} km/h  peak up {_fmt_mm(res.peak_up)}  down "
-              f"{_fmt_mm(res.peak_down)}  peak-to-peak {res.peak_to_peak * 1e3:.2f} mm  "
+              f"{_fmt_mm(res.peak_down)}  peak-to-peak {m_to_mm(res.peak_to_peak):.2f} mm  "
               f"→ {out / tag}_*.csv")
     return EXIT_OK
 
 
-def _run_png(res, path: Path) -> None:
+def _run_png(res: Result, path: Path) -> None:
     from . import plots
     from .reports.render import ensure_backends, save_png
 
@@ -141,7 +149,7 @@ def _run_png(res, path: Path) -> None:
     if res.is_moving:  # the steady-state profile, cropped around the train
         from .reports.common import history_overlay, profile_overlay
 
-        label = f"{res.speed * 3.6:.0f} km/h"
+        label = f"{ms_to_kmh(res.speed):.0f} km/h"
         panels = [profile_overlay({label: res}, "Deflection along the track (train frame)"),
                   history_overlay({label: res}, "History at a fixed point")]
     else:
@@ -150,19 +158,18 @@ def _run_png(res, path: Path) -> None:
     save_png(hv.Layout(panels).cols(1), path)
 
 
-def cmd_sweep(args) -> int:
-    import pandas as pd
-
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``rail-dyn sweep``: peaks and DAF versus speed (refined maxima) → sweep.csv, sweep.png."""
     from . import scenario as sc
-    from .studies import _sweep
-    from .units import kmh_to_ms
+    from .sweeps import speed_sweep
 
     s = sc.load(args.scenario)
-    speeds = [float(kmh_to_ms(v)) for v in parse_speeds(args.speeds)]
+    speeds = [kmh_to_ms(v) for v in parse_speeds(args.speeds)]
     method = args.method or s.solver.method
     soil, track, train = s.build()
-    tab = pd.DataFrame(_sweep(soil, track, train, speeds, method, **s.solver.kwargs()))
-    tab.insert(1, "speed_kmh", tab["speed"] * 3.6)
+    tab = speed_sweep(soil, track, train, speeds, method, refine=args.refine,
+                      **s.solver.kwargs())
+    tab.insert(1, "speed_kmh", ms_to_kmh(tab["speed"].to_numpy()))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     tab.to_csv(out / "sweep.csv", index=False)
@@ -171,13 +178,19 @@ def cmd_sweep(args) -> int:
 
     ensure_backends()
     save_png(plots.speed_curves_from_table(tab), out / "sweep.png")
-    i = int(tab["daf"].idxmax())
     print(tab.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-    print(f"max DAF {tab['daf'][i]:.2f} at {tab['speed_kmh'][i]:.0f} km/h → {out / 'sweep.csv'}")
+    for note in tab.attrs["warnings"]:
+        print(f"note: {note}")
+    if tab.attrs["maxima"]:
+        print("refined DAF maxima: " + ", ".join(
+            f"{d:.2f} at {ms_to_kmh(v):.1f} km/h" for v, d in tab.attrs["maxima"]))
+    i = int(tab["daf"].idxmax())
+    print(f"max DAF {tab['daf'][i]:.2f} at {tab['speed_kmh'][i]:.1f} km/h → {out / 'sweep.csv'}")
     return EXIT_OK
 
 
-def cmd_study(args) -> int:
+def cmd_study(args: argparse.Namespace) -> int:
+    """``rail-dyn study``: run a (resumable) parameter study."""
     from .studies import load_study, run_study
 
     study = load_study(args.study)
@@ -213,7 +226,8 @@ def cmd_study(args) -> int:
     return EXIT_OK
 
 
-def cmd_presets(args) -> int:
+def cmd_presets(args: argparse.Namespace) -> int:
+    """``rail-dyn presets``: list the preset sites, tracks and trains."""
     from . import presets
 
     print("sites:")
@@ -230,7 +244,8 @@ def cmd_presets(args) -> int:
     return EXIT_OK
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """``rail-dyn reproduce``: regenerate a thesis article's figures."""
     import importlib
 
     from .reports import REPORTS

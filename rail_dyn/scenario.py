@@ -49,12 +49,23 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from .track.models import TrackInputError
 from .track.registry import TRACK_MODELS, model_key, track_model
+from .units import kmh_to_ms, kn_to_n
 
-__all__ = ["Scenario", "ScenarioError", "SiteSpec", "LayerSpec", "TrackSpec", "TrainSpec",
+if TYPE_CHECKING:
+    from .soil.layers import Layer, SoilProfile
+    from .soil.winkler import WinklerFoundation
+    from .track.models import EulerBernoulliTrack, Model2Track, Model3Track
+    from .trains import Train
+
+Track: TypeAlias = "EulerBernoulliTrack | Model2Track | Model3Track"
+
+__all__ = ["Scenario", "ScenarioError", "TableReader", "parse_scenario", "read_toml",
+           "read_toml_text", "dumps_dict", "track_class", "track_fields", "track_int_fields",
+           "SiteSpec", "LayerSpec", "TrackSpec", "TrainSpec",
            "SolverSpec", "load", "save", "loads", "dumps", "TRACK_MODELS", "METHODS",
            "COUPLINGS", "TRAIN_KINDS"]
 
@@ -81,19 +92,34 @@ class ScenarioError(ValueError):
 
 
 # --------------------------------------------------------------------------- typed value checks
-class _Ctx:
-    """Where we are in the file, for error messages."""
+class TableReader:
+    """Reads typed values out of one table of a scenario/study file; its errors name the file
+    (``source``) and the table (``table``, e.g. ``"site.layers[2]"``) plus the key.
 
-    def __init__(self, source: str, table: str = ""):
+    >>> r = TableReader("case.toml").sub("site")
+    >>> r.number({"winkler_k": 1e7}, "winkler_k", positive=True)
+    10000000.0
+    >>> r.number({"winkler_k": -1}, "winkler_k", positive=True)
+    Traceback (most recent call last):
+    ...
+    rail_dyn.scenario.ScenarioError: case.toml: [site] key 'winkler_k': must be > 0, got -1.0
+    """
+
+    def __init__(self, source: str, table: str = "") -> None:
         self.source, self.table = source, table
 
-    def sub(self, name: str) -> _Ctx:
-        return _Ctx(self.source, f"{self.table}.{name}" if self.table else name)
+    def sub(self, name: str) -> TableReader:
+        """The reader of the sub-table ``name`` of this table."""
+        return TableReader(self.source, f"{self.table}.{name}" if self.table else name)
 
     def error(self, reason: str, key: str | None = None) -> ScenarioError:
+        """A :class:`ScenarioError` located at this table (and ``key``)."""
         return ScenarioError(reason, source=self.source, table=self.table, key=key)
 
-    def table_of(self, d: Any, allowed: set[str], required: set[str] = frozenset()) -> dict:
+    def table_of(self, d: Any, allowed: set[str],
+                 required: set[str] | frozenset[str] = frozenset()) -> dict[str, Any]:
+        """``d`` as a dict after checking it is a table with only ``allowed`` keys and every
+        ``required`` key."""
         if not isinstance(d, Mapping):
             raise self.error(f"must be a table, got {type(d).__name__}")
         unknown = sorted(set(d) - allowed)
@@ -104,8 +130,9 @@ class _Ctx:
             raise self.error("missing required key", missing[0])
         return dict(d)
 
-    def number(self, d: Mapping, key: str, *, positive: bool = False,
+    def number(self, d: Mapping[str, Any], key: str, *, positive: bool = False,
                nonneg: bool = False) -> float:
+        """``d[key]`` as a finite float (bool refused), optionally > 0 or ≥ 0."""
         v = d[key]
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.error(f"must be a number, got {v!r}", key)
@@ -118,7 +145,9 @@ class _Ctx:
             raise self.error(f"must be >= 0, got {v!r}", key)
         return v
 
-    def string(self, d: Mapping, key: str, choices: tuple[str, ...] | None = None) -> str:
+    def string(self, d: Mapping[str, Any], key: str,
+               choices: tuple[str, ...] | None = None) -> str:
+        """``d[key]`` as a string, optionally one of ``choices``."""
         v = d[key]
         if not isinstance(v, str):
             raise self.error(f"must be a string, got {v!r}", key)
@@ -126,8 +155,9 @@ class _Ctx:
             raise self.error(f"must be one of {list(choices)}, got {v!r}", key)
         return v
 
-    def numbers(self, d: Mapping, key: str, *, positive: bool = False,
+    def numbers(self, d: Mapping[str, Any], key: str, *, positive: bool = False,
                 allow_empty: bool = False) -> tuple[float, ...]:
+        """``d[key]`` as a tuple of finite floats (a TOML array of numbers)."""
         v = d[key]
         if not isinstance(v, list):
             raise self.error(f"must be a list of numbers, got {v!r}", key)
@@ -157,7 +187,7 @@ class LayerSpec:
     cs: float | None = None
     cp: float | None = None
 
-    def to_layer(self):
+    def to_layer(self) -> Layer:
         from .soil.layers import Layer
 
         if self.E is not None:
@@ -190,7 +220,7 @@ class SiteSpec:
     def is_winkler(self) -> bool:
         return self.winkler_k is not None
 
-    def build(self):
+    def build(self) -> SoilProfile | WinklerFoundation:
         """The engine object: a :class:`SoilProfile` or a :class:`WinklerFoundation`."""
         from .soil.layers import SoilProfile
         from .soil.winkler import WinklerFoundation
@@ -253,7 +283,7 @@ class TrackSpec:
     def param_dict(self) -> dict[str, float]:
         return dict(self.params)
 
-    def build(self):
+    def build(self) -> Track:
         """The engine track object (``EulerBernoulliTrack``, ``Model2Track``, ``Model3Track``)."""
         cls = track_class(self.model)
         if self.preset is not None:
@@ -284,7 +314,8 @@ class TrainSpec:
     positions: tuple[float, ...] | None = None
     loads: tuple[float, ...] | None = None
 
-    def build(self):
+    def build(self) -> Train:
+        """The engine :class:`~rail_dyn.trains.Train`."""
         from . import trains
 
         if self.kind is not None:
@@ -335,12 +366,12 @@ class Scenario:
     site: SiteSpec = field(default_factory=lambda: SiteSpec(preset="ledsgaard"))
     track: TrackSpec = field(default_factory=lambda: MODEL1_REFERENCE)
     train: TrainSpec = field(default_factory=TrainSpec)
-    speeds: tuple[float, ...] = (70 / 3.6,)
+    speeds: tuple[float, ...] = (kmh_to_ms(70.0),)
     solver: SolverSpec = field(default_factory=SolverSpec)
     name: str = ""
     description: str = ""
 
-    def build(self):
+    def build(self) -> tuple[SoilProfile | WinklerFoundation, Track, Train]:
         """Engine objects ``(soil, track, train)``."""
         return self.site.build(), self.track.build(), self.train.build()
 
@@ -362,7 +393,7 @@ class Scenario:
     def from_dict(cls, d: Mapping, source: str = "<dict>") -> Scenario:
         """Validated scenario from a nested dict (the file layout); errors name source, table,
         key."""
-        return _parse_scenario(d, _Ctx(source))
+        return parse_scenario(d, TableReader(source))
 
 
 # --------------------------------------------------------------------------- parsing
@@ -370,17 +401,20 @@ SCENARIO_KEYS = {"name", "description", "speeds", "speeds_kmh", "site", "track",
                  "solver"}
 
 
-def _parse_speeds(d: Mapping, ctx: _Ctx) -> tuple[float, ...]:
+def _parse_speeds(d: Mapping, ctx: TableReader) -> tuple[float, ...]:
     if "speeds" in d and "speeds_kmh" in d:
         raise ctx.error("give either 'speeds' (m/s) or 'speeds_kmh', not both", "speeds_kmh")
     if "speeds" in d:
         return ctx.numbers(d, "speeds", positive=True)
     if "speeds_kmh" in d:
-        return tuple(v / 3.6 for v in ctx.numbers(d, "speeds_kmh", positive=True))
+        return tuple(kmh_to_ms(v) for v in ctx.numbers(d, "speeds_kmh", positive=True))
     raise ctx.error("missing required key (or 'speeds_kmh')", "speeds")
 
 
-def _parse_scenario(d: Mapping, ctx: _Ctx, *, extra_keys: set[str] = frozenset()) -> Scenario:
+def parse_scenario(d: Mapping[str, Any], ctx: TableReader, *,
+                   extra_keys: set[str] | frozenset[str] = frozenset()) -> Scenario:
+    """Validated :class:`Scenario` from the file layout read by ``ctx`` (errors name the table
+    and key); ``extra_keys`` are top-level keys another format (a study file) allows beside."""
     d = ctx.table_of(d, SCENARIO_KEYS | set(extra_keys), {"site", "track", "train"})
     name = ctx.string(d, "name") if "name" in d else ""
     desc = ctx.string(d, "description") if "description" in d else ""
@@ -393,7 +427,7 @@ def _parse_scenario(d: Mapping, ctx: _Ctx, *, extra_keys: set[str] = frozenset()
                     description=desc)
 
 
-def _parse_layer(d: Any, ctx: _Ctx, last: bool) -> LayerSpec:
+def _parse_layer(d: Any, ctx: TableReader, last: bool) -> LayerSpec:
     d = ctx.table_of(d, {"thickness", "E", "nu", "cs", "cp", "rho", "eta"}, {"rho"})
     if "thickness" in d:
         h = ctx.number(d, "thickness", positive=True)
@@ -433,7 +467,7 @@ def _parse_layer(d: Any, ctx: _Ctx, last: bool) -> LayerSpec:
     return spec
 
 
-def _parse_site(d: Any, ctx: _Ctx) -> SiteSpec:
+def _parse_site(d: Any, ctx: TableReader) -> SiteSpec:
     d = ctx.table_of(d, {"preset", "layers", "winkler_k", "damping"})
     given = [k for k in ("preset", "layers", "winkler_k") if k in d]
     if len(given) != 1:
@@ -457,7 +491,7 @@ def _parse_site(d: Any, ctx: _Ctx) -> SiteSpec:
     return SiteSpec(layers=layers, damping=damping)
 
 
-def _parse_track(d: Any, ctx: _Ctx) -> TrackSpec:
+def _parse_track(d: Any, ctx: TableReader) -> TrackSpec:
     if not isinstance(d, Mapping):
         raise ctx.error(f"must be a table, got {type(d).__name__}")
     preset = None
@@ -495,7 +529,7 @@ def _parse_track(d: Any, ctx: _Ctx) -> TrackSpec:
     return spec
 
 
-def _parse_train(d: Any, ctx: _Ctx) -> TrainSpec:
+def _parse_train(d: Any, ctx: TableReader) -> TrainSpec:
     d = ctx.table_of(d, {"kind", "positions", "loads", "loads_kN"})
     if "kind" in d:
         if set(d) - {"kind"}:
@@ -510,7 +544,7 @@ def _parse_train(d: Any, ctx: _Ctx) -> TrainSpec:
     if "loads" in d:
         loads = ctx.numbers(d, "loads", positive=True)
     elif "loads_kN" in d:
-        loads = tuple(v * 1e3 for v in ctx.numbers(d, "loads_kN", positive=True))
+        loads = tuple(kn_to_n(v) for v in ctx.numbers(d, "loads_kN", positive=True))
     else:
         raise ctx.error("missing required key (or 'loads_kN')", "loads")
     spec = TrainSpec(kind=None, positions=pos, loads=loads)
@@ -521,7 +555,7 @@ def _parse_train(d: Any, ctx: _Ctx) -> TrainSpec:
     return spec
 
 
-def _parse_solver(d: Any, ctx: _Ctx) -> SolverSpec:
+def _parse_solver(d: Any, ctx: TableReader) -> SolverSpec:
     d = ctx.table_of(d, {"method", "coupling", "f_max", "options"})
     method = ctx.string(d, "method", METHODS) if "method" in d else "moving"
     coupling = ctx.string(d, "coupling", COUPLINGS) if "coupling" in d else "bell"

@@ -17,9 +17,12 @@ Values are absolute (``values``) or multiples of the case's base value (``factor
 
 Each case is one speed sweep (``rd.speed_sweep``; moving solver unless the study or the base
 scenario asks for ``finite``); DAF(v) = peak-to-peak(v)/peak-to-peak(lowest speed) (DESIGN §2.5).
+With ``refine`` (study key; default true for the moving solver, false for the finite one, whose
+every extra speed is a full run) each local DAF maximum is refined to 1 km/h and the extra
+speeds are rows with ``refined`` true — the curve a report plots is sampled finely at its peaks.
 The result table has one row per case × speed with columns ``case_id``, the varied parameters,
 ``speed`` (m/s), ``speed_kmh``, ``v/c_R``, ``peak_up``, ``peak_down``, ``peak_to_peak`` (m,
-upward positive) and ``daf``.
+upward positive), ``daf`` and ``refined``.
 
 Resumable runs: with ``out=DIR`` every finished case is written to ``DIR/cases/<case_id>.csv``
 (atomic rename) and ``DIR/study.json`` holds the study definition and its hash; a re-run skips
@@ -36,7 +39,7 @@ import json
 import math
 import os
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -48,19 +51,23 @@ from .scenario import (
     TRAIN_KINDS,
     Scenario,
     SiteSpec,
-    _Ctx,
-    _parse_scenario,
+    TableReader,
     dumps_dict,
+    parse_scenario,
     read_toml,
     track_fields,
 )
+from .sweeps import speed_sweep
+from .units import kmh_to_ms, ms_to_kmh
 
 __all__ = ["Study", "Vary", "StudySpeeds", "Case", "StudyResult", "StudyError", "run_study",
            "load_study", "save_study", "COLUMNS", "LAYER_FIELDS", "CASE_COUNTER"]
 
 LAYER_FIELDS = ("E", "nu", "eta", "rho", "thickness")
-COLUMNS = ("speed", "speed_kmh", "v/c_R", "peak_up", "peak_down", "peak_to_peak", "daf")
-STUDY_FORMAT = 1
+COLUMNS = ("speed", "speed_kmh", "v/c_R", "peak_up", "peak_down", "peak_to_peak", "daf",
+           "refined")
+STUDY_FORMAT = 2
+"""Version of the study directory layout (2: refined DAF maxima, a ``refined`` column)."""
 
 
 class StudyError(ValueError):
@@ -111,6 +118,7 @@ class Case:
     scenario: Scenario
     c_ref: float
     method: str
+    refine: bool = False
 
 
 def _parse_parameter(name: str, base: Scenario, where: str = "study.vary") -> tuple[str, ...]:
@@ -234,6 +242,7 @@ class Study:
     name: str = "study"
     description: str = ""
     method: str | None = None
+    refine: bool | None = None
 
     def __post_init__(self) -> None:
         if not self.vary:
@@ -258,6 +267,8 @@ class Study:
             raise StudyError("[study.speeds] key 'speeds': every speed must be > 0 m/s")
         if self.method is not None and self.method not in METHODS:
             raise StudyError(f"[study] key 'method': must be one of {list(METHODS)}")
+        if self.refine is not None and not isinstance(self.refine, bool):
+            raise StudyError(f"[study] key 'refine': must be true or false, got {self.refine!r}")
         self.cases()  # every case must be buildable: errors surface now, not mid-run
 
     @property
@@ -302,7 +313,8 @@ class Study:
                 speeds = self.speeds.speeds
             s = dataclasses.replace(s, speeds=speeds,
                                     solver=dataclasses.replace(s.solver, method=method))
-            out.append(Case(f"case{n:04d}", tuple(values), s, c_ref, method))
+            refine = self.refine if self.refine is not None else method == "moving"
+            out.append(Case(f"case{n:04d}", tuple(values), s, c_ref, method, refine))
         return out
 
     def to_dict(self) -> dict:
@@ -313,14 +325,18 @@ class Study:
             study["description"] = self.description
         if self.method is not None:
             study["method"] = self.method
+        if self.refine is not None:
+            study["refine"] = self.refine
         study["speeds"] = self.speeds.to_dict()
         study["vary"] = [v.to_dict() for v in self.vary]
         d["study"] = study
         return d
 
     def digest(self) -> str:
-        """SHA-256 of the canonical JSON of :meth:`to_dict` (identifies a study directory)."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 of the canonical JSON of :meth:`to_dict` and :data:`STUDY_FORMAT` (identifies a
+        study directory; a directory written by another layout version is refused)."""
+        text = json.dumps({"format": STUDY_FORMAT, **self.to_dict()}, sort_keys=True,
+                          separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
     @classmethod
@@ -328,11 +344,11 @@ class Study:
                   base_dir: str | Path | None = None) -> Study:
         """Study from the file layout: a ``[study]`` table plus either ``base = "file.toml"``
         (relative to ``base_dir``) or the scenario tables inline."""
-        ctx = _Ctx(source)
+        ctx = TableReader(source)
         if not isinstance(d, Mapping) or "study" not in d:
             raise ctx.error("missing required table", "study")
         sctx = ctx.sub("study")
-        st = sctx.table_of(d["study"], {"name", "description", "base", "method", "vary",
+        st = sctx.table_of(d["study"], {"name", "description", "base", "method", "refine", "vary",
                                         "speeds"}, {"vary"})
         rest = {k: v for k, v in d.items() if k != "study"}
         if "base" in st:
@@ -347,10 +363,13 @@ class Study:
             base = load(bpath)
         else:
             rest.setdefault("speeds", [1.0])  # scenario speeds are replaced by the study's
-            base = _parse_scenario(rest, ctx, extra_keys=set())
+            base = parse_scenario(rest, ctx)
         name = sctx.string(st, "name") if "name" in st else Path(source).stem
         desc = sctx.string(st, "description") if "description" in st else ""
         method = sctx.string(st, "method", METHODS) if "method" in st else None
+        refine = st.get("refine")
+        if refine is not None and not isinstance(refine, bool):
+            raise sctx.error(f"must be true or false, got {refine!r}", "refine")
         vary = []
         rows = st["vary"]
         if not isinstance(rows, list) or not rows:
@@ -374,12 +393,12 @@ class Study:
         speeds = _parse_study_speeds(st.get("speeds"), sctx.sub("speeds"), base)
         try:
             return cls(base=base, vary=tuple(vary), speeds=speeds, name=name, description=desc,
-                       method=method)
+                       method=method, refine=refine)
         except StudyError as err:
             raise StudyError(f"{source}: {err}") from None
 
 
-def _parse_study_speeds(d: Any, ctx: _Ctx, base: Scenario) -> StudySpeeds:
+def _parse_study_speeds(d: Any, ctx: TableReader, base: Scenario) -> StudySpeeds:
     if d is None:
         return StudySpeeds(speeds=base.speeds)
     d = ctx.table_of(d, {"speeds", "speeds_kmh", "fractions", "relative_to"})
@@ -396,8 +415,8 @@ def _parse_study_speeds(d: Any, ctx: _Ctx, base: Scenario) -> StudySpeeds:
     if "speeds" in d and "speeds_kmh" in d:
         raise ctx.error("give either 'speeds' (m/s) or 'speeds_kmh', not both", "speeds_kmh")
     if "speeds_kmh" in d:
-        return StudySpeeds(speeds=tuple(v / 3.6 for v in ctx.numbers(d, "speeds_kmh",
-                                                                      positive=True)))
+        return StudySpeeds(speeds=tuple(kmh_to_ms(v) for v in ctx.numbers(d, "speeds_kmh",
+                                                                           positive=True)))
     if "speeds" in d:
         return StudySpeeds(speeds=ctx.numbers(d, "speeds", positive=True))
     raise ctx.error("missing required key ('fractions' + 'relative_to', 'speeds' or "
@@ -418,39 +437,14 @@ def save_study(study: Study, path: str | Path) -> Path:
 
 
 # --------------------------------------------------------------------------- computing a case
-def _sweep(soil, track, train, speeds: Sequence[float], method: str, **options):
-    """Speed sweep → DataFrame (speed, peak_up, peak_down, peak_to_peak, daf)."""
-    import pandas as pd
-
-    try:
-        from .sweeps import speed_sweep
-    except ImportError:  # the sweep module is optional here: loop over rd.simulate
-        speed_sweep = None
-    if speed_sweep is not None:
-        tab = pd.DataFrame(speed_sweep(soil, track, train, list(speeds), method=method,
-                                       **options))
-        return tab[["speed", "peak_up", "peak_down", "peak_to_peak", "daf"]]
-    from .solvers import simulate
-
-    rows = []
-    for v in speeds:
-        r = simulate(soil, track, train, v, method=method, **options)
-        rows.append({"speed": v, "peak_up": r.peak_up, "peak_down": r.peak_down,
-                     "peak_to_peak": r.peak_to_peak})
-    tab = pd.DataFrame(rows)
-    ref = tab.loc[tab["speed"].idxmin(), "peak_to_peak"]
-    tab["daf"] = tab["peak_to_peak"] / ref
-    return tab
-
-
 def compute_case(case: Case) -> str:
     """Run one case (a speed sweep) and return its rows as CSV text (the unit of storage: the
     same text whether it is computed in a thread, in a Dask worker, or read back from disk)."""
     soil, track, train = case.scenario.build()
-    tab = _sweep(soil, track, train, case.scenario.speeds, case.method,
-                 **case.scenario.solver.kwargs())
+    tab = speed_sweep(soil, track, train, case.scenario.speeds, case.method, refine=case.refine,
+                      **case.scenario.solver.kwargs())
     CASE_COUNTER.add()
-    tab.insert(1, "speed_kmh", tab["speed"] * 3.6)
+    tab.insert(1, "speed_kmh", ms_to_kmh(tab["speed"].to_numpy()))
     tab.insert(2, "v/c_R", tab["speed"] / case.c_ref)
     for j, (k, v) in enumerate(case.values):
         tab.insert(j, k, v)
@@ -523,7 +517,7 @@ def _table(texts: list[str]):
     return pd.concat([pd.read_csv(io.StringIO(t)) for t in texts], ignore_index=True)
 
 
-def run_study(study: Study, out: str | Path | None = None, executor: Any = None,
+def run_study(study: Study, out: str | Path | None = None, *, executor: Any = None,
               progress: bool = False, hook: Callable[[str], None] | None = None) -> StudyResult:
     """Run every case of ``study`` and return the :class:`StudyResult`.
 

@@ -105,9 +105,21 @@ def test_sweep_speed_grid_and_table(scenario_file, tmp_path):
     proc = rail_dyn("sweep", scenario_file, "--speeds", "20:300:40", "--out", out)
     assert proc.returncode == 0, proc.stderr
     tab = pd.read_csv(out / "sweep.csv")
-    assert tab["speed_kmh"].round(6).tolist() == [20, 60, 100, 140, 180, 220, 260, 300]
-    assert tab["daf"].iloc[0] == pytest.approx(1.0)
-    assert (out / "sweep.png").exists() and "max DAF" in proc.stdout
+    grid = tab[~tab["refined"]]
+    assert grid["speed_kmh"].round(6).tolist() == [20, 60, 100, 140, 180, 220, 260, 300]
+    assert tab["speed"].is_monotonic_increasing
+    # the refined speeds narrow the DAF maximum the 40 km/h grid brackets to ≤ 1 km/h
+    i = int(tab["daf"].idxmax())
+    assert tab["refined"][i]
+    assert min(tab["speed_kmh"][i] - tab["speed_kmh"][i - 1],
+               tab["speed_kmh"][i + 1] - tab["speed_kmh"][i]) <= 1.0
+    assert tab["daf"][i] > grid["daf"].max()
+    assert (out / "sweep.png").exists() and "refined DAF maxima" in proc.stdout
+    plain = tmp_path / "plain"
+    proc = rail_dyn("sweep", scenario_file, "--speeds", "20:300:40", "--out", plain,
+                    "--no-refine")
+    assert proc.returncode == 0, proc.stderr
+    assert len(pd.read_csv(plain / "sweep.csv")) == 8
 
 
 def test_parse_speeds():

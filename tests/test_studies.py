@@ -112,24 +112,53 @@ def test_example_study_files_load():
 
 
 # --------------------------------------------------------------------------- running
-def test_table_layout_and_daf_definition():
+def test_table_layout_and_peaks_against_the_winkler_closed_form():
     res = st.run_study(winkler_study(), executor=2)
     tab = res.table
     assert list(tab.columns) == ["case_id", "track EI", "train kind", *st.COLUMNS]
-    assert len(tab) == 6 * 4
-    for _cid, g in tab.groupby("case_id"):
-        # DAF = peak-to-peak / peak-to-peak at the lowest speed (DESIGN §2.5)
-        ref = g.loc[g["speed"].idxmin(), "peak_to_peak"]
-        np.testing.assert_allclose(g["daf"], g["peak_to_peak"] / ref, rtol=1e-12)
-        np.testing.assert_allclose(g["peak_to_peak"], g["peak_up"] - g["peak_down"], rtol=1e-12)
+    grid = tab[~tab["refined"]]
+    assert len(grid) == 6 * 4 and set(grid["speed"]) == {10.0, 30.0, 50.0, 70.0}
+    # refinement (moving solver default): extra speeds strictly inside the grid, near maxima
+    extra = tab[tab["refined"]]
+    assert len(extra) > 0 and extra["speed"].between(10.0, 70.0, inclusive="neither").all()
     assert tab["v/c_R"].isna().all()  # a Winkler bed has no Rayleigh speed
+    np.testing.assert_allclose(tab["speed_kmh"], tab["speed"] * 3.6, rtol=1e-12)
+    # Independent check of the numbers (not of the column arithmetic): one axle load P on a
+    # beam on a Winkler bed below the critical speed (Frýba 1972): peak_down = −w0 and
+    # peak_up = w0·exp(−πa/b), w0 = Pβ/(2k√(1−α²)), a = β√(1−α²), b = β√(1+α²), α = v/v_cr.
+    # The beam's loss factor 0.01 shifts w0 by < 1e-4 at α ≤ 0.65 (measured 4e-5): rtol 1e-3; it
+    # makes the small rear/front lobes unequal (measured 1.2 % on a lobe of 4 % of w0): 3e-2.
+    P, k = rd.trains.x2000("single").loads[0], 1e7
+    single = tab[(tab["train kind"] == "single") & ~tab["refined"] & (tab["speed"] <= 30.0)]
+    assert len(single) == 6
+    for _, row in single.iterrows():
+        EI, m = row["track EI"], rd.EulerBernoulliTrack().mass
+        beta, alpha = (k / (4 * EI)) ** 0.25, row["speed"] / (4 * k * EI / m**2) ** 0.25
+        w0 = P * beta / (2 * k * math.sqrt(1 - alpha**2))
+        up = w0 * math.exp(-math.pi * math.sqrt((1 - alpha**2) / (1 + alpha**2)))
+        assert row["peak_down"] == pytest.approx(-w0, rel=1e-3)
+        assert row["peak_up"] == pytest.approx(up, rel=3e-2)
+        if row["speed"] == 30.0:  # DAF relative to 10 m/s, both from the closed form
+            a10 = 10.0 / (4 * k * EI / m**2) ** 0.25
+            w10 = P * beta / (2 * k * math.sqrt(1 - a10**2))
+            u10 = w10 * math.exp(-math.pi * math.sqrt((1 - a10**2) / (1 + a10**2)))
+            assert row["daf"] == pytest.approx((w0 + up) / (w10 + u10), rel=2e-3)
     # the study layer adds nothing to the physics: one case equals a direct simulation
-    row = tab[(tab["track EI"] == 8e7) & (tab["train kind"] == "single")].iloc[2]
+    row = tab[(tab["track EI"] == 8e7) & (tab["train kind"] == "single")
+              & (tab["speed"] == 50.0)].iloc[0]
     direct = rd.simulate(rd.WinklerFoundation(1e7), rd.EulerBernoulliTrack(EI=8e7),
                          rd.trains.x2000("single"), 50.0)
-    assert row["speed"] == 50.0
     assert row["peak_down"] == pytest.approx(direct.peak_down, rel=1e-12)
     assert set(res.curves) == {f"case{i:04d}" for i in range(6)}
+
+
+def test_refine_false_keeps_the_grid_and_changes_the_digest():
+    plain = winkler_study(refine=False)
+    assert plain.digest() != winkler_study().digest()
+    tab = st.run_study(plain, executor=1).table
+    assert len(tab) == 24 and not tab["refined"].any()
+    with pytest.raises(st.StudyError, match="refine"):
+        winkler_study(refine="yes")
 
 
 def test_dask_local_cluster_gives_the_same_table_as_threads(tmp_path):
