@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .soil.layers import SoilProfile
 from .soil.winkler import WinklerFoundation
@@ -58,7 +59,7 @@ class CriticalSpeed:
     """The refined sweep (:func:`rail_dyn.sweeps.speed_sweep` with ``refine=True``)."""
 
 
-def _soil(soil):
+def _soil(soil: object) -> SoilProfile | WinklerFoundation:
     if not isinstance(soil, SoilProfile | WinklerFoundation):
         raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
                                f"{type(soil).__name__}", field="soil")
@@ -89,7 +90,8 @@ def _locus(A: np.ndarray, c: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return out
 
 
-def track_soil_dispersion_curve(soil, track, k=DISPERSION_K, coupling: str = "bell",
+def track_soil_dispersion_curve(soil: SoilProfile | WinklerFoundation, track: Any,
+                                k: ArrayLike = DISPERSION_K, *, coupling: str = "bell",
                                 refine: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The coupled dispersion curve c(k) (m/s) on ``k`` (rad/m): per k, the phase velocity c
     maximising |H(k, ω = −k·c)| over candidate speeds (geometric 2 % steps over 0.5·c_S,min –
@@ -117,13 +119,14 @@ def track_soil_dispersion_curve(soil, track, k=DISPERSION_K, coupling: str = "be
     return k, curve
 
 
-def _min_curve(soil, track, coupling) -> float:
+def _min_curve(soil: SoilProfile | WinklerFoundation, track: Any, coupling: str) -> float:
     """min_k c(k) of :func:`track_soil_dispersion_curve` (m/s; NaN if no resonance)."""
     _, c = track_soil_dispersion_curve(soil, track, coupling=coupling)
     return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
 
 
-def soil_rayleigh_min(soil, frequencies=None, k_max: float | None = None) -> float:
+def soil_rayleigh_min(soil: SoilProfile | WinklerFoundation, frequencies: ArrayLike | None = None,
+                      k_max: float | None = None) -> float:
     """Minimum phase velocity (m/s) of the soil's first Rayleigh mode over ``frequencies`` (Hz;
     default 0.5–60 Hz, 120 log-spaced), counting only wavenumbers k = 2πf/c ≤ ``k_max`` (rad/m)
     when given; NaN for a Winkler bed (no waves).
@@ -239,7 +242,9 @@ class DispersionMap:
         return float(speed) * np.asarray(k) / (2.0 * math.pi)
 
 
-def dispersion_map(soil, track=None, k=None, f=None, *, coupling: str = "bell",
+def dispersion_map(soil: SoilProfile | WinklerFoundation, track: Any = None,
+                   k: ArrayLike | None = None, f: ArrayLike | None = None, *,
+                   coupling: str = "bell",
                    sigma: float | None = None, n_modes: int = 3) -> DispersionMap:
     """|soil strip flexibility| or |track–soil receptance| over the (f, k) plane, modal curves and
     per-layer wave-speed lines (see :class:`DispersionMap`).

@@ -31,7 +31,7 @@ class ThreadExecutor:
 
     name = "threads"
 
-    def __init__(self, max_workers: int | None = None):
+    def __init__(self, max_workers: int | None = None) -> None:
         self.max_workers = max_workers or os.cpu_count() or 1
 
     def run(self, fn: Callable[[Any], Any], items: Iterable[Any],
@@ -67,7 +67,7 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, client: Any):
+    def __init__(self, client: Any) -> None:
         self.client = client
 
     def run(self, fn: Callable[[Any], Any], items: Iterable[Any],
@@ -99,7 +99,7 @@ class DaskExecutor:
             raise error
 
 
-def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
+def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     """A ``distributed.Client`` connected to ``address`` (e.g. ``tcp://host:8786``); raises
     :class:`SchedulerUnreachable` if it does not answer within ``timeout`` seconds."""
     try:
@@ -114,7 +114,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S):
             f"({type(err).__name__})") from None
 
 
-def resolve(executor: Any = None):
+def resolve(executor: Any = None) -> ThreadExecutor | DaskExecutor | Any:
     """Executor from what the user gave: None → threads; an int → that many threads; a
     ``distributed.Client`` → Dask; a scheduler address string → connect (short timeout); an
     object with ``run`` → itself."""

@@ -83,7 +83,7 @@ class ScenarioError(ValueError):
     """
 
     def __init__(self, reason: str, *, source: str = "<dict>", table: str = "",
-                 key: str | None = None):
+                 key: str | None = None) -> None:
         where = f"[{table}]" if table else "(top level)"
         if key:
             where += f" key '{key}'"

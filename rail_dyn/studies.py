@@ -42,7 +42,7 @@ import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import executors as _executors
 from .counters import Counter
@@ -59,6 +59,9 @@ from .scenario import (
 )
 from .sweeps import speed_sweep
 from .units import kmh_to_ms, ms_to_kmh
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Study", "Vary", "StudySpeeds", "Case", "StudyResult", "StudyError", "run_study",
            "load_study", "save_study", "COLUMNS", "LAYER_FIELDS", "CASE_COUNTER"]
@@ -455,7 +458,7 @@ def compute_case(case: Case) -> str:
 class _HookedCase:
     """Picklable wrapper calling ``hook(case_id)`` before computing (tests inject failures)."""
 
-    def __init__(self, hook: Callable[[str], None] | None):
+    def __init__(self, hook: Callable[[str], None] | None) -> None:
         self.hook = hook
 
     def __call__(self, case: Case) -> str:
@@ -470,13 +473,13 @@ class StudyResult:
     """The tidy table (one row per case × speed), the cases, and how many were computed now."""
 
     study: Study
-    table: Any  # pandas.DataFrame
+    table: pd.DataFrame
     n_computed: int
     n_skipped: int
     out: Path | None = None
 
     @property
-    def curves(self) -> dict[str, Any]:
+    def curves(self) -> dict[str, pd.DataFrame]:
         """DAF curves: case_id → DataFrame(speed, speed_kmh, v/c_R, daf)."""
         return {cid: g[["speed", "speed_kmh", "v/c_R", "daf"]].reset_index(drop=True)
                 for cid, g in self.table.groupby("case_id", sort=False)}
@@ -511,7 +514,7 @@ def _prepare_out(study: Study, out: Path) -> None:
                                    indent=1, sort_keys=True))
 
 
-def _table(texts: list[str]):
+def _table(texts: list[str]) -> pd.DataFrame:
     import pandas as pd
 
     return pd.concat([pd.read_csv(io.StringIO(t)) for t in texts], ignore_index=True)

@@ -97,7 +97,7 @@ class _MemoSolver:
     """One solver call per distinct speed: ``rows[speed] = (peak_up, peak_down, peak_to_peak)``
     (m), solver messages in ``notes``, ``progress(done, total)`` after every solve."""
 
-    def __init__(self, solve: Callable[..., Any], soil: Any, track: Any, train: Any,
+    def __init__(self, solve: Callable[..., Any], soil: Any, track: Any, train: Any, *,
                  options: dict[str, Any], progress: Callable[[int, int], None] | None) -> None:
         self.solve, self.args, self.options = solve, (soil, track, train), options
         self.progress = progress
@@ -148,7 +148,8 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
             and refine_tol > 0):
         raise SolverInputError(f"must be a finite speed > 0 in m/s, got {refine_tol!r}",
                                field="refine_tol")
-    run = _MemoSolver(solver_for(method), soil, track, train, solver_options, progress)
+    run = _MemoSolver(solver_for(method), soil, track, train, options=solver_options,
+                      progress=progress)
     run.total = v.size
     if progress:
         progress(0, v.size)
@@ -165,7 +166,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
             run.total = v.size + per_peak * len(peaks)
             for i in peaks:
                 maxima.append(_refine_bracket(run, float(v[i - 1]), float(v[i]),
-                                              float(v[i + 1]), refine_tol))
+                                              float(v[i + 1]), tol=refine_tol))
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
             if g in (0, v.size - 1):
                 end = "first" if g == 0 else "last"
@@ -192,7 +193,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     return frame
 
 
-def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float,
+def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
                     tol: float) -> tuple[float, float]:
     """The maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
 

@@ -35,13 +35,13 @@ TRAIN_KINDS = ("axle", "bogie", "single")
 class TrainInputError(ValueError):
     """Invalid train input; ``field`` names the offending field ('positions', 'loads', ...)."""
 
-    def __init__(self, message: str, *, field: str | None = None):
+    def __init__(self, message: str, *, field: str | None = None) -> None:
         super().__init__(f"train, field '{field}': {message}" if field else f"train: {message}")
         self.field = field
         self.reason = message
 
 
-def _as_floats(values, field: str) -> tuple[float, ...]:
+def _as_floats(values: object, field: str) -> tuple[float, ...]:
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):

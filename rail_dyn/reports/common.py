@@ -8,10 +8,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import plots
+from ..units import m_to_mm, ms_to_kmh
+
+if TYPE_CHECKING:
+    import holoviews as hv
+
+    from ..results import Result
 
 __all__ = ["profile_overlay", "history_overlay", "spectrum_overlay", "curves", "onset",
            "verdict", "mm", "kmh"]
@@ -19,7 +26,7 @@ __all__ = ["profile_overlay", "history_overlay", "spectrum_overlay", "curves", "
 V_RATIO = None  # created lazily (needs holoviews)
 
 
-def _hv():
+def _hv() -> Any:
     from .render import ensure_backends
 
     return ensure_backends()
@@ -27,23 +34,24 @@ def _hv():
 
 def mm(v: float) -> str:
     """A displacement (m) as a signed mm string."""
-    return f"{v * 1e3:+.2f} mm"
+    return f"{m_to_mm(v):+.2f} mm"
 
 
 def kmh(v: float) -> str:
     """A speed (m/s) as km/h."""
-    return f"{v * 3.6:.0f} km/h"
+    return f"{ms_to_kmh(v):.0f} km/h"
 
 
-def _window(res, ahead: float = 60.0, behind: float = 150.0):
+def _window(res: Result, ahead: float = 60.0,
+            behind: float = 150.0) -> tuple[np.ndarray, np.ndarray]:
     """Moving-frame profile of ``res`` cropped to [−(train length + behind), ahead] m."""
     x, u = np.asarray(res.profile_x), np.asarray(res.profile)
     keep = (x >= -(res.train.length + behind)) & (x <= ahead)
     return x[keep], u[keep]
 
 
-def profile_overlay(results: Mapping[str, object], title: str, *, ahead: float = 60.0,
-                    behind: float = 150.0):
+def profile_overlay(results: Mapping[str, Result], title: str, *, ahead: float = 60.0,
+                    behind: float = 150.0) -> hv.Overlay:
     """Deflection along the track in the train's frame (x′ = 0: leading axle), one curve per
     result (label → Result), axles marked; mm, upward positive."""
     hv = _hv()
@@ -51,7 +59,7 @@ def profile_overlay(results: Mapping[str, object], title: str, *, ahead: float =
     first = None
     for label, res in results.items():
         x, u = _window(res, ahead, behind)
-        items.append(hv.Curve((x, u * 1e3), plots.X_PRIME, plots.U_SNAP, label=label))
+        items.append(hv.Curve((x, m_to_mm(u)), plots.X_PRIME, plots.U_SNAP, label=label))
         first = first or res
     if first is not None:
         ax = -np.asarray(first.train.positions, float)
@@ -60,8 +68,8 @@ def profile_overlay(results: Mapping[str, object], title: str, *, ahead: float =
     return hv.Overlay(items).opts(title=title)
 
 
-def history_overlay(results: Mapping[str, object], title: str, *, ahead: float = 60.0,
-                    behind: float = 150.0):
+def history_overlay(results: Mapping[str, Result], title: str, *, ahead: float = 60.0,
+                    behind: float = 150.0) -> hv.Overlay:
     """Displacement history at a fixed point, t = 0 when the leading axle passes (mm)."""
     hv = _hv()
     items = []
@@ -69,11 +77,12 @@ def history_overlay(results: Mapping[str, object], title: str, *, ahead: float =
         x, u = _window(res, ahead, behind)
         t = -x / res.speed
         order = np.argsort(t)
-        items.append(hv.Curve((t[order], u[order] * 1e3), plots.T, plots.U_HIST, label=label))
+        items.append(hv.Curve((t[order], m_to_mm(u[order])), plots.T, plots.U_HIST, label=label))
     return hv.Overlay(items).opts(title=title)
 
 
-def spectrum_overlay(results: Mapping[str, object], title: str, f_max: float = 30.0):
+def spectrum_overlay(results: Mapping[str, Result], title: str,
+                     f_max: float = 30.0) -> hv.Overlay:
     """Amplitude spectra |ũ(f)| of the histories (mm·s), up to ``f_max`` Hz."""
     hv = _hv()
     items = []
@@ -81,12 +90,12 @@ def spectrum_overlay(results: Mapping[str, object], title: str, f_max: float = 3
         f, a = res.spectrum()
         keep = f <= f_max
         fs, as_ = plots.decimate(f[keep], a[keep])
-        items.append(hv.Curve((fs, as_ * 1e3), plots.F, plots.AMP, label=label))
+        items.append(hv.Curve((fs, m_to_mm(as_)), plots.F, plots.AMP, label=label))
     return hv.Overlay(items).opts(title=title)
 
 
-def curves(groups: Mapping[str, tuple[Sequence[float], Sequence[float]]], xdim, ydim, title: str,
-           points: bool = True):
+def curves(groups: Mapping[str, tuple[Sequence[float], Sequence[float]]], xdim: hv.Dimension,
+           ydim: hv.Dimension, title: str, *, points: bool = True) -> hv.Overlay:
     """Overlay of labelled curves (x, y) already in display units."""
     hv = _hv()
     items = []
@@ -119,6 +128,7 @@ def verdict(ok: bool) -> str:
     return "consistent with the thesis" if ok else "DIFFERS from the thesis"
 
 
-def dim(name: str, label: str, unit: str | None = None):
+def dim(name: str, label: str, unit: str | None = None) -> hv.Dimension:
+    """A HoloViews dimension (name, axis label, display unit)."""
     hv = _hv()
     return hv.Dimension(name, label=label, unit=unit)

@@ -58,7 +58,7 @@ def _title(obj: Any) -> str:
         return ""
 
 
-def _image(el: Any):
+def _image(el: Any) -> tuple[np.ndarray, tuple[float, ...], tuple[float, float]]:
     """(data with row 0 at the bottom, (left, bottom, right, top), (low, high) > 0)."""
     data = np.asarray(el.dimension_values(2, flat=False), float)  # row 0: lowest y
     left, bottom, right, top = el.bounds.lbrt()
@@ -126,7 +126,7 @@ def save_png(obj: Any, path: str | Path) -> Path:
     return path
 
 
-def to_bokeh(obj: Any):
+def to_bokeh(obj: Any) -> Any:
     """Bokeh model of a HoloViews object (same element set as :func:`save_png`), built
     directly (a fraction of the cost of HoloViews' renderer)."""
     hv = ensure_backends()
@@ -227,7 +227,7 @@ def _inline_resources(text: str) -> str:
 class HtmlReport:
     """Collects sections and writes one HTML file with Bokeh JS/CSS inlined."""
 
-    def __init__(self, title: str, intro: str = ""):
+    def __init__(self, title: str, intro: str = "") -> None:
         self.title, self.intro = title, intro
         self.sections: list[Section] = []
 
