@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PORT   ?= 5006
 
-.PHONY: serve test lint bench chromium clean
+.PHONY: serve test fuzz lint bench chromium clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,11 @@ lint: $(STAMP)
 
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q
+
+# Property-based tests with the long example budgets (tests/property/fuzz_settings.py):
+# >= 10 000 examples over the parse/validate paths and 30 random soil profiles solved.
+fuzz: $(STAMP)
+	RAIL_DYN_FUZZ=long $(BIN)/python -m pytest -q -m fuzz tests/property --hypothesis-show-statistics
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -85,13 +85,21 @@ class ScenarioError(ValueError):
     def __init__(self, reason: str, *, source: str = "<dict>", table: str = "",
                  key: str | None = None) -> None:
         where = f"[{table}]" if table else "(top level)"
-        if key:
-            where += f" key '{key}'"
+        if key is not None:  # an empty key "" is a key too (and must be named)
+            where += f" key {key!r}"
         super().__init__(f"{source}: {where}: {reason}")
         self.source, self.table, self.key, self.reason = source, table, key, reason
 
 
 # --------------------------------------------------------------------------- typed value checks
+def _finite_or_nan(x: int | float) -> float:
+    """``float(x)``, or NaN for an integer beyond the float range (float() would overflow)."""
+    try:
+        return float(x)
+    except OverflowError:
+        return math.nan
+
+
 class TableReader:
     """Reads typed values out of one table of a scenario/study file; its errors name the file
     (``source``) and the table (``table``, e.g. ``"site.layers[2]"``) plus the key.
@@ -136,9 +144,9 @@ class TableReader:
         v = d[key]
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.error(f"must be a number, got {v!r}", key)
-        v = float(v)
+        v = _finite_or_nan(v)
         if not math.isfinite(v):
-            raise self.error(f"must be finite, got {v!r}", key)
+            raise self.error(f"must be a finite number within ±1.8e308, got {d[key]!r:.40}", key)
         if positive and v <= 0:
             raise self.error(f"must be > 0, got {v!r}", key)
         if nonneg and v < 0:
@@ -165,8 +173,9 @@ class TableReader:
             raise self.error("must not be empty", key)
         out = []
         for i, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-                raise self.error(f"item {i} must be a finite number, got {x!r}", key)
+            if (isinstance(x, bool) or not isinstance(x, int | float)
+                    or not math.isfinite(_finite_or_nan(x))):
+                raise self.error(f"item {i} must be a finite number, got {x!r:.40}", key)
             if positive and x <= 0:
                 raise self.error(f"item {i} must be > 0, got {x!r}", key)
             out.append(float(x))
@@ -464,6 +473,9 @@ def _parse_layer(d: Any, ctx: TableReader, last: bool) -> LayerSpec:
         spec.to_layer()
     except SoilInputError as err:
         raise ctx.error(err.reason, err.field) from None
+    except (OverflowError, ZeroDivisionError):  # e.g. c_P² beyond the float range
+        raise ctx.error("value out of the range of the layer equations",
+                        "cp" if has_c else "E") from None
     return spec
 
 
@@ -657,7 +669,10 @@ def read_toml(path: str | Path) -> dict:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
-        raise ScenarioError(f"cannot read file: {err.strerror}", source=str(path)) from None
+        raise ScenarioError(f"cannot read file: {err.strerror or err}", source=str(path)) from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"not a UTF-8 text file (undecodable byte at offset {err.start})",
+                            source=str(path)) from None
     return read_toml_text(text, str(path))
 
 

@@ -68,6 +68,9 @@ def check_speeds(speeds: Sequence[float] | np.ndarray) -> np.ndarray:
             out[i] = check_speed(v, name="speeds")
         except SolverInputError as err:
             raise SolverInputError(f"entry {i}: {err.reason}", field="speeds") from None
+        except OverflowError:  # an int beyond the float range (check_speed lets it through)
+            raise SolverInputError(f"entry {i}: must be a finite speed in m/s, got {v!r:.40}",
+                                   field="speeds") from None
     return out
 
 

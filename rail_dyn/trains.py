@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .units import kn_to_n, n_to_kn
+
 __all__ = ["Train", "TrainInputError", "x2000", "X2000_POSITIONS", "X2000_LOADS_KN"]
 
 # DATA.md, X2000 test train: axle positions from the first axle (m) and axle loads (kN).
@@ -44,7 +46,7 @@ class TrainInputError(ValueError):
 def _as_floats(values: object, field: str) -> tuple[float, ...]:
     try:
         arr = np.asarray(values, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise TrainInputError(f"must be a sequence of numbers, got {values!r}",
                               field=field) from None
     if arr.ndim != 1:
@@ -130,27 +132,37 @@ class Train:
         path = Path(path)
         positions: list[float] = []
         loads: list[float] = []
-        with path.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            cols = [c.strip() for c in (reader.fieldnames or [])]
-            if "position_m" not in cols or "load_kN" not in cols:
-                raise TrainInputError(f"{path}: line 1: expected columns 'position_m' and "
-                                      f"'load_kN', got {cols}", field="columns")
-            reader.fieldnames = cols
-            for row in reader:
-                line = reader.line_num
-                for col, dest, scale in (("position_m", positions, 1.0),
-                                         ("load_kN", loads, 1e3)):
-                    raw = (row.get(col) or "").strip()
-                    try:
-                        val = float(raw)
-                    except ValueError:
-                        raise TrainInputError(f"{path}: line {line}: {col} {raw!r} is not a "
-                                              "number", field=col) from None
-                    if not math.isfinite(val):
-                        raise TrainInputError(f"{path}: line {line}: {col} must be finite, "
-                                              f"got {raw!r}", field=col)
-                    dest.append(val * scale)
+        try:
+            with path.open(newline="", encoding="utf-8") as fh:
+                reader = csv.DictReader(fh)
+                cols = [c.strip() for c in (reader.fieldnames or [])]
+                if "position_m" not in cols or "load_kN" not in cols:
+                    raise TrainInputError(f"{path}: line 1: expected columns 'position_m' and "
+                                          f"'load_kN', got {cols!r:.80}", field="columns")
+                reader.fieldnames = cols
+                for row in reader:
+                    line = reader.line_num
+                    for col, dest, to_si in (("position_m", positions, float),
+                                             ("load_kN", loads, kn_to_n)):
+                        raw = row.get(col)
+                        raw = (raw if isinstance(raw, str) else "").strip()
+                        try:
+                            val = float(raw)
+                        except ValueError:
+                            raise TrainInputError(f"{path}: line {line}: {col} {raw!r:.40} is "
+                                                  "not a number", field=col) from None
+                        if not math.isfinite(val):
+                            raise TrainInputError(f"{path}: line {line}: {col} must be finite, "
+                                                  f"got {raw!r:.40}", field=col)
+                        dest.append(to_si(val))
+        except UnicodeDecodeError as err:
+            raise TrainInputError(f"{path}: not a UTF-8 text file (byte {err.start})",
+                                  field="file") from None
+        except csv.Error as err:
+            raise TrainInputError(f"{path}: not a CSV table ({err})", field="file") from None
+        except OSError as err:
+            raise TrainInputError(f"{path}: cannot read file: {err.strerror or err}",
+                                  field="file") from None
         if not positions:
             raise TrainInputError(f"{path}: no axle rows", field="positions")
         try:
@@ -165,7 +177,7 @@ class Train:
             w = csv.writer(fh)
             w.writerow(["position_m", "load_kN"])
             for p, q in zip(self.positions, self.loads, strict=True):
-                w.writerow([repr(p), repr(q / 1e3)])
+                w.writerow([repr(p), repr(n_to_kn(q))])
         return path
 
 
@@ -177,7 +189,7 @@ def x2000(kind: str = "axle") -> Train:
     load of 362 kN.
     """
     pos = np.array(X2000_POSITIONS)
-    loads = np.array(X2000_LOADS_KN, dtype=float) * 1e3
+    loads = kn_to_n(X2000_LOADS_KN)
     if kind == "axle":
         return Train(tuple(pos), tuple(loads), name="X2000 axles")
     bp = 0.5 * (pos[0::2] + pos[1::2])
