@@ -166,3 +166,30 @@ def test_missing_file_is_a_scenario_error(tmp_path):
 def test_public_access_through_rd():
     assert rd.scenario.load is sc.load
     assert not math.isnan(sc.Scenario().speeds[0])
+
+
+def test_damping_key_reaches_the_soil_with_the_quasi_static_size():
+    """[site] damping = "hysteretic" drops the viscous term η·f/100 Hz of the seed's model
+    (DESIGN §2.1). Where the load varies much faster in space than the waves (k ≫ ω/c_S) a
+    homogeneous half-space responds quasi-statically, F_zz ∝ 1/μ* (Boussinesq in the Hankel
+    domain), so F(hysteretic+viscous)/F(hysteretic) = (1 + iη)/(1 + 2iη) at 100 Hz — a
+    direction (less flexible, more lag) and a size (|ratio| − 1 ≈ −1.5η² for small η), not just
+    "different". k = 500 rad/m is 250 × ω/c_S here: the dynamic correction is ~(ω/c_S k)² ≈ 2e-5.
+    """
+    eta = 0.05
+    site = {"layers": [{"cs": 250.0, "cp": 500.0, "rho": 1800.0, "eta": eta}]}
+    common = {"speeds": [10.0], "track": {"preset": "model1"}, "train": {"kind": "single"}}
+    both = sc.Scenario.from_dict({**common, "site": site}).site.build()
+    hyst = sc.Scenario.from_dict({**common, "site": {**site, "damping": "hysteretic"}}
+                                 ).site.build()
+    assert both.damping == "hysteretic+viscous" and hyst.damping == "hysteretic"
+    w = 2 * math.pi * 100.0
+    ratio = complex(rd.surface_flexibility(both, 500.0, w).zz
+                    / rd.surface_flexibility(hyst, 500.0, w).zz)
+    expected = (1 + 1j * eta) / (1 + 2j * eta)
+    assert abs(ratio - expected) < 1e-4
+    assert abs(ratio) < 1 and ratio.imag < 0  # stiffer in magnitude, lagging further
+    # and at 0.1 Hz the viscous term is 1/1000 of η: the models agree to ~η/1000
+    w = 2 * math.pi * 0.1
+    low = complex(rd.surface_flexibility(both, 0.5, w).zz / rd.surface_flexibility(hyst, 0.5, w).zz)
+    assert abs(low - 1) < 2 * eta / 1000
