@@ -181,9 +181,11 @@ def test_ten_megabyte_binary_and_text_files_are_rejected_cleanly(tmp_path):
     csv = _write(tmp_path, "junk.csv", os.urandom(MB10))
     with pytest.raises(TrainInputError):
         rd.Train.from_csv(csv)
-    # 10 MB of a valid-looking table: a huge speed list with one bad entry at the end
-    big = "speeds = [" + "10.0, " * (MB10 // 6) + "-1.0]\n[site]\nwinkler_k = 1e7\n" \
-          "[track]\npreset = \"model1\"\n[train]\nkind = \"single\"\n"
+    # 10 MB of a valid-looking table: a 10 MB description, 100 000 speeds, one bad at the end
+    # (tomllib needs ~10 s per million array entries here, so the bulk is the string)
+    big = ('description = "' + "x" * MB10 + '"\nspeeds = [' + "10.0, " * 100_000
+           + '-1.0]\n[site]\nwinkler_k = 1e7\n[track]\npreset = "model1"\n[train]\n'
+           'kind = "single"\n')
     path = _write(tmp_path, "big.toml", big)
     with pytest.raises(sc.ScenarioError) as err:
         sc.load(path)
