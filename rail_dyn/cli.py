@@ -15,6 +15,7 @@ Speeds on the command line are in km/h; files and tables inside are SI.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -36,29 +37,48 @@ class BadInput(ValueError):
     """A user error on the command line."""
 
 
+MAX_SPEEDS = 10_000
+"""Most speeds one ``--speeds`` argument may give (a typo like 1:1e9:1 must not hang)."""
+
+
 def parse_speeds(text: str) -> list[float]:
     """``START:STOP:STEP`` (inclusive of STOP when it falls on the grid) or ``V1,V2,...``, km/h →
-    list of km/h values."""
+    list of km/h values (finite, > 0, at most :data:`MAX_SPEEDS`).
+
+    >>> parse_speeds("20:60:20")
+    [20.0, 40.0, 60.0]
+    >>> parse_speeds("nan")
+    Traceback (most recent call last):
+    ...
+    rail_dyn.cli.BadInput: --speeds 'nan': speeds must be finite numbers > 0 km/h
+    """
+    usage = f"--speeds {text!r:.60}: use START:STOP:STEP or V1,V2,... in km/h"
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
             if len(parts) != 3:
-                raise ValueError
+                raise BadInput(usage)
             start, stop, step = parts
+            if not all(math.isfinite(x) for x in parts):
+                raise BadInput(f"--speeds {text!r:.60}: START, STOP and STEP must be finite")
             if step <= 0 or stop < start:
-                raise BadInput(f"--speeds {text!r}: need START <= STOP and STEP > 0")
+                raise BadInput(f"--speeds {text!r:.60}: need START <= STOP and STEP > 0")
             n = int(round((stop - start) / step + 1e-9 * max(1.0, stop))) + 1
+            if n > MAX_SPEEDS:
+                raise BadInput(f"--speeds {text!r:.60}: {n} speeds; at most {MAX_SPEEDS}")
             vals = [start + i * step for i in range(n) if start + i * step <= stop + 1e-9]
         else:
             vals = [float(p) for p in text.split(",") if p.strip()]
     except BadInput:
         raise
-    except ValueError:
-        raise BadInput(f"--speeds {text!r}: use START:STOP:STEP or V1,V2,... in km/h") from None
+    except (ValueError, OverflowError):
+        raise BadInput(usage) from None
     if not vals:
-        raise BadInput(f"--speeds {text!r}: empty speed list")
-    if any(v <= 0 for v in vals):
-        raise BadInput(f"--speeds {text!r}: speeds must be > 0 km/h")
+        raise BadInput(f"--speeds {text!r:.60}: empty speed list")
+    if len(vals) > MAX_SPEEDS:
+        raise BadInput(f"--speeds {text!r:.60}: {len(vals)} speeds; at most {MAX_SPEEDS}")
+    if not all(math.isfinite(v) and v > 0 for v in vals):
+        raise BadInput(f"--speeds {text!r:.60}: speeds must be finite numbers > 0 km/h")
     return vals
 
 

@@ -125,7 +125,9 @@ def test_sweep_speed_grid_and_table(scenario_file, tmp_path):
 def test_parse_speeds():
     assert cli.parse_speeds("20:300:10")[-1] == 300 and len(cli.parse_speeds("20:300:10")) == 29
     assert cli.parse_speeds("50,70.5") == [50.0, 70.5]
-    for bad in ("300:20:10", "20:300:0", "a:b:c", "1:2", "", "-5,10"):
+    # found by fuzzing: NaN/inf were accepted, and 1:1e12:1e-3 tried to build 1e15 speeds
+    for bad in ("300:20:10", "20:300:0", "a:b:c", "1:2", "", "-5,10", "nan", "inf,10",
+                "1:inf:1", "1:1e12:1e-3", "1:2:nan"):
         with pytest.raises(cli.BadInput):
             cli.parse_speeds(bad)
 

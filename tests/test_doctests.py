@@ -7,7 +7,7 @@ import pytest
 
 MODULES = ["rail_dyn.units", "rail_dyn.sweeps", "rail_dyn.scenario", "rail_dyn.presets",
            "rail_dyn.trains", "rail_dyn.dispersion", "rail_dyn.counters", "rail_dyn.studies",
-           "rail_dyn.track.fields", "rail_dyn.track.registry"]
+           "rail_dyn.track.fields", "rail_dyn.track.registry", "rail_dyn.cli"]
 
 
 @pytest.mark.parametrize("name", MODULES)
