@@ -470,7 +470,11 @@ def _parse_layer(d: Any, ctx: TableReader, last: bool) -> LayerSpec:
     from .soil.layers import SoilInputError
 
     try:
-        spec.to_layer()
+        layer = spec.to_layer()
+        if not all(math.isfinite(c) and c > 0 for c in (layer.cs, layer.cp, layer.E)):
+            # e.g. rho = 1e-309 passes a "> 0" check but gives c_S = inf
+            raise ctx.error(f"gives wave speeds out of range (c_S = {layer.cs:g} m/s, c_P = "
+                            f"{layer.cp:g} m/s)", "rho")
     except SoilInputError as err:
         raise ctx.error(err.reason, err.field) from None
     except (OverflowError, ZeroDivisionError):  # e.g. c_P² beyond the float range

@@ -358,9 +358,10 @@ class Model3Track(_RailOnSleepers):
     bottom_width: float = track_field(9.0, unit="m", label="bottom width (m)", **POSITIVE,
                                       softbounds=(0.5, 30.0),
                                       doc="Bottom width in contact with the soil.")
-    n_layers: int = track_field(4, unit="–", label="element rows (–)", bounds=(1, None),
+    n_layers: int = track_field(4, unit="–", label="element rows (–)", bounds=(1, 200),
                                 integer=True, softbounds=(1, 20),
-                                doc="Element rows over the embankment height (discretisation).")
+                                doc="Element rows over the embankment height (discretisation; "
+                                    "≤ 200: beyond, the rows are thinner than 1 cm).")
 
     model = 3
 

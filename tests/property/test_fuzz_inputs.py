@@ -78,6 +78,8 @@ def test_scenario_layer_tables_parse_or_name_table_and_key(rows):
         return
     prof = s.site.build()
     assert len(prof.layers) == len(rows) and prof.layers[-1].thickness is None
+    assert all(math.isfinite(w.cs) and math.isfinite(w.cp) and 0 < w.cr < w.cs
+               for w in prof.wave_speeds())
     # what was accepted survives the file round trip exactly
     assert sc.loads(sc.dumps(s)) == s
 
