@@ -30,9 +30,11 @@ test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q
 
 # Property-based tests with the long example budgets (tests/property/fuzz_settings.py):
-# >= 10 000 examples over the parse/validate paths and 30 random soil profiles solved.
+# >= 10 000 examples over the parse/validate paths and 30 random soil profiles solved (each
+# profile builds a soil table: minutes in all, so no per-test timeout).
 fuzz: $(STAMP)
-	RAIL_DYN_FUZZ=long $(BIN)/python -m pytest -q -m fuzz tests/property --hypothesis-show-statistics
+	RAIL_DYN_FUZZ=long $(BIN)/python -m pytest -q -m fuzz tests/property -o timeout=0 \
+	  --hypothesis-show-statistics
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

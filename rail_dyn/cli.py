@@ -21,7 +21,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from .units import kmh_to_ms, m_to_mm, ms_to_kmh
 
@@ -82,8 +82,17 @@ def parse_speeds(text: str) -> list[float]:
     return vals
 
 
+class _OneLineErrorParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr (exit 2), like every other bad input:
+    the full usage is one ``--help`` away."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` and exit with code 2."""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _OneLineErrorParser(
         prog="rail-dyn",
         description="Railway track deflection on soft layered ground: simulations, speed sweeps, "
                     "parameter studies and thesis reproduction reports.")

@@ -206,6 +206,12 @@ def test_usage_errors_are_exit_code_2(capsys):
     assert cli.main(["study", "s.toml"]) == 2  # --out is required
     assert cli.main(["study", "s.toml", "--out", "o", "--scheduler", "a", "--dask-local",
                      "2"]) == 2  # mutually exclusive
+    # every usage error is ONE line on stderr (found by fuzzing: `--speeds -INFINITY` looks
+    # like an option and argparse printed its three-line usage block)
+    capsys.readouterr()
+    assert cli.main(["sweep", "s.toml", "--speeds", "-INFINITY"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("rail-dyn sweep: error:") and "--help" in err[0]
 
 
 def test_a_failure_is_exit_code_1(scenario_file, tmp_path):
