@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..cache import CACHE
 from .grids import (
@@ -54,7 +55,7 @@ from .grids import (
     moving_frequency_grid,
     slowness_grid,
 )
-from .kernel import KERNEL_COUNTER, surface_flexibility
+from .kernel import KERNEL_COUNTER, _positive_half, as_frequency, surface_flexibility
 from .layers import SoilProfile
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
@@ -185,12 +186,16 @@ class KernelTable:
 
 
 def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
-                  sigma: float, k_max: float) -> KernelTable:
+                  sigma: float, k_max: float,
+                  omega_eval: np.ndarray | None = None) -> KernelTable:
+    """The table on k = ω_m·s_j (ω_m real, > 0); the kernel is evaluated at ``omega_eval``
+    (default ω_m; complex ω_m − iε for the finite solver's exponential window)."""
     n_w, n_s = omega.size, s.size
     K = omega[:, None] * s[None, :]
     live = K <= k_max
     kk = K[live]
-    ww = np.broadcast_to(omega[:, None], K.shape)[live]
+    w_at = omega if omega_eval is None else omega_eval
+    ww = np.broadcast_to(w_at[:, None], K.shape)[live]
     f = surface_flexibility(profile, kk, ww)
     wgt = _weight(coupling, kk, sigma)
     comps = []
@@ -375,7 +380,7 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     solvers use the cached :func:`strip_flexibility_on_ray` / :func:`nodal_flexibility`.
     """
     sigma = _check(profile, coupling, sigma)
-    kx, omega = np.broadcast_arrays(np.asarray(kx, dtype=float), np.asarray(omega, dtype=float))
+    kx, omega = np.broadcast_arrays(np.asarray(kx, dtype=float), as_frequency(omega))
     shape = kx.shape
     kx, omega = kx.ravel(), omega.ravel()
     k_max = cutoff_wavenumber(coupling, sigma)
@@ -383,10 +388,14 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     zz = np.zeros(kx.size, complex)
     xx = np.zeros(kx.size, complex)
     xz = np.zeros(kx.size, complex)
-    w_eff = np.maximum(np.abs(omega), 1e-6)
+    # complex ω = ω_r − iε: slownesses (and k = ω_r·s) from ω_r, the kernel at ω_r − iε
+    w_pos, neg = _positive_half(omega)
+    w_eff = np.maximum(w_pos.real, 1e-6) + 1j * w_pos.imag
     wu, row = np.unique(w_eff, return_inverse=True)
-    s = _grid(profile, wu, coupling, sigma, k_max, rel)
-    tab = _kernel_table(profile, wu, s, coupling, sigma, k_max)
+    s = _grid(profile, wu.real, coupling, sigma, k_max, rel)
+    tab = _kernel_table(profile, wu.real, s, coupling, sigma, k_max,
+                        omega_eval=wu if np.iscomplexobj(omega) else None)
+    wu = wu.real
     for i in range(kx.size):
         m = row[i]
         a, b, c, d = _segment_weights(s, abs(kx[i]) / wu[m])
@@ -394,7 +403,6 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
         zz[i] = pre * (tab.zz[m] @ a)
         xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
         xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
-    neg = omega < 0
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))
@@ -444,20 +452,31 @@ def _nodal_from_strip(kx_nodes, F, n_nodes, dx, odd: bool):
 
 def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f_max: float,
                       coupling: str = "bell", sigma: float = 1.5,
-                      rel: float | None = None) -> NodalFlexibility:
+                      rel: float | None = None, decay: float = 0.0) -> NodalFlexibility:
     """Flexibility between coupling points of the finite solver, cached (see module docstring).
 
     Frequencies ω_m = 2π m/T for m = 0..floor(f_max·T) (T from :func:`ladder_window`); the
     ω = 0 term is evaluated at 1e-3·2π/T (quasi-static). A table for a longer window of the same
     site serves shorter windows by taking every (T'/T)-th frequency.
+
+    ``decay`` ε (1/s, ≥ 0): the flexibility at the complex frequencies ω_m − iε — the transfer
+    function of the exponentially windowed signal u(t)·e^{−εt} (Kausel & Roësset's complex
+    frequency method against wrap-around). ``omega`` stays the real ω_m; the moduli take the
+    hysteretic sign of ω_m and the analytically continued viscous term (see
+    :func:`rail_dyn.soil.kernel.surface_flexibility`). The slowness grid is the real-frequency
+    one (a decay only widens the poles it resolves). Cached per decay; ``decay=0`` is today's
+    real-frequency table.
     """
     sigma = _check(profile, coupling, sigma)
     n_nodes, dx, T, f_max = int(n_nodes), float(dx), float(T), float(f_max)
     if n_nodes < 1 or dx <= 0 or T <= 0 or f_max <= 0:
         raise ValueError("n_nodes, dx, T and f_max must be positive")
+    decay = float(decay)
+    if not np.isfinite(decay) or decay < 0:
+        raise ValueError(f"decay must be finite and >= 0 1/s, got {decay}")
     rel = default_rel(profile) if rel is None else float(rel)
     m_max = int(np.floor(f_max * T + 1e-9))
-    base = ("nodal", _profile_key(profile), coupling, sigma, rel, n_nodes, dx, f_max)
+    base = ("nodal", _profile_key(profile), coupling, sigma, rel, n_nodes, dx, f_max, decay)
     # a longer window of the same site already cached? slice it (no kernel evaluation)
     for factor in (2, 4, 8, 16):
         longer = CACHE.peek(base + (T * factor,))
@@ -472,7 +491,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
         w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
         k_max = cutoff_wavenumber(coupling, sigma)
         s = _grid(profile, w_eval, coupling, sigma, k_max, rel)
-        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max)
+        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max,
+                            omega_eval=w_eval - 1j * decay if decay > 0 else None)
         Wm = CACHE.get_or_compute(("weights", s.tobytes()), lambda: _weights_matrix(s, s))
         zz_s = tab.zz @ Wm[0].T
         xx_s = tab.rr @ Wm[1].T + tab.tt @ Wm[2].T
@@ -493,7 +513,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
     return CACHE.get_or_compute(base + (T,), build)
 
 
-def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float = 1.5,
+def nodal_flexibility_hankel(profile: SoilProfile, r: ArrayLike, omega: complex,
+                             sigma: float = 1.5,
                              refine: int = 4) -> np.ndarray:
     """Bell coupling: G(r, ω) = (1/2π) ∫_0^∞ G_zz(k, ω) e^{−k²σ²/2} J0(kr) k dk (m/N).
 
@@ -505,7 +526,13 @@ def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float
 
     _check(profile, "bell", sigma)
     r = np.atleast_1d(np.asarray(r, dtype=float))
-    w = max(abs(float(omega)), 1e-6)
+    w_c = complex(omega)
+    if w_c.imag > 0:
+        raise ValueError("complex frequencies must be omega_r - i*eps with eps >= 0")
+    negative = w_c.real < 0
+    w_c = -w_c.conjugate() if negative else w_c      # X(ω) = conj X(−conj ω)
+    w = max(w_c.real, 1e-6)
+    w_at = w if w_c.imag == 0 else complex(w, w_c.imag)
     k_max = cutoff_wavenumber("bell", sigma)
     s = slowness_grid(profile, w, k_max)
     s = s[s * w <= k_max]
@@ -513,10 +540,10 @@ def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float
     # also bound the step by the J0 oscillation at the largest r
     dk_max = 2 * np.pi / (16 * max(r.max(), 1e-9))
     k = np.unique(np.concatenate([k, np.arange(0.0, k_max, dk_max)]))
-    g = surface_flexibility(profile, k, w).zz * np.exp(-0.5 * (k * sigma) ** 2)
+    g = surface_flexibility(profile, k, w_at).zz * np.exp(-0.5 * (k * sigma) ** 2)
     integrand = g[None, :] * j0(k[None, :] * r[:, None]) * k[None, :]
     G = np.trapezoid(integrand, k, axis=1) / (2 * np.pi)
-    return np.conj(G) if omega < 0 else G
+    return np.conj(G) if negative else G
 
 
 def midpoint_error(profile: SoilProfile, omegas, coupling: str = "bell", sigma: float = 1.5,

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..counters import Counter
 from .layers import SoilProfile
@@ -131,6 +132,18 @@ def _nu(k2, kc2):
     return np.sqrt(k2 - kc2 + 0j)
 
 
+def _kinematic_frequency(k: np.ndarray, w: np.ndarray, cs_max: float) -> np.ndarray:
+    """ω used in the wave basis: ω itself, or — below the static threshold |ω| < 1e-3·k·c_S,max —
+    the threshold modulus with the phase of ω (real ω ≥ 0: max(ω, threshold))."""
+    floor = STATIC_RATIO * k * cs_max
+    aw = np.abs(w)
+    if not np.iscomplexobj(w):
+        return np.maximum(w, floor)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phase = np.where(aw > 0, w / np.where(aw > 0, aw, 1.0), 1.0)
+    return np.where(aw >= floor, w, floor * phase)
+
+
 def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: bool = False):
     """Flexibilities for 1-D arrays k ≥ 0, w ≥ 0; with ``stiffness`` the condensed P-SV surface
     stiffness blocks (K11, K12, K21, K22) instead."""
@@ -138,7 +151,7 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: boo
     n = k.shape[0]
     k2 = k * k
     cs_max = profile.cs_max
-    w_kin = np.maximum(w, STATIC_RATIO * k * cs_max)
+    w_kin = _kinematic_frequency(k, w, cs_max)
     w2 = w_kin * w_kin
     # Half-space first, then condense upward layer by layer.
     hs = layers[-1]
@@ -173,21 +186,49 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: boo
     return F22, F11, 0.5 * (F12 + F21), 1.0 / Ksh
 
 
-def surface_flexibility(profile: SoilProfile, k, omega) -> SurfaceFlexibility:
+def as_frequency(omega: ArrayLike) -> np.ndarray:
+    """``omega`` (rad/s) as a float array, or a complex one when complex frequencies ω_r − iε are
+    given; raises ValueError for Im ω > 0 (the upper half-plane is outside the radiation
+    condition / causality region of the exp(+iωt) convention)."""
+    w = np.asarray(omega)
+    if not np.iscomplexobj(w):
+        return w.astype(float)
+    w = w.astype(complex)
+    if np.any(w.imag > 0):
+        raise ValueError("complex frequencies must be omega_r - i*eps with eps >= 0 "
+                         "(Im omega <= 0)")
+    return w
+
+
+def _positive_half(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(ω mapped to Re ω ≥ 0, mask of the mapped points): X(ω) = conj X(−conj ω)."""
+    if np.iscomplexobj(w):
+        neg = w.real < 0
+        return np.where(neg, -np.conj(w), w), neg
+    neg = w < 0
+    return np.abs(w), neg
+
+
+def surface_flexibility(profile: SoilProfile, k: ArrayLike, omega: ArrayLike) -> SurfaceFlexibility:
     """Surface flexibilities of a layered half-space at radial wavenumbers ``k`` (rad/m) and
     angular frequencies ``omega`` (rad/s), broadcast together; m³/N.
+
+    ``omega`` may be complex, ω = ω_r − iε with ε ≥ 0 (an exponential window e^{−εt} on the time
+    signal, Kausel & Roësset): the moduli take the hysteretic sign from Re ω and continue the
+    viscous term analytically (:meth:`Layer.complex_moduli`); the wave basis uses the complex ω
+    (ν = sqrt(k² − ω²/c²), principal branch, Re ν ≥ 0), so for Re ω > 0 the result is the analytic
+    continuation of the real-frequency flexibility. Re ω < 0 is evaluated as
+    conj F(k, −conj ω) (real time signals).
 
     Returns :class:`SurfaceFlexibility` with ``zz``, ``rr``, ``rz``, ``tt`` of the broadcast shape.
     See the module docstring for conventions (Kausel & Roësset 1981 stiffness-matrix method).
     """
     if not isinstance(profile, SoilProfile):
         raise TypeError(f"profile must be a SoilProfile, got {type(profile).__name__}")
-    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), np.asarray(omega, dtype=float))
+    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), as_frequency(omega))
     shape = k_arr.shape
     kf = np.abs(k_arr.ravel())
-    wf = w_arr.ravel()
-    neg = wf < 0
-    wa = np.abs(wf)
+    wa, neg = _positive_half(w_arr.ravel())
     out = [np.empty(kf.shape, dtype=complex) for _ in range(4)]
     for start in range(0, kf.size, _CHUNK):
         sl = slice(start, start + _CHUNK)

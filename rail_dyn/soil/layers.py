@@ -21,6 +21,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 VISCOUS_REFERENCE_HZ = 100.0
 DAMPING_MODELS = ("hysteretic+viscous", "hysteretic")
@@ -187,13 +188,22 @@ class Layer:
         """Approximate Rayleigh speed (0.87+1.12ν)/(1+ν)·c_S, m/s."""
         return rayleigh_speed_approx(self.cs, self.nu)
 
-    def complex_moduli(self, omega, damping: str = "hysteretic+viscous"):
-        """Complex (μ(ω), λ(ω)) in Pa for angular frequencies ``omega`` (rad/s), DESIGN §2.1."""
-        omega = np.asarray(omega, dtype=float)
+    def complex_moduli(self, omega: ArrayLike,
+                       damping: str = "hysteretic+viscous") -> tuple[np.ndarray, np.ndarray]:
+        """Complex (μ(ω), λ(ω)) in Pa for angular frequencies ``omega`` (rad/s), DESIGN §2.1.
+
+        ``omega`` may be complex, ω = ω_r − iε (the exponential window of the finite solver,
+        Kausel & Roësset): the hysteretic term takes its sign from Re ω, η·sign(Re ω), and the
+        viscous term η·ω/(2π·100 Hz) is analytically continued (complex), so that μ(ω) is
+        analytic in each half-plane Re ω ≷ 0 and μ(−conj ω) = conj μ(ω) still holds.
+        """
+        omega = np.asarray(omega)
+        omega = omega if np.iscomplexobj(omega) else omega.astype(float)
+        sign = np.sign(omega.real)
         if damping == "hysteretic+viscous":
-            loss = self.eta * (np.sign(omega) + omega / (2 * np.pi * VISCOUS_REFERENCE_HZ))
+            loss = self.eta * (sign + omega / (2 * np.pi * VISCOUS_REFERENCE_HZ))
         elif damping == "hysteretic":
-            loss = self.eta * np.sign(omega)
+            loss = self.eta * sign
         else:
             raise SoilInputError(f"unknown damping model {damping!r}; use one of {DAMPING_MODELS}",
                                  field="damping")
