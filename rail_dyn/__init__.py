@@ -18,6 +18,7 @@ _EXPORTS = {
     "rayleigh_speed": "rail_dyn.soil.layers",
     "WinklerFoundation": "rail_dyn.soil.winkler",
     "surface_flexibility": "rail_dyn.soil.kernel",
+    "soil_displacement": "rail_dyn.soil.kernel",
     "strip_flexibility": "rail_dyn.soil.green",
     "nodal_flexibility": "rail_dyn.soil.green",
     "modal_dispersion": "rail_dyn.soil.modes",

@@ -55,7 +55,7 @@ from .grids import (
     moving_frequency_grid,
     slowness_grid,
 )
-from .kernel import KERNEL_COUNTER, _positive_half, as_frequency, surface_flexibility
+from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
@@ -389,7 +389,7 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     xx = np.zeros(kx.size, complex)
     xz = np.zeros(kx.size, complex)
     # complex ω = ω_r − iε: slownesses (and k = ω_r·s) from ω_r, the kernel at ω_r − iε
-    w_pos, neg = _positive_half(omega)
+    w_pos, neg = positive_half(omega)
     w_eff = np.maximum(w_pos.real, 1e-6) + 1j * w_pos.imag
     wu, row = np.unique(w_eff, return_inverse=True)
     s = _grid(profile, wu.real, coupling, sigma, k_max, rel)

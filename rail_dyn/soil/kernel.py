@@ -1,11 +1,15 @@
-"""Surface flexibilities of a layered viscoelastic half-space: the stiffness-matrix method.
+"""Surface flexibilities and displacements at depth of a layered viscoelastic half-space: the
+stiffness-matrix method, compiled (numba).
 
 Kausel & Roësset (1981), "Stiffness matrices for layered soils", BSSA 71(6). Each layer gets its
 exact dynamic stiffness matrix (P-SV: 4×4, SH: 2×2) relating the displacements at its top and
 bottom interfaces to the external forces there; the half-space gets a 2×2 (P-SV) / 1×1 (SH)
 element. Assembly is done by static condensation from the bottom up (a Schur complement per
 interface), which is the same as solving the assembled banded system for a surface load but needs
-only explicit 2×2 algebra — vectorised over any number of (k, ω) points.
+only explicit 2×2 algebra per (k, ω) point. The point loop is compiled with numba
+(``cache=True``: the machine code is written next to this file on the first call and reused by
+every later process; ``parallel=True``: the points are shared among the cores). The plain-NumPy
+version this replaced is kept in ``tests/soil/reference_kernel.py`` as the reference.
 
 Conventions
 -----------
@@ -15,9 +19,12 @@ Conventions
   down-going and ``exp(−ν(z_bot − z))`` for an up-going wave, with ``Re ν ≥ 0``. Every
   exponential therefore has modulus ≤ 1: no overflow and no loss of precision at large ω·h
   (unlike the Thomson–Haskell propagator product).
-* Radiation condition: ``ν = sqrt(k² − ω²/c²)`` on the principal branch for ω ≥ 0 (outgoing /
-  decaying with ``exp(+iωt)``); negative ω are evaluated as ``conj(F(k, |ω|))``, which is exact
+* Radiation condition: ``ν = sqrt(k² − ω²/c²)`` on the principal branch for Re ω ≥ 0 (outgoing /
+  decaying with ``exp(+iωt)``); Re ω < 0 is evaluated as ``conj(F(k, −conj ω))``, which is exact
   because the complex moduli are conjugate-symmetric.
+* Complex frequencies ω = ω_r − iε (ε ≥ 0, the exponential window e^{−εt} of Kausel & Roësset):
+  the hysteretic loss term takes its sign from Re ω, the viscous term η·ω/(2π·100 Hz) and the
+  wave basis use the complex ω (the analytic continuation of the real-frequency result).
 * Output (per radial wavenumber k ≥ 0 and ω): ``zz`` vertical, ``rr`` radial (in-plane
   horizontal), ``tt`` transverse (SH) flexibility and ``rz`` the P-SV coupling, all in m³/N
   (2-D wavenumber domain). In the Cartesian convention of the project (fields
@@ -25,24 +32,36 @@ Conventions
   ``û_x = rr·q̂_x + i·rz·q̂_z`` and ``û_z = −i·rz·q̂_x + zz·q̂_z``. The P-SV flexibility matrix in the
   variables (i·u_x, u_z) is real-symmetric for an elastic soil; reciprocity is ``rz = zr``.
 * Static limit: at ω = 0 the P and S solutions of the wave basis coincide (the matrix degenerates).
-  Below |ω| < 1e-3·k·max(c_S) the kinematics are evaluated at ω = 1e-3·k·max(c_S) with the
-  moduli of the true ω: the flexibility is analytic in ω² there, so this changes it by
-  O(1e-6) relative, while the conditioning loss is ~1e6·eps ≈ 1e-10. At k = ω = 0 the
-  flexibility is infinite and returned as ``inf``.
+  Below |ω| < 1e-3·k·max(c_S) the kinematics are evaluated at |ω| = 1e-3·k·max(c_S) (with the
+  phase of ω) and the moduli at the true ω: the flexibility is analytic in ω² there, so this
+  changes it by O(1e-6) relative, while the conditioning loss is ~1e6·eps ≈ 1e-10. At
+  k = ω = 0 the flexibility is infinite and returned as ``inf``.
+
+Savings kept from the NumPy kernel: a layer's bottom blocks come from its top blocks by
+reciprocity (K_bt = K_tbᵀ) and mirror symmetry (K_bb = R K_tt R, R = diag(1, −1)); SH is the
+closed-form 2×2 layer matrix. ``fastmath`` is off: the kernel is checked against the reference
+to 1e-10 relative, and the ``+ 0j`` that fixes the radiating branch of an undamped wave relies on
+IEEE signed zeros, which fast-math may drop.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 from numpy.typing import ArrayLike
 
 from ..counters import Counter
-from .layers import SoilProfile
+from .layers import VISCOUS_REFERENCE_HZ, SoilProfile
 
 STATIC_RATIO = 1e-3
-_CHUNK = 1 << 12
+PARALLEL_MIN_POINTS = 256
+"""Fewer points than this run on the calling thread (a parallel launch costs ~10–50 µs)."""
+
+_JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
+_OMEGA_VISCOUS = 2 * math.pi * VISCOUS_REFERENCE_HZ
 
 
 @dataclass(frozen=True)
@@ -59,131 +78,286 @@ KERNEL_COUNTER = Counter("kernel points")
 """Kernel evaluations: ``value`` = (k, ω) points evaluated, ``calls`` = kernel calls."""
 
 
-def _inv2(a, b, c, d):
-    det = a * d - b * c
-    return d / det, -b / det, -c / det, a / det
+# --------------------------------------------------------------------------- compiled algebra
+# 2×2 matrices are 4-tuples (a, b, c, d) = [[a, b], [c, d]] of complex scalars.
+@njit(**_JIT)
+def _inv2(a: complex, b: complex, c: complex, d: complex) -> tuple:
+    r = 1.0 / (a * d - b * c)
+    return d * r, -b * r, -c * r, a * r
 
 
-def _mul(X, Y):
+@njit(**_JIT)
+def _mul(X: tuple, Y: tuple) -> tuple:
     a, b, c, d = X
     e, f, g, h = Y
     return (a * e + b * g, a * f + b * h, c * e + d * g, c * f + d * h)
 
 
-def _coldiag(X, e1, e2):
+@njit(**_JIT)
+def _add(X: tuple, Y: tuple) -> tuple:
+    return (X[0] + Y[0], X[1] + Y[1], X[2] + Y[2], X[3] + Y[3])
+
+
+@njit(**_JIT)
+def _neg(X: tuple) -> tuple:
+    return (-X[0], -X[1], -X[2], -X[3])
+
+
+@njit(**_JIT)
+def _coldiag(X: tuple, e1: complex, e2: complex) -> tuple:
     """X · diag(e1, e2)."""
     return (X[0] * e1, X[1] * e2, X[2] * e1, X[3] * e2)
 
 
-def _add(X, Y):
-    return tuple(x + y for x, y in zip(X, Y, strict=True))
+@njit(**_JIT)
+def _matvec(X: tuple, u0: complex, u1: complex) -> tuple:
+    return X[0] * u0 + X[1] * u1, X[2] * u0 + X[3] * u1
 
 
-def _psv_layer_stiffness(k, nup, nus, mu, ks2, h):
-    """Exact P-SV stiffness of a layer of thickness h (Kausel & Roësset 1981), acting on
-    (i·u_x, u_z) at the top and bottom interfaces → external forces in the same variables.
+@njit(**_JIT)
+def _moduli(mu0: float, nu: float, eta: float, viscous: bool, w: complex) -> tuple:
+    """(μ(ω), λ(ω)) of DESIGN §2.1 at complex ω (hysteretic sign from Re ω)."""
+    sgn = 0.0
+    if w.real > 0:
+        sgn = 1.0
+    elif w.real < 0:
+        sgn = -1.0
+    loss = eta * sgn + 0j
+    if viscous:
+        loss = eta * (sgn + w / _OMEGA_VISCOUS)
+    mu = mu0 * (1 + 1j * loss)
+    return mu, 2 * mu * nu / (1 - 2 * nu)
 
-    Returns the 2×2 blocks (K_tt, K_tb, K_bt, K_bb), each a 4-tuple of arrays. Built from the
-    normalised wave basis by block elimination with explicit 2×2 algebra (much faster than a
-    batched 4×4 LAPACK solve, and equally stable because every exponential is ≤ 1 in modulus).
-    Displacements: U_top = A·a + B·E·b, U_bot = A·E·a + B·b with a, b the down/up amplitudes.
-    """
+
+@njit(**_JIT)
+def _wavenumbers(k2: float, w2: complex, rho: float, mu: complex, lam: complex) -> tuple:
+    """(ν_p, ν_s, k_s²): vertical wavenumbers sqrt(k² − k_c²) on the radiating branch."""
+    ks2 = rho * w2 / mu
+    kp2 = rho * w2 / (lam + 2 * mu)
+    # principal branch: Re ν ≥ 0; "+ 0j" turns a −0.0 imaginary part into +0.0 so that an
+    # undamped propagating wave gets ν = +i·|k_z| (outgoing with exp(+iωt)), not −i·|k_z|
+    return np.sqrt(k2 - kp2 + 0j), np.sqrt(k2 - ks2 + 0j), ks2
+
+
+@njit(**_JIT)
+def _basis(k: float, nup: complex, nus: complex) -> tuple:
+    """A (down-going) and B (up-going) displacement columns in (i·u_x, u_z) per unit amplitude."""
+    A = (k + 0j, nus, -nup, -k + 0j)
+    B = (k + 0j, -nus, nup, -k + 0j)
+    return A, B
+
+
+@njit(**_JIT)
+def _psv_layer(k: float, nup: complex, nus: complex, mu: complex, ks2: complex,
+               h: float) -> tuple:
+    """Exact P-SV stiffness blocks (K_tt, K_tb) of a layer and the pieces that recover its wave
+    amplitudes (Kausel & Roësset 1981): U_top = A·a + B·E·b, U_bot = A·E·a + B·b."""
     Ep = np.exp(-nup * h)
     Es = np.exp(-nus * h)
     beta = mu * (2 * k * k - ks2)
     sp = 2 * mu * k * nup
     ss = 2 * mu * k * nus
-    A = (k, nus, -nup, -k)
-    B = (k, -nus, nup, -k)
-    Ainv = _inv2(*A)
+    A, B = _basis(k, nup, nus)
+    Ainv = _inv2(A[0], A[1], A[2], A[3])
     BE = _coldiag(B, Ep, Es)
-    G = _mul(_coldiag(A, Ep, Es), Ainv)           # A·E·A⁻¹
-    Cinv = _inv2(*_add(B, tuple(-x for x in _mul(G, BE))))  # (B − A E A⁻¹ B E)⁻¹
-    b_t = tuple(-x for x in _mul(Cinv, G))         # up amplitudes for unit top displacements
-    one, zero = np.ones_like(k), np.zeros_like(k)
-    a_t = _mul(Ainv, _add((one, zero, zero, one), tuple(-x for x in _mul(BE, b_t))))
-    b_b = Cinv                                     # … for unit bottom displacements
-    a_b = tuple(-x for x in _mul(Ainv, _mul(BE, b_b)))
-    Sa = (sp, beta, -beta, -ss)                    # forces on top from down-going waves
-    SbE = _coldiag((-sp, beta, -beta, ss), Ep, Es)  # … from up-going waves
-    Ktt = _add(_mul(Sa, a_t), _mul(SbE, b_t))
-    Ktb = _add(_mul(Sa, a_b), _mul(SbE, b_b))
-    # Reciprocity (K_bt = K_tbᵀ) and the layer's mirror symmetry z → h − z, which flips u_z
-    # (K_bb = R K_tt R, R = diag(1, −1)), give the other two blocks for free.
-    Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
-    Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
-    return Ktt, Ktb, Kbt, Kbb
+    G = _mul(_coldiag(A, Ep, Es), Ainv)                # A·E·A⁻¹
+    C = _add(B, _neg(_mul(G, BE)))                     # B − A E A⁻¹ B E
+    Cinv = _inv2(C[0], C[1], C[2], C[3])
+    # Forces on the top from down-going (S_a) and up-going (S_b·E) waves. With the amplitudes
+    # for unit top displacements b_t = −C⁻¹G, a_t = A⁻¹(I − B E b_t) and for unit bottom
+    # displacements b_b = C⁻¹, a_b = −A⁻¹ B E C⁻¹ (block elimination), the blocks reduce to
+    # K_tb = M·C⁻¹ and K_tt = S_a A⁻¹ − K_tb·G with M = S_b E − S_a A⁻¹ B E: 6 products, not 11.
+    SaAinv = _mul((sp, beta, -beta, -ss), Ainv)
+    M = _add(_coldiag((-sp, beta, -beta, ss), Ep, Es), _neg(_mul(SaAinv, BE)))
+    Ktb = _mul(M, Cinv)
+    Ktt = _add(SaAinv, _neg(_mul(Ktb, G)))
+    return Ktt, Ktb, Ainv, BE, G, Cinv, Es
 
 
-def _psv_halfspace_stiffness(k, nup, nus, mu, ks2):
-    """2×2 P-SV stiffness of the half-space (down-going waves only), as four arrays."""
+@njit(**_JIT)
+def _psv_halfspace(k: float, nup: complex, nus: complex, mu: complex, ks2: complex) -> tuple:
+    """2×2 P-SV stiffness of the half-space (down-going waves only)."""
     beta = mu * (2 * k * k - ks2)
     # D = [[k, nus], [-nup, -k]];  S = [[2μkν_p, β], [−β, −2μkν_s]]
-    d11, d12, d21, d22 = _inv2(k, nus, -nup, -k)
+    d11, d12, d21, d22 = _inv2(k + 0j, nus, -nup, -k + 0j)
     s11, s12, s21, s22 = 2 * mu * k * nup, beta, -beta, -2 * mu * k * nus
     return (s11 * d11 + s12 * d21, s11 * d12 + s12 * d22,
             s21 * d11 + s22 * d21, s21 * d12 + s22 * d22)
 
 
-def _nu(k2, kc2):
-    """Vertical wavenumber sqrt(k² − k_c²) on the radiating branch (Re ≥ 0) for ω ≥ 0."""
-    # principal branch: Re ν ≥ 0; "+ 0j" turns a −0.0 imaginary part into +0.0 so that an
-    # undamped propagating wave gets ν = +i·|k_z| (outgoing with exp(+iωt)), not −i·|k_z|
-    return np.sqrt(k2 - kc2 + 0j)
-
-
-def _kinematic_frequency(k: np.ndarray, w: np.ndarray, cs_max: float) -> np.ndarray:
-    """ω used in the wave basis: ω itself, or — below the static threshold |ω| < 1e-3·k·c_S,max —
-    the threshold modulus with the phase of ω (real ω ≥ 0: max(ω, threshold))."""
+@njit(**_JIT)
+def _kinematic(k: float, w: complex, cs_max: float) -> complex:
     floor = STATIC_RATIO * k * cs_max
-    aw = np.abs(w)
-    if not np.iscomplexobj(w):
-        return np.maximum(w, floor)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        phase = np.where(aw > 0, w / np.where(aw > 0, aw, 1.0), 1.0)
-    return np.where(aw >= floor, w, floor * phase)
+    aw = abs(w)
+    if aw >= floor:
+        return w
+    if aw > 0:
+        return floor * (w / aw)
+    return floor + 0j
 
 
-def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray, stiffness: bool = False):
-    """Flexibilities for 1-D arrays k ≥ 0, w ≥ 0; with ``stiffness`` the condensed P-SV surface
-    stiffness blocks (K11, K12, K21, K22) instead."""
-    layers = profile.layers
-    n = k.shape[0]
+@njit(**_JIT)
+def _condense(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarray,
+              rho: np.ndarray, eta: np.ndarray, viscous: bool, cs_max: float,
+              want_pivots: bool) -> tuple:
+    """Bottom-up condensation at one (k, ω): the surface P-SV stiffness (4-tuple), the SH surface
+    stiffness and Π det(pivot blocks)/(μk)² (only with ``want_pivots``)."""
+    n = h.size
     k2 = k * k
-    cs_max = profile.cs_max
-    w_kin = _kinematic_frequency(k, w, cs_max)
-    w2 = w_kin * w_kin
-    # Half-space first, then condense upward layer by layer.
-    hs = layers[-1]
-    mu, lam = hs.complex_moduli(w, profile.damping)
-    ks2 = hs.rho * w2 / mu
-    kp2 = hs.rho * w2 / (lam + 2 * mu)
-    nup, nus = _nu(k2, kp2), _nu(k2, ks2)
-    K11, K12, K21, K22 = _psv_halfspace_stiffness(k, nup, nus, mu, ks2)
+    wk = _kinematic(k, w, cs_max)
+    w2 = wk * wk
+    mu, lam = _moduli(mu0[n - 1], nu[n - 1], eta[n - 1], viscous, w)
+    nup, nus, ks2 = _wavenumbers(k2, w2, rho[n - 1], mu, lam)
+    K = _psv_halfspace(k, nup, nus, mu, ks2)
     Ksh = mu * nus
-    pivots = np.ones(n, dtype=complex)     # Π det(K_bb + K_below)/(μk)²: det K_global / det K_top
-    for lay in reversed(layers[:-1]):
-        mu, lam = lay.complex_moduli(w, profile.damping)
-        ks2 = lay.rho * w2 / mu
-        kp2 = lay.rho * w2 / (lam + 2 * mu)
-        nup, nus = _nu(k2, kp2), _nu(k2, ks2)
-        Ktt, Ktb, Kbt, Kbb = _psv_layer_stiffness(k, nup, nus, mu, ks2, lay.thickness)
-        # Schur complement onto the top interface: K_tt − K_tb (K_bb + K_below)⁻¹ K_bt
-        P = _add(Kbb, (K11, K12, K21, K22))
-        if stiffness:
-            pivots = pivots * (P[0] * P[3] - P[1] * P[2]) / (lay.mu * np.maximum(k, 1e-300)) ** 2
-        Binv = _inv2(*P)
-        K11, K12, K21, K22 = _add(Ktt, tuple(-x for x in _mul(_mul(Ktb, Binv), Kbt)))
+    piv = 1.0 + 0j
+    for j in range(n - 2, -1, -1):
+        mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, w)
+        nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
+        Ktt, Ktb, _, _, _, _, Es = _psv_layer(k, nup, nus, mu, ks2, h[j])
+        # reciprocity and mirror symmetry give the bottom blocks for free
+        Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
+        Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
+        P = _add(Kbb, K)
+        if want_pivots:
+            piv = piv * (P[0] * P[3] - P[1] * P[2]) / (mu0[j] * max(k, 1e-300)) ** 2
+        Binv = _inv2(P[0], P[1], P[2], P[3])
+        K = _add(Ktt, _neg(_mul(_mul(Ktb, Binv), Kbt)))
         # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
-        Es = np.exp(-nus * lay.thickness)
         c = mu * nus / (1 - Es * Es)
         diag, off = c * (1 + Es * Es), -2 * c * Es
         Ksh = diag - off * off / (diag + Ksh)
-    KERNEL_COUNTER.add(n)
-    if stiffness:
-        return K11, K12, K21, K22, pivots
-    F11, F12, F21, F22 = _inv2(K11, K12, K21, K22)
+    return K, Ksh, piv
+
+
+@njit(**_JIT)
+def _flex_point(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarray,
+                rho: np.ndarray, eta: np.ndarray, viscous: bool, cs_max: float) -> tuple:
+    K, Ksh, _ = _condense(k, w, h, mu0, nu, rho, eta, viscous, cs_max, False)
+    F11, F12, F21, F22 = _inv2(K[0], K[1], K[2], K[3])
     return F22, F11, 0.5 * (F12 + F21), 1.0 / Ksh
+
+
+@njit(parallel=True, **_JIT)
+def _flex_parallel(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
+                   nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+                   cs_max: float, out: np.ndarray) -> None:
+    for i in prange(k.size):
+        zz, rr, rz, tt = _flex_point(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max)
+        out[0, i] = zz
+        out[1, i] = rr
+        out[2, i] = rz
+        out[3, i] = tt
+
+
+@njit(**_JIT)
+def _flex_serial(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
+                 nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+                 cs_max: float, out: np.ndarray) -> None:
+    for i in range(k.size):
+        zz, rr, rz, tt = _flex_point(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max)
+        out[0, i] = zz
+        out[1, i] = rr
+        out[2, i] = rz
+        out[3, i] = tt
+
+
+@njit(parallel=True, **_JIT)
+def _stiffness_parallel(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
+                        nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+                        cs_max: float, out: np.ndarray) -> None:
+    for i in prange(k.size):
+        K, _, piv = _condense(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max, True)
+        out[0, i] = K[0]
+        out[1, i] = K[1]
+        out[2, i] = K[2]
+        out[3, i] = K[3]
+        out[4, i] = piv
+
+
+@njit(parallel=True, **_JIT)
+def _depth_parallel(k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
+                    mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray,
+                    viscous: bool, cs_max: float, out: np.ndarray) -> None:
+    """(X, u_z, ∂X/∂z, ∂u_z/∂z) at depths z (sorted ascending) for a unit vertical surface
+    traction, X the first P-SV variable (= ``rz`` at z = 0). ``out`` (4, n_points, n_z)."""
+    n = h.size
+    top = np.zeros(n)
+    for j in range(1, n):
+        top[j] = top[j - 1] + h[j - 1]
+    for i in prange(k.size):
+        kk = k[i]
+        wi = w[i]
+        k2 = kk * kk
+        wk = _kinematic(kk, wi, cs_max)
+        w2 = wk * wk
+        # bottom-up condensation, keeping per layer the map U_bot = T·U_top
+        T = np.zeros((n, 4), dtype=np.complex128)
+        mu, lam = _moduli(mu0[n - 1], nu[n - 1], eta[n - 1], viscous, wi)
+        nup, nus, ks2 = _wavenumbers(k2, w2, rho[n - 1], mu, lam)
+        K = _psv_halfspace(kk, nup, nus, mu, ks2)
+        for j in range(n - 2, -1, -1):
+            mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, wi)
+            nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
+            Ktt, Ktb, _, _, _, _, _ = _psv_layer(kk, nup, nus, mu, ks2, h[j])
+            Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
+            Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
+            P = _add(Kbb, K)
+            Binv = _inv2(P[0], P[1], P[2], P[3])
+            Tj = _neg(_mul(Binv, Kbt))
+            T[j, 0], T[j, 1], T[j, 2], T[j, 3] = Tj[0], Tj[1], Tj[2], Tj[3]
+            K = _add(Ktt, _mul(Ktb, Tj))
+        F = _inv2(K[0], K[1], K[2], K[3])
+        u0, u1 = F[1], F[3]                  # surface displacements for the force (0, 1)
+        iz = 0
+        for j in range(n):
+            mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, wi)
+            nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
+            A, B = _basis(kk, nup, nus)
+            last = j == n - 1
+            if last:
+                Ainv = _inv2(A[0], A[1], A[2], A[3])
+                a0, a1 = _matvec(Ainv, u0, u1)
+                b0 = 0j
+                b1 = 0j
+                bottom = np.inf
+            else:
+                _, _, Ainv, BE, G, Cinv, _ = _psv_layer(kk, nup, nus, mu, ks2, h[j])
+                v0, v1 = _matvec((T[j, 0], T[j, 1], T[j, 2], T[j, 3]), u0, u1)
+                g0, g1 = _matvec(G, u0, u1)
+                b0, b1 = _matvec(Cinv, v0 - g0, v1 - g1)      # b = C⁻¹(U_bot − G U_top)
+                e0, e1 = _matvec(BE, b0, b1)
+                a0, a1 = _matvec(Ainv, u0 - e0, u1 - e1)      # a = A⁻¹(U_top − B E b)
+                bottom = top[j] + h[j]
+            while iz < z.size and (z[iz] <= bottom or last):
+                zeta = z[iz] - top[j]
+                dp = np.exp(-nup * zeta) * a0
+                ds = np.exp(-nus * zeta) * a1
+                if last:
+                    up = 0j
+                    us = 0j
+                else:
+                    up = np.exp(-nup * (h[j] - zeta)) * b0
+                    us = np.exp(-nus * (h[j] - zeta)) * b1
+                out[0, i, iz] = A[0] * dp + A[1] * ds + B[0] * up + B[1] * us
+                out[1, i, iz] = A[2] * dp + A[3] * ds + B[2] * up + B[3] * us
+                out[2, i, iz] = (-nup * (A[0] * dp - B[0] * up) - nus * (A[1] * ds - B[1] * us))
+                out[3, i, iz] = (-nup * (A[2] * dp - B[2] * up) - nus * (A[3] * ds - B[3] * us))
+                iz += 1
+            u0, u1 = _matvec((T[j, 0], T[j, 1], T[j, 2], T[j, 3]), u0, u1) if not last \
+                else (u0, u1)
+
+
+# --------------------------------------------------------------------------- Python wrappers
+def _layer_arrays(profile: SoilProfile) -> tuple:
+    """(h, μ, ν, ρ, η) per layer as float arrays (the half-space's h is 0, unused)."""
+    lays = profile.layers
+    h = np.array([lay.thickness or 0.0 for lay in lays])
+    mu0 = np.array([lay.mu for lay in lays])
+    nu = np.array([lay.nu for lay in lays])
+    rho = np.array([lay.rho for lay in lays])
+    eta = np.array([lay.eta for lay in lays])
+    return h, mu0, nu, rho, eta
 
 
 def as_frequency(omega: ArrayLike) -> np.ndarray:
@@ -200,7 +374,7 @@ def as_frequency(omega: ArrayLike) -> np.ndarray:
     return w
 
 
-def _positive_half(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def positive_half(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(ω mapped to Re ω ≥ 0, mask of the mapped points): X(ω) = conj X(−conj ω)."""
     if np.iscomplexobj(w):
         neg = w.real < 0
@@ -209,7 +383,20 @@ def _positive_half(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.abs(w), neg
 
 
-def surface_flexibility(profile: SoilProfile, k: ArrayLike, omega: ArrayLike) -> SurfaceFlexibility:
+def _prepare(profile: SoilProfile, k: ArrayLike, omega: ArrayLike) -> tuple:
+    if not isinstance(profile, SoilProfile):
+        raise TypeError(f"profile must be a SoilProfile, got {type(profile).__name__}")
+    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), as_frequency(omega))
+    kf = np.abs(k_arr.ravel())
+    wa, neg = positive_half(w_arr.ravel())
+    singular = (kf == 0) & (wa == 0)
+    # k = ω = 0: the flexibility is infinite; evaluate a harmless point and set inf afterwards
+    kf = np.ascontiguousarray(np.where(singular, 1.0, kf))
+    return k_arr.shape, kf, np.ascontiguousarray(wa, dtype=complex), neg, singular
+
+
+def surface_flexibility(profile: SoilProfile, k: ArrayLike,
+                        omega: ArrayLike) -> SurfaceFlexibility:
     """Surface flexibilities of a layered half-space at radial wavenumbers ``k`` (rad/m) and
     angular frequencies ``omega`` (rad/s), broadcast together; m³/N.
 
@@ -223,28 +410,34 @@ def surface_flexibility(profile: SoilProfile, k: ArrayLike, omega: ArrayLike) ->
     Returns :class:`SurfaceFlexibility` with ``zz``, ``rr``, ``rz``, ``tt`` of the broadcast shape.
     See the module docstring for conventions (Kausel & Roësset 1981 stiffness-matrix method).
     """
-    if not isinstance(profile, SoilProfile):
-        raise TypeError(f"profile must be a SoilProfile, got {type(profile).__name__}")
-    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), as_frequency(omega))
-    shape = k_arr.shape
-    kf = np.abs(k_arr.ravel())
-    wa, neg = _positive_half(w_arr.ravel())
-    out = [np.empty(kf.shape, dtype=complex) for _ in range(4)]
-    for start in range(0, kf.size, _CHUNK):
-        sl = slice(start, start + _CHUNK)
-        with np.errstate(divide="ignore", invalid="ignore"):   # only at k = ω = 0, set below
-            res = _evaluate(profile, kf[sl], wa[sl])
-        for o, r in zip(out, res, strict=True):
-            o[sl] = r
-    singular = (kf == 0) & (wa == 0)
-    for o in out:
-        o[neg] = np.conj(o[neg])
-        o[singular] = np.inf
+    shape, kf, wa, neg, singular = _prepare(profile, k, omega)
+    out = np.array(_evaluate(profile, kf, wa))
+    out[:, neg] = np.conj(out[:, neg])
+    out[:, singular] = np.inf
     zz, rr, rz, tt = (o.reshape(shape) for o in out)
     return SurfaceFlexibility(zz=zz, rr=rr, rz=rz, tt=tt)
 
 
-def surface_stiffness_determinant(profile: SoilProfile, k, omega) -> np.ndarray:
+def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray,
+              stiffness: bool = False) -> tuple:
+    """1-D arrays k ≥ 0, Re ω ≥ 0 → (zz, rr, rz, tt); with ``stiffness`` the condensed P-SV
+    surface stiffness (K11, K12, K21, K22) in (i·u_x, u_z) and the pivot product instead."""
+    h, mu0, nu, rho, eta = _layer_arrays(profile)
+    kf = np.ascontiguousarray(k, dtype=float)
+    wf = np.ascontiguousarray(np.broadcast_to(w, kf.shape), dtype=complex)
+    viscous = profile.damping == "hysteretic+viscous"
+    out = np.empty((5 if stiffness else 4, kf.size), dtype=complex)
+    if stiffness:
+        _stiffness_parallel(kf, wf, h, mu0, nu, rho, eta, viscous, profile.cs_max, out)
+    else:
+        run = _flex_parallel if kf.size >= PARALLEL_MIN_POINTS else _flex_serial
+        run(kf, wf, h, mu0, nu, rho, eta, viscous, profile.cs_max, out)
+    KERNEL_COUNTER.add(kf.size)
+    return tuple(out)
+
+
+def surface_stiffness_determinant(profile: SoilProfile, k: ArrayLike,
+                                  omega: ArrayLike) -> np.ndarray:
     """det of the *assembled* P-SV stiffness of the whole stack, normalised (dimensionless).
 
     Computed as det(K_top) × Π det(pivot blocks) of the condensation (the Schur-complement
@@ -254,8 +447,83 @@ def surface_stiffness_determinant(profile: SoilProfile, k, omega) -> np.ndarray:
     root and a pole cancel inside one scan step. The assembled determinant has no such poles
     (only the rarer clamped resonances of single layers remain). k > 0, ω ≥ 0, broadcast.
     """
-    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), np.asarray(omega, dtype=float))
-    K11, K12, K21, K22, piv = _evaluate(profile, k_arr.ravel(), np.abs(w_arr.ravel()),
-                                        stiffness=True)
-    scale = (profile.layers[-1].mu * k_arr.ravel()) ** 2
-    return ((K11 * K22 - K12 * K21) / scale * piv).reshape(k_arr.shape)
+    shape, kf, wa, _, _ = _prepare(profile, k, omega)
+    K11, K12, K21, K22, piv = _evaluate(profile, kf, wa, stiffness=True)
+    scale = (profile.layers[-1].mu * kf) ** 2
+    return ((K11 * K22 - K12 * K21) / scale * piv).reshape(shape)
+
+
+@dataclass(frozen=True)
+class SoilDisplacement:
+    """Displacements and strains at depth for a unit vertical surface traction (Hankel domain).
+
+    Arrays of shape ``broadcast(k, ω).shape + z.shape``; ``k`` (rad/m), ``omega`` (rad/s) and
+    ``z`` (m, downward from the surface) as given. Per unit downward surface traction q̂_z = 1
+    (same conventions as :func:`surface_flexibility`; at z = 0, ``uz = zz`` and ``ur = rz``):
+
+    * ``uz`` (m³/N): downward displacement; u_z(r, z) = (1/2π)∫ uz(k, z) J0(kr) k dk.
+    * ``ur`` (m³/N): horizontal displacement, û_x = i·ur·q̂_z for a wave vector along x;
+      axisymmetric: u_r(r, z) = −(1/2π)∫ ur(k, z) J1(kr) k dk (outward positive).
+    * ``ezz`` (m²/N) = ∂uz/∂z: ε_zz(r, z) = (1/2π)∫ ezz J0(kr) k dk.
+    * ``ehh`` (m²/N) = −k·ur: the horizontal areal strain ε_rr + ε_θθ = (1/2π)∫ ehh J0(kr) k dk
+      (so the volumetric strain is the J0 transform of ezz + ehh).
+    * ``grz`` (m²/N) = ∂ur/∂z + k·uz: engineering shear strain γ_rz(r, z) =
+      −(1/2π)∫ grz J1(kr) k dk (zero at the free surface under a purely vertical load).
+    * the hoop strain ε_θθ = u_r/r from the J1 transform of ``ur``; ε_rr = (ε_rr+ε_θθ) − ε_θθ.
+
+    Stresses follow from Hooke's law with the complex moduli of the layer at z, e.g. the J0
+    kernel of σ_zz is λ(ezz + ehh) + 2μ·ezz (= −1 at z = 0: compression under the load).
+    """
+
+    k: np.ndarray
+    omega: np.ndarray
+    z: np.ndarray
+    uz: np.ndarray
+    ur: np.ndarray
+    ezz: np.ndarray
+    ehh: np.ndarray
+    grz: np.ndarray
+
+
+def soil_displacement(profile: SoilProfile, k: ArrayLike, omega: ArrayLike,
+                      z: ArrayLike) -> SoilDisplacement:
+    """Displacement and strains at depths ``z`` (m) due to a unit vertical surface traction, at
+    radial wavenumbers ``k`` (rad/m) and angular frequencies ``omega`` (rad/s, complex allowed as
+    for :func:`surface_flexibility`), broadcast together → :class:`SoilDisplacement`.
+
+    Stiffness-matrix method (Kausel & Roësset 1981): the bottom-up condensation gives the
+    surface displacement; each interface's displacement follows from the one above by the
+    condensed layer map U_bot = −(K_bb + K_below)⁻¹ K_bt U_top; inside a layer the down- and
+    up-going wave amplitudes are solved from its two interface displacements and the field is
+    evaluated from the layer's own wave solution (no interpolation), normalised exponentials
+    ≤ 1 as in the surface kernel. At z = 0 it equals :func:`surface_flexibility` (zz, rz).
+    """
+    shape, kf, wa, neg, singular = _prepare(profile, k, omega)
+    z_arr = np.asarray(z, dtype=float)
+    zf = z_arr.ravel()
+    if zf.size and (not np.all(np.isfinite(zf)) or zf.min() < 0):
+        raise ValueError("depths z must be finite and >= 0 m")
+    order = np.argsort(zf, kind="stable")
+    h, mu0, nu, rho, eta = _layer_arrays(profile)
+    raw = np.empty((4, kf.size, zf.size), dtype=complex)
+    _depth_parallel(kf, wa, np.ascontiguousarray(zf[order]), h, mu0, nu, rho, eta,
+                    profile.damping == "hysteretic+viscous", profile.cs_max, raw)
+    KERNEL_COUNTER.add(kf.size)
+    out = np.empty_like(raw)
+    out[:, :, order] = raw
+    out[:, neg] = np.conj(out[:, neg])
+    out[:, singular] = np.inf
+    kf = np.where(singular, 0.0, kf)
+    ur, uz, dur, duz = out
+    kk = kf[:, None]
+    full = shape + z_arr.shape
+    with np.errstate(invalid="ignore"):
+        fields = dict(uz=uz, ur=ur, ezz=duz, ehh=-kk * ur, grz=dur + kk * uz)
+    k_arr, w_arr = np.broadcast_arrays(np.asarray(k, dtype=float), as_frequency(omega))
+    return SoilDisplacement(k=k_arr, omega=w_arr, z=z_arr,
+                            **{n: v.reshape(full) for n, v in fields.items()})
+
+
+__all__ = ["KERNEL_COUNTER", "SoilDisplacement", "SurfaceFlexibility", "as_frequency",
+           "positive_half", "soil_displacement", "surface_flexibility",
+           "surface_stiffness_determinant"]

@@ -1,0 +1,75 @@
+"""The compiled (numba) kernel against the plain-NumPy reference it replaced
+(tests/soil/reference_kernel.py)."""
+
+import numpy as np
+import pytest
+import reference_kernel as ref
+
+import rail_dyn as rd
+from rail_dyn.soil.kernel import KERNEL_COUNTER, surface_flexibility
+
+
+def _compare(profile, k, w):
+    K, W = np.meshgrid(k, w)
+    a, b = surface_flexibility(profile, K, W), ref.surface_flexibility(profile, K, W)
+    return K, W, a, b
+
+
+def _profiles():
+    top = rd.Layer(30.0, 2e7, 0.3, 1800.0, 0.0)
+    base = rd.Layer(None, 2e8, 0.3, 2000.0, 0.02)
+    return {"ledsgaard": rd.presets.site("ledsgaard"), "30 m layer": rd.SoilProfile([top, base])}
+
+
+@pytest.mark.parametrize("name", ["ledsgaard", "30 m layer"])
+def test_equals_the_numpy_reference(name):
+    """1e-10 relative where the wave basis is well conditioned (|ω| ≥ 0.3·k·c_S,max: every
+    pole and branch point of the profile, c ≥ 0.85 c_S,min, lies there); in the quasi-static band
+    both kernels lose ~(k c/ω)²·eps to the near-degenerate P/S basis, so there they agree to the
+    kernel's documented static-limit accuracy (1e-6)."""
+    p = _profiles()[name]
+    w = 2 * np.pi * (np.array([100.0, 60.0, 30.0]) if name != "ledsgaard"
+                     else np.geomspace(0.05, 100.0, 30))
+    K, W, a, b = _compare(p, np.linspace(0.0, 20.0, 1201), w)
+    good = np.abs(W) >= 0.3 * K * p.cs_max
+    fin = np.isfinite(b.zz)
+    # the P-SV flexibility is one 2×2 matrix: its entries' errors relative to its norm (rz, far
+    # smaller than zz at long waves and crossing zero, has no meaningful own relative error)
+    psv = np.maximum.reduce([np.abs(b.zz), np.abs(b.rr), np.abs(b.rz)])
+    for c in ("zz", "rr", "rz", "tt"):
+        x, y = getattr(a, c), getattr(b, c)
+        assert np.array_equal(np.isfinite(x), np.isfinite(y))
+        norm = np.abs(y) if c == "tt" else psv
+        rel = (np.abs(x - y)[fin] / norm[fin])
+        assert rel[good[fin]].max() < 1e-10, (c, rel[good[fin]].max())
+        assert rel.max() < 1e-6, (c, rel.max())
+
+
+def test_complex_frequency_and_negative_frequency_match_the_reference():
+    p = rd.presets.site("peat_over_sand")
+    k = np.linspace(0.01, 4.0, 300)
+    for w in (25.0 - 0.8j, -60.0 - 2.0j, -40.0):
+        a, b = surface_flexibility(p, k, w), ref.surface_flexibility(p, k, w)
+        np.testing.assert_allclose(a.zz, b.zz, rtol=1e-10)
+        np.testing.assert_allclose(a.tt, b.tt, rtol=1e-10)
+
+
+def test_counter_counts_points_once_per_call():
+    p = rd.presets.site("ledsgaard")
+    before, calls = KERNEL_COUNTER.value, KERNEL_COUNTER.calls
+    surface_flexibility(p, np.linspace(0.1, 1, 1000), 20.0)        # parallel path
+    surface_flexibility(p, np.linspace(0.1, 1, 10), 20.0)          # serial path
+    assert KERNEL_COUNTER.value - before == 1010
+    assert KERNEL_COUNTER.calls - calls == 2
+
+
+def test_concurrent_calls_from_threads_agree():
+    from concurrent.futures import ThreadPoolExecutor
+
+    p = rd.presets.site("ledsgaard")
+    k = np.linspace(0.01, 3.0, 5000)
+    expect = surface_flexibility(p, k, 30.0).zz
+    with ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(lambda _: surface_flexibility(p, k, 30.0).zz, range(8)))
+    for g in got:
+        np.testing.assert_array_equal(g, expect)
