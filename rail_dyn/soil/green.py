@@ -19,11 +19,11 @@ With k = ω·s and k_x = ω·σ (slownesses), dk_y = k dk/√(k²−k_x²) and
 
     F_zz(σ, ω) = (ω/π) ∫_σ^∞ g(s) · s/√(s²−σ²) ds,      g(s) = G_zz(ωs, ω)·W(ωs).
 
-g is sampled on the fixed slowness grid of :mod:`rail_dyn.soil.grids` (which resolves every pole)
-and integrated by *product integration*: g linear between samples, the weight s/√(s²−σ²) — with
-its integrable singularity at s = σ — integrated in closed form. The weights depend on σ only, so
-F on the ray σ = 1/v of a train at speed v is one weighted sum over a cached table: a new speed
-costs no kernel evaluation.
+g is sampled on the fixed slowness grid of :mod:`rail_dyn.soil.table_grids` (which resolves every
+pole) and integrated by *product integration*: g linear between samples, the weight s/√(s²−σ²) —
+with its integrable singularity at s = σ — integrated in closed form. The weights depend on σ
+only, so F on the ray σ = 1/v of a train at speed v is one weighted sum over a cached table: a new
+speed costs no kernel evaluation.
 
 Nodal flexibility (finite solver)
 ---------------------------------
@@ -45,18 +45,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.interpolate import CubicSpline
 
 from ..cache import CACHE
-from .grids import (
+from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
+from .layers import SoilProfile
+from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
     default_rel,
+    halve_steps,
     ladder_window,
     moving_frequency_grid,
     slowness_grid,
 )
-from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
-from .layers import SoilProfile
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
@@ -209,7 +211,7 @@ def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupli
 def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray, coupling: str,
                          sigma: float, k_max: float, tol: float = MIDPOINT_TOL,
                          n_sample: int = 24, max_passes: int = 8) -> np.ndarray:
-    """Insert midpoints where the seed's criterion fails (see :mod:`rail_dyn.soil.grids`).
+    """Insert midpoints where the seed's criterion fails (see :mod:`rail_dyn.soil.table_grids`).
 
     The criterion is checked at ``n_sample`` log-spaced frequencies of ``omegas`` (rad/s, > 0).
     """
@@ -243,14 +245,19 @@ def _sample_g(profile, omegas, s, coupling, sigma, k_max):
     return out
 
 
-def _grid(profile, omegas, coupling, sigma, k_max, rel):
+def _grid(profile: SoilProfile, omegas: np.ndarray, coupling: str, sigma: float,
+          k_max: float, rel: float, res: TableResolution | None = None) -> np.ndarray:
     """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls)."""
+    res = TableResolution() if res is None else res
     w_min = float(np.min(omegas[omegas > 0]))
-    key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)))
+    steps = (res.body_rel, res.tail_rel, res.midpoint_tol)
+    key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)),
+           steps)
 
-    def build():
-        base = slowness_grid(profile, w_min, k_max, rel)
-        return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max)
+    def build() -> np.ndarray:
+        base = slowness_grid(profile, w_min, k_max, rel, res.body_rel, res.tail_rel)
+        return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max,
+                                    tol=res.midpoint_tol)
 
     return CACHE.get_or_compute(key, build)
 
@@ -259,20 +266,90 @@ def _profile_key(profile: SoilProfile):
     return ("profile", profile.layers, profile.damping)
 
 
-def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
-                 rel: float | None = None) -> KernelTable:
-    """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid)."""
-    sigma = _check(profile, coupling, sigma)
-    rel = default_rel(profile) if rel is None else float(rel)
-    k_max = cutoff_wavenumber(coupling, sigma)
-    key = ("moving_table", _profile_key(profile), coupling, sigma, rel)
+@dataclass(frozen=True)
+class TableResolution:
+    """Steps of the moving solver's soil table (:func:`moving_table`), relative unless noted.
 
-    def build():
-        omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE)
-        s = _grid(profile, omega, coupling, sigma, k_max, rel)
+    ``omega_rel`` over 0.2–60 Hz and ``omega_tail_rel`` outside (log-spaced ω, the ray
+    interpolation of :func:`strip_flexibility_on_ray`); slowness steps ``body_rel`` (body-wave
+    region), ``s_rel`` (surface-wave band; None: η_min/5 clipped to [0.1 %, 0.4 %]),
+    ``tail_rel`` (evanescent tail), then the seed's midpoint refinement to ``midpoint_tol``
+    (:mod:`rail_dyn.soil.table_grids`). ``halve`` > 0 inserts a midpoint into every step of both
+    final grids that many times (the convergence check of the tests).
+    """
+
+    omega_rel: float = 7.5e-3
+    omega_tail_rel: float = 0.03
+    s_rel: float | None = None
+    body_rel: float = 0.05
+    tail_rel: float = 0.03
+    midpoint_tol: float = MIDPOINT_TOL
+    halve: int = 0
+
+
+TABLE_RESOLUTIONS = {
+    "full": TableResolution(omega_rel=0.015, omega_tail_rel=0.06, s_rel=0.008, body_rel=0.1,
+                            tail_rel=0.03),
+    "coarse": TableResolution(omega_rel=0.04, omega_tail_rel=0.12, s_rel=0.025, body_rel=0.15,
+                              tail_rel=0.12, midpoint_tol=0.04),
+}
+"""Named resolutions of the moving table. ``"full"`` (default): steps chosen so that halving
+every step of both grids changes the peak-to-peak by < 0.5 % from 0.5 to 1.5 × the critical speed
+(measured ≤ 0.21 % on Ledsgaard and peat over sand, tests/solvers/test_moving_table.py), with the
+seed's 1 % midpoint criterion on the slowness grid — about a third of the points of the
+``TableResolution()`` defaults (which the finite solver's nodal tables keep). ``"coarse"``: the
+progressive first answer, ≤ 2 % off "full" in peak-to-peak (measured ≤ 1.1 %) with about a
+quarter of its points."""
+
+
+def table_resolution(soil_table: str | TableResolution) -> TableResolution:
+    """The :class:`TableResolution` named ``soil_table`` ("full" | "coarse"), or itself."""
+    if isinstance(soil_table, TableResolution):
+        return soil_table
+    try:
+        return TABLE_RESOLUTIONS[soil_table]
+    except (KeyError, TypeError):
+        raise ValueError(f"soil_table must be one of {sorted(TABLE_RESOLUTIONS)}, got "
+                         f"{soil_table!r}") from None
+
+
+def _moving_key(profile: SoilProfile, coupling: str, sigma: float, rel: float | None,
+                res: TableResolution) -> tuple:
+    rel = default_rel(profile) if rel is None and res.s_rel is None else (
+        float(rel) if rel is not None else res.s_rel)
+    return ("moving_table", _profile_key(profile), coupling, float(sigma), rel, res), rel
+
+
+def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
+                 rel: float | None = None,
+                 soil_table: str | TableResolution = "full") -> KernelTable:
+    """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid) at the
+    resolution ``soil_table`` ("full" | "coarse" | a :class:`TableResolution`); ``rel``
+    overrides the slowness step of the surface-wave band."""
+    sigma = _check(profile, coupling, sigma)
+    res = table_resolution(soil_table)
+    k_max = cutoff_wavenumber(coupling, sigma)
+    key, rel = _moving_key(profile, coupling, sigma, rel, res)
+
+    def build() -> KernelTable:
+        omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE, res.omega_rel,
+                                      res.omega_tail_rel)
+        s = _grid(profile, omega, coupling, sigma, k_max, rel, res)
+        omega = halve_steps(omega, res.halve, geometric=True)
+        s = halve_steps(s, res.halve)
         return _kernel_table(profile, omega, s, coupling, sigma, k_max)
 
     return CACHE.get_or_compute(key, build)
+
+
+def moving_table_ready(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
+                       soil_table: str | TableResolution = "full") -> bool:
+    """True when the moving solver's table for this soil is already cached (a run is then
+    arithmetic plus one FFT); no computation. The dashboard asks it to decide whether to show a
+    ``soil_table="coarse"`` answer first."""
+    sigma = _check(profile, coupling, sigma)
+    key, _ = _moving_key(profile, coupling, sigma, None, table_resolution(soil_table))
+    return key in CACHE
 
 
 _BLAS = None
@@ -313,10 +390,13 @@ class _RayStrip:
         self.k_max = table.k_max
         self._cache: dict[str, np.ndarray] = {}
 
-    def _on_grid(self, ray_values, odd):
+    def _on_grid(self, ray_values: np.ndarray, odd: bool) -> np.ndarray:
         kv = self._kr * ray_values
-        y = (np.interp(self._lk, self._lkr, kv.real)
-             + 1j * np.interp(self._lk, self._lkr, kv.imag)) / self._ak
+        # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
+        # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
+        m = min(self._rows + 2, kv.size)
+        spline = CubicSpline(self._lkr[:m], kv[:m], extrapolate=True)
+        y = spline(np.minimum(self._lk, self._lkr[m - 1])) / self._ak
         # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
         # xz is odd in k_x, which flips its sign on both half-lines.
         y = np.where(self._pos, np.conj(y), y)
@@ -353,22 +433,25 @@ class _RayStrip:
     xz = property(lambda self: self._get("xz"))
 
 
-def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx, coupling: str = "bell",
-                             sigma: float = 1.5, f_max: float | None = None):
+def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
+                             coupling: str = "bell", sigma: float = 1.5,
+                             f_max: float | None = None,
+                             soil_table: str | TableResolution = "full") -> _RayStrip:
     """Strip flexibility F(k_x, ω = −k_x·v) on the ray of a load moving at ``speed`` (m/s).
 
     ``kx`` (rad/m) may have any sign (F is even in k_x for zz/xx, odd for xz; negative ω are the
     conjugates). Values come from the cached :func:`moving_table` — no kernel evaluation after the
     first call per site — by the exact product-integration weights at σ = 1/v and linear
     interpolation of k_x·F in log k_x between the table's ray points k_x = ω_m/v (relative spacing
-    0.75 %). ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
+    0.75 %; ``soil_table="coarse"``: the coarse table, see :data:`TABLE_RESOLUTIONS`).
+    ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
     soil, for comparisons with the finite solver's f_max). Returns an object with the attributes
     of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
     speed = float(speed)
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
-    table = moving_table(profile, coupling, sigma)
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
     return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
 
 

@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -56,6 +58,7 @@ from .grids import (
 )
 
 COUPLINGS = ("bell", "width")
+SOIL_TABLES = ("full", "coarse")
 SINGULAR_TOL = 1e-3
 """Undamped system: min|1/H| below this fraction of |1/H(k→0)| counts as the critical speed."""
 
@@ -88,6 +91,7 @@ class Receptance:
     track: object
     coupling: str = "bell"
     f_max: float | None = None
+    soil_table: str = "full"
 
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
@@ -102,7 +106,8 @@ class Receptance:
 
                 flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
                                                       sigma=self.track.bell_sigma,
-                                                      f_max=self.f_max)
+                                                      f_max=self.f_max,
+                                                      soil_table=self.soil_table)
             H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
@@ -235,10 +240,12 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
     return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
 
 
-def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
+def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Any,
+                    speed: float, *, coupling: str = "bell",
                     f_max: float | None = None, n_k: int | None = None,
                     window: float | None = None, dx: float | None = None,
-                    progress=None) -> Result:
+                    soil_table: str = "full",
+                    progress: Callable[[int, int], None] | None = None) -> Result:
     """Steady-state moving-frame response (module docstring) → :class:`Result` (method "moving").
 
     Parameters
@@ -251,6 +258,11 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
     f_max : Hz, passed to the soil table (None: the table's default).
     n_k, window, dx : grid overrides — number of samples N (power of two), window L (m), spacing
         Δx (m). Default: the rule of :mod:`rail_dyn.solvers.grids`.
+    soil_table : "full" (default) or "coarse": the resolution of the soil table
+        (:data:`rail_dyn.soil.green.TABLE_RESOLUTIONS`). "coarse" is the progressive first
+        answer for a new soil — a fraction of the kernel points, peak-to-peak within 2 % of
+        "full" (tests/solvers/test_moving_table.py); ask
+        :func:`rail_dyn.soil.green.moving_table_ready` whether the full table is cached.
     progress : callable(done, total) or None.
     """
     v = check_speed(speed)
@@ -260,9 +272,12 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
                                field="coupling")
     if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
         raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
+    if soil_table not in SOIL_TABLES:
+        raise SolverInputError(f"unknown soil table resolution {soil_table!r}; use one of "
+                               f"{SOIL_TABLES}", field="soil_table")
     if progress:
         progress(0, 1)
-    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max))
+    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max), soil_table)
     notes = []
     if isinstance(soil, SoilProfile) and v >= soil.cp_min:
         notes.append(f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
@@ -273,7 +288,7 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
     for note in notes:
         _warnings.warn(note, MovingSolverWarning, stacklevel=2)
     g = sol.grid
-    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max,
+    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max, "soil_table": soil_table,
             "soil": type(soil).__name__, "n_k": g.n, "dx": g.dx, "window": g.length,
             "dk": g.dk, "k_max": g.k_max, "x0": g.x0, "decay_length": sol.decay_length,
             "tail_tol": TAIL_TOL, "grid": "override" if (n_k or window or dx) else "auto"}

@@ -53,22 +53,24 @@ def _geom(a: float, b: float, rel: float) -> np.ndarray:
 
 
 def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
-                  rel: float | None = None) -> np.ndarray:
-    """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s."""
+                  rel: float | None = None, body_rel: float = BODY_REL,
+                  tail_rel: float = TAIL_REL) -> np.ndarray:
+    """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s (relative
+    steps: ``body_rel`` below s_a, ``rel`` over the surface-wave band, ``tail_rel`` beyond)."""
     rel = default_rel(profile) if rel is None else rel
     s_a = 0.8 / profile.cs_max
     s_b = 1.2 / (0.85 * profile.cs_min)
     s_c = max(k_max / omega_min, s_b * 1.01)
     s_0 = 0.05 / max(lay.cp for lay in profile.layers)
     lo = np.linspace(0.0, s_0, 11)[:-1]
-    body = _geom(s_0, s_a, BODY_REL)[:-1]
+    body = _geom(s_0, s_a, body_rel)[:-1]
     mid = _geom(s_a, s_b, rel)
-    tail = _geom(s_b, s_c, TAIL_REL)[1:]
+    tail = _geom(s_b, s_c, tail_rel)[1:]
     return np.concatenate([lo, body, mid, tail])
 
 
 def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
-                          rel: float = 7.5e-3) -> np.ndarray:
+                          rel: float = 7.5e-3, tail_rel: float = OMEGA_TAIL_REL) -> np.ndarray:
     """Angular frequencies (rad/s) of the moving solver's table.
 
     Geometric, relative step ``rel`` (0.75 %) over 0.2–60 Hz, 3 % outside, from 1e-3 rad/s up to
@@ -78,8 +80,20 @@ def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
     """
     w_lo, w_a, w_b = 1e-3, 2 * np.pi * 0.2, 2 * np.pi * 60.0
     w_hi = max(k_max * v_max, w_b * 1.05)
-    return np.concatenate([_geom(w_lo, w_a, OMEGA_TAIL_REL)[:-1], _geom(w_a, w_b, rel)[:-1],
-                           _geom(w_b, w_hi, OMEGA_TAIL_REL)])
+    return np.concatenate([_geom(w_lo, w_a, tail_rel)[:-1], _geom(w_a, w_b, rel)[:-1],
+                           _geom(w_b, w_hi, tail_rel)])
+
+
+def halve_steps(grid: np.ndarray, times: int = 1, geometric: bool = False) -> np.ndarray:
+    """``grid`` with a midpoint inserted in every step, ``times`` times (convergence checks);
+    ``geometric`` uses √(a·b) (log-spaced grids, all values > 0)."""
+    g = np.asarray(grid, dtype=float)
+    for _ in range(int(times)):
+        mid = np.sqrt(g[1:] * g[:-1]) if geometric else 0.5 * (g[1:] + g[:-1])
+        out = np.empty(2 * g.size - 1)
+        out[0::2], out[1::2] = g, mid
+        g = out
+    return g
 
 
 def ladder_window(duration: float) -> float:
