@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import warnings as _warnings
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,7 @@ import numpy as np
 from ..results import Result
 from ..soil.layers import SoilProfile
 from ..soil.winkler import WinklerFoundation
+from ..trains import Train
 from . import SolverInputError, check_speed
 from .grids import (
     DX_MIN,
@@ -67,16 +68,25 @@ class MovingSolverWarning(UserWarning):
     """A physically or numerically doubtful moving-solver run (also in ``Result.warnings``)."""
 
 
-def _check_soil(soil):
+def _check_soil(soil: object) -> SoilProfile | WinklerFoundation:
     if isinstance(soil, WinklerFoundation | SoilProfile):
         return soil
     raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
                            f"{type(soil).__name__}", field="soil")
 
 
-def track_is_undamped(track) -> bool:
-    """True when every loss factor of the track (fields whose name contains 'loss') is 0."""
-    losses = [getattr(track, f.name) for f in fields(track) if "loss" in f.name]
+def track_is_undamped(track: object) -> bool:
+    """True when the track has loss factors and every one of them is 0 (fields whose
+    :class:`~rail_dyn.track.fields.FieldInfo` says ``loss_factor``; False for a track object
+    that is not a registered dataclass, which cannot say)."""
+    from dataclasses import is_dataclass
+
+    from ..track.fields import field_info
+
+    if not is_dataclass(track):
+        return False
+    losses = [getattr(track, name) for name, info in field_info(track).items()
+              if info.loss_factor]
     return bool(losses) and all(float(v) == 0.0 for v in losses)
 
 
@@ -119,7 +129,7 @@ class Receptance:
         return soil_undamped and track_is_undamped(self.track)
 
 
-def load_spectrum(train, k: np.ndarray) -> np.ndarray:
+def load_spectrum(train: Train, k: np.ndarray) -> np.ndarray:
     """P̂(k) = Σ_i P_i e^{−i k x′_i} with x′_i = −positions_i (N), complex, shape of ``k``."""
     d = np.asarray(train.positions, dtype=float)
     P = np.asarray(train.loads, dtype=float)
@@ -129,7 +139,7 @@ def load_spectrum(train, k: np.ndarray) -> np.ndarray:
     return (np.cos(phase) * P).sum(axis=-1) + 1j * (np.sin(phase) * P).sum(axis=-1)
 
 
-def load_spectrum_on_grid(train, grid: MovingGrid) -> np.ndarray:
+def load_spectrum_on_grid(train: Train, grid: MovingGrid) -> np.ndarray:
     """:func:`load_spectrum` on ``grid.k`` = (n+½)Δk by the recurrence e^{ik_{n+1}d} =
     e^{ik_n d}·e^{iΔk d} (cumulative product; relative round-off ≈ n·1e-16)."""
     d = np.asarray(train.positions, dtype=float)
@@ -169,8 +179,9 @@ def _check_not_singular(rec: Receptance, speed: float, H: np.ndarray) -> None:
             field="speed")
 
 
-def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=None, window=None,
-                  dx=None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
+def _resolve_grid(rec: Receptance, speed: float, train_length: float, *,
+                  n_k: int | None = None, window: float | None = None,
+                  dx: float | None = None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
     """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
     notes: list[str] = []
     min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
@@ -230,8 +241,8 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
     return grid, H, decay, notes
 
 
-def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
-                 dx=None) -> MovingSolution:
+def solve_moving(rec: Receptance, train: Train, speed: float, *, n_k: int | None = None,
+                 window: float | None = None, dx: float | None = None) -> MovingSolution:
     """The moving-frame profile of ``train`` at ``speed`` (m/s) for the receptance ``rec``."""
     length = float(max(train.positions) - min(train.positions))
     grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
@@ -240,7 +251,7 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
     return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
 
 
-def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Any,
+def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Train,
                     speed: float, *, coupling: str = "bell",
                     f_max: float | None = None, n_k: int | None = None,
                     window: float | None = None, dx: float | None = None,
