@@ -99,7 +99,7 @@ class NodalFlexibility:
     T: float
 
 
-def _check(profile, coupling, sigma):
+def _check(profile: object, coupling: str, sigma: float) -> float:
     if not isinstance(profile, SoilProfile):
         raise TypeError(f"soil must be a SoilProfile, got {type(profile).__name__}")
     if coupling not in ("bell", "width"):
@@ -111,7 +111,7 @@ def _check(profile, coupling, sigma):
 
 
 # --------------------------------------------------------------------------- product weights
-def _segment_weights(s: np.ndarray, sigma: float):
+def _segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
     """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
 
     Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
@@ -151,7 +151,7 @@ def _segment_weights(s: np.ndarray, sigma: float):
     return tuple(out)
 
 
-def _weights_matrix(s: np.ndarray, sigmas: np.ndarray):
+def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
     W = np.empty((4, sigmas.size, s.size))
     for i, sg in enumerate(sigmas):
@@ -161,13 +161,13 @@ def _weights_matrix(s: np.ndarray, sigmas: np.ndarray):
 
 
 # --------------------------------------------------------------------------- kernel tables
-def _weight(coupling: str, k, sigma: float):
+def _weight(coupling: str, k: np.ndarray, sigma: float) -> np.ndarray:
     if coupling == "bell":
         return np.exp(-0.5 * (k * sigma) ** 2)
     return np.exp(-((k * sigma) ** 2))
 
 
-def _post_factor(coupling: str, kx, sigma: float):
+def _post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarray:
     """The k_x part taken out of the `width` weight exp(−k_y²σ²) = exp(−k²σ²)·exp(+k_x²σ²)."""
     if coupling == "bell":
         return np.ones_like(np.asarray(kx, dtype=float))
@@ -236,7 +236,8 @@ def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray
     return s
 
 
-def _sample_g(profile, omegas, s, coupling, sigma, k_max):
+def _sample_g(profile: SoilProfile, omegas: np.ndarray, s: np.ndarray, coupling: str,
+              sigma: float, k_max: float) -> np.ndarray:
     K = omegas[:, None] * s[None, :]
     live = K <= k_max
     out = np.zeros(K.shape, complex)
@@ -262,7 +263,7 @@ def _grid(profile: SoilProfile, omegas: np.ndarray, coupling: str, sigma: float,
     return CACHE.get_or_compute(key, build)
 
 
-def _profile_key(profile: SoilProfile):
+def _profile_key(profile: SoilProfile) -> tuple:
     return ("profile", profile.layers, profile.damping)
 
 
@@ -368,7 +369,8 @@ class _RayStrip:
     """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
     only ``zz``; the longitudinal terms cost three more table products)."""
 
-    def __init__(self, table, speed, kx, coupling, sigma, f_max):
+    def __init__(self, table: KernelTable, speed: float, kx: np.ndarray, coupling: str,
+                 sigma: float, f_max: float | None) -> None:
         self._table, self._speed, self._coupling, self._sigma = table, speed, coupling, sigma
         self._kx = kx
         self._weights = _segment_weights(table.s, 1.0 / speed)
@@ -405,13 +407,13 @@ class _RayStrip:
         y[self._beyond] = 0.0
         return y
 
-    def _get(self, name):
+    def _get(self, name: str) -> np.ndarray:
         if name not in self._cache:
             t, (w_zz, w_rr, w_tt, w_rz) = self._table, self._weights
             # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
             m, j = self._rows, self._col0
 
-            def dot(tab, w):
+            def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
                 out = np.zeros(t.omega.size, complex)
                 # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
                 # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
@@ -455,7 +457,8 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
 
 
-def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
+def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
+                      coupling: str = "bell",
                       sigma: float = 1.5, rel: float | None = None) -> StripFlexibility:
     """Strip flexibility F(k_x, ω) by direct evaluation (kernel calls per distinct ω), m²/N.
 
@@ -508,7 +511,8 @@ def _cell_integrals(kx_nodes: np.ndarray, F_nodes: np.ndarray, edges: np.ndarray
     return np.diff(C)
 
 
-def _nodal_from_strip(kx_nodes, F, n_nodes, dx, odd: bool):
+def _nodal_from_strip(kx_nodes: np.ndarray, F: np.ndarray, n_nodes: int, dx: float,
+                      odd: bool) -> np.ndarray:
     """G(j·dx) = (1/2π)∫F e^{ikx}dk for F even (cos) or odd-imaginary (F = i·h, h odd: sin)."""
     M = _FFT_N
     dk = 2 * np.pi / (M * dx)
@@ -568,7 +572,7 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
             return NodalFlexibility(longer.omega[sl], longer.zz[sl], longer.xx[sl],
                                     longer.xz[sl], dx, T)
 
-    def build():
+    def build() -> NodalFlexibility:
         omega = 2 * np.pi * np.arange(m_max + 1) / T
         w_eval = omega.copy()
         w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
@@ -629,8 +633,8 @@ def nodal_flexibility_hankel(profile: SoilProfile, r: ArrayLike, omega: complex,
     return np.conj(G) if negative else G
 
 
-def midpoint_error(profile: SoilProfile, omegas, coupling: str = "bell", sigma: float = 1.5,
-                   rel: float | None = None) -> float:
+def midpoint_error(profile: SoilProfile, omegas: ArrayLike, coupling: str = "bell",
+                   sigma: float = 1.5, rel: float | None = None) -> float:
     """The seed's error criterion on the refined slowness grid of a table over ``omegas``: max
     over ω and grid intervals of |g(mid) − (g_j + g_j+1)/2| / max|g|, g = G_zz·W."""
     sigma = _check(profile, coupling, sigma)

@@ -40,7 +40,7 @@ class SoilInputError(ValueError):
         self.reason = message
 
 
-def _finite(value, name: str, layer: int | None) -> float:
+def _finite(value: object, name: str, layer: int | None) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):

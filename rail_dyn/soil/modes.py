@@ -16,6 +16,7 @@ clamped layers, make it larger).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from .kernel import surface_stiffness_determinant
@@ -28,11 +29,11 @@ def undamped(profile: SoilProfile) -> SoilProfile:
                        damping=profile.damping, name=profile.name)
 
 
-def _secular(profile: SoilProfile, omega: float, c):
+def _secular(profile: SoilProfile, omega: float, c: ArrayLike) -> np.ndarray:
     return surface_stiffness_determinant(profile, omega / np.asarray(c), omega).real
 
 
-def modal_dispersion(profile: SoilProfile, frequencies, n_modes: int = 1,
+def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int = 1,
                      n_scan: int = 3000) -> np.ndarray:
     """Phase velocities (m/s) of the first ``n_modes`` Rayleigh modes at ``frequencies`` (Hz).
 
