@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from .. import scenario as sc
 from .. import studies as st
 from ..presets import site as preset_site
+from ..sweeps import local_maxima
 from .common import curves, dim, history_overlay, kmh, mm, onset, profile_overlay, verdict
 from .render import HtmlReport, Section, save_png
 
@@ -27,6 +30,9 @@ FRACTIONS = (0.1, 0.25, 0.4, 0.5, 0.55, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 1.0)
 """Speeds of the report (× c_R of the bottom layer): the thesis's seven are 0.1, 0.25, …, 1.0;
 these add points where the curves bend (around the layered peak and just below c_R)."""
 QUICK_FRACTIONS = (0.1, 0.25, 0.4, 0.55, 0.7, 0.85, 0.95, 1.0)
+REFERENCE_FRACTIONS = tuple(round(0.1 + 0.05 * i, 2) for i in range(19))
+"""The reference curves (Fig. 7, five soils) are cheap: every 0.05 c_R from 0.1 to 1.0, and every
+local maximum refined to 1 km/h (the narrow peat-over-sand peak is ~0.02 c_R wide)."""
 SNAP_FRACTIONS = (0.1, 0.4, 0.7, 1.0)
 ALL_SITES = ("homogeneous_sand", "homogeneous_clay", "peat_over_sand", "peat_over_clay")
 LAYERED = ("peat_over_sand", "peat_over_clay")
@@ -64,12 +70,12 @@ def _base() -> sc.Scenario:
     return sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"), name="article2")
 
 
-def _study(name: str, vary: tuple, fractions) -> st.Study:
+def _study(name: str, vary: tuple, fractions: tuple[float, ...]) -> st.Study:
     return st.Study(_base(), vary, st.StudySpeeds(fractions=tuple(fractions),
                                                   relative_to="layer -1"), name=name)
 
 
-def _snapshots(report: HtmlReport, out: Path, fractions) -> None:
+def _snapshots(report: HtmlReport, out: Path, fractions: tuple[float, ...]) -> None:
     import rail_dyn as rd
 
     cr_sand = preset_site("homogeneous_sand").layers[-1].cr
@@ -108,13 +114,65 @@ def _snapshots(report: HtmlReport, out: Path, fractions) -> None:
                            + lines[:len(fractions)], png=png))
 
 
-def _reference(report: HtmlReport, out: Path, fractions, quick: bool) -> dict:
+PEAT_OVER_SAND_PEAK = (0.5, 0.6)
+"""DATA.md: peat over sand has its DAF peak "near 0.5–0.6 c_R(sand)"; "near" is read as ±0.05."""
+NEAR = 0.05
+TWICE = (1.5, 2.5)
+"""DATA.md: "about twice the homogeneous-sand DAF", read as a ratio between 1.5 and 2.5."""
+
+
+def reference_table(names: tuple[str, ...], fractions: tuple[float, ...]) -> pd.DataFrame:
+    """The reference study (one DAF curve per site over ``fractions`` × c_R of the bottom layer),
+    every local DAF maximum refined to 1 km/h by :func:`rail_dyn.speed_sweep` (``refine``, the
+    study default for the moving solver); refined rows have ``refined`` true."""
+    return st.run_study(_study("article2_reference", (st.Vary("site", names),), fractions)).table
+
+
+def daf_maxima(tab: pd.DataFrame, site: str) -> list[tuple[float, float]]:
+    """Local maxima (v/c_R, DAF) of one site's refined DAF curve, highest first (a rise to the
+    last speed counts as a maximum at that speed)."""
+    g = tab[tab["site"] == site].sort_values("v/c_R")
+    r, d = g["v/c_R"].to_numpy(), g["daf"].to_numpy()
+    idx = list(local_maxima(d))
+    if d.size > 1 and d[-1] > d[-2]:
+        idx.append(d.size - 1)
+    if not idx:
+        idx = [int(np.argmax(d))]
+    return sorted(((float(r[i]), float(d[i])) for i in idx), key=lambda m: -m[1])
+
+
+def peat_over_sand_lines(tab: pd.DataFrame) -> tuple[list[str], dict]:
+    """The Article II verdicts on peat over sand against DATA.md's bounds (peak near 0.5–0.6
+    c_R(sand), about twice the homogeneous-sand DAF), from the refined maxima."""
+    cr_sand = preset_site("homogeneous_sand").layers[-1].cr
+    maxima = daf_maxima(tab, "peat_over_sand")
+    sand = daf_maxima(tab, "homogeneous_sand")
+    (r_max, d_max), d_sand = maxima[0], sand[0][1]
+    lo, hi = PEAT_OVER_SAND_PEAK
+    near = lo - NEAR <= r_max <= hi + NEAR
+    ratio = d_max / d_sand
+    lines = [f"peat over sand: highest DAF maximum {d_max:.2f} at {r_max:.3f} c_R(sand) = "
+             f"{kmh(r_max * cr_sand)}; homogeneous sand {d_sand:.2f} at {sand[0][0]:.3f} c_R "
+             "(maxima refined to 1 km/h)",
+             f"   peak near {lo:g}–{hi:g} c_R(sand): {verdict(near)}",
+             f"   about twice the homogeneous-sand DAF ({ratio:.1f}×): "
+             f"{verdict(TWICE[0] <= ratio <= TWICE[1])}"]
+    others = [m for m in maxima[1:] if lo - NEAR <= m[0] <= hi + NEAR]
+    if others:
+        r2, d2 = others[0]
+        lines.append(f"   a lower local maximum lies in the thesis's band: DAF {d2:.2f} at "
+                     f"{r2:.3f} c_R(sand) ({d2 / d_sand:.1f}× homogeneous sand)")
+    return lines, {"peat_over_sand_peak": r_max, "peat_over_sand_daf": d_max,
+                   "homogeneous_sand_daf": d_sand, "ratio_to_sand": ratio, "maxima": maxima}
+
+
+def _reference(report: HtmlReport, out: Path, fractions: tuple[float, ...],
+               quick: bool) -> dict:
     names = ("homogeneous_sand", "homogeneous_clay", "homogeneous_peat", "peat_over_sand",
              "peat_over_clay")
     if quick:
         names = ("homogeneous_sand", "homogeneous_clay", "peat_over_sand")
-    res = st.run_study(_study("article2_reference", (st.Vary("site", names),), fractions))
-    tab = res.table
+    tab = reference_table(names, REFERENCE_FRACTIONS)
     tab.to_csv(out / "article2_fig07.csv", index=False)
     peaks = {}
     dafs = {}
@@ -134,8 +192,8 @@ def _reference(report: HtmlReport, out: Path, fractions, quick: bool) -> dict:
     fig = hv.Layout([fig_a, fig_b]).cols(1)
     png = save_png(fig, out / "article2_fig07.png").name
 
-    def at(site, r):
-        g = tab[tab["site"] == site]
+    def at(site: str, r: float) -> float:
+        g = tab[(tab["site"] == site) & ~tab["refined"].astype(bool)]
         return float(g.loc[np.isclose(g["v/c_R"], r), "daf"].iloc[0])
 
     lines = []
@@ -148,32 +206,27 @@ def _reference(report: HtmlReport, out: Path, fractions, quick: bool) -> dict:
                      f"{at(s, 1.0):.2f} at 1.0 (rise above 0.7 c_R is {rise_high / rise_low:.0f}× "
                      "the rise below)")
     lines.append(f"homogeneous half-spaces — late, strong rise: {verdict(ok_h)}")
-    g = tab[tab["site"] == "peat_over_sand"]
-    i = int(g["daf"].to_numpy().argmax())
-    r_max, d_max = float(g["v/c_R"].iloc[i]), float(g["daf"].iloc[i])
-    d_sand = float(tab[tab["site"] == "homogeneous_sand"]["daf"].max())
-    lines.append(f"peat over sand: DAF peak {d_max:.2f} at {r_max:.2f} c_R(sand) = "
-                 f"{r_max * preset_site('homogeneous_sand').layers[-1].cr * 3.6:.0f} km/h; "
-                 f"{d_max / d_sand:.1f}× the homogeneous-sand maximum ({d_sand:.2f}) — "
-                 f"{verdict(0.4 <= r_max <= 0.7 and 1.5 < d_max / d_sand < 3)}")
+    pos_lines, summary = peat_over_sand_lines(tab)
+    lines.extend(pos_lines)
     g = tab[tab["site"] == "peat_over_clay"]
     if len(g):
-        r_pc = float(g["v/c_R"].iloc[int(g["daf"].to_numpy().argmax())])
-        d_clay = float(tab[tab["site"] == "homogeneous_clay"]["daf"].max())
-        lines.append(f"peat over clay: maximum DAF {g['daf'].max():.2f} at {r_pc:.2f} c_R(clay); "
+        r_pc, d_pc = daf_maxima(tab, "peat_over_clay")[0]
+        d_clay = daf_maxima(tab, "homogeneous_clay")[0][1]
+        lines.append(f"peat over clay: maximum DAF {d_pc:.2f} at {r_pc:.3f} c_R(clay); "
                      f"homogeneous clay {d_clay:.2f} — higher on the layered site: "
-                     f"{verdict(g['daf'].max() > d_clay)}")
+                     f"{verdict(d_pc > d_clay)}")
     report.add(Section("Fig. 7 — the reference cases", fig,
                        thesis=("Homogeneous half-spaces: strong DAF increase between 0.7 and 0.9 "
                                "c_R. Peat over clay follows homogeneous clay with a higher DAF; "
                                "peat over sand almost doubles the homogeneous-sand DAF with a "
                                "peak around 0.5–0.6 c_R(sand)."),
                        measured=lines, png=png))
-    return {"peat_over_sand_peak": r_max, "ratio_to_sand": d_max / d_sand}
+    return summary
 
 
-def _family(report: HtmlReport, out: Path, fig_no, title, param, values, factors, sites,
-            thesis, fractions, quick: bool) -> None:
+def _family(report: HtmlReport, out: Path, fig_no: int, title: str, param: str,
+            values: tuple[float, ...], factors: bool, sites: tuple[str, ...], thesis: str,
+            fractions: tuple[float, ...], quick: bool) -> None:
     import holoviews as hv
 
     from .. import plots
@@ -215,7 +268,7 @@ def _metrics(r: np.ndarray, d: np.ndarray) -> dict:
             "peak": float(r[i]), "max": float(d[i])}
 
 
-def _fmt(xs) -> str:
+def _fmt(xs: Iterable[float]) -> str:
     return ", ".join(f"{x:.2f}" if math.isfinite(x) else "—" for x in xs)
 
 
@@ -225,12 +278,12 @@ def _describe(m: list[dict]) -> str:
             f"{_fmt(x['peak'] for x in m)} c_R")
 
 
-def _spread(xs) -> float:
+def _spread(xs: Iterable[float]) -> float:
     xs = [x for x in xs if math.isfinite(x)]
     return max(xs) - min(xs) if len(xs) > 1 else math.nan
 
 
-def _mono(xs, sign: int) -> bool:
+def _mono(xs: list[float], sign: int) -> bool:
     return all(sign * (b - a) > 0 for a, b in zip(xs, xs[1:], strict=False))
 
 
