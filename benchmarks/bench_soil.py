@@ -1,22 +1,39 @@
-"""Soil-engine benchmark: kernel throughput, cold strip table, nodal (line) Green's function.
+"""Soil-engine benchmark (issue 10): compiled kernel vs the NumPy reference in the same run,
+JIT/cache costs, cold tables, nodal (line) Green's function. Prints figures; asserts nothing.
 
-Run: .venv/bin/python benchmarks/bench_soil.py   (prints figures; no assertions)
+Targets: kernel ≥ 10× the NumPy reference on 2 cores. The machine load (``uptime``) is printed
+beside every figure: on a shared machine the absolute numbers are noisy, the ratios measured in
+the same run less so.
+
+Run: .venv/bin/python benchmarks/bench_soil.py
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 import rail_dyn as rd
 from rail_dyn.cache import CACHE
 from rail_dyn.soil import green
-from rail_dyn.soil.kernel import KERNEL_COUNTER, surface_flexibility
+from rail_dyn.soil.kernel import KERNEL_COUNTER, surface_flexibility, warm_up
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "soil"))
+import reference_kernel  # noqa: E402  (the NumPy kernel the compiled one replaced; tests only)
 
 
-def _time(fn, repeat=1):
-    best = np.inf
+def load() -> str:
+    return "load avg " + " / ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def _best(fn, repeat: int = 3) -> tuple[float, object]:
+    best, out = np.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
         out = fn()
@@ -24,33 +41,56 @@ def _time(fn, repeat=1):
     return best, out
 
 
-def main() -> None:
-    p = rd.presets.site("ledsgaard")
-    rng = np.random.default_rng(0)
-    k, w = rng.uniform(0, 4, 200_000), rng.uniform(0, 300, 200_000)
-    t, _ = _time(lambda: surface_flexibility(p, k, w), repeat=3)
-    print(f"kernel (Ledsgaard, 5 layers): {k.size / t / 1e3:.0f} k evaluations/s")
-    h = rd.SoilProfile.homogeneous(1e8, 0.3, 2000, 0.05)
-    t, _ = _time(lambda: surface_flexibility(h, k, w), repeat=3)
-    print(f"kernel (homogeneous half-space): {k.size / t / 1e3:.0f} k evaluations/s")
+def fresh_process_first_call() -> float:
+    """Seconds for import + first kernel call in a new process (numba cache load)."""
+    code = ("import time; t=time.perf_counter(); import numpy as np, rail_dyn as rd; "
+            "from rail_dyn.soil.kernel import warm_up; warm_up(); "
+            "print(time.perf_counter()-t)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    return float(out.stdout.strip().splitlines()[-1])
 
-    CACHE.clear()
-    n0 = KERNEL_COUNTER.value
-    t, tab = _time(lambda: green.moving_table(p))
-    print(f"cold strip table, Ledsgaard, bell σ=1.5 m: {t:.2f} s "
-          f"({tab.omega.size} frequencies 1e-3…{tab.omega[-1]:.0f} rad/s × {tab.s.size} "
-          f"slownesses; {KERNEL_COUNTER.value - n0} kernel points)")
+
+def main() -> None:
+    print(f"machine: {os.cpu_count()} CPUs; {load()}")
+    t = warm_up()
+    print(f"warm_up in this process (cache load or first-ever compile): {t:.2f} s")
+    print(f"new process: import + warm_up from the disk cache: {fresh_process_first_call():.2f} s"
+          f"  [{load()}]")
+    rng = np.random.default_rng(0)
+    n = 100_000
+    k, w = rng.uniform(0, 4, n), rng.uniform(0, 300, n)
+    for name, p in (("Ledsgaard, 5 layers", rd.presets.site("ledsgaard")),
+                    ("peat over sand, 2 layers", rd.presets.site("peat_over_sand")),
+                    ("homogeneous half-space", rd.SoilProfile.homogeneous(1e8, 0.3, 2000, 0.05))):
+        tc, _ = _best(lambda p=p: surface_flexibility(p, k, w), repeat=5)
+        tr, _ = _best(lambda p=p: reference_kernel.surface_flexibility(p, k, w), repeat=3)
+        print(f"kernel {name}: compiled {tc / n * 1e6:.3f} µs/point, NumPy reference "
+              f"{tr / n * 1e6:.3f} µs/point → ×{tr / tc:.1f}  [{load()}]")
+
+    p = rd.presets.site("ledsgaard")
+    for table in ("full", "coarse"):
+        CACHE.clear()
+        n0 = KERNEL_COUNTER.value
+        t, tab = _best(lambda table=table: (CACHE.clear(), green.moving_table(
+            p, soil_table=table))[1], repeat=3)
+        print(f"cold moving table '{table}', Ledsgaard, bell σ=1.5 m: {t:.3f} s best of 3 "
+              f"({tab.omega.size} ω × {tab.s.size} s; "
+              f"{(KERNEL_COUNTER.value - n0) // 3} kernel points per build)  [{load()}]")
     kx = (np.arange(-2048, 2048) + 0.5) * 2 * np.pi / 2000.0
-    t, _ = _time(lambda: green.strip_flexibility_on_ray(p, 50.0, kx), repeat=5)
+    t, _ = _best(lambda: green.strip_flexibility_on_ray(p, 50.0, kx).zz, repeat=5)
     print(f"strip flexibility on one speed's ray (4096 k_x, cached table): {t * 1e3:.1f} ms")
 
     CACHE.clear()
-    t, nf = _time(lambda: green.nodal_flexibility(p, 501, 0.67, 8.0, 30.0))
+    t, nf = _best(lambda: green.nodal_flexibility(p, 501, 0.67, 8.0, 30.0), repeat=1)
     print(f"nodal flexibility, 501 points, T = 8 s, f ≤ 30 Hz ({nf.omega.size} frequencies): "
-          f"{t:.2f} s  → {t / nf.omega.size * 1e3:.1f} ms per frequency")
-    t, _ = _time(lambda: green.nodal_flexibility_hankel(p, np.arange(501) * 0.67, 2 * np.pi * 10))
-    print(f"line Green's function by the Hankel route, 501 points at one frequency: {t:.2f} s")
-    print("cache:", CACHE.stats())
+          f"{t:.2f} s → {t / nf.omega.size * 1e3:.1f} ms per frequency  [{load()}]")
+    t, _ = _best(lambda: green.nodal_flexibility(p, 501, 0.67, 8.0, 30.0, decay=0.5), repeat=1)
+    print(f"  the same at ω − 0.5i (finite solver's exponential window): {t:.2f} s")
+    z = np.linspace(0.0, 20.0, 41)
+    kk = np.linspace(0.01, 3.0, 2000)
+    t, _ = _best(lambda: rd.soil_displacement(p, kk, 2 * np.pi * 10, z), repeat=3)
+    print(f"soil_displacement, 2000 k × 41 depths: {t * 1e3:.1f} ms  [{load()}]")
 
 
 if __name__ == "__main__":

@@ -54,7 +54,7 @@ from numba import njit, prange
 from numpy.typing import ArrayLike
 
 from ..counters import Counter
-from .layers import VISCOUS_REFERENCE_HZ, SoilProfile
+from .layers import VISCOUS_REFERENCE_HZ, Layer, SoilProfile
 
 STATIC_RATIO = 1e-3
 PARALLEL_MIN_POINTS = 256
@@ -411,7 +411,7 @@ def surface_flexibility(profile: SoilProfile, k: ArrayLike,
     See the module docstring for conventions (Kausel & Roësset 1981 stiffness-matrix method).
     """
     shape, kf, wa, neg, singular = _prepare(profile, k, omega)
-    out = np.array(_evaluate(profile, kf, wa))
+    out = _evaluate(profile, kf, wa)
     out[:, neg] = np.conj(out[:, neg])
     out[:, singular] = np.inf
     zz, rr, rz, tt = (o.reshape(shape) for o in out)
@@ -419,8 +419,8 @@ def surface_flexibility(profile: SoilProfile, k: ArrayLike,
 
 
 def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray,
-              stiffness: bool = False) -> tuple:
-    """1-D arrays k ≥ 0, Re ω ≥ 0 → (zz, rr, rz, tt); with ``stiffness`` the condensed P-SV
+              stiffness: bool = False) -> np.ndarray:
+    """1-D arrays k ≥ 0, Re ω ≥ 0 → rows (zz, rr, rz, tt); with ``stiffness`` the condensed P-SV
     surface stiffness (K11, K12, K21, K22) in (i·u_x, u_z) and the pivot product instead."""
     h, mu0, nu, rho, eta = _layer_arrays(profile)
     kf = np.ascontiguousarray(k, dtype=float)
@@ -433,7 +433,7 @@ def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray,
         run = _flex_parallel if kf.size >= PARALLEL_MIN_POINTS else _flex_serial
         run(kf, wf, h, mu0, nu, rho, eta, viscous, profile.cs_max, out)
     KERNEL_COUNTER.add(kf.size)
-    return tuple(out)
+    return out
 
 
 def surface_stiffness_determinant(profile: SoilProfile, k: ArrayLike,
@@ -524,6 +524,23 @@ def soil_displacement(profile: SoilProfile, k: ArrayLike, omega: ArrayLike,
                             **{n: v.reshape(full) for n, v in fields.items()})
 
 
+def warm_up() -> float:
+    """Load (or, on a machine's first run, compile and cache) every compiled entry point of the
+    kernel by one tiny call each; returns the seconds it took. The JIT cost is paid once per
+    machine (numba's disk cache next to this module); each new process then pays only the cache
+    load (~0.1–1 s). ``panel serve app.py --warm`` should call it once at start-up."""
+    import time
+
+    t0 = time.perf_counter()
+    p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
+    k_many = np.linspace(0.01, 1.0, PARALLEL_MIN_POINTS)
+    surface_flexibility(p, k_many, 10.0)                 # parallel path
+    surface_flexibility(p, k_many[:2], 10.0)             # serial path
+    surface_stiffness_determinant(p, k_many[:2], 10.0)
+    soil_displacement(p, k_many[:2], 10.0, [0.0, 2.0])
+    return time.perf_counter() - t0
+
+
 __all__ = ["KERNEL_COUNTER", "SoilDisplacement", "SurfaceFlexibility", "as_frequency",
            "positive_half", "soil_displacement", "surface_flexibility",
-           "surface_stiffness_determinant"]
+           "surface_stiffness_determinant", "warm_up"]

@@ -73,3 +73,11 @@ def test_concurrent_calls_from_threads_agree():
         got = list(ex.map(lambda _: surface_flexibility(p, k, 30.0).zz, range(8)))
     for g in got:
         np.testing.assert_array_equal(g, expect)
+
+
+def test_warm_up_runs_every_entry_point():
+    from rail_dyn.soil.kernel import warm_up
+
+    calls = KERNEL_COUNTER.calls
+    assert warm_up() >= 0.0
+    assert KERNEL_COUNTER.calls - calls == 4
