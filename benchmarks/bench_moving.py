@@ -1,6 +1,8 @@
 """Moving-solver benchmark (issue 4): prints figures, asserts nothing.
 
-1. cold strip-stiffness (moving table) build for the Ledsgaard profile (target ≤ 3 s);
+1. cold strip-stiffness (moving table) build for the Ledsgaard profile, full and coarse (issue
+   10 targets: full ≤ 0.3 s with the JIT warm; the first progressive result after a layer edit,
+   coarse table, ≤ 0.1 s);
 2. with the soil cached: one X2000 speed evaluation, Model 1 (target ≤ 20 ms per speed);
 3. a 50-speed sweep 20–300 km/h (target ≤ 1 s);
 4. the ratio to the finite solver's time at the same speed (``--finite``; minutes).
@@ -10,6 +12,7 @@ Run: ``.venv/bin/python benchmarks/bench_moving.py [--finite]``.
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
@@ -18,7 +21,11 @@ import warnings
 import numpy as np
 
 
-def _best(fn, repeat: int = 7) -> float:
+def load() -> str:
+    return "load avg " + " / ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def _best(fn, repeat: int = 7) -> tuple[float, float]:
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -41,12 +48,34 @@ def main(argv: list[str]) -> None:
     track = EulerBernoulliTrack()
     train = x2000("axle")
 
-    CACHE.clear()
+    from rail_dyn.soil.kernel import warm_up
+
+    print(f"machine: {os.cpu_count()} CPUs; {load()}")
+    print(f"JIT warm-up (disk-cache load): {warm_up():.2f} s")
+    for table in ("full", "coarse"):
+        colds = []
+        for _ in range(3):
+            CACHE.clear()
+            n0 = KERNEL_COUNTER.value
+            t0 = time.perf_counter()
+            moving_table(soil, "bell", track.bell_sigma, soil_table=table)
+            colds.append(time.perf_counter() - t0)
+        print(f"cold moving table '{table}', Ledsgaard (warm JIT): {min(colds):8.3f} s best of 3, "
+              f"{statistics.median(colds):.3f} s median ({KERNEL_COUNTER.value - n0} kernel "
+              f"points; target full ≤ 0.3 s)  [{load()}]")
+
+    # progressive answer for a layer edit: a soil the cache has never seen
+    edited = soil.replace_layer(0, E=soil.layers[0].E * 1.1)
+    v0 = 200 / 3.6
     t0 = time.perf_counter()
-    moving_table(soil, "bell", track.bell_sigma)
-    cold = time.perf_counter() - t0
-    print(f"cold strip-stiffness table, Ledsgaard:  {cold:8.3f} s   (target ≤ 3 s; "
-          f"{KERNEL_COUNTER.value} kernel points)")
+    first = simulate(edited, track, train, v0, soil_table="coarse")
+    t_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    final = simulate(edited, track, train, v0)
+    t_full = time.perf_counter() - t0
+    print(f"layer edit (E of layer 1 ×1.1) at 200 km/h: first result (coarse table) "
+          f"{t_first:.3f} s (target ≤ 0.1 s), full table {t_full:.3f} s more; "
+          f"coarse/full − 1 = {first.peak_to_peak / final.peak_to_peak - 1:+.2%}  [{load()}]")
 
     v = 200 / 3.6
     simulate(soil, track, train, v)  # warm

@@ -1,11 +1,14 @@
-"""Benchmark of parameter studies and the Article II report (prints figures; no assertions).
+"""Benchmark of soil parameter studies and the Article II report (prints figures; no assertions).
 
-1. A 200-case study (2 m peat over sand, Model 1, X2000 axles; the embankment EI varied over 200
-   values; 8 speeds from 0.1 to 1.0 c_R(sand)) in-process (threads) and on a 2-worker Dask
-   LocalCluster (processes): cases per second, and whether the tables are identical.
-2. ``rail-dyn reproduce article2`` (full, not --quick): wall time (target ≤ 60 s).
+1. A 200-case study over the *soil* (2 m peat over sand, Model 1, X2000 axles; the top layer's
+   E over 20 factors × its thickness over 10 values; 8 speeds 0.1–1.0 c_R(sand), DAF maxima
+   refined): every case needs a new soil table. In-process (threads) with the full and with the
+   coarse table (``[solver.options] soil_table = "coarse"``), and on a 2-worker Dask
+   LocalCluster (processes). Issue 10 target: ≥ 10 cases/s in-process on 2 cores.
+2. ``rail-dyn reproduce article2`` (full, not --quick): wall time (target ≤ 15 s).
 
-Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-report]``.
+Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]``
+(N is rounded to a multiple of 10).
 """
 
 from __future__ import annotations
@@ -28,55 +31,75 @@ from rail_dyn import studies as st
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def study(n_cases: int) -> st.Study:
-    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"))
-    ei = tuple(float(x) for x in np.geomspace(20e6, 320e6, n_cases))
-    return st.Study(base, (st.Vary("track EI", ei),),
+def load() -> str:
+    return "load avg " + " / ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def study(n_cases: int, soil_table: str = "full") -> st.Study:
+    n_h = 10
+    n_e = max(n_cases // n_h, 1)
+    options = () if soil_table == "full" else (("soil_table", soil_table),)
+    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"),
+                       solver=sc.SolverSpec(options=options))
+    factors = tuple(float(x) for x in np.geomspace(0.5, 2.0, n_e))
+    thick = tuple(float(x) for x in np.linspace(1.0, 4.0, n_h))
+    return st.Study(base, (st.Vary("layer 0 E", factors, factors=True),
+                           st.Vary("layer 0 thickness", thick)),
                     st.StudySpeeds(fractions=(0.1, 0.25, 0.4, 0.55, 0.7, 0.85, 0.95, 1.0),
-                                   relative_to="layer -1"), name=f"bench_{n_cases}")
+                                   relative_to="layer -1"), name=f"bench_{n_cases}_{soil_table}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=200)
+    ap.add_argument("--skip-dask", action="store_true")
     ap.add_argument("--skip-report", action="store_true")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    s = study(args.cases)
-    print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
+    from rail_dyn.soil.kernel import warm_up
 
-    t0 = time.perf_counter()
-    local = st.run_study(s).table
-    dt_local = time.perf_counter() - t0
-    print(f"in-process threads: {args.cases} cases in {dt_local:.1f} s → "
-          f"{args.cases / dt_local:.1f} cases/s (includes one soil-table build)")
+    print(f"machine: {os.cpu_count()} CPUs; {load()}; JIT warm-up {warm_up():.2f} s")
+    tables = {}
+    for table in ("full", "coarse"):
+        s = study(args.cases, table)
+        t0 = time.perf_counter()
+        tables[table] = st.run_study(s).table
+        dt = time.perf_counter() - t0
+        print(f"in-process threads, soil_table={table!r}: {s.n_cases} soil cases in {dt:.1f} s → "
+              f"{s.n_cases / dt:.1f} cases/s (every case builds its own soil table)  [{load()}]")
+    f, c = (tables[t].groupby("case_id")["daf"].max() for t in ("full", "coarse"))
+    print(f"  coarse vs full: max DAF of each case differs by ≤ {np.abs(c / f - 1).max():.2%}")
 
-    from distributed import Client, LocalCluster
+    if not args.skip_dask:
+        from distributed import Client, LocalCluster
 
-    t0 = time.perf_counter()
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        t1 = time.perf_counter()
-        remote = st.run_study(s, executor=client).table
-        dt_dask = time.perf_counter() - t1
-    dt_total = time.perf_counter() - t0
-    print(f"Dask LocalCluster (2 processes): {args.cases} cases in {dt_dask:.1f} s → "
-          f"{args.cases / dt_dask:.1f} cases/s (each worker builds its own soil table; "
-          f"{dt_total:.1f} s with cluster start/stop)")
-    same = local.equals(remote)
-    print(f"tables identical: {same}")
-    if not same:
-        pd.testing.assert_frame_equal(local, remote)
+        s = study(args.cases, "full")
+        t0 = time.perf_counter()
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            t1 = time.perf_counter()
+            remote = st.run_study(s, executor=client).table
+            dt_dask = time.perf_counter() - t1
+        dt_total = time.perf_counter() - t0
+        print(f"Dask LocalCluster (2 processes), full table: {s.n_cases} cases in {dt_dask:.1f} s"
+              f" → {s.n_cases / dt_dask:.1f} cases/s ({dt_total:.1f} s with cluster start/stop)"
+              f"  [{load()}]")
+        same = tables["full"].equals(remote)
+        print(f"tables identical to the in-process run: {same}")
+        if not same:
+            pd.testing.assert_frame_equal(tables["full"], remote)
 
     if not args.skip_report:
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             proc = subprocess.run([sys.executable, "-W", "ignore", "-m", "rail_dyn.cli",
                                    "reproduce", "article2", "--out", tmp], cwd=ROOT,
-                                  capture_output=True, text=True)
+                                  capture_output=True, text=True,
+                                  env={**os.environ, "PYTHONPATH": str(ROOT)})
             dt = time.perf_counter() - t0
         status = "ok" if proc.returncode == 0 else f"FAILED: {proc.stderr.strip()[-300:]}"
-        print(f"rail-dyn reproduce article2 (full): {dt:.1f} s wall (target ≤ 60 s) — {status}")
+        print(f"rail-dyn reproduce article2 (full): {dt:.1f} s wall (target ≤ 15 s) — {status}"
+              f"  [{load()}]")
 
 
 if __name__ == "__main__":
