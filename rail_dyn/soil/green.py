@@ -251,12 +251,13 @@ def _grid(profile: SoilProfile, omegas: np.ndarray, coupling: str, sigma: float,
     """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls)."""
     res = TableResolution() if res is None else res
     w_min = float(np.min(omegas[omegas > 0]))
-    steps = (res.body_rel, res.tail_rel, res.midpoint_tol)
+    steps = (res.body_rel, res.tail_rel, res.far_rel, res.midpoint_tol)
     key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)),
            steps)
 
     def build() -> np.ndarray:
-        base = slowness_grid(profile, w_min, k_max, rel, res.body_rel, res.tail_rel)
+        base = slowness_grid(profile, w_min, k_max, rel, res.body_rel, res.tail_rel,
+                             res.far_rel)
         return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max,
                                     tol=res.midpoint_tol)
 
@@ -274,8 +275,9 @@ class TableResolution:
     ``omega_rel`` over 0.2–60 Hz and ``omega_tail_rel`` outside (log-spaced ω, the ray
     interpolation of :func:`strip_flexibility_on_ray`); slowness steps ``body_rel`` (body-wave
     region), ``s_rel`` (surface-wave band; None: η_min/5 clipped to [0.1 %, 0.4 %]),
-    ``tail_rel`` (evanescent tail), then the seed's midpoint refinement to ``midpoint_tol``
-    (:mod:`rail_dyn.soil.table_grids`). ``halve`` > 0 inserts a midpoint into every step of both
+    ``tail_rel`` (evanescent tail next to the band, growing 5 % per step to ``far_rel``), then
+    the seed's midpoint refinement to ``midpoint_tol`` (:mod:`rail_dyn.soil.table_grids`).
+    ``halve`` > 0 inserts a midpoint into every step of both
     final grids that many times (the convergence check of the tests).
     """
 
@@ -284,15 +286,16 @@ class TableResolution:
     s_rel: float | None = None
     body_rel: float = 0.05
     tail_rel: float = 0.03
+    far_rel: float = 0.03
     midpoint_tol: float = MIDPOINT_TOL
     halve: int = 0
 
 
 TABLE_RESOLUTIONS = {
     "full": TableResolution(omega_rel=0.015, omega_tail_rel=0.06, s_rel=0.008, body_rel=0.1,
-                            tail_rel=0.03),
+                            tail_rel=0.03, far_rel=0.1),
     "coarse": TableResolution(omega_rel=0.04, omega_tail_rel=0.12, s_rel=0.025, body_rel=0.15,
-                              tail_rel=0.12, midpoint_tol=0.04),
+                              tail_rel=0.12, far_rel=0.2, midpoint_tol=0.04),
 }
 """Named resolutions of the moving table. ``"full"`` (default): steps chosen so that halving
 every step of both grids changes the peak-to-peak by < 0.5 % from 0.5 to 1.5 × the critical speed

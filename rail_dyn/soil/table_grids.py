@@ -54,7 +54,7 @@ def _geom(a: float, b: float, rel: float) -> np.ndarray:
 
 def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
                   rel: float | None = None, body_rel: float = BODY_REL,
-                  tail_rel: float = TAIL_REL) -> np.ndarray:
+                  tail_rel: float = TAIL_REL, far_rel: float = TAIL_REL) -> np.ndarray:
     """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s (relative
     steps: ``body_rel`` below s_a, ``rel`` over the surface-wave band, ``tail_rel`` beyond)."""
     rel = default_rel(profile) if rel is None else rel
@@ -65,8 +65,26 @@ def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
     lo = np.linspace(0.0, s_0, 11)[:-1]
     body = _geom(s_0, s_a, body_rel)[:-1]
     mid = _geom(s_a, s_b, rel)
-    tail = _geom(s_b, s_c, tail_rel)[1:]
+    # evanescent tail: ``tail_rel`` next to the surface-wave band, then geometrically growing
+    # steps up to ``far_rel`` (g ~ 1/s there: smooth and decaying)
+    tail = _graded(s_b, s_c, tail_rel, far_rel)[1:]
     return np.concatenate([lo, body, mid, tail])
+
+
+def _graded(a: float, b: float, rel0: float, rel1: float) -> np.ndarray:
+    """Points from a to b with relative steps growing from ``rel0`` by 5 % per step to ``rel1``."""
+    if rel1 <= rel0:
+        return _geom(a, b, rel0)
+    pts = [a]
+    r = rel0
+    while pts[-1] * (1 + r) < b:
+        pts.append(pts[-1] * (1 + r))
+        r = min(r * 1.05, rel1)
+    if b / pts[-1] - 1 < 0.3 * r and len(pts) > 1:
+        pts[-1] = b
+    else:
+        pts.append(b)
+    return np.array(pts)
 
 
 def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
