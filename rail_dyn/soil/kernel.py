@@ -81,8 +81,15 @@ KERNEL_COUNTER = Counter("kernel points")
 # --------------------------------------------------------------------------- compiled algebra
 # 2×2 matrices are 4-tuples (a, b, c, d) = [[a, b], [c, d]] of complex scalars.
 @njit(**_JIT)
+def _recip(z: complex) -> complex:
+    """1/z by one real division (numba's complex division guards against overflow with
+    branches; the moduli here are far from the float range, |z|² ≪ 1e300)."""
+    return np.conj(z) * (1.0 / (z.real * z.real + z.imag * z.imag))
+
+
+@njit(**_JIT)
 def _inv2(a: complex, b: complex, c: complex, d: complex) -> tuple:
-    r = 1.0 / (a * d - b * c)
+    r = _recip(a * d - b * c)
     return d * r, -b * r, -c * r, a * r
 
 
@@ -132,8 +139,9 @@ def _moduli(mu0: float, nu: float, eta: float, viscous: bool, w: complex) -> tup
 @njit(**_JIT)
 def _wavenumbers(k2: float, w2: complex, rho: float, mu: complex, lam: complex) -> tuple:
     """(ν_p, ν_s, k_s²): vertical wavenumbers sqrt(k² − k_c²) on the radiating branch."""
-    ks2 = rho * w2 / mu
-    kp2 = rho * w2 / (lam + 2 * mu)
+    rw2 = rho * w2
+    ks2 = rw2 * _recip(mu)
+    kp2 = rw2 * _recip(lam + 2 * mu)
     # principal branch: Re ν ≥ 0; "+ 0j" turns a −0.0 imaginary part into +0.0 so that an
     # undamped propagating wave gets ν = +i·|k_z| (outgoing with exp(+iωt)), not −i·|k_z|
     return np.sqrt(k2 - kp2 + 0j), np.sqrt(k2 - ks2 + 0j), ks2
@@ -224,9 +232,9 @@ def _condense(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarr
         Binv = _inv2(P[0], P[1], P[2], P[3])
         K = _add(Ktt, _neg(_mul(_mul(Ktb, Binv), Kbt)))
         # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
-        c = mu * nus / (1 - Es * Es)
+        c = mu * nus * _recip(1 - Es * Es)
         diag, off = c * (1 + Es * Es), -2 * c * Es
-        Ksh = diag - off * off / (diag + Ksh)
+        Ksh = diag - off * off * _recip(diag + Ksh)
     return K, Ksh, piv
 
 
