@@ -1,21 +1,28 @@
-"""Wavenumber and frequency grids for the soil tables, and their error control.
+"""Grids of the soil tables (wavenumber/slowness and frequency), and their error control.
 
 The soil's surface flexibility G(k, ω) has poles at the modal wavenumbers k = ω/c_m(ω) (sharp
 peaks of relative half-width ≈ η/2 for a loss factor η) and branch points at ω/c_P, ω/c_S of the
 half-space. All of them lie at phase *slownesses* s = k/ω inside a band fixed by the profile's wave
 speeds, whatever the frequency. The radial grid is therefore a fixed grid in slowness s (k = ω·s):
 
-* ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with 5 % steps (s_0 = 0.05/c_P,max,
+* ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with ``body_rel`` steps (s_0 = 0.05/c_P,max,
   s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
   pole; default rel = η_min/5 clipped to [0.1 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
-* ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
+* ``[s_b, k_max/ω_min]`` the evanescent region (smooth, decaying): ``tail_rel`` next to s_b,
+  growing by 5 % per step up to ``far_rel``.
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
 not evaluated. This base grid is then refined by the seed's criterion (:func:`refine_slowness_grid`
 in :mod:`rail_dyn.soil.green`): wherever the average of two neighbouring samples of G_zz·W differs
 from the value midway by more than 1 % of the largest sample, at any of a log-spaced sample of
 the table's frequencies, the midpoint is inserted; repeated until none fails (at most 8 passes).
+
+The defaults of the functions here are the finite solver's (nodal tables). The moving solver's
+table uses the named resolutions of :data:`rail_dyn.soil.green.TABLE_RESOLUTIONS` ("full": a
+1.5 % ω step with cubic-spline ray interpolation, 0.8 % / 10 % / 3→10 % slowness steps and the 1 %
+midpoint criterion — halving every step changes the peak-to-peak by < 0.5 %; "coarse": the
+progressive first answer, ≤ 2 % off).
 """
 
 from __future__ import annotations
@@ -91,10 +98,11 @@ def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
                           rel: float = 7.5e-3, tail_rel: float = OMEGA_TAIL_REL) -> np.ndarray:
     """Angular frequencies (rad/s) of the moving solver's table.
 
-    Geometric, relative step ``rel`` (0.75 %) over 0.2–60 Hz, 3 % outside, from 1e-3 rad/s up to
+    Geometric, relative step ``rel`` over 0.2–60 Hz, ``tail_rel`` outside, from 1e-3 rad/s up to
     k_max·v_max so that every ray ω = k_x·v with v ≤ v_max reaches the coupling cut-off. Along a
-    ray the strip flexibility has features of relative width ≳ η/(2|d ln c/d ln ω|) ≳ 2 %, so 0.75 %
-    gives ≥ 2 points per half-width for the linear interpolation in log ω.
+    ray the strip flexibility has features of relative width ≳ η/(2|d ln c/d ln ω|) ≳ 2 %; the
+    ray values are interpolated by a cubic spline in log ω (error ∝ step⁴), so the moving table's
+    "full" resolution uses 1.5 % (0.75 % would be needed for linear interpolation).
     """
     w_lo, w_a, w_b = 1e-3, 2 * np.pi * 0.2, 2 * np.pi * 60.0
     w_hi = max(k_max * v_max, w_b * 1.05)
