@@ -247,17 +247,23 @@ def _sample_g(profile: SoilProfile, omegas: np.ndarray, s: np.ndarray, coupling:
 
 
 def _grid(profile: SoilProfile, omegas: np.ndarray, coupling: str, sigma: float,
-          k_max: float, rel: float, res: TableResolution | None = None) -> np.ndarray:
-    """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls)."""
+          k_max: float, rel: float, res: TableResolution | None = None,
+          s_min: float = 0.0) -> np.ndarray:
+    """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls).
+
+    ``s_min`` (s/m): slownesses below it are not needed (the moving solver's rays have
+    σ = 1/v ≥ 1/V_MAX_TABLE, and its strip integral runs over s ≥ σ); the grid keeps one point
+    at or below ``s_min`` for the segment that straddles it."""
     res = TableResolution() if res is None else res
     w_min = float(np.min(omegas[omegas > 0]))
     steps = (res.body_rel, res.tail_rel, res.far_rel, res.midpoint_tol)
     key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)),
-           steps)
+           steps, float(s_min))
 
     def build() -> np.ndarray:
         base = slowness_grid(profile, w_min, k_max, rel, res.body_rel, res.tail_rel,
                              res.far_rel)
+        base = base[max(int(np.searchsorted(base, s_min, side="right")) - 1, 0):]
         return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max,
                                     tol=res.midpoint_tol)
 
@@ -329,7 +335,10 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
                  soil_table: str | TableResolution = "full") -> KernelTable:
     """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid) at the
     resolution ``soil_table`` ("full" | "coarse" | a :class:`TableResolution`); ``rel``
-    overrides the slowness step of the surface-wave band."""
+    overrides the slowness step of the surface-wave band. It serves speeds up to
+    ``V_MAX_TABLE`` (400 m/s): slownesses below 1/V_MAX_TABLE, which no such ray integrates
+    over, are not evaluated (a third of Ledsgaard's points); a faster load would see its strip
+    integral start at 1/V_MAX_TABLE (and, as before, a rigid soil beyond the top frequency)."""
     sigma = _check(profile, coupling, sigma)
     res = table_resolution(soil_table)
     k_max = cutoff_wavenumber(coupling, sigma)
@@ -338,7 +347,7 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
     def build() -> KernelTable:
         omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE, res.omega_rel,
                                       res.omega_tail_rel)
-        s = _grid(profile, omega, coupling, sigma, k_max, rel, res)
+        s = _grid(profile, omega, coupling, sigma, k_max, rel, res, s_min=1.0 / V_MAX_TABLE)
         omega = halve_steps(omega, res.halve, geometric=True)
         s = halve_steps(s, res.halve)
         return _kernel_table(profile, omega, s, coupling, sigma, k_max)
