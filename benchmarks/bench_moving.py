@@ -53,28 +53,29 @@ def main(argv: list[str]) -> None:
     print(f"machine: {os.cpu_count()} CPUs; {load()}")
     print(f"JIT warm-up (disk-cache load): {warm_up():.2f} s")
     for table in ("full", "coarse"):
-        colds = []
+        colds, cpus = [], []
         for _ in range(3):
             CACHE.clear()
             n0 = KERNEL_COUNTER.value
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             moving_table(soil, "bell", track.bell_sigma, soil_table=table)
             colds.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
         print(f"cold moving table '{table}', Ledsgaard (warm JIT): {min(colds):8.3f} s best of 3, "
-              f"{statistics.median(colds):.3f} s median ({KERNEL_COUNTER.value - n0} kernel "
-              f"points; target full ≤ 0.3 s)  [{load()}]")
+              f"{statistics.median(colds):.3f} s median, {min(cpus):.3f} CPU-s "
+              f"({KERNEL_COUNTER.value - n0} kernel points; target full ≤ 0.3 s)  [{load()}]")
 
     # progressive answer for a layer edit: a soil the cache has never seen
     edited = soil.replace_layer(0, E=soil.layers[0].E * 1.1)
     v0 = 200 / 3.6
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     first = simulate(edited, track, train, v0, soil_table="coarse")
-    t_first = time.perf_counter() - t0
+    t_first, c_first = time.perf_counter() - t0, time.process_time() - c0
     t0 = time.perf_counter()
     final = simulate(edited, track, train, v0)
     t_full = time.perf_counter() - t0
     print(f"layer edit (E of layer 1 ×1.1) at 200 km/h: first result (coarse table) "
-          f"{t_first:.3f} s (target ≤ 0.1 s), full table {t_full:.3f} s more; "
+          f"{t_first:.3f} s, {c_first:.3f} CPU-s (target ≤ 0.1 s), full table {t_full:.3f} s more; "
           f"coarse/full − 1 = {first.peak_to_peak / final.peak_to_peak - 1:+.2%}  [{load()}]")
 
     v = 200 / 3.6
