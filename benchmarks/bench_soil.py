@@ -41,6 +41,26 @@ def _best(fn, repeat: int = 3) -> tuple[float, object]:
     return best, out
 
 
+def _cpu(fn, repeat: int = 3) -> float:
+    """Best CPU time (process_time, s) of ``fn()``: less sensitive to a loaded machine."""
+    best = np.inf
+    for _ in range(repeat):
+        c = time.process_time()
+        fn()
+        best = min(best, time.process_time() - c)
+    return best
+
+
+def _serial(p: rd.SoilProfile, k: np.ndarray, w: np.ndarray) -> None:
+    """The compiled kernel's single-thread loop on (k, ω) (its CPU time is not inflated by the
+    parallel runtime's waiting threads)."""
+    from rail_dyn.soil import kernel
+
+    h, mu0, nu, rho, eta = kernel._layer_arrays(p)
+    out = np.empty((4, k.size), complex)
+    kernel._flex_serial(k, w.astype(complex), h, mu0, nu, rho, eta, True, p.cs_max, out)
+
+
 def fresh_process_first_call() -> float:
     """Seconds for import + first kernel call in a new process (numba cache load)."""
     code = ("import time; t=time.perf_counter(); import numpy as np, rail_dyn as rd; "
@@ -66,7 +86,12 @@ def main() -> None:
         tc, _ = _best(lambda p=p: surface_flexibility(p, k, w), repeat=5)
         tr, _ = _best(lambda p=p: reference_kernel.surface_flexibility(p, k, w), repeat=3)
         print(f"kernel {name}: compiled {tc / n * 1e6:.3f} µs/point, NumPy reference "
-              f"{tr / n * 1e6:.3f} µs/point → ×{tr / tc:.1f}  [{load()}]")
+              f"{tr / n * 1e6:.3f} µs/point → ×{tr / tc:.1f} wall  [{load()}]")
+        cc = _cpu(lambda p=p: _serial(p, k, w))
+        cr = _cpu(lambda p=p: reference_kernel.surface_flexibility(p, k, w))
+        print(f"   CPU time per point on one core: compiled {cc / n * 1e6:.3f} µs, reference "
+              f"{cr / n * 1e6:.3f} µs → ×{cr / cc:.1f} per core (× the cores the parallel "
+              "kernel gets)")
 
     p = rd.presets.site("ledsgaard")
     for table in ("full", "coarse"):
