@@ -1,21 +1,28 @@
-"""Wavenumber and frequency grids for the soil tables, and their error control.
+"""Grids of the soil tables (wavenumber/slowness and frequency), and their error control.
 
 The soil's surface flexibility G(k, ω) has poles at the modal wavenumbers k = ω/c_m(ω) (sharp
 peaks of relative half-width ≈ η/2 for a loss factor η) and branch points at ω/c_P, ω/c_S of the
 half-space. All of them lie at phase *slownesses* s = k/ω inside a band fixed by the profile's wave
 speeds, whatever the frequency. The radial grid is therefore a fixed grid in slowness s (k = ω·s):
 
-* ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with 5 % steps (s_0 = 0.05/c_P,max,
+* ``[0, s_0]`` uniform, ``[s_0, s_a]`` geometric with ``body_rel`` steps (s_0 = 0.05/c_P,max,
   s_a = 0.8/c_S,max: the body-wave region: P branch points, soil-column P resonances),
 * ``[s_a, s_b]`` geometric with relative step ``rel`` (s_b = 1.2/(0.85·c_S,min): every surface-wave
   pole; default rel = η_min/5 clipped to [0.1 %, 0.4 %], i.e. ≥ 2.5 points per pole half-width),
-* ``[s_b, k_max/ω_min]`` geometric with 3 % steps (evanescent region, smooth, decaying).
+* ``[s_b, k_max/ω_min]`` the evanescent region (smooth, decaying): ``tail_rel`` next to s_b,
+  growing by 5 % per step up to ``far_rel``.
 
 Points with k = ω·s > k_max (beyond the coupling weight's cut-off, where the weight < 1e-12) are
 not evaluated. This base grid is then refined by the seed's criterion (:func:`refine_slowness_grid`
 in :mod:`rail_dyn.soil.green`): wherever the average of two neighbouring samples of G_zz·W differs
 from the value midway by more than 1 % of the largest sample, at any of a log-spaced sample of
 the table's frequencies, the midpoint is inserted; repeated until none fails (at most 8 passes).
+
+The defaults of the functions here are the finite solver's (nodal tables). The moving solver's
+table uses the named resolutions of :data:`rail_dyn.soil.green.TABLE_RESOLUTIONS` ("full": a
+1.5 % ω step with cubic-spline ray interpolation, 0.8 % / 10 % / 3→10 % slowness steps and the 1 %
+midpoint criterion — halving every step changes the peak-to-peak by < 0.5 %; "coarse": the
+progressive first answer, ≤ 2 % off).
 """
 
 from __future__ import annotations
@@ -53,33 +60,66 @@ def _geom(a: float, b: float, rel: float) -> np.ndarray:
 
 
 def slowness_grid(profile: SoilProfile, omega_min: float, k_max: float,
-                  rel: float | None = None) -> np.ndarray:
-    """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s."""
+                  rel: float | None = None, body_rel: float = BODY_REL,
+                  tail_rel: float = TAIL_REL, far_rel: float = TAIL_REL) -> np.ndarray:
+    """Fixed slowness grid s (s/m), starting at 0, for radial wavenumbers k = ω·s (relative
+    steps: ``body_rel`` below s_a, ``rel`` over the surface-wave band, ``tail_rel`` beyond)."""
     rel = default_rel(profile) if rel is None else rel
     s_a = 0.8 / profile.cs_max
     s_b = 1.2 / (0.85 * profile.cs_min)
     s_c = max(k_max / omega_min, s_b * 1.01)
     s_0 = 0.05 / max(lay.cp for lay in profile.layers)
     lo = np.linspace(0.0, s_0, 11)[:-1]
-    body = _geom(s_0, s_a, BODY_REL)[:-1]
+    body = _geom(s_0, s_a, body_rel)[:-1]
     mid = _geom(s_a, s_b, rel)
-    tail = _geom(s_b, s_c, TAIL_REL)[1:]
+    # evanescent tail: ``tail_rel`` next to the surface-wave band, then geometrically growing
+    # steps up to ``far_rel`` (g ~ 1/s there: smooth and decaying)
+    tail = _graded(s_b, s_c, tail_rel, far_rel)[1:]
     return np.concatenate([lo, body, mid, tail])
 
 
+def _graded(a: float, b: float, rel0: float, rel1: float) -> np.ndarray:
+    """Points from a to b with relative steps growing from ``rel0`` by 5 % per step to ``rel1``."""
+    if rel1 <= rel0:
+        return _geom(a, b, rel0)
+    pts = [a]
+    r = rel0
+    while pts[-1] * (1 + r) < b:
+        pts.append(pts[-1] * (1 + r))
+        r = min(r * 1.05, rel1)
+    if b / pts[-1] - 1 < 0.3 * r and len(pts) > 1:
+        pts[-1] = b
+    else:
+        pts.append(b)
+    return np.array(pts)
+
+
 def moving_frequency_grid(profile: SoilProfile, k_max: float, v_max: float,
-                          rel: float = 7.5e-3) -> np.ndarray:
+                          rel: float = 7.5e-3, tail_rel: float = OMEGA_TAIL_REL) -> np.ndarray:
     """Angular frequencies (rad/s) of the moving solver's table.
 
-    Geometric, relative step ``rel`` (0.75 %) over 0.2–60 Hz, 3 % outside, from 1e-3 rad/s up to
+    Geometric, relative step ``rel`` over 0.2–60 Hz, ``tail_rel`` outside, from 1e-3 rad/s up to
     k_max·v_max so that every ray ω = k_x·v with v ≤ v_max reaches the coupling cut-off. Along a
-    ray the strip flexibility has features of relative width ≳ η/(2|d ln c/d ln ω|) ≳ 2 %, so 0.75 %
-    gives ≥ 2 points per half-width for the linear interpolation in log ω.
+    ray the strip flexibility has features of relative width ≳ η/(2|d ln c/d ln ω|) ≳ 2 %; the
+    ray values are interpolated by a cubic spline in log ω (error ∝ step⁴), so the moving table's
+    "full" resolution uses 1.5 % (0.75 % would be needed for linear interpolation).
     """
     w_lo, w_a, w_b = 1e-3, 2 * np.pi * 0.2, 2 * np.pi * 60.0
     w_hi = max(k_max * v_max, w_b * 1.05)
-    return np.concatenate([_geom(w_lo, w_a, OMEGA_TAIL_REL)[:-1], _geom(w_a, w_b, rel)[:-1],
-                           _geom(w_b, w_hi, OMEGA_TAIL_REL)])
+    return np.concatenate([_geom(w_lo, w_a, tail_rel)[:-1], _geom(w_a, w_b, rel)[:-1],
+                           _geom(w_b, w_hi, tail_rel)])
+
+
+def halve_steps(grid: np.ndarray, times: int = 1, geometric: bool = False) -> np.ndarray:
+    """``grid`` with a midpoint inserted in every step, ``times`` times (convergence checks);
+    ``geometric`` uses √(a·b) (log-spaced grids, all values > 0)."""
+    g = np.asarray(grid, dtype=float)
+    for _ in range(int(times)):
+        mid = np.sqrt(g[1:] * g[:-1]) if geometric else 0.5 * (g[1:] + g[:-1])
+        out = np.empty(2 * g.size - 1)
+        out[0::2], out[1::2] = g, mid
+        g = out
+    return g
 
 
 def ladder_window(duration: float) -> float:
