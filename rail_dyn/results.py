@@ -31,15 +31,48 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pandas is imported on use (export only)
+    import pandas as pd
 
 FINITE_OBSERVATION = (201.0, 235.0)
 """Article II: the nodes between 201 m and 235 m of the 335 m finite model are fully developed."""
 
 MAX_GRID = 400
 """Moving solver: largest number of x (and t) samples of the on-demand ``displacement`` grid."""
+
+
+@dataclass(frozen=True)
+class FiniteDiagnostics:
+    """The finite solver's self-check of one result (:mod:`rail_dyn.solvers.finite`).
+
+    Attributes
+    ----------
+    window_residual : the periodic image of the response relative to its peak at the observation
+        range, –: what is left over the last 1/16 of the time window (``window_remainder``)
+        times e^{−εT}, the factor with which it re-enters the histories. A FiniteTrackWarning
+        fires above 2 %.
+    window_remainder : what is left at the end of the window relative to the peak, –, before
+        the exponential window's attenuation.
+    decay : ε, 1/s, of the exponential window (0: plain FFT).
+    window : T, s.
+    steady_state_difference : p2p(finite)/p2p(moving) − 1 at the observation range, –, or None
+        where the moving solver's steady state does not apply (``steady_state_note`` says why).
+        A FiniteTrackWarning fires above 2 % in magnitude.
+    steady_state_peak_to_peak : the moving solver's peak-to-peak, m, or None.
+    steady_state_note : how (or why not) the steady state was compared.
+    """
+
+    window_residual: float
+    window_remainder: float
+    decay: float
+    window: float
+    steady_state_difference: float | None = None
+    steady_state_peak_to_peak: float | None = None
+    steady_state_note: str = ""
 
 
 class ResultInputError(ValueError):
@@ -50,7 +83,7 @@ class ResultInputError(ValueError):
         self.field = field
 
 
-def _as_1d(a, name: str) -> np.ndarray:
+def _as_1d(a: Sequence[float] | np.ndarray, name: str) -> np.ndarray:
     arr = np.asarray(a, dtype=float)
     if arr.ndim != 1 or arr.size < 2:
         raise ResultInputError(f"must be a 1-D array of at least 2 samples, got shape {arr.shape}",
@@ -97,6 +130,7 @@ class Result:
     front_position : x of the leading axle at t = 0, m.
     warnings : messages the solver wants the user to see (supersonic speed, coarse grid, …).
     meta : solver settings, coupling, grids (free-form, JSON-friendly where possible).
+    diagnostics : the finite solver's :class:`FiniteDiagnostics` (None for the moving solver).
 
     Derived (properties): ``x`` (n_x,) m, ``t`` (n_t,) s, ``displacement`` (n_t, n_x) m
     (u(x_j, t_i), upward positive), ``history`` (n_t,) m at the observation point, ``peak_up``,
@@ -111,6 +145,7 @@ class Result:
     front_position: float = 0.0
     warnings: tuple[str, ...] = ()
     meta: dict = field(default_factory=dict)
+    diagnostics: FiniteDiagnostics | None = None
     # finite layout
     _x: np.ndarray | None = field(default=None, repr=False)
     _t: np.ndarray | None = field(default=None, repr=False)
@@ -191,7 +226,7 @@ class Result:
         """Times, s, shape (n_t,)."""
         return self._moving_grid[1] if self.is_moving else self._t
 
-    def _profile_at(self, xp) -> np.ndarray:
+    def _profile_at(self, xp: np.ndarray | float) -> np.ndarray:
         """w(x′) by linear interpolation (0 outside the computed window), m."""
         return np.interp(xp, self.profile_x, self.profile, left=0.0, right=0.0)
 
@@ -286,7 +321,7 @@ class Result:
                                                                          dtype=float)
 
     # ------------------------------------------------------------------ export
-    def to_frame(self, kind: str = "history"):
+    def to_frame(self, kind: str = "history") -> pd.DataFrame:
         """A pandas DataFrame of one dataset.
 
         kind = "history": columns t (s), displacement (m) at the observation point;

@@ -1,19 +1,32 @@
 """The seed's finite-track solver (Article I §3; DESIGN §2.4).
 
 A finite track of ``n_elements`` × ``dx`` (default 500 × 0.67 m = 335 m) carries a train at
-speed v that enters at the left end (leading axle at x = 0 at t = 0) and runs until its last axle
-has left the model. Procedure:
+speed v that enters at the left end (``start="entering"``: leading axle at x = 0 at t = 0; or
+``start="on_track"``: the whole train on the first 109 m at t = 0, Article II) and runs until its
+last axle has left the model. Procedure:
 
 1. **Loads.** Time step dt ≤ dx/(4v) (the train crosses one element in at least four steps; dt is
    chosen as T/n_fft with n_fft a power of two, so that also f_max stays below Nyquist). Each
    axle load P is distributed to the rail DOFs of its element by the cubic Hermite shape
-   functions (nodal forces and moments P·N(ξ)). The nodal load histories are transformed with
-   ũ(ω) = ∫ u e^{−iωt} dt ≈ dt·FFT.
+   functions (nodal forces and moments P·N(ξ)). **Smooth entry and exit**: within ``ramp`` m of
+   either end (default DEVELOPMENT_LENGTH = 60 m, the distance the observation range keeps from
+   the ends) the load rises as P·sin²(πd/2·ramp). A load appearing abruptly at the free end
+   excites free waves near the track's cut-off frequency which, on a lightly damped foundation,
+   run far along the track: on a Winkler bed with beam loss 0.001 they raise the peak at
+   201–235 m by 6 % (0.3 v_cr) and the peak-to-peak by 30 %; with the ramp both agree with the
+   steady state to < 0.1 %. The steady state inside the observation range is unchanged.
 2. **Window.** T = :func:`rail_dyn.soil.green.ladder_window` (duration + ``tail``): the smallest
-   power of two seconds ≥ the passage time plus a zero-padded tail in which the free oscillation
-   decays. Its frequencies ω_m = 2π m/T (m = 0..⌊f_max·T⌋) lie on a fixed ladder, so runs at
-   different speeds share one cached soil table (a second speed evaluates no soil kernel).
-3. **Per frequency.** The structure's dynamic stiffness K_b = K + i·sign(ω)·K_loss − ω²M
+   power of two seconds ≥ the passage time. Its frequencies ω_m = 2π m/T (m = 0..⌊f_max·T⌋) lie
+   on a fixed ladder, so runs at different speeds share one cached soil table. **Exponential
+   window** (Kausel & Roësset 1992): the FFT makes every history periodic in T, so what has not
+   died out by T wraps around into the start of the window. The system is therefore solved at
+   the complex frequencies ω_m − iε — the transform of the histories multiplied by e^{−εt} —
+   and the inverse transform is multiplied by e^{+εt}; the n-th periodic image is then scaled
+   by e^{−nεT}. ε = ln(201)/T (:func:`window_decay`) keeps the images below 0.5 % of the peak
+   even for an undamped free oscillation, so no tail is needed (``tail`` default 0). ``decay=0``
+   gives the plain FFT with a DEFAULT_TAIL s tail. A layered soil needs its table at ω − iε
+   (SOIL_DECAY).
+3. **Per frequency.** The structure's dynamic stiffness K_b = K + i·sign(Re ω)·K_loss − ω²M
    (hysteretic loss K(1 + iα), banded, :mod:`rail_dyn.track.assembly`) is coupled to the soil
    flexibility G between the coupling points (Toeplitz, G_ij = zz[|i−j|], and for Models 2/3 the
    longitudinal xx and the odd xz; :func:`rail_dyn.soil.green.nodal_flexibility`) through the
@@ -24,15 +37,20 @@ has left the model. Procedure:
    never a dense inverse of the global matrix: K_b⁻¹f is one banded solve
    (scipy.linalg.solve_banded); the structure's flexibility Bᵀ K_b⁻¹ B between the coupling
    points (and to the rail) comes from the block-tridiagonal recursion of
-   :mod:`rail_dyn.solvers._blocks` (O(N²) per frequency, batched over blocks of frequencies;
-   :func:`coupled_solve` is the equivalent many-right-hand-side banded route, kept as the
-   reference); then one dense solve of the size of the coupling DOFs. At ω = 0 the free
-   structure is singular (rigid-body modes), so there a small reference spring K_r is moved from
-   the soil to the structure (Woodbury identity; exact):
-   ((I − G K_r)⁻¹G + Bᵀ(K_b + B K_r Bᵀ)⁻¹B) q = Bᵀ(K_b + B K_r Bᵀ)⁻¹ f.
+   :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over blocks of
+   frequencies; :func:`coupled_solve` is the equivalent many-right-hand-side banded route, kept
+   as the reference); then one dense solve of the size of the coupling DOFs. On the real axis
+   (decay 0) the free structure is singular at ω = 0 (rigid-body modes), so there a small
+   reference spring K_r is moved from the soil to the structure (Woodbury identity; exact):
+   ((I − G K_r)⁻¹G + Bᵀ(K_b + B K_r Bᵀ)⁻¹B) q = Bᵀ(K_b + B K_r Bᵀ)⁻¹ f. At −iε it is not.
    A :class:`~rail_dyn.soil.winkler.WinklerFoundation` instead adds its spring matrix to K_b.
-4. **Back to time.** Inverse real FFT (numpy.fft.irfft) to the rail displacement history at
-   every node; bins above f_max are zero.
+4. **Back to time.** Inverse real FFT (numpy.fft.irfft; conjugate symmetry holds at ω − iε
+   too: X(−ω − iε) = conj X(ω − iε)), times e^{εt}, to the rail displacement history at every
+   node; bins above f_max are zero.
+5. **Self-check** (``res.diagnostics``, :class:`rail_dyn.results.FiniteDiagnostics`): the window
+   residual (the periodic image of what is left at the window's end) and the difference of the
+   observed peak-to-peak from the moving solver's steady state; a :class:`FiniteTrackWarning`
+   subclass naming the cause when either exceeds 2 %.
 
 Signs: inside, z and loads point down (the soil's convention); the :class:`Result` reports the
 rail displacement **upward positive** (one sign flip here). Peaks (Article II): the average over
@@ -46,20 +64,27 @@ import math
 import os
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
-from ..results import Result
+from ..results import FiniteDiagnostics, Result
+from ..soil.green import NodalFlexibility
+from ..soil.layers import SoilProfile
 from ..soil.winkler import WinklerFoundation
 from ..track.assembly import FiniteStructure, assemble, to_banded, winkler_matrix
 from ..track.elements import hermite_shape_functions
 from ..track.models import EulerBernoulliTrack, Model2Track, Model3Track
+from ..trains import Train
 from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
-           "MeshResolutionWarning", "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH",
-           "frequency_plan", "coupled_solve", "load_spectrum", "shortest_wavelength"]
+           "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
+           "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
+           "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
+           "START_CONDITIONS"]
 
 DEVELOPMENT_LENGTH = 60.0
 """m: the observation range should be at least this far from both ends of the finite track for
@@ -71,11 +96,38 @@ MIN_NODES_PER_WAVELENGTH = 6
 (λ/dx + 1 ≥ 6, i.e. five elements)."""
 
 REGULARISATION = 1e-3
-"""ω = 0: reference spring K_r = REGULARISATION / G_ii moved from the soil to the structure."""
+"""ω = 0 on the real axis (decay 0): reference spring K_r = REGULARISATION / G_ii moved from the
+soil to the structure."""
+
+IMAGE_TOL = 0.005
+"""Bound on the periodic image of the response relative to its peak that fixes the default
+exponential-window decay (:func:`window_decay`)."""
+
+DEFAULT_TAIL = 2.0
+"""s of zero padding after the passage when the exponential window is off (``decay=0``)."""
+
+WINDOW_TOL = 0.02
+"""FiniteTrackWarning when the window residual (the periodic image) exceeds this fraction."""
+
+STEADY_TOL = 0.02
+"""FiniteTrackWarning when the observed peak-to-peak differs from the moving solver's steady
+state by more than this fraction."""
+
+START_CONDITIONS = ("entering", "on_track")
+ON_TRACK_LENGTH = 109.0
+"""m: Article II places the whole X2000 train (108 m) on the first 109 m of track at t = 0."""
+
+SOIL_DECAY = False
+"""Whether the soil table is evaluated at complex frequency ω − iε (the kernel's complex-ω
+support); while False a layered soil runs on the real axis with a DEFAULT_TAIL s tail (its own
+damping and radiation make the free oscillation decay) and the window residual is reported."""
+
+TAIL_FRACTION = 1.0 / 16.0
+"""The window residual is measured over the last TAIL_FRACTION of the window."""
 
 
 class FiniteTrackWarning(UserWarning):
-    """Base class of the finite solver's warnings."""
+    """Base class of the finite solver's warnings (each names its cause)."""
 
 
 class TrackLengthWarning(FiniteTrackWarning):
@@ -86,8 +138,17 @@ class MeshResolutionWarning(FiniteTrackWarning):
     """f_max asks for waves the mesh does not resolve."""
 
 
+class WrapAroundWarning(FiniteTrackWarning):
+    """What is left at the end of the time window wraps around into the histories (> 2 %)."""
+
+
+class SteadyStateWarning(FiniteTrackWarning):
+    """The observed peak-to-peak differs from the moving solver's steady state by > 2 %."""
+
+
 # ----------------------------------------------------------------------------- planning
-def shortest_wavelength(track, f_max: float) -> float:
+def shortest_wavelength(track: EulerBernoulliTrack | Model2Track | Model3Track,
+                        f_max: float) -> float:
     """Shortest free bending wavelength (m) of the track's beams at f_max (Hz):
     λ = 2π (EI/(m ω²))^{1/4}. For Model 3 the rail and the embankment as a beam of the trapezoid
     (E·I, ρA). Soil waves shorter than the coupling bell are filtered by the coupling weight
@@ -105,33 +166,95 @@ def shortest_wavelength(track, f_max: float) -> float:
     return min(2 * math.pi * (EI / (m * w * w)) ** 0.25 for EI, m in beams)
 
 
-def frequency_plan(length: float, train, speed: float, dx: float, f_max: float,
-                   tail: float) -> dict:
-    """Time window and grids: passage time (s), T (s), n_fft, dt (s), m_max, omega (rad/s)."""
+@dataclass(frozen=True)
+class FrequencyPlan:
+    """Time window and frequency grid of one finite run (module docstring, steps 1–2).
+
+    ``duration`` s: the time from t = 0 until the last axle has left the track; ``T`` s: the FFT
+    window (on the ladder of :func:`rail_dyn.soil.green.ladder_window`); ``n_fft`` samples of
+    ``dt`` = T/n_fft s; ``m_max``: the highest frequency index (ω_m = 2π m/T ≤ 2π f_max);
+    ``omega`` (m_max+1,) rad/s; ``decay`` ε (1/s) of the exponential window (0: off);
+    ``front0`` m: x of the leading axle at t = 0.
+    """
+
+    duration: float
+    T: float
+    n_fft: int
+    dt: float
+    m_max: int
+    omega: np.ndarray
+    decay: float
+    front0: float
+
+    @property
+    def complex_omega(self) -> np.ndarray:
+        """ω_m − iε (rad/s): the frequencies the system is solved at (exponential window)."""
+        return self.omega - 1j * self.decay
+
+
+def window_decay(T: float) -> float:
+    """Default ε (1/s) of the exponential window for a window of T s: ε = ln(1 + 1/IMAGE_TOL)/T.
+
+    The FFT makes the response periodic in T; with the history multiplied by e^{−εt} before the
+    transform (i.e. solving at ω − iε) and by e^{+εt} after it, the n-th periodic image enters
+    scaled by e^{−nεT}. For a response that has not decayed at all the images sum to
+    Σ e^{−nεT} = 1/(e^{εT} − 1) = IMAGE_TOL = 0.5 % of the peak (Kausel & Roësset 1992,
+    "Frequency domain analysis of undamped systems", J. Eng. Mech. 118(4)). A larger ε would
+    suppress the image further but amplifies, by e^{εt}, whatever the spectrum truncation at f_max
+    leaves at late times; εT = ln 201 ≈ 5.3 (×200 at the window's end) is the usual compromise
+    (Kausel recommends εT between ln 10 and ln 1000)."""
+    return math.log1p(1.0 / IMAGE_TOL) / T
+
+
+def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_max: float,
+                   tail: float, decay: float | None = None,
+                   start: str = "entering") -> FrequencyPlan:
+    """Time window and grids for a ``length`` m track, ``train`` at ``speed`` m/s.
+
+    ``start="entering"``: the leading axle at x = 0 at t = 0; ``"on_track"``: the whole train on
+    the first max(ON_TRACK_LENGTH, train length) m at t = 0 (Article II). ``tail`` s of padding
+    after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window).
+    The sampling dt ≤ dx/(4v) (four steps per element) and 2·f_max below Nyquist."""
     from ..soil.green import ladder_window
 
-    duration = (length + train.positions[-1]) / speed
-    T = ladder_window(duration + tail)
+    front0 = _front0(train, start)
+    duration = (length - front0 + train.positions[-1]) / speed
+    T = ladder_window(max(duration + tail, 1e-9))
     m_max = int(math.floor(f_max * T + 1e-9))
     n_fft = 2 ** max(1, math.ceil(math.log2(max(T / (dx / (4 * speed)), 2 * (m_max + 1)))))
-    return {"duration": duration, "T": T, "n_fft": n_fft, "dt": T / n_fft, "m_max": m_max,
-            "omega": 2 * math.pi * np.arange(m_max + 1) / T}
+    eps = window_decay(T) if decay is None else float(decay)
+    return FrequencyPlan(duration=duration, T=T, n_fft=n_fft, dt=T / n_fft, m_max=m_max,
+                         omega=2 * math.pi * np.arange(m_max + 1) / T, decay=eps, front0=front0)
 
 
-def load_spectrum(train, speed: float, n_nodes: int, dx: float, n_fft: int, dt: float,
-                  m_max: int) -> tuple[np.ndarray, np.ndarray]:
+def _front0(train: Train, start: str) -> float:
+    """x (m) of the leading axle at t = 0 for the start condition ``start``."""
+    if start == "entering":
+        return 0.0
+    return max(ON_TRACK_LENGTH, float(train.positions[-1]))
+
+
+def load_spectrum(train: Train, speed: float, *, n_nodes: int, dx: float, n_fft: int,
+                  dt: float, m_max: int, decay: float = 0.0, front0: float = 0.0,
+                  ramp: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Spectra (m_max+1, n_nodes) of the rail nodal forces (N·s) and moments (N·m·s).
 
-    Time samples t_n = n·dt; axle i at x = v t − positions[i], on the track while 0 ≤ x < L;
-    Hermite distribution P·N(ξ) to the nodes of its element; ũ(ω_m) ≈ dt·rfft.
+    Time samples t_n = n·dt; axle i at x = front0 + v t − positions[i], on the track while
+    0 ≤ x < L; within ``ramp`` m of either end its load is P·sin²(π d/(2·ramp)) (d the distance
+    to that end: a smooth entry and exit, module docstring); Hermite distribution P·N(ξ) to the
+    nodes of its element; the exponential window e^{−εt} (ε = ``decay``) applied before
+    ũ(ω_m − iε) ≈ dt·rfft.
     """
     L = (n_nodes - 1) * dx
     t = dt * np.arange(n_fft)
-    x = speed * t[:, None] - np.asarray(train.positions)[None, :]
+    x = front0 + speed * t[:, None] - np.asarray(train.positions)[None, :]
     P = np.broadcast_to(np.asarray(train.loads)[None, :], x.shape)
     on = (x >= 0) & (x < L)
     x, P = x[on], P[on]
     n_t = np.broadcast_to(np.arange(n_fft)[:, None], on.shape)[on]
+    if ramp > 0:
+        P = P * np.sin(0.5 * np.pi * np.clip(np.minimum(x, L - x) / ramp, 0.0, 1.0)) ** 2
+    P = P * np.exp(-decay * t[n_t])
     e = np.minimum((x / dx).astype(int), n_nodes - 2)
     N = hermite_shape_functions(x / dx - e, dx) * P[:, None]
     Fw = np.zeros((n_fft, n_nodes))
@@ -151,7 +274,8 @@ def _toeplitz_sym(c: np.ndarray) -> np.ndarray:
     return sla.toeplitz(c, c)
 
 
-def soil_flexibility_matrix(structure: FiniteStructure, nodal, m: int) -> np.ndarray:
+def soil_flexibility_matrix(structure: FiniteStructure, nodal: NodalFlexibility,
+                            m: int) -> np.ndarray:
     """Soil flexibility between the coupling columns of ``structure`` at frequency index m.
 
     zz[|i−j|] (and for z/x coupling: xx[|i−j|], G_xz[i, j] = sign(i−j)·xz[|i−j|] = u_x at
@@ -172,7 +296,8 @@ def soil_flexibility_matrix(structure: FiniteStructure, nodal, m: int) -> np.nda
     return G
 
 
-def coupled_solve(ab: np.ndarray, bw: int, B, f: np.ndarray, G: np.ndarray | None,
+def coupled_solve(ab: np.ndarray, bw: int, B: sp.spmatrix | None, f: np.ndarray,
+                  G: np.ndarray | None,
                   K_r: np.ndarray | None = None, rows: np.ndarray | None = None,
                   B_dense: np.ndarray | None = None) -> np.ndarray:
     """Displacements u (n_dof, n_rhs) of the structure (band storage ``ab``, half-bandwidth ``bw``)
@@ -202,7 +327,12 @@ def coupled_solve(ab: np.ndarray, bw: int, B, f: np.ndarray, G: np.ndarray | Non
 
 
 # ----------------------------------------------------------------------------- checks
-def _check_options(n_elements, dx, f_max, coupling, observation, tail):
+def _check_options(n_elements: object, dx: object, f_max: object, coupling: object,
+                   observation: object, tail: object, decay: object,
+                   start: object) -> tuple[int, float, float, tuple[float, float], float | None,
+                                           float | None]:
+    """Validated (n_elements, dx, f_max, observation, tail, decay); SolverInputError naming the
+    field otherwise."""
     try:
         n = int(n_elements)
     except (TypeError, ValueError):
@@ -210,18 +340,24 @@ def _check_options(n_elements, dx, f_max, coupling, observation, tail):
                                field="n_elements") from None
     if n != n_elements or n < 2:
         raise SolverInputError(f"must be an integer >= 2, got {n_elements!r}", field="n_elements")
-    vals = {}
-    for name, val in (("dx", dx), ("f_max", f_max), ("tail", tail)):
+    vals: dict[str, float | None] = {}
+    for name, val in (("dx", dx), ("f_max", f_max), ("tail", tail), ("decay", decay)):
+        if val is None and name in ("tail", "decay"):
+            vals[name] = None
+            continue
         try:
             v = float(val)
         except (TypeError, ValueError):
             raise SolverInputError(f"must be a number, got {val!r}", field=name) from None
-        if not math.isfinite(v) or (v <= 0 if name != "tail" else v < 0):
-            raise SolverInputError(f"must be finite and {'>= 0' if name == 'tail' else '> 0'}, "
+        nonneg = name in ("tail", "decay")
+        if not math.isfinite(v) or (v < 0 if nonneg else v <= 0):
+            raise SolverInputError(f"must be finite and {'>= 0' if nonneg else '> 0'}, "
                                    f"got {v}", field=name)
         vals[name] = v
     if coupling not in ("bell", "width"):
         raise SolverInputError(f"must be 'bell' or 'width', got {coupling!r}", field="coupling")
+    if start not in START_CONDITIONS:
+        raise SolverInputError(f"must be one of {START_CONDITIONS}, got {start!r}", field="start")
     try:
         lo, hi = (float(v) for v in observation)
     except (TypeError, ValueError):
@@ -231,20 +367,26 @@ def _check_options(n_elements, dx, f_max, coupling, observation, tail):
     if not (0 <= lo <= hi <= L):
         raise SolverInputError(f"must satisfy 0 <= x_min <= x_max <= track length {L:g} m, got "
                                f"{observation!r}", field="observation")
-    return n, vals["dx"], vals["f_max"], (lo, hi), vals["tail"]
+    return n, vals["dx"], vals["f_max"], (lo, hi), vals["tail"], vals["decay"]
 
 
-def _warn(msgs: list[str], cls, text: str) -> None:
+def _warn(msgs: list[str], cls: type[Warning], text: str) -> None:
+    """Record ``text`` for Result.warnings and emit it as a warning of class ``cls``."""
     msgs.append(text)
     warnings.warn(text, cls, stacklevel=3)
 
 
 # ----------------------------------------------------------------------------- the solver
-def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, dx: float = 0.67,
+def simulate_finite(soil: SoilProfile | WinklerFoundation,
+                    track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
+                    speed: float, *, n_elements: int = 500, dx: float = 0.67,
                     f_max: float = 30.0, coupling: str = "bell",
-                    observation: tuple[float, float] = (201.0, 235.0), tail: float = 2.0,
+                    observation: tuple[float, float] = (201.0, 235.0),
+                    tail: float | None = None, decay: float | None = None,
+                    start: str = "entering", ramp: float | None = None,
+                    steady_state_check: bool = True,
                     progress: Callable[[int, int], None] | None = None,
-                    **options) -> Result:
+                    **options: object) -> Result:
     """Rail deflection of a finite ``track`` on ``soil`` under ``train`` at ``speed`` (m/s).
 
     Parameters
@@ -257,23 +399,36 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
     f_max : highest frequency, Hz (default 30).
     coupling : "bell" (default) or "width" (DESIGN §2.2); σ = track.bell_sigma.
     observation : x-range (m) whose nodes' peaks are averaged (default 201–235 m, Article II).
-    tail : s of zero padding after the last axle has left, before the window is rounded up to
-        the ladder (free oscillation decays there instead of wrapping around).
-    progress : callable(done, total) called after every block of frequencies, or None.
-    options : ``block`` (frequencies per progress call, default 16); ``threads`` (BLAS threads
+    tail : s of padding after the last axle has left, before the window is rounded up to the
+        ladder. None (default): 0 s with the exponential window (it removes the wrap-around),
+        DEFAULT_TAIL s without it (``decay=0``).
+    decay : ε (1/s) of the exponential window (module docstring); None (default):
+        :func:`window_decay` (periodic image ≤ 0.5 % of the peak); 0: off (plain FFT).
+    start : "entering" (default: the leading axle enters at x = 0 at t = 0) or "on_track"
+        (Article II: the whole train stands on the first 109 m at t = 0).
+    ramp : m over which each axle load rises smoothly (sin²) after entering and falls before
+        leaving the track. None (default): DEVELOPMENT_LENGTH for ``start="entering"`` (or less,
+        so that it stops short of the observation range), 0 for ``"on_track"`` (the thesis's
+        sudden start).
+    steady_state_check : compare the peak-to-peak at the observation range with the moving
+        solver's steady state (``res.diagnostics.steady_state_difference``), default True.
+    progress : callable(done, total), called with (0, total) before the first frequency and after
+        every block of frequencies, or None.
+    options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
         ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
-        default min(2, CPU count));
-        ``rel`` forwarded to the soil table; unknown options raise SolverInputError.
+        default min(2, CPU count)); ``rel`` forwarded to the soil table; unknown options raise
+        SolverInputError.
 
     Returns a :class:`rail_dyn.results.Result` (``from_histories``): x (n_nodes,) m, t (n_fft,) s
     over the whole window T, displacement (n_t, n_nodes) m of the rail, upward positive;
-    ``meta`` holds the grids (T, dt, n_frequencies, f_max, dx, n_elements, coupling).
+    ``diagnostics`` (:class:`rail_dyn.results.FiniteDiagnostics`) its self-check; ``meta`` holds
+    the grids (T, dt, n_frequencies, f_max, dx, n_elements, coupling, decay, start).
     """
     v = check_speed(speed)
-    n_el, dx, f_max, obs, tail = _check_options(n_elements, dx, f_max, coupling, observation,
-                                                tail)
+    n_el, dx, f_max, obs, tail, decay = _check_options(n_elements, dx, f_max, coupling,
+                                                       observation, tail, decay, start)
     block = int(options.pop("block", 16))
     threads = options.pop("threads", 1)
     workers = int(options.pop("workers", min(2, os.cpu_count() or 1)))
@@ -282,6 +437,24 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
         raise SolverInputError(f"unknown option(s) {sorted(options)}", field=sorted(options)[0])
     if not isinstance(track, EulerBernoulliTrack | Model2Track | Model3Track):
         raise SolverInputError(f"unknown track type {type(track).__name__}", field="track")
+    winkler = isinstance(soil, WinklerFoundation)
+    if not winkler and not isinstance(soil, SoilProfile):
+        raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
+                               f"{type(soil).__name__}", field="soil")
+    if not winkler and not SOIL_DECAY:
+        decay = 0.0   # the soil table is evaluated on the real axis only (see SOIL_DECAY)
+    if tail is None:
+        tail = 0.0 if decay is None or decay > 0 else DEFAULT_TAIL
+    if ramp is None:   # never into the observation range
+        ramp = (min(DEVELOPMENT_LENGTH, obs[0], n_el * dx - obs[1]) if start == "entering"
+                else 0.0)
+    try:
+        ramp = float(ramp)
+    except (TypeError, ValueError):
+        raise SolverInputError(f"must be a length in m, got {ramp!r}", field="ramp") from None
+    if not (math.isfinite(ramp) and 0 <= ramp <= 0.5 * n_el * dx):
+        raise SolverInputError(f"must be between 0 and half the track length, got {ramp}",
+                               field="ramp")
     L = n_el * dx
     msgs: list[str] = []
     if train.length > L:
@@ -298,78 +471,100 @@ def simulate_finite(soil, track, train, speed: float, *, n_elements: int = 500, 
               f"{lam / dx + 1:.1f} nodes of dx = {dx:g} m (< {MIN_NODES_PER_WAVELENGTH}); "
               f"lower f_max or refine dx")
 
-    plan = frequency_plan(L, train, v, dx, f_max, tail)
+    plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay, start=start)
+    n_w = plan.omega.size
+    if progress is not None:
+        progress(0, n_w)
     structure = assemble(track, n_el, dx)
     n_nodes = structure.n_nodes
+    Sw, Sm = load_spectrum(train, v, n_nodes=n_nodes, dx=dx, n_fft=plan.n_fft, dt=plan.dt,
+                           m_max=plan.m_max, decay=plan.decay, front0=plan.front0, ramp=ramp)
+    nodal = None
+    if not winkler:
+        from ..soil.green import nodal_flexibility
+
+        kw: dict[str, object] = {} if rel is None else {"rel": rel}
+        if SOIL_DECAY:
+            kw["decay"] = plan.decay
+        nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
+                                  sigma=track.bell_sigma, **kw)
+        if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
+            raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
+
+    with _blas_threads(threads):
+        U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
+                            progress=progress, block=block, workers=workers)
+    res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
+                  winkler, track, start)
+    res.meta["ramp"] = ramp
+    diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
+                               steady_state_check)
+    for cls, text in found:
+        warnings.warn(text, cls, stacklevel=2)
+    res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
+    res.diagnostics = diag
+    return res
+
+
+def _blas_threads(threads: int | None) -> contextlib.AbstractContextManager:
+    """Context limiting the BLAS thread pool (threadpoolctl, a dependency of scipy's stack)."""
+    if threads is None:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=int(threads), user_api="blas")
+
+
+def _dynamic_stiffness_banded(abK: np.ndarray, abL: np.ndarray, abM: np.ndarray, m: int,
+                              w: complex) -> np.ndarray:
+    """K + i·sign(Re ω)·K_loss − ω²M in band storage at the (complex) frequency ``w`` of index
+    ``m`` (hysteretic sign from Re ω: 0 for the mean term m = 0)."""
+    sgn = 1.0 if m > 0 else 0.0
+    return abK + 1j * sgn * abL - w * w * abM
+
+
+def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndarray,
+                    Sm: np.ndarray, winkler: WinklerFoundation | None,
+                    track: EulerBernoulliTrack | Model2Track | Model3Track,
+                    nodal: NodalFlexibility | None, *, progress: Callable[[int, int], None] | None,
+                    block: int, workers: int = 1) -> np.ndarray:
+    """Rail displacement spectra U (n_omega, n_nodes) at ω_m − iε, m·s, downward positive."""
+    n_w = plan.omega.size
     bw = structure.bandwidth
     abK = to_banded(structure.K, bw)
     abL = to_banded(structure.K_loss, bw)
     abM = to_banded(structure.M, bw)
-    Sw, Sm = load_spectrum(train, v, n_nodes, dx, plan["n_fft"], plan["dt"], plan["m_max"])
-    omega = plan["omega"]
-    n_w = omega.size
+    wc = plan.complex_omega
 
-    winkler = isinstance(soil, WinklerFoundation)
-    nodal = None
-    if winkler:
-        abK = abK + to_banded(winkler_matrix(structure, soil.k, track), bw)
-    else:
-        from ..soil.green import nodal_flexibility
-
-        kw = {} if rel is None else {"rel": rel}
-        nodal = nodal_flexibility(soil, n_nodes, dx, plan["T"], f_max, coupling=coupling,
-                                  sigma=track.bell_sigma, **kw)
-        if nodal.omega.size != n_w or not np.allclose(nodal.omega, omega):
-            raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
-
-    with _blas_threads(threads):
-        U = _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal,
-                            progress, block, workers)
-    return _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
-                   winkler, track)
-
-
-def _blas_threads(threads):
-    """Context limiting the BLAS thread pool (threadpoolctl), or a no-op."""
-    if threads is None:
-        return contextlib.nullcontext()
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - optional speed-up
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=int(threads), user_api="blas")
-
-
-def _frequency_loop(structure, bw, abK, abL, abM, Sw, Sm, omega, winkler, nodal, progress,
-                    block, workers=1) -> np.ndarray:
-    """Rail displacement spectra U (n_omega, n_nodes), m·s, downward positive."""
-    n_w = omega.size
-    n_nodes = structure.n_nodes
-    U = np.zeros((n_w, n_nodes), dtype=complex)
-
-    def load(m):
+    def load(m: int) -> np.ndarray:
         f = np.zeros((structure.n_dof, 1), dtype=complex)
         f[structure.rail_w, 0] = Sw[m]
         f[structure.rail_theta, 0] = Sm[m]
         return f
 
-    if winkler:
+    if winkler is not None:
+        abK = abK + to_banded(winkler_matrix(structure, winkler.k, track), bw)
+        U = np.zeros((n_w, structure.n_nodes), dtype=complex)
         for m in range(n_w):
-            s = 1.0 if m > 0 else 0.0
-            ab = abK + 1j * s * abL - omega[m] ** 2 * abM
+            ab = _dynamic_stiffness_banded(abK, abL, abM, m, wc[m])
             U[m] = coupled_solve(ab, bw, None, load(m), None, rows=structure.rail_w)[:, 0]
             if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
         return U
-    return _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block,
-                         workers)
+    return _coupled_loop(structure, bw, abK, abL, abM, load, wc, nodal, progress=progress,
+                         block=block, workers=workers, regularise=plan.decay == 0)
 
 
-def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, block, workers):
-    """Soil-coupled frequency loop: the structure's flexibility at the coupling and rail DOFs
-    from the batched block-tridiagonal selected inverse (:mod:`rail_dyn.solvers._blocks`),
-    K_b⁻¹f from one banded solve, then the Schur-complement solve on the coupling DOFs."""
-    from ._blocks import node_blocks, selected_inverse
+def _coupled_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: np.ndarray,
+                  abM: np.ndarray, load: Callable[[int], np.ndarray], wc: np.ndarray,
+                  nodal: NodalFlexibility, *, progress: Callable[[int, int], None] | None,
+                  block: int, workers: int, regularise: bool) -> np.ndarray:
+    """Soil-coupled frequency loop at the complex frequencies ``wc`` (rad/s): the structure's
+    flexibility at the coupling and rail DOFs from the batched block-tridiagonal selected inverse
+    (:mod:`rail_dyn.solvers.block_selected_inverse`), K_b⁻¹f from one banded solve, then the
+    Schur-complement solve on the coupling DOFs. ``regularise``: the ω = 0 Woodbury spring
+    (needed only on the real axis: at −iε the free structure is not singular)."""
+    from .block_selected_inverse import node_blocks, selected_inverse
 
     d = structure.dofs_per_node
     N = structure.n_nodes
@@ -379,13 +574,13 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
         raise ValueError("coupling columns must select single DOFs")
     sel = np.unique(np.concatenate([c_dof % d, structure.rail_w % d]))
     ns = sel.size
-    pos = {int(l): k for k, l in enumerate(sel)}
-    c_pos = (c_dof // d) * ns + np.array([pos[int(l)] for l in c_dof % d])
+    pos = {int(loc): k for k, loc in enumerate(sel)}
+    c_pos = (c_dof // d) * ns + np.array([pos[int(loc)] for loc in c_dof % d])
     r_pos = (structure.rail_w // d) * ns + pos[int(structure.rail_w[0] % d)]
     DK, UK = node_blocks(structure.K, d)
     DL, UL = node_blocks(structure.K_loss, d)
     DM, UM = node_blocks(structure.M, d)
-    n_w = omega.size
+    n_w = wc.size
     same = np.array_equal(c_pos, np.arange(N * ns)) and np.array_equal(r_pos, c_pos)
     nb = int(max(1, min(block, 2.5e8 // (16 * (N * ns) ** 2))))
     U = np.zeros((n_w, N), dtype=complex)
@@ -393,7 +588,7 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
 
     def batch(m0: int) -> tuple[np.ndarray, np.ndarray]:
         ms = np.arange(m0, min(m0 + nb, n_w))
-        w = omega[ms][:, None, None, None]
+        w = wc[ms][:, None, None, None]
         sg = (ms > 0).astype(float)[:, None, None, None]
         D = DK[None] + 1j * sg * DL[None] - w**2 * DM[None]
         Ub = UK[None] + 1j * sg * UL[None] - w**2 * UM[None]
@@ -404,9 +599,10 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
             G = soil_flexibility_matrix(structure, nodal, m)
             sgn = 1.0 if m > 0 else 0.0
             if structure.series_k is not None:
-                G = G + np.diag(1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss)))
-            ab = abK + 1j * sgn * abL - omega[m] ** 2 * abM
-            if m == 0:
+                ks = structure.series_k * (1 + 1j * sgn * structure.series_loss)
+                G = G + np.diag(1.0 / ks)
+            ab = _dynamic_stiffness_banded(abK, abL, abM, m, wc[m])
+            if m == 0 and regularise:
                 K_r = REGULARISATION / np.real(np.diag(G))
                 np.add.at(D[b], (c_dof // d, c_dof % d, c_dof % d), K_r)
                 ab = ab + to_banded(structure.B @ _diag_sparse(K_r) @ structure.B.T, bw)
@@ -448,26 +644,91 @@ def _coupled_loop(structure, bw, abK, abL, abM, load, omega, nodal, progress, bl
     return U
 
 
-def _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling, winkler,
-            track) -> Result:
+def _result(U: np.ndarray, plan: FrequencyPlan, structure: FiniteStructure, v: float,
+            train: Train, obs: tuple[float, float], msgs: list[str], f_max: float, dx: float,
+            n_el: int, coupling: str, winkler: bool,
+            track: EulerBernoulliTrack | Model2Track | Model3Track, start: str) -> Result:
+    """Inverse FFT of the spectra U (at ω − iε), undo the exponential window → Result."""
     n_nodes = structure.n_nodes
     n_w = U.shape[0]
-    n_fft, dt = plan["n_fft"], plan["dt"]
+    n_fft, dt = plan.n_fft, plan.dt
     full = np.zeros((n_fft // 2 + 1, n_nodes), dtype=complex)
     full[:n_w] = U
-    hist = -np.fft.irfft(full / dt, n=n_fft, axis=0)   # upward positive
-    x = dx * np.arange(n_nodes)
     t = dt * np.arange(n_fft)
-    meta = {"T": plan["T"], "dt": dt, "n_fft": n_fft, "n_frequencies": n_w, "f_max": f_max,
-            "dx": dx, "n_elements": n_el, "coupling": coupling, "duration": plan["duration"],
+    hist = -np.fft.irfft(full / dt, n=n_fft, axis=0)   # upward positive
+    if plan.decay:
+        hist *= np.exp(plan.decay * t)[:, None]
+    x = dx * np.arange(n_nodes)
+    meta = {"T": plan.T, "dt": dt, "n_fft": n_fft, "n_frequencies": n_w, "f_max": f_max,
+            "dx": dx, "n_elements": n_el, "coupling": coupling, "duration": plan.duration,
+            "decay": plan.decay, "start": start,
             "soil": "winkler" if winkler else "layered", "track_model": type(track).__name__,
             "peaks": f"average over the nodes in {obs[0]:g}–{obs[1]:g} m of each node's max/min"}
     return Result.from_histories(speed=v, train=train, x=x, t=t, displacement=hist,
-                                 front_position=0.0, observation=obs, warnings=msgs, meta=meta,
-                                 method="finite")
+                                 front_position=plan.front0, observation=obs, warnings=msgs,
+                                 meta=meta, method="finite")
 
 
-def _diag_sparse(v):
-    import scipy.sparse as sp
-
+def _diag_sparse(v: np.ndarray) -> sp.spmatrix:
+    """diag(v) as a sparse matrix."""
     return sp.diags(v)
+
+
+# ----------------------------------------------------------------------------- self-check
+def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
+                 track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
+                 v: float, obs: tuple[float, float], L: float, coupling: str, f_max: float,
+                 check: bool) -> tuple[FiniteDiagnostics, list[tuple[type[Warning], str]]]:
+    """The self-check of a finite result and the warnings it raises.
+
+    Window residual: the largest |u| at the observed nodes over the last TAIL_FRACTION of the
+    window, relative to their largest |u| over the window, times e^{−εT}: the size at which that
+    remainder re-enters the histories as the periodic image (with the exponential window the
+    image of u(t + T) is u(t + T)·e^{−εT}). Steady-state difference: p2p(finite)/p2p(moving) − 1
+    at the observation range, the moving solver run with the same coupling and f_max; None where
+    it does not apply (train longer than the track, observation range within DEVELOPMENT_LENGTH
+    of an end, start/finish transients by design, or the moving solver refuses the case)."""
+    x = res.x
+    inside = (x >= obs[0]) & (x <= obs[1])
+    if not inside.any():
+        inside = np.abs(x - 0.5 * (obs[0] + obs[1])) == np.abs(x - 0.5 * (obs[0] + obs[1])).min()
+    u = res.displacement[:, inside]
+    peak = float(np.abs(u).max()) or 1.0
+    n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
+    left = float(np.abs(u[-n_tail:]).max()) / peak
+    residual = left * math.exp(-plan.decay * plan.T)
+    diff, mov_p2p, note = None, None, ""
+    if not check:
+        note = "not requested"
+    elif train.length > L or obs[0] < DEVELOPMENT_LENGTH or obs[1] > L - DEVELOPMENT_LENGTH:
+        note = "observation range not fully developed (track too short)"
+    else:
+        from .moving import MovingSolverWarning, simulate_moving
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", MovingSolverWarning)
+                mov = simulate_moving(soil, track, train, v, coupling=coupling,
+                                      f_max=None if isinstance(soil, WinklerFoundation)
+                                      else f_max)
+        except SolverInputError as err:
+            note = f"moving solver does not apply: {err.reason}"
+        else:
+            mov_p2p = mov.peak_to_peak
+            diff = res.peak_to_peak / mov_p2p - 1.0
+            note = "moving solver, same coupling and f_max"
+    diag = FiniteDiagnostics(window_residual=residual, window_remainder=left, decay=plan.decay,
+                             window=plan.T, steady_state_difference=diff,
+                             steady_state_peak_to_peak=mov_p2p, steady_state_note=note)
+    found: list[tuple[type[Warning], str]] = []
+    if residual > WINDOW_TOL:
+        found.append((WrapAroundWarning,
+                      f"Wrap-around: the response left at the end of the {plan.T:g} s time "
+                      f"window re-enters the histories at {100 * residual:.1f} % of the peak "
+                      f"(increase tail, or leave decay at its default)."))
+    if diff is not None and abs(diff) > STEADY_TOL:
+        found.append((SteadyStateWarning,
+                      f"Not steady: the peak-to-peak at {obs[0]:g}–{obs[1]:g} m differs by "
+                      f"{100 * diff:+.1f} % from the moving solver's steady state (lengthen the "
+                      f"track, move the observation range or refine dx and f_max)."))
+    return diag, found

@@ -162,7 +162,9 @@ def test_progress_hook_reports_every_block():
                                   f_max=4.0, observation=(40.0, 60.0),
                                   progress=lambda d, t: calls.append((d, t)), block=8)
     n = res.meta["n_frequencies"]
-    assert calls[-1] == (n, n) and len(calls) == math.ceil(n / 8)
+    # (0, n) before the first frequency, then one call per block
+    assert calls[0] == (0, n)
+    assert calls[-1] == (n, n) and len(calls) == 1 + math.ceil(n / 8)
     assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
 
 
@@ -287,7 +289,7 @@ def test_axle_bogie_single_same_daf_pattern(ledsgaard):
 def test_block_selected_inverse_matches_dense_inverse(name):
     # The soil-coupled loop takes the structure's flexibility at the coupling/rail DOFs from the
     # block-tridiagonal recursion; it must equal the dense inverse (batched, two frequencies).
-    from rail_dyn.solvers._blocks import node_blocks, selected_inverse
+    from rail_dyn.solvers.block_selected_inverse import node_blocks, selected_inverse
 
     tr = rd.presets.track(name)
     s = assemble(tr, 30, 0.67)

@@ -1,0 +1,113 @@
+"""Finite solver: no wrap-around at default settings (exponential window, smooth entry) and the
+self-check on every result (``res.diagnostics``, FiniteTrackWarning naming the cause).
+
+Reference: infinite Euler–Bernoulli beam on a Winkler bed under a moving load (Frýba 1972,
+DATA.md closed form): deflection under the load Pβ/(2k√(1−α²)), α = v/v_cr (undamped); the
+damped steady state is the moving solver's (the numeric inverse transform of the same beam's
+receptance on ω = −k_x v).
+"""
+
+import math
+import warnings
+
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.results import FiniteDiagnostics
+from rail_dyn.soil.winkler import WinklerFoundation
+from rail_dyn.solvers import finite as fin
+from rail_dyn.track import EulerBernoulliTrack
+
+# DATA.md closed-form example: EI = 1e8 N·m², k = 1e7 N/m², m = 1e4 kg/m, P = 1e5 N.
+EI, K, MASS, P = 1e8, 1e7, 1e4, 1e5
+BETA = (K / (4 * EI)) ** 0.25
+V_CR = (4 * K * EI / MASS**2) ** 0.25
+ONE = rd.Train([0.0], [P])
+BED = WinklerFoundation(K)
+
+
+def closed_form(v: float) -> float:
+    """Undamped deflection under the load, m (Frýba; DATA.md)."""
+    a = v / V_CR
+    return P * BETA / (2 * K * math.sqrt(1 - a * a))
+
+
+def _beam(loss: float) -> EulerBernoulliTrack:
+    return EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=loss)
+
+
+@pytest.mark.parametrize("ratio", [0.3, 0.5, 0.8])
+def test_default_settings_match_the_undamped_closed_form_at_beam_loss_0_001(ratio):
+    # The only damping is the beam's 0.001 (the bed has none): the free oscillation never dies
+    # out inside the window. Without the exponential window the issue measured 8.86 mm against
+    # 2.95 mm here; the plain-FFT run below shows the wrap-around the window removes.
+    v = ratio * V_CR
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)   # and none fires
+        res = fin.simulate_finite(BED, _beam(0.001), ONE, v)
+    assert -res.peak_down == pytest.approx(closed_form(v), rel=0.02)
+    assert res.diagnostics.window_residual < fin.IMAGE_TOL
+    assert res.meta["decay"] == pytest.approx(math.log(201) / res.meta["T"])
+
+
+@pytest.mark.parametrize("ratio", [0.3, 0.5, 0.8])
+def test_default_settings_match_the_damped_steady_state_at_beam_loss_0_01(ratio):
+    v = ratio * V_CR
+    beam = _beam(0.01)
+    res = fin.simulate_finite(BED, beam, ONE, v)
+    steady = rd.simulate(BED, beam, ONE, v, method="moving")
+    assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
+    assert res.diagnostics.steady_state_difference == pytest.approx(
+        res.peak_to_peak / steady.peak_to_peak - 1, abs=1e-12)
+
+
+def test_plain_fft_wraps_around_and_the_warning_names_it():
+    # decay = 0, no tail, abrupt entry: the undecayed free oscillation (34 % of the peak at the
+    # end of the window) re-enters the histories in full.
+    v = 0.3 * V_CR
+    with pytest.warns(fin.WrapAroundWarning, match="Wrap-around") as rec:
+        res = fin.simulate_finite(BED, _beam(0.001), ONE, v, decay=0.0, tail=0.0, ramp=0.0,
+                                  steady_state_check=False)
+    d = res.diagnostics
+    assert d.decay == 0.0 and d.window_residual == pytest.approx(d.window_remainder)
+    assert d.window_residual > fin.WINDOW_TOL
+    assert any("Wrap-around" in w for w in res.warnings)
+    assert len(str(rec[0].message).split(". ")) == 1            # one sentence (dashboard)
+    assert -res.peak_down > 1.05 * closed_form(v)               # and the answer is wrong
+    # the same abrupt entry with the exponential window: the image is gone (< 0.5 %) ...
+    with pytest.warns(fin.SteadyStateWarning, match="Not steady") as rec:
+        res = fin.simulate_finite(BED, _beam(0.001), ONE, v, ramp=0.0)
+    assert not any(issubclass(w.category, fin.WrapAroundWarning) for w in rec)
+    assert res.diagnostics.window_residual < fin.IMAGE_TOL
+    # ... but the entry transient itself reaches the observation range: the steady-state check
+    # catches it (the abrupt entry leaves free waves of 30 % of the peak-to-peak at 201–235 m)
+    assert res.diagnostics.steady_state_difference > fin.STEADY_TOL
+    assert isinstance(res.diagnostics, FiniteDiagnostics)
+
+
+def test_steady_state_check_does_not_apply_near_the_ends():
+    with pytest.warns(fin.TrackLengthWarning):
+        res = fin.simulate_finite(BED, _beam(0.01), ONE, 30.0, n_elements=100, dx=1.0,
+                                  f_max=5.0, observation=(20.0, 30.0))
+    assert res.diagnostics.steady_state_difference is None
+    assert "not fully developed" in res.diagnostics.steady_state_note
+    res = fin.simulate_finite(BED, _beam(0.01), ONE, 30.0, steady_state_check=False)
+    assert res.diagnostics.steady_state_difference is None
+
+
+def test_bad_window_options_name_the_field():
+    for kw, field in (({"decay": -1.0}, "decay"), ({"tail": math.nan}, "tail"),
+                      ({"ramp": 400.0}, "ramp"), ({"start": "flying"}, "start")):
+        with pytest.raises(rd.solvers.SolverInputError, match=field):
+            fin.simulate_finite(BED, _beam(0.01), ONE, 30.0, **kw)
+
+
+def test_frequency_plan_is_a_dataclass_on_the_ladder():
+    plan = fin.frequency_plan(335.0, ONE, 30.0, dx=0.67, f_max=30.0, tail=0.0)
+    assert isinstance(plan, fin.FrequencyPlan)
+    assert plan.T == 16.0 and plan.duration == pytest.approx(335.0 / 30.0)
+    assert plan.m_max == 480 and plan.omega.size == 481
+    assert plan.dt <= 0.67 / (4 * 30.0)
+    assert plan.decay * plan.T == pytest.approx(math.log(201))
+    assert plan.complex_omega[3] == pytest.approx(plan.omega[3] - 1j * plan.decay)
