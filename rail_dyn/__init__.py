@@ -26,6 +26,7 @@ _EXPORTS = {
     "Model3Track": "rail_dyn.track",
     "Train": "rail_dyn.trains",
     "simulate": "rail_dyn.solvers",
+    "FiniteTrackWarning": "rail_dyn.solvers.finite",
     "Result": "rail_dyn.results",
     "speed_sweep": "rail_dyn.sweeps",
     "critical_speed": "rail_dyn.dispersion",

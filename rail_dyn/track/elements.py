@@ -10,8 +10,9 @@ Units: lengths m, E/G Pa, areas m², EI N·m², densities kg/m³ (mass per lengt
   Φ = 12EI/(k_s G A L²); DOFs (w₁, ψ₁, w₂, ψ₂).
 - :func:`bar` — 2-node axial bar (EA/L, consistent mass ρAL/6·[[2,1],[1,2]]).
 - :func:`spring` — k·[[1, −1], [−1, 1]].
-- :func:`plane_stress_quad` — 4-node bilinear plane-stress quadrilateral in the (x, z) plane with
-  a thickness interpolated from its nodal values (linear in z for the embankment), 2×2 Gauss;
+- :func:`plane_stress_quad` — 4-node plane-stress quadrilateral in the (x, z) plane with
+  a thickness interpolated from its nodal values (linear in z for the embankment), 2×2 Gauss,
+  with Wilson's condensed incompatible bending modes (Q6: no shear locking);
   DOFs (u₁, w₁, …, u₄, w₄).
 - :func:`plane_stress_layer_kx` — the same continuum discretised in depth only: 2-node line
   element in z for fields ∝ exp(i k_x x) (semi-analytical FEM), DOFs (w₁, u₁, w₂, u₂).
@@ -128,28 +129,42 @@ _Q4_XI = np.array([-1.0, 1.0, 1.0, -1.0])
 _Q4_ETA = np.array([-1.0, -1.0, 1.0, 1.0])
 
 
-def plane_stress_quad(x, z, thickness, E: float, nu: float, rho: float,
-                      n_gauss: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """Stiffness and consistent mass (8×8) of a 4-node bilinear plane-stress quadrilateral.
+def plane_stress_quad(x: np.ndarray, z: np.ndarray, thickness: np.ndarray | float, E: float,
+                      nu: float, rho: float, *, n_gauss: int = 2,
+                      incompatible_modes: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and consistent mass (8×8) of a 4-node plane-stress quadrilateral.
 
     ``x``, ``z``: nodal coordinates (m), counter-clockwise in the (x, z) plane; ``thickness``:
     nodal thicknesses (m, bilinearly interpolated — linear in z for the embankment); E Pa,
     ν, ρ kg/m³. DOFs (u₁, w₁, u₂, w₂, …) with u along x and w along z.
     K = ∫ Bᵀ D B t dA, M = ∫ ρ t NᵀN dA, n_gauss × n_gauss Gauss points (2: exact for
     rectangles with linear thickness).
+
+    ``incompatible_modes`` (default True): Wilson's incompatible bending modes 1 − ξ², 1 − η² for
+    u and w (Q6; Wilson, Taylor, Doherty & Ghaboussi 1973), statically condensed, so that the
+    element bends without shear locking: the bilinear element (False) cannot represent the
+    curvature of a bent beam and carries it by spurious shear, so a slender cantilever meshed
+    with two elements through its depth comes out far too stiff. The modes' strain matrix is
+    evaluated with the centre Jacobian (Taylor, Beresford & Wilson 1976) and made orthogonal to
+    constant stress, ∫ B_i t dA = 0 (its thickness-weighted mean removed), so the element passes
+    the patch test for any shape and thickness variation. The mass uses the compatible
+    (bilinear) shape functions only, as is usual for condensed internal modes.
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     t = np.asarray(thickness, dtype=float) * np.ones(4)
     D = plane_stress_matrix(E, nu)
     g, wg = np.polynomial.legendre.leggauss(n_gauss)
+    xz = np.column_stack([x, z])
+    J0 = 0.25 * np.array([_Q4_XI, _Q4_ETA]) @ xz          # Jacobian at the centre
     K = np.zeros((8, 8))
     M = np.zeros((8, 8))
+    Bs, Bis, wqs = [], [], []
     for a, wa in zip(g, wg, strict=True):
         for b, wb in zip(g, wg, strict=True):
             N = 0.25 * (1 + _Q4_XI * a) * (1 + _Q4_ETA * b)
             dN = 0.25 * np.array([_Q4_XI * (1 + _Q4_ETA * b), _Q4_ETA * (1 + _Q4_XI * a)])
-            J = dN @ np.column_stack([x, z])
+            J = dN @ xz
             detJ = np.linalg.det(J)
             if detJ <= 0:
                 raise ValueError("quadrilateral nodes must be counter-clockwise and non-degenerate")
@@ -166,7 +181,25 @@ def plane_stress_quad(x, z, thickness, E: float, nu: float, rho: float,
             Nm[0, 0::2] = N
             Nm[1, 1::2] = N
             M += rho * wq * Nm.T @ Nm
-    return K, M
+            # incompatible modes P = (1 − ξ², 1 − η²): dP/dξ = (−2ξ, 0), dP/dη = (0, −2η)
+            dP = np.linalg.solve(J0, np.array([[-2 * a, 0.0], [0.0, -2 * b]]))
+            dP *= np.linalg.det(J0) / detJ
+            Bi = np.zeros((3, 4))      # internal DOFs (u_a, u_b, w_a, w_b)
+            Bi[0, 0:2] = dP[0]
+            Bi[1, 2:4] = dP[1]
+            Bi[2, 0:2] = dP[1]
+            Bi[2, 2:4] = dP[0]
+            Bs.append(B)
+            Bis.append(Bi)
+            wqs.append(wq)
+    if not incompatible_modes:
+        return K, M
+    wqs = np.array(wqs)
+    Bis = np.array(Bis)
+    Bis -= np.einsum("q,qij->ij", wqs, Bis) / wqs.sum()        # ∫ B_i t dA = 0
+    Kci = np.einsum("q,qki,kl,qlj->ij", wqs, np.array(Bs), D, Bis)
+    Kii = np.einsum("q,qki,kl,qlj->ij", wqs, Bis, D, Bis)
+    return K - Kci @ np.linalg.solve(Kii, Kci.T), M
 
 
 def plane_stress_layer_kx(kx, h: float, t_top: float, t_bottom: float, E: float, nu: float,

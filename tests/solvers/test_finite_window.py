@@ -111,3 +111,40 @@ def test_frequency_plan_is_a_dataclass_on_the_ladder():
     assert plan.dt <= 0.67 / (4 * 30.0)
     assert plan.decay * plan.T == pytest.approx(math.log(201))
     assert plan.complex_omega[3] == pytest.approx(plan.omega[3] - 1j * plan.decay)
+
+
+def test_on_track_start_places_the_train_on_the_first_109_m():
+    # Article II's start condition: the whole X2000 (108 m) on the first 109 m at t = 0. The
+    # observation range (201–235 m) sees the same steady state as with the entering train.
+    train = rd.trains.x2000("axle")
+    beam = EulerBernoulliTrack(loss=0.3)
+    bed = WinklerFoundation(2e7)
+    v = 0.6 * beam.critical_speed_winkler(bed.k)
+    on = fin.simulate_finite(bed, beam, train, v, start="on_track")
+    entering = fin.simulate_finite(bed, beam, train, v)
+    x0 = on.axle_positions(0.0)
+    assert x0.max() == pytest.approx(109.0) and x0.min() >= 0.0
+    assert entering.axle_positions(0.0).max() == 0.0
+    assert on.meta["start"] == "on_track" and on.meta["ramp"] == 0.0
+    assert on.meta["duration"] < entering.meta["duration"]
+    assert on.peak_to_peak == pytest.approx(entering.peak_to_peak, rel=0.01)
+    # causality: at t = 0 the track is still at rest under the suddenly placed train (the
+    # periodic image of the window end is < 0.5 %)
+    j = int(round(50.0 / 0.67))
+    assert abs(on.displacement[0, j]) < 0.01 * abs(on.displacement[:, j]).max()
+
+
+@pytest.mark.slow
+def test_no_warning_fires_on_ledsgaard_at_200_kmh():
+    # The thesis's case at default settings: the self-check passes (window residual and the
+    # steady-state difference both < 2 %; measured 0.8 % and −0.5 %).
+    soil = rd.presets.site("ledsgaard")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)
+        res = rd.simulate(soil, rd.presets.track("model1"), rd.trains.x2000("axle"),
+                          rd.units.kmh_to_ms(200.0), method="finite")
+    d = res.diagnostics
+    assert d.window_residual < fin.WINDOW_TOL
+    assert d.steady_state_difference is not None
+    assert abs(d.steady_state_difference) < fin.STEADY_TOL
+    assert not res.warnings

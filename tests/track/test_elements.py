@@ -159,3 +159,66 @@ def test_depth_element_matches_quad_for_long_waves():
     K1, _ = el.plane_stress_layer_kx(np.array([0.3]), 0.35, 5.5, 6.4, 1e8, 0.3, 1800.0)
     np.testing.assert_allclose(K1[0], K1[0].conj().T)
     assert np.linalg.eigvalsh(K1[0]).min() > 0
+
+
+def _cantilever_tip(n_len: int, n_depth: int, aspect: float, incompatible: bool) -> float:
+    """Tip deflection / Euler–Bernoulli PL³/(3EI) of a plane-stress cantilever (L = aspect·h),
+    clamped at x = 0 (u = w = 0 on the whole root section), tip load P shared by the tip nodes
+    as the consistent (linear-element) resultant of a uniform shear traction."""
+    E, nu, h, th, P = 2e8, 0.3, 1.0, 0.5, 1e3
+    L = aspect * h
+    xs = np.linspace(0, L, n_len + 1)
+    zs = np.linspace(0, h, n_depth + 1)
+    nid = lambda i, j: i * (n_depth + 1) + j  # noqa: E731
+    n = 2 * (n_len + 1) * (n_depth + 1)
+    K = np.zeros((n, n))
+    for i in range(n_len):
+        for j in range(n_depth):
+            c = [nid(i, j), nid(i + 1, j), nid(i + 1, j + 1), nid(i, j + 1)]
+            ke, _ = el.plane_stress_quad(xs[[i, i + 1, i + 1, i]], zs[[j, j, j + 1, j + 1]], th,
+                                         E, nu, 1.0, incompatible_modes=incompatible)
+            dofs = np.ravel([[2 * k, 2 * k + 1] for k in c])
+            K[np.ix_(dofs, dofs)] += ke
+    f = np.zeros(n)
+    share = np.full(n_depth + 1, 1.0 / n_depth)
+    share[[0, -1]] *= 0.5
+    for j in range(n_depth + 1):
+        f[2 * nid(n_len, j) + 1] = P * share[j]
+    fixed = np.ravel([[2 * nid(0, j), 2 * nid(0, j) + 1] for j in range(n_depth + 1)])
+    free = np.setdiff1d(np.arange(n), fixed)
+    u = np.zeros(n)
+    u[free] = np.linalg.solve(K[np.ix_(free, free)], f[free])
+    tip = u[[2 * nid(n_len, j) + 1 for j in range(n_depth + 1)]].mean()
+    inertia = th * h**3 / 12
+    return tip / (P * L**3 / (3 * E * inertia))
+
+
+def test_slender_cantilever_in_plane_stress_converges_to_euler_bernoulli():
+    # Aspect ratio 20, 2 elements through the depth. Euler–Bernoulli PL³/(3EI); Timoshenko's
+    # shear deflection adds 3EI/(k_s G A L²) = 0.2 % at this slenderness, the clamped root
+    # section (no warping) takes a little away. Incompatible modes (Q6): within 2 % with
+    # square elements and with elements 4 times longer than deep; the bilinear element locks.
+    for n_len in (40, 10):
+        assert _cantilever_tip(n_len, 2, 20.0, True) == pytest.approx(1.0, abs=0.02)
+    # convergence: refining along the length only moves the answer within the 2 %
+    fine, coarse = _cantilever_tip(80, 2, 20.0, True), _cantilever_tip(20, 2, 20.0, True)
+    assert abs(fine - coarse) < 0.01
+    # the bilinear element (shear locking): far too stiff with elongated elements
+    assert _cantilever_tip(10, 2, 20.0, False) < 0.45      # measured 0.39
+    assert _cantilever_tip(40, 2, 20.0, False) < 0.9       # measured 0.89
+
+
+def test_incompatible_modes_leave_constant_strain_untouched_with_tapered_thickness():
+    # The patch test above (constant thickness) runs with the incompatible modes (the default).
+    # With a thickness varying in z (the embankment's trapezoid) constant stress needs body
+    # forces, so the check is element-wise: the modes are orthogonal to constant stress
+    # (∫ B_i t dA = 0), hence a linear displacement field excites none of them and Q6 and the
+    # bilinear element give the same nodal forces for it; for bending they differ.
+    x, z = _quad()
+    t = 5.5 + 3.5 * z
+    q6, _ = el.plane_stress_quad(x, z, t, 2e8, 0.25, 1.0)
+    q4, _ = el.plane_stress_quad(x, z, t, 2e8, 0.25, 1.0, incompatible_modes=False)
+    lin = np.ravel(np.column_stack([1e-3 * x + 2e-3 * z, -5e-4 * x + 3e-3 * z]))
+    np.testing.assert_allclose(q6 @ lin, q4 @ lin, rtol=1e-10, atol=1e-10 * np.abs(q4 @ lin).max())
+    bend = np.ravel(np.column_stack([-(z - z.mean()) * x, 0.5 * x**2]))
+    assert bend @ q6 @ bend < 0.9 * (bend @ q4 @ bend)
