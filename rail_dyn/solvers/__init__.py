@@ -11,7 +11,11 @@ from __future__ import annotations
 
 import importlib
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..results import Result
 
 METHODS = {"moving": ("rail_dyn.solvers.moving", "simulate_moving"),
            "finite": ("rail_dyn.solvers.finite", "simulate_finite")}
@@ -37,7 +41,7 @@ def check_speed(speed: Any, name: str = "speed") -> float:
     return v
 
 
-def solver_for(method: str):
+def solver_for(method: str) -> Callable[..., Result]:
     """The solver function of ``method`` ("moving" or "finite")."""
     if method not in METHODS:
         raise SolverInputError(f"unknown method {method!r}; use one of {sorted(METHODS)}",
@@ -46,7 +50,8 @@ def solver_for(method: str):
     return getattr(importlib.import_module(module), name)
 
 
-def simulate(soil, track, train, speed: float, method: str = "moving", **options):
+def simulate(soil: object, track: object, train: object, speed: float, method: str = "moving",
+             **options: object) -> Result:
     """Deflection of ``track`` on ``soil`` (SoilProfile or WinklerFoundation) under ``train``
     running at ``speed`` (m/s) → :class:`rail_dyn.results.Result`.
 

@@ -24,8 +24,9 @@ last axle has left the model. Procedure:
    and the inverse transform is multiplied by e^{+εt}; the n-th periodic image is then scaled
    by e^{−nεT}. ε = ln(201)/T (:func:`window_decay`) keeps the images below 0.5 % of the peak
    even for an undamped free oscillation, so no tail is needed (``tail`` default 0). ``decay=0``
-   gives the plain FFT with a DEFAULT_TAIL s tail. A layered soil needs its table at ω − iε
-   (SOIL_DECAY).
+   gives the plain FFT with a DEFAULT_TAIL s tail. A layered soil's nodal flexibility is
+   evaluated at ω − iε too (:func:`rail_dyn.soil.green.nodal_flexibility` ``decay``; the
+   hysteretic sign from Re ω). Runs with the same window T share one soil table.
 3. **Per frequency.** The structure's dynamic stiffness K_b = K + i·sign(Re ω)·K_loss − ω²M
    (hysteretic loss K(1 + iα), banded, :mod:`rail_dyn.track.assembly`) is coupled to the soil
    flexibility G between the coupling points (Toeplitz, G_ij = zz[|i−j|], and for Models 2/3 the
@@ -117,10 +118,7 @@ START_CONDITIONS = ("entering", "on_track")
 ON_TRACK_LENGTH = 109.0
 """m: Article II places the whole X2000 train (108 m) on the first 109 m of track at t = 0."""
 
-SOIL_DECAY = False
-"""Whether the soil table is evaluated at complex frequency ω − iε (the kernel's complex-ω
-support); while False a layered soil runs on the real axis with a DEFAULT_TAIL s tail (its own
-damping and radiation make the free oscillation decay) and the window residual is reported."""
+_ITERATION_LOG: list[np.ndarray] = []
 
 TAIL_FRACTION = 1.0 / 16.0
 """The window residual is measured over the last TAIL_FRACTION of the window."""
@@ -433,6 +431,9 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     threads = options.pop("threads", 1)
     workers = int(options.pop("workers", min(2, os.cpu_count() or 1)))
     rel = options.pop("rel", None)
+    solver = options.pop("solver", "iterative")
+    if solver not in ("iterative", "direct"):
+        raise SolverInputError(f"must be 'iterative' or 'direct', got {solver!r}", field="solver")
     if options:
         raise SolverInputError(f"unknown option(s) {sorted(options)}", field=sorted(options)[0])
     if not isinstance(track, EulerBernoulliTrack | Model2Track | Model3Track):
@@ -441,8 +442,6 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     if not winkler and not isinstance(soil, SoilProfile):
         raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
                                f"{type(soil).__name__}", field="soil")
-    if not winkler and not SOIL_DECAY:
-        decay = 0.0   # the soil table is evaluated on the real axis only (see SOIL_DECAY)
     if tail is None:
         tail = 0.0 if decay is None or decay > 0 else DEFAULT_TAIL
     if ramp is None:   # never into the observation range
@@ -484,16 +483,14 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
         from ..soil.green import nodal_flexibility
 
         kw: dict[str, object] = {} if rel is None else {"rel": rel}
-        if SOIL_DECAY:
-            kw["decay"] = plan.decay
         nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
-                                  sigma=track.bell_sigma, **kw)
+                                  sigma=track.bell_sigma, decay=plan.decay, **kw)
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=progress, block=block, workers=workers)
+                            progress=progress, block=block, workers=workers, solver=solver)
     res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
                   winkler, track, start)
     res.meta["ramp"] = ramp
@@ -527,7 +524,7 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
                     Sm: np.ndarray, winkler: WinklerFoundation | None,
                     track: EulerBernoulliTrack | Model2Track | Model3Track,
                     nodal: NodalFlexibility | None, *, progress: Callable[[int, int], None] | None,
-                    block: int, workers: int = 1) -> np.ndarray:
+                    block: int, workers: int = 1, solver: str = "iterative") -> np.ndarray:
     """Rail displacement spectra U (n_omega, n_nodes) at ω_m − iε, m·s, downward positive."""
     n_w = plan.omega.size
     bw = structure.bandwidth
@@ -551,8 +548,83 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
             if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
         return U
+    if solver == "iterative" and plan.decay > 0:
+        return _iterative_loop(structure, bw, abK, abL, abM, load, wc, nodal,
+                               progress=progress, block=block, workers=workers)
     return _coupled_loop(structure, bw, abK, abL, abM, load, wc, nodal, progress=progress,
                          block=block, workers=workers, regularise=plan.decay == 0)
+
+
+def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: np.ndarray,
+                    abM: np.ndarray, load: Callable[[int], np.ndarray], wc: np.ndarray,
+                    nodal: NodalFlexibility, *, progress: Callable[[int, int], None] | None,
+                    block: int, workers: int = 1) -> np.ndarray:
+    """Soil-coupled frequency loop by preconditioned GMRES (:mod:`rail_dyn.solvers.toeplitz_
+    coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement."""
+    from .block_selected_inverse import node_blocks
+    from .toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
+
+    d = structure.dofs_per_node
+    N = structure.n_nodes
+    Bc = structure.B.tocsc()
+    c_dof = Bc.indices[Bc.indptr[:-1]]
+    c = c_dof.size // N
+    c_local = c_dof[:c] % d
+    M = 1 << int(math.ceil(math.log2(2 * N)))
+    DK, UK = node_blocks(structure.K, d)
+    DL, UL = node_blocks(structure.K_loss, d)
+    DM, UM = node_blocks(structure.M, d)
+    mid = N // 2
+    n_w = wc.size
+    U = np.zeros((n_w, N), dtype=complex)
+    iterations = np.zeros(n_w, dtype=int)
+    converged = np.ones(n_w, dtype=bool)
+    # LAPACK gbtrf band layout: bw workspace rows on top of the (2bw+1)-row band
+    lab_K, lab_L, lab_M = (np.concatenate([np.zeros((bw, a.shape[1])), a]) for a in
+                           (abK, abL, abM))
+
+    def one(m: int) -> None:
+        sgn = 1.0 if m > 0 else 0.0
+        w2 = wc[m] ** 2
+        lab = lab_M * (-w2)
+        lab += lab_K
+        if sgn:
+            lab += 1j * lab_L
+        series = None
+        if structure.series_k is not None:
+            series = 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
+        cols = soil_columns(nodal.zz[m], nodal.xx[m] if c == 2 else None,
+                            nodal.xz[m] if c == 2 else None)
+        system = CouplingSystem(
+            lab=lab, bw=bw, c_dof=c_dof, G_hat=circulant_symbols(cols, N, c, M), series=series,
+            D=DK[mid] + 1j * sgn * DL[mid] - w2 * DM[mid],
+            U=UK[mid] + 1j * sgn * UL[mid] - w2 * UM[mid], c_local=c_local)
+
+        def dense() -> np.ndarray:
+            G = soil_flexibility_matrix(structure, nodal, m)
+            return G if series is None else G + np.diag(series)
+
+        u, converged[m] = system.solve(load(m)[:, 0], G_dense=dense)
+        iterations[m] = system.iterations
+        U[m] = u[structure.rail_w]
+
+    done = 0
+    if workers > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for _ in pool.map(one, range(n_w)):
+                done += 1
+                if progress is not None and (done % block == 0 or done == n_w):
+                    progress(done, n_w)
+    else:
+        for m in range(n_w):
+            one(m)
+            if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
+                progress(m + 1, n_w)
+    _ITERATION_LOG.append(iterations)
+    _ITERATION_LOG[:] = _ITERATION_LOG[-4:]
+    return U
 
 
 def _coupled_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: np.ndarray,

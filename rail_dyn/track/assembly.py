@@ -17,7 +17,7 @@ DOFs are numbered node by node (``d`` per node), so every matrix is banded with 
 z points down (displacements and forces downward positive), x forward.
 
 Node DOFs:
-    Model 1: (w, θ) of the beam.
+    Model 1: (w, θ) of the beam, and (w, θ, u) with the axial DOF (``EA`` set).
     Model 2: (w_r, θ_r, u_r, w_e, ψ_e, u_e): rail EB beam + bar, embankment Timoshenko + bar.
     Model 3: (w_r, θ_r, u_r, w_0, u_0, …, w_n, u_n): rail, then the embankment node rows from
     the top (row 0, under the sleepers) to the bottom (row n, on the soil).
@@ -28,10 +28,12 @@ default dx = spacing = 0.67 m this is one sleeper per node, as in the seed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike
 
 from . import elements as el
 from .models import EulerBernoulliTrack, Model2Track, Model3Track
@@ -79,12 +81,12 @@ class _Builder:
         self.n = n_dof
         self.rows: dict[str, list] = {"K": [], "L": [], "M": []}
 
-    def add(self, which: str, dofs, mat) -> None:
+    def add(self, which: str, dofs: ArrayLike, mat: ArrayLike) -> None:
         dofs = np.asarray(dofs)
         r, c = np.meshgrid(dofs, dofs, indexing="ij")
         self.rows[which].append((r.ravel(), c.ravel(), np.asarray(mat, dtype=float).ravel()))
 
-    def add_kl(self, dofs, K, alpha: float) -> None:
+    def add_kl(self, dofs: ArrayLike, K: ArrayLike, alpha: float) -> None:
         self.add("K", dofs, K)
         if alpha:
             self.add("L", dofs, alpha * np.asarray(K))
@@ -105,12 +107,13 @@ def _tributary(n_nodes: int, dx: float) -> np.ndarray:
     return t
 
 
-def _spring(b: _Builder, dofs, coef, k: float, alpha: float) -> None:
+def _spring(b: _Builder, dofs: ArrayLike, coef: ArrayLike, k: float, alpha: float) -> None:
     a = np.asarray(coef, dtype=float)
     b.add_kl(dofs, k * np.outer(a, a), alpha)
 
 
-def _add_sleepers(b: _Builder, tr, n_nodes: int, dx: float, d: int, emb_wu) -> None:
+def _add_sleepers(b: _Builder, tr: Model2Track | Model3Track, n_nodes: int, dx: float, d: int,
+                  emb_wu: Callable[[int], tuple[int, int]]) -> None:
     """Sleeper springs (Models 2, 3) between the rail's (w, u) at each node and the embankment
     DOFs ``emb_wu(node) -> (w, u)``, scaled by tributary length over the sleeper spacing."""
     trib = _tributary(n_nodes, dx)
@@ -122,7 +125,8 @@ def _add_sleepers(b: _Builder, tr, n_nodes: int, dx: float, d: int, emb_wu) -> N
         _spring(b, [o + 2, u], [1.0, -1.0], tr.sleeper_kh * s, tr.sleeper_loss)
 
 
-def assemble(track, n_elements: int, dx: float) -> FiniteStructure:
+def assemble(track: EulerBernoulliTrack | Model2Track | Model3Track, n_elements: int,
+             dx: float) -> FiniteStructure:
     """Assemble ``track`` (Model 1, 2 or 3) on ``n_elements`` elements of length ``dx`` (m)."""
     if isinstance(track, EulerBernoulliTrack):
         return _assemble_model1(track, n_elements, dx)
@@ -134,21 +138,37 @@ def assemble(track, n_elements: int, dx: float) -> FiniteStructure:
 
 
 def _assemble_model1(tr: EulerBernoulliTrack, n_el: int, dx: float) -> FiniteStructure:
+    """Model 1: Hermite beam (w, θ) per node, plus the axial bar (u) when ``tr.EA`` is set;
+    coupled to the soil in w (and u) at every node."""
     n_nodes = n_el + 1
-    d = 2
+    axial = tr.EA is not None
+    d = 3 if axial else 2
     b = _Builder(d * n_nodes)
     Ke, Me = el.euler_bernoulli_beam(tr.EI, tr.mass, dx)
+    if axial:
+        Kb, Mb = el.bar(tr.EA, tr.mass, dx)
     for e in range(n_el):
-        dofs = np.arange(d * e, d * e + 4)
-        b.add_kl(dofs, Ke, tr.loss)
-        b.add("M", dofs, Me)
+        o = d * e
+        bend = [o, o + 1, o + d, o + d + 1]
+        b.add_kl(bend, Ke, tr.loss)
+        b.add("M", bend, Me)
+        if axial:
+            ax = [o + 2, o + d + 2]
+            b.add_kl(ax, Kb, tr.loss)
+            b.add("M", ax, Mb)
     rail_w = d * np.arange(n_nodes)
-    B = sp.csr_matrix((np.ones(n_nodes), (rail_w, np.arange(n_nodes))), shape=(b.n, n_nodes))
+    if axial:
+        rows = np.ravel(np.column_stack([rail_w, rail_w + 2]))
+        nodes, dirs = np.repeat(np.arange(n_nodes), 2), np.tile(["z", "x"], n_nodes)
+    else:
+        rows, nodes, dirs = rail_w, np.arange(n_nodes), np.array(["z"] * n_nodes)
+    B = sp.csr_matrix((np.ones(rows.size), (rows, np.arange(rows.size))),
+                      shape=(b.n, rows.size))
     return FiniteStructure(n_nodes, dx, d, b.matrix("K"), b.matrix("L"), b.matrix("M"), rail_w,
-                           rail_w + 1, B, np.arange(n_nodes), np.array(["z"] * n_nodes))
+                           rail_w + 1, B, nodes, dirs)
 
 
-def _add_rail(b: _Builder, tr, n_el: int, dx: float, d: int) -> None:
+def _add_rail(b: _Builder, tr: Model2Track | Model3Track, n_el: int, dx: float, d: int) -> None:
     Ke, Me = el.euler_bernoulli_beam(tr.rail_EI, tr.rail_mass, dx)
     Kb, Mb = el.bar(tr.rail_E * tr.rail_A, tr.rail_mass, dx)
     for e in range(n_el):
@@ -231,21 +251,30 @@ def _assemble_model3(tr: Model3Track, n_el: int, dx: float) -> FiniteStructure:
                            np.repeat(np.arange(n_nodes), 2), np.tile(["z", "x"], n_nodes))
 
 
-def winkler_matrix(structure: FiniteStructure, k: float, track) -> sp.csr_matrix:
+def winkler_matrix(structure: FiniteStructure, k: float,
+                   track: EulerBernoulliTrack | Model2Track | Model3Track) -> sp.csr_matrix:
     """Stiffness of a Winkler bed k (N/m² per metre of track) on the finite structure.
 
     Model 1: the consistent matrix k∫NᵀN dx over the Hermite shape functions (= the beam's
-    consistent mass matrix with m → k). Models 2/3: at each coupling point a spring of k times
-    the tributary length, vertically and longitudinally (a Winkler bed has no longitudinal
-    stiffness of its own, but the track must be held), in series with Model 2's ground springs.
+    consistent mass matrix with m → k); with the axial DOF also k·(tributary length) on u.
+    Models 2/3: at each coupling point a spring of k times the tributary length, vertically and
+    longitudinally (a Winkler bed has no longitudinal stiffness of its own, but the track must be
+    held), in series with Model 2's ground springs.
     """
     n = structure.n_dof
     if isinstance(track, EulerBernoulliTrack):
+        d = structure.dofs_per_node
         _, Mk = el.euler_bernoulli_beam(1.0, k, structure.dx)
         b = _Builder(n)
         for e in range(structure.n_nodes - 1):
-            b.add("M", np.arange(2 * e, 2 * e + 4), Mk)
-        return b.matrix("M")
+            b.add("M", [d * e, d * e + 1, d * e + d, d * e + d + 1], Mk)
+        bed = b.matrix("M")
+        if d == 2:
+            return bed
+        # the axial DOF: k times the tributary length, as Models 2/3 (held longitudinally)
+        trib = _tributary(structure.n_nodes, structure.dx)
+        ax = d * np.arange(structure.n_nodes) + 2
+        return (bed + sp.csr_matrix((k * trib, (ax, ax)), shape=(n, n))).tocsr()
     trib = _tributary(structure.n_nodes, structure.dx)
     kc = k * trib[structure.coupling_node]
     if structure.series_k is not None:

@@ -21,13 +21,14 @@ Units: lengths m, E/G Pa, areas m², EI N·m², densities kg/m³ (mass per lengt
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["euler_bernoulli_beam", "timoshenko_beam", "timoshenko_shape_functions", "bar",
            "spring", "plane_stress_matrix", "plane_stress_quad", "plane_stress_layer_kx",
            "hermite_shape_functions"]
 
 
-def hermite_shape_functions(xi, length: float) -> np.ndarray:
+def hermite_shape_functions(xi: ArrayLike, length: float) -> np.ndarray:
     """Cubic Hermite shape functions at ξ = x/L ∈ [0, 1], shape (..., 4): (N_w1, N_θ1, N_w2, N_θ2).
 
     A point force P at ξ on a beam element is consistently distributed to nodal forces and
@@ -58,7 +59,8 @@ def euler_bernoulli_beam(EI: float, mass: float, length: float) -> tuple[np.ndar
     return K, M
 
 
-def timoshenko_shape_functions(xi, length: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
+def timoshenko_shape_functions(xi: ArrayLike, length: float,
+                               phi: float) -> tuple[np.ndarray, np.ndarray]:
     """Interdependent interpolation of a 2-node Timoshenko beam at ξ = x/L.
 
     Returns (N_w, N_ψ), each shape (..., 4) on DOFs (w₁, ψ₁, w₂, ψ₂); Φ = 12EI/(k_s G A L²).
@@ -202,7 +204,8 @@ def plane_stress_quad(x: np.ndarray, z: np.ndarray, thickness: np.ndarray | floa
     return K - Kci @ np.linalg.solve(Kii, Kci.T), M
 
 
-def plane_stress_layer_kx(kx, h: float, t_top: float, t_bottom: float, E: float, nu: float,
+def plane_stress_layer_kx(kx: ArrayLike, h: float, t_top: float, t_bottom: float, E: float,
+                          nu: float,
                           rho: float) -> tuple[np.ndarray, np.ndarray]:
     """Depth element of the plane-stress continuum for fields ∝ exp(i k_x x) (semi-analytical).
 

@@ -39,10 +39,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .fields import POSITIVE, field_info, track_field
 
-__all__ = ["TrackInputError", "EulerBernoulliTrack", "Model2Track", "Model3Track",
+THESIS_EA = 100e6 * 10.15
+"""N: E·A of the thesis's Model 1 beam (DATA.md: E = 100e6 Pa, A = 10.15 m²)."""
+
+__all__ = ["THESIS_EA", "TrackInputError", "EulerBernoulliTrack", "Model2Track", "Model3Track",
            "soil_stiffness_matrix", "soil_vertical_stiffness", "hysteretic_factor"]
 
 
@@ -66,28 +70,28 @@ def _check_fields(obj: Any) -> None:
         object.__setattr__(obj, name, value)
 
 
-def hysteretic_factor(alpha: float, omega) -> np.ndarray:
+def hysteretic_factor(alpha: float, omega: ArrayLike) -> np.ndarray:
     """1 + iα·sign(ω): the hysteretic (frequency-independent) loss factor on a stiffness."""
     return 1.0 + 1j * alpha * np.sign(np.asarray(omega, dtype=float))
 
 
 # ----------------------------------------------------------------------------- soil helpers
-def _is_winkler(soil) -> bool:
+def _is_winkler(soil: object) -> bool:
     return not hasattr(soil, "zz")
 
 
-def _winkler_k(soil) -> float:
+def _winkler_k(soil: object) -> float:
     return float(getattr(soil, "k", soil))
 
 
-def soil_vertical_stiffness(soil) -> np.ndarray | float:
+def soil_vertical_stiffness(soil: object) -> np.ndarray | float:
     """K_soil = 1/zz (N/m² per metre of track) of a strip flexibility, or k of a Winkler bed."""
     if _is_winkler(soil):
         return _winkler_k(soil)
     return 1.0 / np.asarray(soil.zz)
 
 
-def soil_stiffness_matrix(soil, shape: tuple[int, ...]) -> np.ndarray:
+def soil_stiffness_matrix(soil: object, shape: tuple[int, ...]) -> np.ndarray:
     """The 2×2 soil dynamic stiffness on (u_z, u_x), shape ``shape + (2, 2)``, N/m² per metre.
 
     Strip flexibility: the inverse of [[zz, −xz], [xz, xx]] (module docstring); Winkler: k·I.
@@ -109,7 +113,7 @@ def soil_stiffness_matrix(soil, shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def _bcast(kx, omega) -> tuple[np.ndarray, np.ndarray]:
+def _bcast(kx: ArrayLike, omega: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     kx = np.asarray(kx, dtype=float)
     omega = np.asarray(omega, dtype=float)
     return np.broadcast_arrays(kx, omega)
@@ -168,6 +172,13 @@ class EulerBernoulliTrack(_SoilContact):
     mass : mass per unit length, kg/m (default 18 270 = 1800 kg/m³ × 10.15 m²).
     width : bottom width in contact with the soil, m (default 9).
     loss : hysteretic loss factor α of the beam, – (K̃ = K(1 + iα) − ω²M; default 0.01).
+    EA : axial stiffness, N, or None. Default THESIS_EA = E·A = 100e6 Pa × 10.15 m² = 1.015e9 N
+        (DATA.md Model 1): the thesis's Model 1 (Article II) moves vertically *and*
+        longitudinally, its axis coupled to the soil's longitudinal flexibility (xx, and xz
+        between the directions) at every coupling point. None: vertical only (w, θ), the soil
+        entering through zz alone. The longitudinal motion carries the same mass per length.
+        On a soil with ν → 0.5 the coupling G_xz vanishes and EA changes nothing; on Article
+        II's sand (ν = 0.4) and clay (ν = 0.3) it stiffens the track (tests/track/test_axial.py).
     """
 
     EI: float = track_field(80e6, unit="N·m²", label="EI (N·m²)", **POSITIVE,
@@ -180,7 +191,7 @@ class EulerBernoulliTrack(_SoilContact):
                                doc="Bottom width in contact with the soil (bell σ = width/6).")
     loss: float = track_field(0.01, unit="–", label="loss factor α (–)", loss_factor=True,
                               softbounds=(0.0, 0.5), doc="Hysteretic loss factor of the beam.")
-    EA: float | None = track_field(None, unit="N", label="EA (N)", **POSITIVE, optional=True,
+    EA: float | None = track_field(THESIS_EA, unit="N", label="EA (N)", **POSITIVE, optional=True,
                                    softbounds=(1e6, 1e12),
                                    doc="Axial stiffness of the beam (None: vertical only).")
 
@@ -198,16 +209,35 @@ class EulerBernoulliTrack(_SoilContact):
         """v_cr = (4kEI/m²)^{1/4} (m/s) of this beam on a Winkler bed k (N/m²) (DATA.md)."""
         return (4.0 * k * self.EI / self.mass**2) ** 0.25
 
-    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
         """H(k_x, ω) = 1 / (EI(1 + iα sign ω) k_x⁴ − m ω² + K_soil) (m/N per metre of track).
 
         ``soil``: WinklerFoundation / float k (K_soil = k) or a strip flexibility (K_soil = 1/zz).
         Downward displacement per unit downward force in the wavenumber domain.
         """
         kx, omega = _bcast(kx, omega)
-        ks = soil_vertical_stiffness(soil)
-        return 1.0 / (self.EI * hysteretic_factor(self.loss, omega) * kx**4
-                      - self.mass * omega**2 + ks)
+        if self.EA is None or _is_winkler(soil):
+            # vertical only; a Winkler bed holds the axial motion with its own k, uncoupled
+            ks = soil_vertical_stiffness(soil)
+            return 1.0 / (self.EI * hysteretic_factor(self.loss, omega) * kx**4
+                          - self.mass * omega**2 + ks)
+        return _first_receptance(self.dynamic_stiffness(kx, omega, soil))
+
+    def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,
+                          soil: object | None = None) -> np.ndarray:
+        """Wavenumber-domain dynamic stiffness on (w, u) (..., 2, 2), N/m² per metre of track:
+        diag(EI k_x⁴, EA k_x²)(1 + iα sign ω) − m ω², plus the soil's 2×2 stiffness on
+        (u_z, u_x) (``soil``, module docstring). Requires ``EA`` (the axial DOF)."""
+        if self.EA is None:
+            raise TrackInputError("the axial DOF needs EA (N), got None", field="EA")
+        kx, omega = _bcast(kx, omega)
+        f = hysteretic_factor(self.loss, omega)
+        S = np.zeros(kx.shape + (2, 2), dtype=complex)
+        S[..., 0, 0] = self.EI * f * kx**4 - self.mass * omega**2
+        S[..., 1, 1] = self.EA * f * kx**2 - self.mass * omega**2
+        if soil is not None:
+            S += soil_stiffness_matrix(soil, kx.shape)
+        return S
 
 
 # ----------------------------------------------------------------------------- Model 2
@@ -282,7 +312,8 @@ class Model2Track(_RailOnSleepers):
         """ρI of the embankment (kg·m), I = EI/E."""
         return self.emb_rho * self.emb_EI / self.emb_E
 
-    def dynamic_stiffness(self, kx, omega, soil=None) -> np.ndarray:
+    def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,
+                          soil: object | None = None) -> np.ndarray:
         """Wavenumber-domain dynamic stiffness, shape (..., 7, 7), DOFs
         (w_rail, u_rail, w_emb, ψ_emb, u_emb, w_soil, u_soil), per metre of track.
 
@@ -323,7 +354,7 @@ class Model2Track(_RailOnSleepers):
             S[..., 5:7, 5:7] += soil_stiffness_matrix(soil, shp)
         return S
 
-    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
         """Rail downward displacement per unit downward rail force (wavenumber domain)."""
         S = self.dynamic_stiffness(kx, omega, soil)
         return _first_receptance(S)
@@ -379,12 +410,13 @@ class Model3Track(_RailOnSleepers):
         """Depths of the embankment node rows below its top, m (0 … height), shape (n_layers+1,)."""
         return np.linspace(0.0, self.height, self.n_layers + 1)
 
-    def thickness(self, depth) -> np.ndarray:
+    def thickness(self, depth: ArrayLike) -> np.ndarray:
         """Plane-stress thickness t(z) at depth z below the top (m): linear top → bottom width."""
         frac = np.asarray(depth) / self.height
         return self.top_width + (self.bottom_width - self.top_width) * frac
 
-    def dynamic_stiffness(self, kx, omega, soil=None) -> np.ndarray:
+    def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,
+                          soil: object | None = None) -> np.ndarray:
         """Wavenumber-domain dynamic stiffness, shape (..., n, n), n = 2 + 2(n_layers+1).
 
         DOFs: (w_rail, u_rail, then (w_j, u_j) for each node row j from top to bottom).
@@ -418,13 +450,14 @@ class Model3Track(_RailOnSleepers):
             S[..., n - 2:, n - 2:] += soil_stiffness_matrix(soil, shp)
         return S
 
-    def rail_receptance(self, kx, omega, soil) -> np.ndarray:
+    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
         """Rail downward displacement per unit downward rail force (wavenumber domain)."""
         return _first_receptance(self.dynamic_stiffness(kx, omega, soil))
 
 
 # ----------------------------------------------------------------------------- helpers
-def _add_spring(S: np.ndarray, dofs: tuple[int, ...], coef: tuple[float, ...], k) -> None:
+def _add_spring(S: np.ndarray, dofs: tuple[int, ...], coef: tuple[float, ...],
+                k: ArrayLike) -> None:
     """Add k·aᵀa for the relative displacement Δ = Σ coef_i q_{dofs_i} (k may be an array)."""
     a = np.asarray(coef, dtype=float)
     kk = np.asarray(k)[..., None, None] * np.outer(a, a)

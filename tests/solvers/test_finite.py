@@ -86,7 +86,8 @@ def _toeplitz_soil(n, omega):
     return toeplitz(c, c)
 
 
-@pytest.mark.parametrize("track", [EulerBernoulliTrack(), Model2Track()])
+@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(),
+                                   Model2Track()])
 @pytest.mark.parametrize("omega", [0.0, 12.0])
 def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
     # u_i due to a unit force at j equals u_j due to a unit force at i (Maxwell–Betti), through
@@ -103,7 +104,10 @@ def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
         G = np.zeros((2 * nz, 2 * nz), complex)
         G[0::2, 0::2] = Gz
         G[1::2, 1::2] = 2 * Gz
-        G = G + np.diag(1.0 / s.series_k)
+        G[1::2, 0::2] = 0.2 * Gz * np.sign(np.subtract.outer(np.arange(nz), np.arange(nz)))
+        G[0::2, 1::2] = G[1::2, 0::2].T
+        if s.series_k is not None:
+            G = G + np.diag(1.0 / s.series_k)
     K_r = None
     if omega == 0.0:
         K_r = fin.REGULARISATION / np.real(np.diag(G))

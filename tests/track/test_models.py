@@ -74,9 +74,18 @@ def test_receptance_accepts_strip_flexibility_like_soil():
             self.xz = np.full(n, 0.3e-7j)
 
     kx = np.linspace(-1, 1, 11)
-    beam = EulerBernoulliTrack()
+    beam = EulerBernoulliTrack(EA=None)           # vertical only: K_soil = 1/zz
     np.testing.assert_allclose(beam.rail_receptance(kx, kx * 0, Strip(11)),
                                beam.rail_receptance(kx, kx * 0, WinklerFoundation(1e7)))
+    # with the axial DOF the vertical response feels the soil's xz coupling; without it
+    # (xz = 0) the two directions decouple and the vertical-only receptance is recovered
+    axial = EulerBernoulliTrack()
+    strip = Strip(11)
+    H = axial.rail_receptance(kx, kx * 0, strip)
+    assert not np.allclose(H, beam.rail_receptance(kx, kx * 0, strip), rtol=1e-3, atol=0)
+    strip.xz = np.zeros(11, complex)
+    np.testing.assert_allclose(axial.rail_receptance(kx, kx * 0, strip),
+                               beam.rail_receptance(kx, kx * 0, strip), rtol=1e-12)
     for t in (Model2Track(), Model3Track()):
         H = t.rail_receptance(kx, -30 * kx, Strip(11))
         assert np.all(np.isfinite(H)) and H.shape == kx.shape
