@@ -1,59 +1,90 @@
-"""Benchmark of the finite-track solver (issue 3): Ledsgaard site, X2000 axles, 200 km/h.
+"""Benchmark of the finite-track solver: Ledsgaard site, X2000 axles, 200 km/h, default settings.
 
-Runs one 500-element Model 1 simulation cold (soil table computed) and warm (cached), then
-Model 2 and Model 3 (warm soil table), and prints wall-clock seconds and peak memory
-(ru_maxrss: the process's peak resident set so far — monotonic over the runs; with ``--trace``
-also tracemalloc's peak of the run's allocations, which slows the run down, so timings are
-taken without it by default). Targets on the 2-core reference machine: warm Model 1 ≤ 10 s,
-peak memory ≤ 2 GiB.
+For Models 1–3 (Model 1 with the thesis's axial DOF — the default — and vertical-only) each
+case runs in its own Python process (so that the peak memory, ru_maxrss, is that case's alone):
+one cold run (soil table computed), then the timed warm run (table cached). Printed beside the
+figures of the issue ("today": Model 1 5.4 s warm, Models 2/3 48 s / 61 s on a quiet machine)
+and — with ``--baseline DIR``, a checkout of the code before issue 11 (e.g.
+``git archive e57aca2 | tar -x -C DIR``) — the baseline timed in the same run, so that the ratio
+is measured under the same machine load. Targets (2-core machine): Model 1 warm ≤ 3 s, Models 2
+and 3 ≤ 10 s per speed and ≤ 1 GiB.
 
-    .venv/bin/python benchmarks/bench_finite.py [--quick] [--trace]
+    .venv/bin/python benchmarks/bench_finite.py [--baseline DIR] [--only model2]
 
-``--quick`` runs Models 2 and 3 at f_max = 15 Hz (half the frequencies) to save time.
+Prints the machine load (``os.getloadavg``) before and after: on a shared machine compare the
+ratios, not the absolute seconds.
 """
 
 from __future__ import annotations
 
-import resource
+import json
+import os
+import subprocess
 import sys
-import time
-import tracemalloc
+from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
+
+TODAY = {"model1": 5.4, "model1-vertical": 5.4, "model2": 48.0, "model3": 61.0}
+"""Warm seconds per speed before issue 11 (issue text, quiet 2-core machine)."""
+
+CASES = {
+    "model1": "rd.presets.track('model1')",
+    "model1-vertical": "rd.EulerBernoulliTrack(EA=None) if 'EA' in "
+                       "rd.EulerBernoulliTrack.__dataclass_fields__ else rd.EulerBernoulliTrack()",
+    "model2": "rd.presets.track('model2')",
+    "model3": "rd.presets.track('model3')",
+}
+
+CHILD = """
+import json, resource, time, warnings
 import rail_dyn as rd
 from rail_dyn.solvers.finite import simulate_finite
+warnings.simplefilter('ignore')
+soil = rd.presets.site('ledsgaard')
+train = rd.trains.x2000('axle')
+track = {track}
+v = 200 / 3.6
+t0 = time.perf_counter()
+simulate_finite(soil, track, train, v)
+cold = time.perf_counter() - t0
+t0 = time.perf_counter()
+res = simulate_finite(soil, track, train, v)
+warm = time.perf_counter() - t0
+rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+diag = getattr(res, 'diagnostics', None)
+print(json.dumps({{'cold': cold, 'warm': warm, 'rss': rss, 'p2p': res.peak_to_peak,
+                  'n': res.meta['n_frequencies'],
+                  'ss': None if diag is None else diag.steady_state_difference}}))
+"""
 
-TRACE = "--trace" in sys.argv
 
-
-def run(label: str, soil, track, train, speed: float, **options) -> None:
-    if TRACE:
-        tracemalloc.start()
-    t0 = time.perf_counter()
-    res = simulate_finite(soil, track, train, speed, **options)
-    dt = time.perf_counter() - t0
-    traced = ""
-    if TRACE:
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        traced = f"   peak traced {peak / 2**20:8.1f} MiB"
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB → MiB (Linux)
-    print(f"{label:<28s} {dt:8.2f} s{traced}   max RSS "
-          f"{rss:8.1f} MiB   down {res.peak_down * 1e3:7.2f} mm  up {res.peak_up * 1e3:6.2f} mm  "
-          f"p-p {res.peak_to_peak * 1e3:6.2f} mm  ({res.meta['n_frequencies']} frequencies)",
-          flush=True)
+def run_case(tree: Path, key: str) -> dict:
+    """Run one case in a fresh interpreter with ``tree`` first on the path; its JSON line."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, "-c", CHILD.format(track=CASES[key])], env=env,
+                         capture_output=True, text=True, check=True, cwd=tree)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
-    quick = "--quick" in sys.argv
-    soil = rd.presets.site("ledsgaard")
-    train = rd.trains.x2000("axle")
-    v = 200 / 3.6
-    m1 = rd.presets.track("model1")
-    run("model 1, cold soil table", soil, m1, train, v)
-    run("model 1, warm", soil, m1, train, v)
-    f = 15.0 if quick else 30.0
-    run(f"model 2, warm (f_max {f:g} Hz)", soil, rd.presets.track("model2"), train, v, f_max=f)
-    run(f"model 3, warm (f_max {f:g} Hz)", soil, rd.presets.track("model3"), train, v, f_max=f)
+    args = sys.argv[1:]
+    baseline = Path(args[args.index("--baseline") + 1]) if "--baseline" in args else None
+    only = args[args.index("--only") + 1].split(",") if "--only" in args else list(CASES)
+    print(f"load average before: {os.getloadavg()}")
+    print(f"{'case':<16s} {'today':>7s} {'baseline':>9s} {'now':>7s} {'ratio':>6s} "
+          f"{'cold':>7s} {'peak RSS':>9s} {'freqs':>6s} {'p2p mm':>7s} {'vs moving':>9s}",
+          flush=True)
+    for key in only:
+        base = run_case(baseline, key) if baseline is not None else None
+        new = run_case(ROOT, key)
+        b = f"{base['warm']:8.2f}s" if base else f"{'–':>9s}"
+        ratio = f"{base['warm'] / new['warm']:5.1f}×" if base else f"{'–':>6s}"
+        ss = "–" if new["ss"] is None else f"{100 * new['ss']:+.2f} %"
+        print(f"{key:<16s} {TODAY[key]:6.1f}s {b} {new['warm']:6.2f}s {ratio} "
+              f"{new['cold']:6.1f}s {new['rss']:7.0f} MiB {new['n']:6d} "
+              f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
+    print(f"load average after: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

@@ -35,12 +35,16 @@ last axle has left the model. Procedure:
 
        K_b u = f − B q,   Bᵀu = G q   ⇒   (G + Bᵀ K_b⁻¹ B) q = Bᵀ K_b⁻¹ f,   u = K_b⁻¹(f − B q)
 
-   never a dense inverse of the global matrix: K_b⁻¹f is one banded solve
-   (scipy.linalg.solve_banded); the structure's flexibility Bᵀ K_b⁻¹ B between the coupling
-   points (and to the rail) comes from the block-tridiagonal recursion of
-   :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over blocks of
-   frequencies; :func:`coupled_solve` is the equivalent many-right-hand-side banded route, kept
-   as the reference); then one dense solve of the size of the coupling DOFs. On the real axis
+   never a dense inverse of the global matrix. Default (``solver="iterative"``): GMRES on the
+   interface forces q with the soil's Toeplitz product by FFT, the structure's by one banded LU
+   solve, preconditioned by the infinite uniform track's circulant inverse
+   (:mod:`rail_dyn.solvers.toeplitz_coupling`; 8–25 iterations per frequency on Ledsgaard,
+   O(N log N) each). ``solver="direct"`` (the reference, and the route on the real axis):
+   K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
+   Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
+   inverse of :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over
+   blocks of frequencies; :func:`coupled_solve` is the equivalent many-right-hand-side banded
+   route); then one dense solve of the size of the coupling DOFs. On the real axis
    (decay 0) the free structure is singular at ω = 0 (rigid-body modes), so there a small
    reference spring K_r is moved from the soil to the structure (Woodbury identity; exact):
    ((I − G K_r)⁻¹G + Bᵀ(K_b + B K_r Bᵀ)⁻¹B) q = Bᵀ(K_b + B K_r Bᵀ)⁻¹ f. At −iε it is not.
@@ -416,8 +420,9 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
         ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
-        default min(2, CPU count)); ``rel`` forwarded to the soil table; unknown options raise
-        SolverInputError.
+        default min(2, CPU count)); ``solver`` ("iterative", default, or "direct": the coupling
+        solve of the module docstring, step 3); ``rel`` forwarded to the soil table; unknown
+        options raise SolverInputError.
 
     Returns a :class:`rail_dyn.results.Result` (``from_histories``): x (n_nodes,) m, t (n_fft,) s
     over the whole window T, displacement (n_t, n_nodes) m of the rail, upward positive;
