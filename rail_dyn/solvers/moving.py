@@ -27,13 +27,16 @@ from __future__ import annotations
 
 import math
 import warnings as _warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..results import Result
 from ..soil.layers import SoilProfile
 from ..soil.winkler import WinklerFoundation
+from ..trains import Train
 from . import SolverInputError, check_speed
 from .grids import (
     DX_MIN,
@@ -56,6 +59,7 @@ from .grids import (
 )
 
 COUPLINGS = ("bell", "width")
+SOIL_TABLES = ("full", "coarse")
 SINGULAR_TOL = 1e-3
 """Undamped system: min|1/H| below this fraction of |1/H(k→0)| counts as the critical speed."""
 
@@ -64,7 +68,7 @@ class MovingSolverWarning(UserWarning):
     """A physically or numerically doubtful moving-solver run (also in ``Result.warnings``)."""
 
 
-def _check_soil(soil):
+def _check_soil(soil: object) -> SoilProfile | WinklerFoundation:
     if isinstance(soil, WinklerFoundation | SoilProfile):
         return soil
     raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
@@ -97,6 +101,7 @@ class Receptance:
     track: object
     coupling: str = "bell"
     f_max: float | None = None
+    soil_table: str = "full"
 
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
@@ -111,7 +116,8 @@ class Receptance:
 
                 flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
                                                       sigma=self.track.bell_sigma,
-                                                      f_max=self.f_max)
+                                                      f_max=self.f_max,
+                                                      soil_table=self.soil_table)
             H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
@@ -123,7 +129,7 @@ class Receptance:
         return soil_undamped and track_is_undamped(self.track)
 
 
-def load_spectrum(train, k: np.ndarray) -> np.ndarray:
+def load_spectrum(train: Train, k: np.ndarray) -> np.ndarray:
     """P̂(k) = Σ_i P_i e^{−i k x′_i} with x′_i = −positions_i (N), complex, shape of ``k``."""
     d = np.asarray(train.positions, dtype=float)
     P = np.asarray(train.loads, dtype=float)
@@ -133,7 +139,7 @@ def load_spectrum(train, k: np.ndarray) -> np.ndarray:
     return (np.cos(phase) * P).sum(axis=-1) + 1j * (np.sin(phase) * P).sum(axis=-1)
 
 
-def load_spectrum_on_grid(train, grid: MovingGrid) -> np.ndarray:
+def load_spectrum_on_grid(train: Train, grid: MovingGrid) -> np.ndarray:
     """:func:`load_spectrum` on ``grid.k`` = (n+½)Δk by the recurrence e^{ik_{n+1}d} =
     e^{ik_n d}·e^{iΔk d} (cumulative product; relative round-off ≈ n·1e-16)."""
     d = np.asarray(train.positions, dtype=float)
@@ -173,8 +179,9 @@ def _check_not_singular(rec: Receptance, speed: float, H: np.ndarray) -> None:
             field="speed")
 
 
-def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=None, window=None,
-                  dx=None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
+def _resolve_grid(rec: Receptance, speed: float, train_length: float, *,
+                  n_k: int | None = None, window: float | None = None,
+                  dx: float | None = None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
     """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
     notes: list[str] = []
     min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
@@ -234,8 +241,8 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *, n_k=Non
     return grid, H, decay, notes
 
 
-def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
-                 dx=None) -> MovingSolution:
+def solve_moving(rec: Receptance, train: Train, speed: float, *, n_k: int | None = None,
+                 window: float | None = None, dx: float | None = None) -> MovingSolution:
     """The moving-frame profile of ``train`` at ``speed`` (m/s) for the receptance ``rec``."""
     length = float(max(train.positions) - min(train.positions))
     grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
@@ -244,10 +251,12 @@ def solve_moving(rec: Receptance, train, speed: float, *, n_k=None, window=None,
     return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
 
 
-def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
+def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Train,
+                    speed: float, *, coupling: str = "bell",
                     f_max: float | None = None, n_k: int | None = None,
                     window: float | None = None, dx: float | None = None,
-                    progress=None) -> Result:
+                    soil_table: str = "full",
+                    progress: Callable[[int, int], None] | None = None) -> Result:
     """Steady-state moving-frame response (module docstring) → :class:`Result` (method "moving").
 
     Parameters
@@ -260,6 +269,11 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
     f_max : Hz, passed to the soil table (None: the table's default).
     n_k, window, dx : grid overrides — number of samples N (power of two), window L (m), spacing
         Δx (m). Default: the rule of :mod:`rail_dyn.solvers.grids`.
+    soil_table : "full" (default) or "coarse": the resolution of the soil table
+        (:data:`rail_dyn.soil.green.TABLE_RESOLUTIONS`). "coarse" is the progressive first
+        answer for a new soil — a fraction of the kernel points, peak-to-peak within 2 % of
+        "full" (tests/solvers/test_moving_table.py); ask
+        :func:`rail_dyn.soil.green.moving_table_ready` whether the full table is cached.
     progress : callable(done, total) or None.
     """
     v = check_speed(speed)
@@ -269,9 +283,12 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
                                field="coupling")
     if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
         raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
+    if soil_table not in SOIL_TABLES:
+        raise SolverInputError(f"unknown soil table resolution {soil_table!r}; use one of "
+                               f"{SOIL_TABLES}", field="soil_table")
     if progress:
         progress(0, 1)
-    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max))
+    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max), soil_table)
     notes = []
     if isinstance(soil, SoilProfile) and v >= soil.cp_min:
         notes.append(f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
@@ -282,7 +299,7 @@ def simulate_moving(soil, track, train, speed: float, *, coupling: str = "bell",
     for note in notes:
         _warnings.warn(note, MovingSolverWarning, stacklevel=2)
     g = sol.grid
-    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max,
+    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max, "soil_table": soil_table,
             "soil": type(soil).__name__, "n_k": g.n, "dx": g.dx, "window": g.length,
             "dk": g.dk, "k_max": g.k_max, "x0": g.x0, "decay_length": sol.decay_length,
             "tail_tol": TAIL_TOL, "grid": "override" if (n_k or window or dx) else "auto"}
