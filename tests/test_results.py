@@ -96,3 +96,19 @@ def test_export_roundtrip(tmp_path):
     assert list(res.to_frame("peaks").columns) == ["speed", "peak_up", "peak_down", "peak_to_peak"]
     with pytest.raises(ResultInputError, match="kind"):
         res.to_frame("nonsense")
+
+
+def test_finite_diagnostics_is_frozen_and_absent_from_moving_results():
+    import dataclasses
+
+    from rail_dyn.results import FiniteDiagnostics
+
+    d = FiniteDiagnostics(window_residual=1e-3, window_remainder=0.2, decay=0.66, window=8.0)
+    assert d.steady_state_difference is None and d.steady_state_peak_to_peak is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.window_residual = 0.5
+    res = Result.from_moving_profile(speed=30.0, train=TRAIN, x_prime=np.linspace(-50, 10, 61),
+                                     profile=np.zeros(61))
+    assert res.diagnostics is None
+    fin, _ = _finite(lambda x: 1e-3 + 0 * x)
+    assert fin.diagnostics is None          # set by the finite solver, not by the constructor
