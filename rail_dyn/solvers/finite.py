@@ -122,8 +122,6 @@ START_CONDITIONS = ("entering", "on_track")
 ON_TRACK_LENGTH = 109.0
 """m: Article II places the whole X2000 train (108 m) on the first 109 m of track at t = 0."""
 
-_ITERATION_LOG: list[np.ndarray] = []
-
 TAIL_FRACTION = 1.0 / 16.0
 """The window residual is measured over the last TAIL_FRACTION of the window."""
 
@@ -493,12 +491,14 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
+    stats: dict = {}
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=progress, block=block, workers=workers, solver=solver)
+                            progress=progress, block=block, workers=workers, solver=solver,
+                            stats=stats)
     res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
                   winkler, track, start)
-    res.meta["ramp"] = ramp
+    res.meta.update(ramp=ramp, solver=solver if stats else "direct", **stats)
     diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
                                steady_state_check)
     for cls, text in found:
@@ -529,8 +529,10 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
                     Sm: np.ndarray, winkler: WinklerFoundation | None,
                     track: EulerBernoulliTrack | Model2Track | Model3Track,
                     nodal: NodalFlexibility | None, *, progress: Callable[[int, int], None] | None,
-                    block: int, workers: int = 1, solver: str = "iterative") -> np.ndarray:
-    """Rail displacement spectra U (n_omega, n_nodes) at ω_m − iε, m·s, downward positive."""
+                    block: int, workers: int = 1, solver: str = "iterative",
+                    stats: dict | None = None) -> np.ndarray:
+    """Rail displacement spectra U (n_omega, n_nodes) at ω_m − iε, m·s, downward positive;
+    ``stats`` (dict, optional) receives the coupling solver's figures."""
     n_w = plan.omega.size
     bw = structure.bandwidth
     abK = to_banded(structure.K, bw)
@@ -555,7 +557,7 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
         return U
     if solver == "iterative" and plan.decay > 0:
         return _iterative_loop(structure, bw, abK, abL, abM, load, wc, nodal,
-                               progress=progress, block=block, workers=workers)
+                               progress=progress, block=block, workers=workers, stats=stats)
     return _coupled_loop(structure, bw, abK, abL, abM, load, wc, nodal, progress=progress,
                          block=block, workers=workers, regularise=plan.decay == 0)
 
@@ -563,9 +565,13 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
 def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: np.ndarray,
                     abM: np.ndarray, load: Callable[[int], np.ndarray], wc: np.ndarray,
                     nodal: NodalFlexibility, *, progress: Callable[[int, int], None] | None,
-                    block: int, workers: int = 1) -> np.ndarray:
+                    block: int, workers: int = 1,
+                    stats: dict | None = None) -> np.ndarray:
     """Soil-coupled frequency loop by preconditioned GMRES (:mod:`rail_dyn.solvers.toeplitz_
-    coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement."""
+    coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement.
+    ``stats`` (dict) receives the median and largest GMRES iteration counts and the number of
+    frequencies that fell back to the direct dense solve."""
+    stats = {} if stats is None else stats
     from .block_selected_inverse import node_blocks
     from .toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
 
@@ -627,8 +633,9 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
             one(m)
             if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
-    _ITERATION_LOG.append(iterations)
-    _ITERATION_LOG[:] = _ITERATION_LOG[-4:]
+    stats["gmres_iterations_median"] = float(np.median(iterations))
+    stats["gmres_iterations_max"] = int(iterations.max())
+    stats["gmres_fallbacks"] = int((~converged).sum())
     return U
 
 

@@ -76,3 +76,35 @@ def test_gmres_coupling_equals_the_dense_solve(track):
     np.testing.assert_allclose(soil_only, _dense_G(zz, xx, xz, c) @ q, rtol=1e-10,
                                atol=1e-12 * np.abs(soil_only).max())
     assert sp.issparse(s.B)
+
+
+def test_finite_solver_reports_its_coupling_solver(monkeypatch):
+    # the soil-coupled finite run records the GMRES iteration counts (and would record a
+    # fallback to the direct solve); a small stand-in run through simulate_finite
+    import rail_dyn as rd
+    from rail_dyn.soil.green import NodalFlexibility
+    from rail_dyn.solvers import finite as fin
+
+    def fake_nodal(profile, n_nodes, dx, T, f_max, coupling="bell", sigma=1.5, decay=0.0,
+                   **kw):
+        m = int(np.floor(f_max * T + 1e-9)) + 1
+        omega = 2 * np.pi * np.arange(m) / T
+        rows = [_stand_in_soil(n_nodes, w) for w in omega]
+        zz, xx, xz = (np.array([r[i] for r in rows]) for i in range(3))
+        return NodalFlexibility(omega, zz, xx, xz, dx, T)
+
+    import rail_dyn.soil.green as green
+
+    monkeypatch.setattr(green, "nodal_flexibility", fake_nodal)
+    soil = rd.presets.site("homogeneous_clay")
+    kw = dict(n_elements=120, dx=0.67, f_max=4.0, observation=(60.0, 70.0),
+              steady_state_check=False)
+    with pytest.warns(fin.TrackLengthWarning):
+        it = fin.simulate_finite(soil, EulerBernoulliTrack(), rd.Train([0.0], [1e5]), 20.0, **kw)
+    with pytest.warns(fin.TrackLengthWarning):
+        di = fin.simulate_finite(soil, EulerBernoulliTrack(), rd.Train([0.0], [1e5]), 20.0,
+                                 solver="direct", **kw)
+    assert it.meta["solver"] == "iterative" and di.meta["solver"] == "direct"
+    assert 0 < it.meta["gmres_iterations_max"] < 60 and it.meta["gmres_fallbacks"] == 0
+    np.testing.assert_allclose(it.displacement, di.displacement, rtol=0,
+                               atol=1e-6 * np.abs(di.displacement).max())
