@@ -18,7 +18,7 @@ import pytest
 from scipy.special import jv
 
 import rail_dyn as rd
-from rail_dyn.soil.grids import cutoff_wavenumber
+from rail_dyn.soil.table_grids import cutoff_wavenumber
 
 SIGMA = 1.5
 
