@@ -13,6 +13,12 @@ and 3 ≤ 10 s per speed and ≤ 1 GiB.
 
 Prints the machine load (``os.getloadavg``) before and after: on a shared machine compare the
 ratios, not the absolute seconds.
+
+Measured 2026-12-16 on the shared 2-core machine at load average 15–20 (7 helpers), warm s per
+speed, baseline = e57aca2 in the same run: Model 1 (with EA) 10.2 s vs 72.4 s (7.1×), Model 1
+vertical-only 7.7 s vs 67.4 s (8.8×), Model 2 12.4 s vs 820 s (66×; the old dense route with two
+worker threads degrades worst under load), Model 3 158 s (baseline not finished); peak RSS
+306–369 MiB; 241 frequencies (T = 8 s) instead of 481 (T = 16 s).
 """
 
 from __future__ import annotations
