@@ -86,7 +86,8 @@ def _toeplitz_soil(n, omega):
     return toeplitz(c, c)
 
 
-@pytest.mark.parametrize("track", [EulerBernoulliTrack(), Model2Track()])
+@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(),
+                                   Model2Track()])
 @pytest.mark.parametrize("omega", [0.0, 12.0])
 def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
     # u_i due to a unit force at j equals u_j due to a unit force at i (Maxwell–Betti), through
@@ -103,7 +104,10 @@ def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):
         G = np.zeros((2 * nz, 2 * nz), complex)
         G[0::2, 0::2] = Gz
         G[1::2, 1::2] = 2 * Gz
-        G = G + np.diag(1.0 / s.series_k)
+        G[1::2, 0::2] = 0.2 * Gz * np.sign(np.subtract.outer(np.arange(nz), np.arange(nz)))
+        G[0::2, 1::2] = G[1::2, 0::2].T
+        if s.series_k is not None:
+            G = G + np.diag(1.0 / s.series_k)
     K_r = None
     if omega == 0.0:
         K_r = fin.REGULARISATION / np.real(np.diag(G))
@@ -162,7 +166,9 @@ def test_progress_hook_reports_every_block():
                                   f_max=4.0, observation=(40.0, 60.0),
                                   progress=lambda d, t: calls.append((d, t)), block=8)
     n = res.meta["n_frequencies"]
-    assert calls[-1] == (n, n) and len(calls) == math.ceil(n / 8)
+    # (0, n) before the first frequency, then one call per block
+    assert calls[0] == (0, n)
+    assert calls[-1] == (n, n) and len(calls) == 1 + math.ceil(n / 8)
     assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
 
 
@@ -287,7 +293,7 @@ def test_axle_bogie_single_same_daf_pattern(ledsgaard):
 def test_block_selected_inverse_matches_dense_inverse(name):
     # The soil-coupled loop takes the structure's flexibility at the coupling/rail DOFs from the
     # block-tridiagonal recursion; it must equal the dense inverse (batched, two frequencies).
-    from rail_dyn.solvers._blocks import node_blocks, selected_inverse
+    from rail_dyn.solvers.block_selected_inverse import node_blocks, selected_inverse
 
     tr = rd.presets.track(name)
     s = assemble(tr, 30, 0.67)
