@@ -29,6 +29,11 @@ _EXPORTS = {
     "Result": "rail_dyn.results",
     "speed_sweep": "rail_dyn.sweeps",
     "critical_speed": "rail_dyn.dispersion",
+    "EquivalentLinear": "rail_dyn.soil.equivalent_linear",
+    "EquivalentLinearError": "rail_dyn.soil.equivalent_linear",
+    "HyperbolicCurve": "rail_dyn.soil.strain_curves",
+    "DarendeliCurve": "rail_dyn.soil.strain_curves",
+    "TableCurve": "rail_dyn.soil.strain_curves",
     "dispersion_map": "rail_dyn.dispersion",
 }
 _SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies",

@@ -51,8 +51,13 @@ def simulate(soil, track, train, speed: float, method: str = "moving", **options
     running at ``speed`` (m/s) → :class:`rail_dyn.results.Result`.
 
     ``method="moving"`` (default): the steady-state wavenumber-domain solution (milliseconds once
-    the soil table is cached); ``"finite"``: the seed's finite-track time-domain solution."""
+    the soil table is cached); ``"finite"``: the seed's finite-track time-domain solution.
+    ``soil_model``: None (linear soil) or a soil model such as
+    :class:`rail_dyn.soil.equivalent_linear.EquivalentLinear` (strain-compatible moduli)."""
     v = check_speed(speed)
+    soil_model = options.pop("soil_model", None)
+    if soil_model is not None:  # e.g. rd.EquivalentLinear: iterates moduli, then solves
+        return soil_model.simulate(soil, track, train, v, method=method, **options)
     return solver_for(method)(soil, track, train, v, **options)
 
 
