@@ -23,8 +23,11 @@ Iteration (:meth:`EquivalentLinear.solve`)
    (``damping="increment"``, default: the small-strain limit is the site's linear model exactly)
    or η = 2ξ(γ_eff) (``damping="curves"``).
 4. Repeat until every sublayer's G changes by less than ``tolerance`` (1 %) between two
-   iterations; at most ``max_iterations`` (15), else :class:`EquivalentLinearError`. The result is
-   the solution with the last moduli used (their strains reproduce them within ``tolerance``).
+   iterations; at most ``max_iterations`` (15), else :class:`EquivalentLinearError`. The change
+   is the substitution step of SHAKE accelerated per sublayer by the secant slope of the last two
+   iterations (:meth:`EquivalentLinear._step`; plain substitution creeps when the strains feed
+   back strongly near the critical speed, and stops with its 1 % step several per cent away from
+   the fixed point). The result is one more linear solution on the last (fixed-point) moduli.
 
 Sweeps: every speed iterates on its own, starting from the moduli the same model converged to for
 the previous speed with the same soil, track, train and coupling (a memo inside the
@@ -65,8 +68,16 @@ from .strain_curves import StrainCurve, curve_from_spec, mean_effective_stress
 
 STRAIN_MEASURES = ("max_shear", "octahedral")
 DAMPING_RULES = ("increment", "curves")
-ROW_STEP = 0.01
-"""Relative spacing of the k_x rows of the strain integrals (1 %): the ratio S/F is smooth."""
+ROW_STEP = 0.03
+"""Relative spacing of the k_x rows of the strain integrals (3 %): the ratio S/F is smooth (the
+surface-wave poles cancel); the Boussinesq test checks 1 % with it."""
+AMPLITUDES = ("peak", "half_range")
+RATIO_FLOOR = 1e-3
+"""Smallest G/G_max an iteration step may reach (keeps a runaway step from a zero modulus)."""
+MAX_PAIR_SAMPLES = 400
+"""half_range amplitude: the strain histories are decimated to at most this many samples (in
+the part of the window where the strain exceeds 1e-3 of its maximum) before the pairwise
+search."""
 
 
 class EquivalentLinearError(RuntimeError):
@@ -109,15 +120,40 @@ class CentrelineStrains:
         raise SoilInputError(f"unknown strain measure {measure!r}; use one of "
                              f"{STRAIN_MEASURES}", field="strain_measure")
 
-    def peak_shear_strain(self, measure: str = "max_shear") -> np.ndarray:
-        """max over x′ of :meth:`shear_strain`, per depth (n_z,)."""
-        return self.shear_strain(measure).max(axis=1)
+    def peak_shear_strain(self, measure: str = "max_shear",
+                          amplitude: str = "peak") -> np.ndarray:
+        """Shear-strain amplitude per depth (n_z,), –.
+
+        ``amplitude="peak"``: max over x′ of :meth:`shear_strain` (the strain reached from the
+        unstrained state ahead of the train). ``"half_range"``: half the largest shear strain of
+        a strain *difference*, ½·max over x′₁, x′₂ of γ(ε(x′₁) − ε(x′₂)) — the single amplitude
+        of cyclic tests (half the double amplitude), which for a one-sided quasi-static pulse is
+        half the peak and for a wave of ± A is A."""
+        if amplitude == "peak":
+            return self.shear_strain(measure).max(axis=1)
+        if amplitude != "half_range":
+            raise SoilInputError(f"unknown strain amplitude {amplitude!r}; use one of "
+                                 f"{AMPLITUDES}", field="strain_amplitude")
+        out = np.empty(self.depth.size)
+        comps = np.stack([self.exx, self.eyy, self.ezz, self.gxz])   # (4, n_z, n_x)
+        for i in range(self.depth.size):
+            c = comps[:, i]
+            size = np.abs(c).max(axis=0)
+            live = np.flatnonzero(size > 1e-3 * size.max()) if size.max() > 0 else [0]
+            c = c[:, live[0]:live[-1] + 1]
+            step = max(1, int(math.ceil(c.shape[1] / MAX_PAIR_SAMPLES)))
+            c = c[:, ::step]
+            d = c[:, :, None] - c[:, None, :]
+            diff = CentrelineStrains(self.x[:1], self.depth[:1], d[0], d[1], d[2], d[3])
+            out[i] = 0.5 * float(diff.shear_strain(measure).max())
+        return out
 
 
-def _ray_ratios(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: np.ndarray,
+def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: np.ndarray,
                 coupling: str, sigma: float) -> dict[str, np.ndarray]:
-    """(S_c/F_zz)(k_x, ω = k_x·v) for c = exx, eyy, ezz, gxz on the rows ``k_rows`` (> 0), each
-    (n_z, n_rows), for ω > 0 (the caller maps to the speed line ω = −k_x v)."""
+    """Strip integrals S_c(k_x, ω = k_x·v) (per unit line load, 1/N·m… as strain per N) for
+    c = exx, eyy, ezz, gxz, each (n_z, n_rows), and the surface F_zz ("F", (n_rows,), m²/N) on
+    the rows ``k_rows`` (> 0), for ω > 0 (the caller maps to the speed line ω = −k_x v)."""
     from . import green
     from .kernel import soil_displacement
 
@@ -135,47 +171,55 @@ def _ray_ratios(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     pre = omega / np.pi * green._post_factor(coupling, k_rows, sigma)
 
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
-        g = np.zeros(K.shape + (z.size,), dtype=complex)
+        g = np.zeros(K.shape + values.shape[-1:], dtype=complex)
         g[live] = values * wgt
         return pre[None, :] * np.einsum("mjz,j->zm", g, w.astype(complex))
 
-    F = strip(disp.uz[:, :1], w_zz)[0]
-    return {"ezz": strip(disp.ezz[:, 1:], w_zz) / F,
-            "exx": strip(disp.ehh[:, 1:], w_rr) / F,
-            "eyy": strip(disp.ehh[:, 1:], w_tt) / F,
-            "gxz": 1j * strip(disp.grz[:, 1:], w_rz) / F}
+    return {"F": strip(disp.uz[:, :1], w_zz)[0],
+            "ezz": strip(disp.ezz[:, 1:], w_zz),
+            "exx": strip(disp.ehh[:, 1:], w_rr),
+            "eyy": strip(disp.ehh[:, 1:], w_tt),
+            "gxz": 1j * strip(disp.grz[:, 1:], w_rz)}
 
 
-def centreline_strains(profile: SoilProfile, speed: float, grid: Any, deflection: np.ndarray,
-                       depths: ArrayLike, *, coupling: str = "bell",
+def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: ArrayLike, *,
+                       deflection: np.ndarray | None = None,
+                       contact_force: np.ndarray | None = None, coupling: str = "bell",
                        sigma: float = 1.5) -> CentrelineStrains:
-    """Strains on the track centre line at ``depths`` (m) from the soil-surface deflection
-    ``deflection`` = ŵ(k_x) (downward, on ``grid.k`` of a :class:`~rail_dyn.solvers.grids.
-    MovingGrid`, the speed line ω = −k_x·v) of a load moving at ``speed`` (m/s).
+    """Strains on the track centre line at ``depths`` (m) under a load moving at ``speed`` (m/s),
+    from either the soil-surface ``deflection`` ŵ(k_x) (downward, m²) or the ``contact_force``
+    q̂(k_x) (downward, N), on ``grid.k`` of a :class:`~rail_dyn.solvers.grids.MovingGrid` (the
+    speed line ω = −k_x·v; positive k_x, conjugate symmetry for the rest).
 
-    The contact force is q̂ = ŵ/F_zz; the strains are ŵ·(S_c/F_zz) (module docstring). A
-    prescribed contact force q̂ gives the same with ``deflection`` = F_zz·q̂.
+    With ``deflection`` the strains are ŵ·(S_c/F_zz) (the contact force q̂ = ŵ/F_zz, module
+    docstring), with ``contact_force`` q̂·S_c; S_c the strip integrals of the strain kernels.
     """
     from ..solvers.grids import transform_profile
     from . import green
 
+    if (deflection is None) == (contact_force is None):
+        raise ValueError("give exactly one of deflection and contact_force")
     depths = np.atleast_1d(np.asarray(depths, dtype=float))
     k_max = green.cutoff_wavenumber(coupling, sigma)
     k = grid.k
     k_top = min(float(k[-1]), k_max)
     n_rows = max(int(math.ceil(math.log(k_top / k[0]) / math.log1p(ROW_STEP))), 1) + 1
     rows = k[0] * (k_top / k[0]) ** (np.arange(n_rows) / (n_rows - 1))
-    ratios = _ray_ratios(profile, speed, rows, depths, coupling, sigma)
+    by_ratio = deflection is not None
+    strips = _ray_strips(profile, speed, rows, depths, coupling, sigma)
+    F = strips.pop("F")
+    spectrum = deflection if by_ratio else contact_force
     lk, lrows = np.log(k), np.log(rows)
     beyond = k > k_max
     out = {}
-    for name, R in ratios.items():
+    for name, S in strips.items():
+        R = S / F[None, :] if by_ratio else S
         on = np.array([np.interp(lk, lrows, r.real) + 1j * np.interp(lk, lrows, r.imag)
                        for r in R])
         # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
         on = np.conj(on) * (-1.0 if name == "gxz" else 1.0)
         on[:, beyond] = 0.0
-        out[name] = transform_profile(grid, on * deflection[None, :])
+        out[name] = transform_profile(grid, on * np.asarray(spectrum)[None, :])
     return CentrelineStrains(x=grid.x, depth=depths, **out)
 
 
@@ -200,8 +244,8 @@ def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, spee
         _warnings.simplefilter("ignore")
         sol = solve_moving(rec, train, speed)
     deflection = sol.H * load_spectrum_on_grid(train, sol.grid)
-    return centreline_strains(profile, speed, sol.grid, deflection, depths, coupling=coupling,
-                              sigma=track.bell_sigma)
+    return centreline_strains(profile, speed, sol.grid, depths, deflection=deflection,
+                              coupling=coupling, sigma=track.bell_sigma)
 
 
 StrainFunction = Callable[..., CentrelineStrains]
@@ -295,6 +339,9 @@ class EquivalentLinear:
     K0 : at-rest earth-pressure coefficient (default 0.5, normally consolidated clay).
     surcharge : uniform vertical stress on the surface, Pa (≥ 0; default 0, the free field).
     strain_measure : "max_shear" (default) or "octahedral".
+    strain_amplitude : "peak" (default: the largest strain of the passage) or "half_range"
+        (half the largest strain difference: the single amplitude of cyclic tests;
+        :meth:`CentrelineStrains.peak_shear_strain`).
     damping : "increment" (default: η = η_site + 2(ξ(γ) − ξ(0))) or "curves" (η = 2ξ(γ)).
     tolerance : convergence threshold on the relative change of every G (default 0.01).
     max_iterations : at most this many linear solutions (default 15).
@@ -309,6 +356,7 @@ class EquivalentLinear:
     K0: float = 0.5
     surcharge: float = 0.0
     strain_measure: str = "max_shear"
+    strain_amplitude: str = "peak"
     damping: str = "increment"
     tolerance: float = 0.01
     max_iterations: int = 15
@@ -337,6 +385,9 @@ class EquivalentLinear:
         if self.strain_measure not in STRAIN_MEASURES:
             raise SoilInputError(f"unknown strain measure {self.strain_measure!r}; use one of "
                                  f"{STRAIN_MEASURES}", field="strain_measure")
+        if self.strain_amplitude not in AMPLITUDES:
+            raise SoilInputError(f"unknown strain amplitude {self.strain_amplitude!r}; use one "
+                                 f"of {AMPLITUDES}", field="strain_amplitude")
         if self.damping not in DAMPING_RULES:
             raise SoilInputError(f"unknown damping rule {self.damping!r}; use one of "
                                  f"{DAMPING_RULES}", field="damping")
@@ -425,31 +476,56 @@ class EquivalentLinear:
 
         eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         iterations: list[Iteration] = []
+        prev: tuple[np.ndarray, np.ndarray] | None = None
+        G_max = np.array([lay.mu for lay in base.layers])
         for _ in range(self.max_iterations):
             profile = self._with_moduli(base, ratio, eta)
             strains = self.strain_function(profile, track, train, speed, depth,
                                            coupling=coupling, f_max=f_max)
-            peak = strains.peak_shear_strain(self.strain_measure)
+            peak = strains.peak_shear_strain(self.strain_measure, self.strain_amplitude)
             gamma = self.strain_ratio * peak
-            new_ratio, new_eta = update(gamma)
-            change = float(np.max(np.abs(new_ratio - ratio) / ratio))
+            target, _ = update(gamma)
+            step = self._step(ratio, target, prev)
+            change = float(np.max(np.abs(step) / ratio))
             iterations.append(Iteration(ratio.copy(), peak, gamma, change))
+            prev = (ratio, target)
             if change < self.tolerance:
+                if change >= 1e-9:   # solve once more on the fixed-point estimate
+                    ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
+                    eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
+                    profile = self._with_moduli(base, ratio, eta)
                 with self._lock:
                     self._memo[key] = ratio.copy()
-                G_max = np.array([lay.mu for lay in base.layers])
                 return EquivalentLinearSolution(
                     speed=float(speed), sublayers=subs, profile=profile, depth=depth,
                     peak_strain=peak, effective_strain=gamma, modulus_ratio=ratio.copy(),
                     G=G_max * ratio, G_max=G_max, damping=eta.copy(), mean_stress=sigma_m,
                     iterations=tuple(iterations), strain_measure=self.strain_measure)
-            ratio, eta = new_ratio, new_eta
+            ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
+            eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         hist = [it.max_change for it in iterations]
         raise EquivalentLinearError(
             f"strain-compatible moduli did not converge in {self.max_iterations} iterations at "
             f"{speed:.4g} m/s (largest change of G per iteration: "
             + ", ".join(f"{h:.1%}" for h in hist) + f"; tolerance {self.tolerance:.1%}); "
             "raise max_iterations or lower strain_ratio", hist)
+
+    @staticmethod
+    def _step(ratio: np.ndarray, target: np.ndarray,
+              prev: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+        """Next change of G/G_max: the plain substitution step ``target − ratio`` (SHAKE),
+        accelerated per sublayer by the secant slope s of the map ratio → target between the
+        last two iterations (Steffensen/Aitken): step = (target − ratio)/(1 − s), s clipped to
+        [−1, 0.9]. Near the fixed point the step is the estimated distance to it, so "every
+        modulus changes < 1 %" means "within ~1 % of the strain-compatible moduli"."""
+        resid = target - ratio
+        if prev is None:
+            return resid
+        r0, t0 = prev
+        dr = ratio - r0
+        ok = np.abs(dr) > 1e-12
+        slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
+        return resid / (1.0 - np.clip(slope, -1.0, 0.9))
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:

@@ -1,0 +1,154 @@
+"""Strain-compatible (equivalent-linear) soil: strains at depth, the iteration, its limits."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import rail_dyn as rd
+from rail_dyn.soil.equivalent_linear import (
+    EquivalentLinear,
+    EquivalentLinearError,
+    centreline_strains,
+)
+from rail_dyn.soil.layers import SoilInputError
+from rail_dyn.soil.strain_curves import HyperbolicCurve
+from rail_dyn.solvers.grids import centred_grid
+
+
+def boussinesq_axis_strain(P, E, nu, sigma, z):
+    """ε_zz (extension positive) on the axis at depth z under a Gaussian pressure of total P and
+    standard deviation σ on an elastic half-space: the Boussinesq point-load stresses
+    (compression positive) σ_z = 3Pz³/(2πR⁵), σ_r + σ_θ = (P/2π)(3r²z/R⁵ − (1−2ν)z/R³)
+    (Timoshenko & Goodier §138), ε_zz = −(σ_z − ν(σ_r+σ_θ))/E, integrated over the bell."""
+    def point(r):
+        R = math.hypot(r, z)
+        sz = 3 * z**3 / (2 * math.pi * R**5)
+        sh = (3 * r * r * z / R**5 - (1 - 2 * nu) * z / R**3) / (2 * math.pi)
+        return -(sz - nu * sh) / E
+
+    def bell(r):
+        return math.exp(-r * r / (2 * sigma**2)) / (2 * math.pi * sigma**2) * 2 * math.pi * r
+
+    # the bell is < e^-72 beyond 12σ; a longer interval only makes quad miss the bell
+    val, _ = quad(lambda r: point(r) * bell(r), 0, 12 * sigma, limit=400)
+    return P * val
+
+
+def test_axis_strain_matches_boussinesq_slow_load():
+    """Homogeneous half-space, one Gaussian bell (σ = 1.5 m, 100 kN) moving at 1 m/s (c_S =
+    100 m/s: quasi-static to (v/c)² = 1e-4): ε_zz under the load within 1 % of Boussinesq
+    integrated over the bell at 2, 5 and 10 m."""
+    E, nu, rho = 48.0e6, 0.3, 1846.0   # c_S ≈ 100 m/s
+    soil = rd.SoilProfile.homogeneous(E, nu, rho, eta=0.0)
+    grid = centred_grid(0.0, 4000.0, 1 << 14)
+    P = 1.0e5
+    depths = np.array([2.0, 5.0, 10.0])
+    strains = centreline_strains(soil, 1.0, grid, depths, contact_force=np.full(grid.n // 2, P),
+                                 sigma=1.5)
+    under = np.array([np.interp(0.0, strains.x, e) for e in strains.ezz])
+    ref = np.array([boussinesq_axis_strain(P, E, nu, 1.5, z) for z in depths])
+    assert np.all(ref < 0)
+    np.testing.assert_allclose(under, ref, rtol=0.01)
+    # symmetric about the load and largest (most compressive) under it
+    i0 = int(np.argmin(np.abs(strains.x)))
+    assert np.all(np.argmin(strains.ezz, axis=1) == i0)
+
+
+# ---------------------------------------------------------------- the iteration
+SOFT = rd.SoilProfile([rd.Layer.from_wave_speeds(2.0, 60.0, 400.0, 1500.0, 0.04),
+                       rd.Layer.from_wave_speeds(None, 150.0, 1500.0, 1800.0, 0.04)])
+TRACK = rd.EulerBernoulliTrack()
+BOGIE = rd.trains.x2000("single")
+SPEED = 40.0   # m/s: 0.72 c_S of the top layer, a dynamic case with strains ~1e-3
+CURVES = [HyperbolicCurve(reference_strain=1e-3, damping_max=0.2), None]
+
+
+def _simulate(train, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return rd.simulate(SOFT, TRACK, train, SPEED, **kw)
+
+
+def test_small_load_limit_equals_linear():
+    """Loads × 1e-6: the strains are ~1e-9, G/G_max = 1 to 1e-6, so the strain-compatible result
+    equals the linear one within 0.1 % after scaling back."""
+    tiny = rd.Train(BOGIE.positions, np.asarray(BOGIE.loads) * 1e-6)
+    lin = _simulate(BOGIE)
+    el = _simulate(tiny, soil_model=EquivalentLinear(CURVES, sublayer=1.0))
+    sol = el.meta["equivalent_linear"]
+    assert len(sol.sublayers) == 3 and len(sol.iterations) == 1
+    np.testing.assert_allclose(sol.modulus_ratio, 1.0, atol=1e-5)
+    assert el.peak_to_peak * 1e6 == pytest.approx(lin.peak_to_peak, rel=1e-3)
+    assert el.peak_down * 1e6 == pytest.approx(lin.peak_down, rel=1e-3)
+
+
+def test_converges_decreasing_and_independent_of_start():
+    """The change per iteration decreases; starting from G/G_max = 0.3 everywhere converges to
+    the same moduli within 1 % and the same peak-to-peak within 1 %."""
+    model = EquivalentLinear(CURVES)
+    a = model.solve(SOFT, TRACK, BOGIE, SPEED, start=np.ones(3))
+    b = model.solve(SOFT, TRACK, BOGIE, SPEED, start=np.full(3, 0.3))
+    h = a.history
+    assert h.size >= 2 and h[-1] < 0.01
+    assert np.all(np.diff(h) < 0)
+    assert np.all(a.modulus_ratio[:2] < 0.9)   # the strains are large enough to matter
+    assert a.modulus_ratio[2] == 1.0           # the half-space kept linear (no curve)
+    np.testing.assert_allclose(b.modulus_ratio, a.modulus_ratio, rtol=0.01)
+    ra = rd.simulate(a.profile, TRACK, BOGIE, SPEED)
+    rb = rd.simulate(b.profile, TRACK, BOGIE, SPEED)
+    assert rb.peak_to_peak == pytest.approx(ra.peak_to_peak, rel=0.01)
+    # strain compatibility: the curves at the effective strains give the moduli used
+    gam = a.effective_strain[:2]
+    np.testing.assert_allclose(CURVES[0].modulus_ratio(gam), a.modulus_ratio[:2], rtol=0.01)
+
+
+def test_not_converging_is_a_clear_error():
+    model = EquivalentLinear(CURVES, max_iterations=1)
+    with pytest.raises(EquivalentLinearError, match="did not converge in 1 iterations") as err:
+        model.solve(SOFT, TRACK, BOGIE, SPEED, start=np.ones(3))
+    assert len(err.value.history) == 1
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(strain_ratio=0.0), "strain_ratio"),
+    (dict(strain_ratio=1.5), "strain_ratio"),
+    (dict(sublayer=0.0), "sublayer"),
+    (dict(sublayer=-1.0), "sublayer"),
+    (dict(strain_measure="von_mises"), "strain_measure"),
+    (dict(water_table=-2.0), "water_table"),
+])
+def test_bad_settings_name_the_field(kwargs, field):
+    with pytest.raises(SoilInputError) as err:
+        EquivalentLinear(CURVES, **kwargs)
+    assert err.value.field == field
+
+
+def test_bad_curve_names_layer_and_field():
+    with pytest.raises(SoilInputError) as err:
+        EquivalentLinear([{"model": "hyperbolic", "reference_strain": 1e-3},
+                          {"model": "darendeli", "PI": -3}])
+    assert (err.value.layer, err.value.field) == (1, "PI")
+    with pytest.raises(SoilInputError) as err:
+        EquivalentLinear([{"model": "hyperbolic", "reference_strain": -1e-3}])
+    assert (err.value.layer, err.value.field) == (0, "reference_strain")
+    with pytest.raises(SoilInputError, match="3 curves given for a profile of 2 layers"):
+        EquivalentLinear(CURVES + [None]).solve(SOFT, TRACK, BOGIE, SPEED)
+
+
+def test_split_keeps_the_profile():
+    """Sublayers ≤ 1 m, the same materials: the linear solution does not change."""
+    prof = rd.SoilProfile([rd.Layer(2.5, 5e6, 0.45, 1500.0, 0.04),
+                           rd.Layer(None, 5e7, 0.45, 1800.0, 0.04)])
+    split, subs = EquivalentLinear([None, None], sublayer=1.0).split(prof)
+    assert [s.layer for s in subs] == [0, 0, 0, 1]
+    assert [lay.thickness for lay in split.layers[:3]] == pytest.approx([2.5 / 3] * 3)
+    assert [s.mid for s in subs] == pytest.approx([2.5 / 6, 2.5 / 2, 2.5 * 5 / 6, 3.0])
+
+
+def test_only_model1():
+    with pytest.raises(rd.solvers.SolverInputError, match="Model 1") as err:
+        EquivalentLinear(CURVES).solve(SOFT, rd.presets.track("model2"), BOGIE, SPEED)
+    assert err.value.field == "track"
