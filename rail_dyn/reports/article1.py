@@ -13,12 +13,14 @@ import math
 import time
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .. import plots
 from ..presets import site as preset_site
 from ..presets import track as preset_track
+from ..units import kmh_to_ms, m_to_mm
 from .common import (
     curves,
     dim,
@@ -36,9 +38,14 @@ THESIS_CS_KMH = (259, 148, 234, 313, 360)  # Article I Table 3
 THESIS_CR_KMH = (247, 141, 223, 299, 344)
 MEASURED = {70: (0.0, -6e-3), 200: (6e-3, -15e-3)}  # thesis: Ledsgaard track displacement, m
 DIGITISED_185 = (6.5e-3, -10.9e-3)  # Madshus & Kaynia 2000 trace extremes (DATA.md), m
+DIGITISED_70 = (0.05e-3, -6.4e-3)
+STRAIN_KMH = (70.0, 185.0, 200.0)
+MEASURED_TABLE = {70.0: (DIGITISED_70, "digitised trace (Madshus & Kaynia 2000)"),
+                  185.0: (DIGITISED_185, "digitised trace (Madshus & Kaynia 2000)"),
+                  200.0: (MEASURED[200], "thesis: +6 to −15 mm")}
 
 
-def _sim(soil, track, train, v_kmh):
+def _sim(soil: Any, track: Any, train: Any, v_kmh: float) -> Any:
     import rail_dyn as rd
 
     with warnings.catch_warnings():
@@ -46,7 +53,7 @@ def _sim(soil, track, train, v_kmh):
         return rd.simulate(soil, track, train, v_kmh / 3.6)
 
 
-def _wave_speeds(report: HtmlReport, soil) -> None:
+def _wave_speeds(report: HtmlReport, soil: Any) -> None:
     hv = ensure_backends()
     rows, devs = [], []
     for i, w in enumerate(soil.wave_speeds()):
@@ -65,7 +72,7 @@ def _wave_speeds(report: HtmlReport, soil) -> None:
                   f"lowest c_R (layer 2): {soil.layers[1].cr * 3.6:.0f} km/h"]))
 
 
-def _snapshots(report: HtmlReport, out: Path, soil, speeds) -> dict:
+def _snapshots(report: HtmlReport, out: Path, soil: Any, speeds: tuple[float, ...]) -> dict:
     import rail_dyn as rd
 
     hv = ensure_backends()
@@ -107,7 +114,7 @@ def _snapshots(report: HtmlReport, out: Path, soil, speeds) -> dict:
     return peaks
 
 
-def _histories(report: HtmlReport, out: Path, soil, peaks, finite: bool) -> None:
+def _histories(report: HtmlReport, out: Path, soil: Any, peaks: dict, finite: bool) -> None:
     import rail_dyn as rd
 
     hv = ensure_backends()
@@ -155,7 +162,102 @@ def _histories(report: HtmlReport, out: Path, soil, peaks, finite: bool) -> None
                            measured=lines, png=png))
 
 
-def _daf(report: HtmlReport, out: Path, soil, step: float) -> float:
+def strain_compatible_rows(soil: Any, speeds_kmh: tuple[float, ...] = STRAIN_KMH,
+                           **settings: Any) -> tuple[list[dict[str, Any]], dict[float, Any]]:
+    """Model 1, X2000 axles: linear and strain-compatible (the documented Ledsgaard curves,
+    :func:`rail_dyn.soil.equivalent_linear.ledsgaard_model`) peaks against the measurements.
+
+    Returns one row per speed (mm; the soft-clay maximum strain in % and its G/G_max) and the
+    :class:`~rail_dyn.soil.equivalent_linear.EquivalentLinearSolution` per speed (None where
+    the iteration failed; the row then says why)."""
+    import rail_dyn as rd
+
+    from ..soil.equivalent_linear import EquivalentLinearError, ledsgaard_model
+
+    track = preset_track("model1")
+    train = rd.trains.x2000("axle")
+    model = ledsgaard_model(track, **settings)
+    rows, solutions = [], {}
+    for v in speeds_kmh:
+        (up_m, down_m), source = MEASURED_TABLE[v]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            lin = rd.simulate(soil, track, train, kmh_to_ms(v))
+            try:
+                res = rd.simulate(soil, track, train, kmh_to_ms(v), soil_model=model)
+                sol = res.meta["equivalent_linear"]
+                err = ""
+            except EquivalentLinearError as exc:
+                res, sol, err = None, None, str(exc)
+        solutions[v] = sol
+        row = {"speed km/h": v, "measured up": m_to_mm(up_m), "measured down": m_to_mm(down_m),
+               "measured p2p": m_to_mm(up_m - down_m), "source": source,
+               "linear up": m_to_mm(lin.peak_up), "linear down": m_to_mm(lin.peak_down),
+               "linear p2p": m_to_mm(lin.peak_to_peak)}
+        if sol is not None:
+            clay = [j for j, s in enumerate(sol.sublayers) if s.layer == 1]   # organic clay
+            j = clay[int(np.argmax(sol.peak_strain[clay]))]
+            row.update({"strain-compatible up": m_to_mm(res.peak_up),
+                        "strain-compatible down": m_to_mm(res.peak_down),
+                        "strain-compatible p2p": m_to_mm(res.peak_to_peak),
+                        "soft clay max strain %": 100.0 * float(sol.peak_strain[j]),
+                        "soft clay G/G_max": float(sol.modulus_ratio[j]),
+                        "iterations": len(sol.iterations)})
+        else:
+            row["error"] = err
+        rows.append(row)
+    return rows, solutions
+
+
+def _strain_compatible(report: HtmlReport, soil: Any) -> None:
+    hv = ensure_backends()
+    rows, sols = strain_compatible_rows(soil)
+    cols = ["speed km/h", "measured up", "measured down", "measured p2p", "linear up",
+            "linear down", "linear p2p", "strain-compatible up", "strain-compatible down",
+            "strain-compatible p2p", "soft clay max strain %", "soft clay G/G_max"]
+    data = [tuple(round(float(r.get(c, math.nan)), 3) for c in cols) for r in rows]
+    table = hv.Table(data, cols[:1], cols[1:]).opts(
+        title="Ledsgaard, model 1, X2000 axles: computed against measured (mm)")
+    by = {r["speed km/h"]: r for r in rows}
+    lines = []
+    for r in rows:
+        if "error" in r:
+            lines.append(f"{r['speed km/h']:.0f} km/h: strain-compatible iteration failed: "
+                         f"{r['error']}")
+            continue
+        lines.append(f"{r['speed km/h']:.0f} km/h: measured {r['measured up']:+.1f} / "
+                     f"{r['measured down']:+.1f} mm ({r['source']}); linear "
+                     f"{r['linear up']:+.2f} / {r['linear down']:+.2f} mm; strain-compatible "
+                     f"{r['strain-compatible up']:+.2f} / {r['strain-compatible down']:+.2f} mm "
+                     f"after {r['iterations']} iterations; organic clay: max shear strain "
+                     f"{r['soft clay max strain %']:.3f} %, G/G_max "
+                     f"{r['soft clay G/G_max']:.2f}")
+    lo, hi = by.get(70.0), by.get(200.0)
+    if lo and hi:
+        meas = hi["measured p2p"] / lo["measured p2p"]
+        lin = hi["linear p2p"] / lo["linear p2p"]
+        text = f"peak-to-peak 200/70 km/h: measured ×{meas:.2f}, linear ×{lin:.2f}"
+        if "error" not in lo and "error" not in hi:
+            ratio = hi["strain-compatible p2p"] / lo["strain-compatible p2p"]
+            text += f", strain-compatible ×{ratio:.2f} ({ratio / 3.5 - 1:+.0%} from ×3.5)"
+        lines.append(text)
+        if "error" not in hi:
+            dev = hi["strain-compatible p2p"] / 21.0 - 1.0
+            lines.append(f"strain-compatible 200 km/h peak-to-peak {dev:+.0%} from the measured "
+                         f"21 mm (target ±15 %) — {'within' if abs(dev) <= 0.15 else 'DIFFERS'}")
+    lines.append("curves: Darendeli (2001) with assumed PI/OCR (rail_dyn.soil.equivalent_linear."
+                 "LEDSGAARD_CURVES), water table 1.1 m, K0 = 0.5, the embankment's weight as "
+                 "surcharge; strain = maximum shear strain on the track centre line, effective "
+                 "= 0.65 × max; no parameter fitted to the measurements")
+    report.add(Section("Strain-compatible soil — computed (linear and equivalent-linear) "
+                       "against measured", table,
+                       thesis=("The thesis computes with small-strain moduli and over-predicts "
+                               "the growth of the response with speed at Ledsgaard (measured "
+                               "×3.5 from 70 to 200 km/h)."),
+                       measured=lines))
+
+
+def _daf(report: HtmlReport, out: Path, soil: Any, step: float) -> float:
     import rail_dyn as rd
 
     hv = ensure_backends()
@@ -208,7 +310,7 @@ def _daf(report: HtmlReport, out: Path, soil, step: float) -> float:
     return crit
 
 
-def _dispersion(report: HtmlReport, out: Path, soil, crit: float, quick: bool) -> None:
+def _dispersion(report: HtmlReport, out: Path, soil: Any, crit: float, quick: bool) -> None:
     import rail_dyn as rd
 
     hv = ensure_backends()
@@ -264,6 +366,8 @@ def build(out: Path, quick: bool = False) -> Path:
     speeds = QUICK_SNAP_KMH if quick else SNAP_KMH
     peaks = _snapshots(report, out, soil, speeds)
     _histories(report, out, soil, peaks, finite=not quick)
+    if not quick:  # a few minutes: one equivalent-linear iteration per speed
+        _strain_compatible(report, soil)
     crit = _daf(report, out, soil, step=40.0 if quick else 10.0)
     _dispersion(report, out, soil, crit, quick)
     report.intro += f" Generated in {time.perf_counter() - t0:.1f} s."

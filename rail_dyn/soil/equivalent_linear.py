@@ -225,9 +225,12 @@ def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: Ar
 
 def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, speed: float,
                               depths: ArrayLike, *, coupling: str = "bell",
-                              f_max: float | None = None) -> CentrelineStrains:
+                              f_max: float | None = None,
+                              soil_table: str = "full") -> CentrelineStrains:
     """Strains on the track centre line at ``depths`` (m) under ``train`` at ``speed`` (m/s):
-    the moving solution for ``profile`` (cached table), then :func:`centreline_strains`.
+    the moving solution for ``profile`` (cached table of resolution ``soil_table``, "full" or
+    "coarse" — see :func:`rail_dyn.solvers.moving.simulate_moving`), then
+    :func:`centreline_strains`.
 
     Model 1 (:class:`~rail_dyn.track.models.EulerBernoulliTrack`) only: there the soil surface
     moves with the beam, so ŵ_soil = ŵ_rail."""
@@ -239,7 +242,7 @@ def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, spee
         raise SolverInputError("the strain-compatible soil model supports Model 1 "
                                "(EulerBernoulliTrack), whose beam lies on the soil; got "
                                f"{type(track).__name__}", field="track")
-    rec = Receptance(profile, track, coupling, f_max)
+    rec = Receptance(profile, track, coupling, f_max, soil_table)
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore")
         sol = solve_moving(rec, train, speed)
@@ -345,6 +348,9 @@ class EquivalentLinear:
     damping : "increment" (default: η = η_site + 2(ξ(γ) − ξ(0))) or "curves" (η = 2ξ(γ)).
     tolerance : convergence threshold on the relative change of every G (default 0.01).
     max_iterations : at most this many linear solutions (default 15).
+    iteration_table : soil-table resolution of the moving solutions *inside* the iteration,
+        "coarse" (default; ≤ 2 % off the full table's peak-to-peak, a fraction of its cost) or
+        "full"; the final result uses the caller's ``soil_table`` option (default "full").
     strain_function : the function giving the centre-line strains for a profile
         (default :func:`moving_centreline_strains`; same signature).
     """
@@ -360,6 +366,7 @@ class EquivalentLinear:
     damping: str = "increment"
     tolerance: float = 0.01
     max_iterations: int = 15
+    iteration_table: str = "coarse"
     strain_function: StrainFunction = moving_centreline_strains
     _memo: dict = field(default_factory=dict, repr=False)
     _lock: Any = field(default_factory=threading.Lock, repr=False)
@@ -385,6 +392,9 @@ class EquivalentLinear:
         if self.strain_measure not in STRAIN_MEASURES:
             raise SoilInputError(f"unknown strain measure {self.strain_measure!r}; use one of "
                                  f"{STRAIN_MEASURES}", field="strain_measure")
+        if self.iteration_table not in ("coarse", "full"):
+            raise SoilInputError(f"unknown soil table {self.iteration_table!r}; use 'coarse' or "
+                                 "'full'", field="iteration_table")
         if self.strain_amplitude not in AMPLITUDES:
             raise SoilInputError(f"unknown strain amplitude {self.strain_amplitude!r}; use one "
                                  f"of {AMPLITUDES}", field="strain_amplitude")
@@ -481,7 +491,8 @@ class EquivalentLinear:
         for _ in range(self.max_iterations):
             profile = self._with_moduli(base, ratio, eta)
             strains = self.strain_function(profile, track, train, speed, depth,
-                                           coupling=coupling, f_max=f_max)
+                                           coupling=coupling, f_max=f_max,
+                                           soil_table=self.iteration_table)
             peak = strains.peak_shear_strain(self.strain_measure, self.strain_amplitude)
             gamma = self.strain_ratio * peak
             target, _ = update(gamma)
@@ -567,6 +578,37 @@ class EquivalentLinear:
         return res
 
 
-__all__ = ["CentrelineStrains", "EquivalentLinear", "EquivalentLinearError",
-           "EquivalentLinearSolution", "Iteration", "Sublayer", "centreline_strains",
-           "moving_centreline_strains"]
+LEDSGAARD_CURVES = (
+    {"model": "darendeli", "PI": 30.0, "OCR": 4.0},    # 1 dry crust (desiccated: over-consolidated)
+    {"model": "darendeli", "PI": 60.0, "OCR": 1.5},    # 2 organic clay (gyttja)
+    {"model": "darendeli", "PI": 30.0, "OCR": 1.2},    # 3 clay
+    {"model": "darendeli", "PI": 30.0, "OCR": 1.2},    # 4 clay
+    {"model": "darendeli", "PI": 30.0, "OCR": 1.2},    # 5 clay (half-space)
+)
+"""Darendeli (2001) curves for the five Ledsgaard layers (DATA.md site values), f = 1 Hz, N = 10.
+
+Where the parameters come from: Madshus & Kaynia (2000) and Hall (2003) describe a dry crust over
+a soft organic clay (gyttja) of very high water content over soft marine clay, but the material
+available here gives no index properties, so PI and OCR are *assumed* from typical West-Swedish
+values: PI 60 % for the organic clay, 30 % for the clays and the crust; OCR 4 for the desiccated
+crust, 1.5 for the organic clay and 1.2 below. Not fitted to the measurements."""
+LEDSGAARD_WATER_TABLE = 1.1
+"""m: assumed at the base of the dry crust (layer 1 of DATA.md)."""
+
+
+def ledsgaard_model(track: Any = None, **settings: Any) -> EquivalentLinear:
+    """The documented Ledsgaard choice: :data:`LEDSGAARD_CURVES`, water table
+    :data:`LEDSGAARD_WATER_TABLE`, K0 = 0.5 and the embankment's weight as surcharge under the
+    track centre line (``track.mass``·g/``track.width``, 19.9 kPa for Model 1; None: no
+    surcharge). ``settings`` override any other :class:`EquivalentLinear` field."""
+    from .strain_curves import GRAVITY
+
+    surcharge = 0.0 if track is None else float(track.mass) * GRAVITY / float(track.width)
+    kw: dict[str, Any] = dict(water_table=LEDSGAARD_WATER_TABLE, K0=0.5, surcharge=surcharge)
+    kw.update(settings)
+    return EquivalentLinear(LEDSGAARD_CURVES, **kw)
+
+
+__all__ = ["LEDSGAARD_CURVES", "LEDSGAARD_WATER_TABLE", "CentrelineStrains", "EquivalentLinear",
+           "EquivalentLinearError", "EquivalentLinearSolution", "Iteration", "Sublayer",
+           "centreline_strains", "ledsgaard_model", "moving_centreline_strains"]

@@ -152,3 +152,31 @@ def test_only_model1():
     with pytest.raises(rd.solvers.SolverInputError, match="Model 1") as err:
         EquivalentLinear(CURVES).solve(SOFT, rd.presets.track("model2"), BOGIE, SPEED)
     assert err.value.field == "track"
+
+
+def test_sweep_warm_starts_from_previous_speed():
+    """rd.speed_sweep passes soil_model through; the second speed starts from the first speed's
+    converged moduli (the memo) and converges to the same state as a cold start within 1 %."""
+    model = EquivalentLinear(CURVES)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        table = rd.speed_sweep(SOFT, TRACK, BOGIE, [SPEED - 4.0, SPEED], soil_model=model)
+    assert list(table["speed"]) == [SPEED - 4.0, SPEED]
+    warm = model.solve(SOFT, TRACK, BOGIE, SPEED)       # starts from the memo of SPEED
+    cold = EquivalentLinear(CURVES).solve(SOFT, TRACK, BOGIE, SPEED)
+    assert len(warm.iterations) <= len(cold.iterations)
+    np.testing.assert_allclose(warm.modulus_ratio, cold.modulus_ratio, rtol=0.01)
+    lin = rd.speed_sweep(SOFT, TRACK, BOGIE, [SPEED])["peak_to_peak"].iloc[0]
+    assert table["peak_to_peak"].iloc[1] > 1.05 * lin          # softer soil: larger deflection
+
+
+def test_finite_solver_takes_the_moving_moduli():
+    """method="finite" with a soil model: the moduli of the moving iteration, then one finite
+    run; with loads × 1e-6 it equals the linear finite run within 0.1 % after scaling back."""
+    tiny = rd.Train(BOGIE.positions, np.asarray(BOGIE.loads) * 1e-6)
+    opts = dict(method="finite", n_elements=160, f_max=12.0, observation=(70.0, 90.0))
+    lin = _simulate(BOGIE, **opts)
+    el = _simulate(tiny, soil_model=EquivalentLinear(CURVES), **opts)
+    assert "moving iteration" in el.meta["soil_model"]
+    assert el.meta["equivalent_linear"].profile.n_layers == 3
+    assert el.peak_to_peak * 1e6 == pytest.approx(lin.peak_to_peak, rel=1e-3)
