@@ -36,13 +36,14 @@ from __future__ import annotations
 import math
 import warnings as _warnings
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.signal import find_peaks
 
-from .solvers import SolverInputError, check_speed, solver_for
+from .solvers import SolverInputError, check_speed, simulate, solver_for
 from .units import kmh_to_ms, ms_to_kmh
 
 if TYPE_CHECKING:
@@ -151,8 +152,10 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
             and refine_tol > 0):
         raise SolverInputError(f"must be a finite speed > 0 in m/s, got {refine_tol!r}",
                                field="refine_tol")
-    run = _MemoSolver(solver_for(method), soil, track, train, options=solver_options,
-                      progress=progress)
+    solver_for(method)  # an unknown method fails here, before any solve
+    # through rd.simulate, so that solver options such as soil_model= are honoured
+    run = _MemoSolver(partial(simulate, method=method), soil, track, train,
+                      options=solver_options, progress=progress)
     run.total = v.size
     if progress:
         progress(0, v.size)

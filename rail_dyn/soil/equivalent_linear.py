@@ -527,16 +527,20 @@ class EquivalentLinear:
         """Next change of G/G_max: the plain substitution step ``target − ratio`` (SHAKE),
         accelerated per sublayer by the secant slope s of the map ratio → target between the
         last two iterations (Steffensen/Aitken): step = (target − ratio)/(1 − s), s clipped to
-        [−1, 0.9]. Near the fixed point the step is the estimated distance to it, so "every
-        modulus changes < 1 %" means "within ~1 % of the strain-compatible moduli"."""
+        [0, 0.8] (the map is increasing: stiffer soil, smaller strains; at most ×5), and every
+        step limited to halving or doubling G (a runaway near the critical speed must not
+        overshoot to a vanishing modulus). Near the fixed point the step is the estimated
+        distance to it, so "every modulus changes < 1 %" means "within ~1 % of the
+        strain-compatible moduli"."""
         resid = target - ratio
-        if prev is None:
-            return resid
-        r0, t0 = prev
-        dr = ratio - r0
-        ok = np.abs(dr) > 1e-12
-        slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
-        return resid / (1.0 - np.clip(slope, -1.0, 0.9))
+        step = resid
+        if prev is not None:
+            r0, t0 = prev
+            dr = ratio - r0
+            ok = np.abs(dr) > 1e-12
+            slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
+            step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
+        return np.clip(step, -0.5 * ratio, ratio)
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
