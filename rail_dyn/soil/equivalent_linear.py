@@ -57,14 +57,20 @@ import math
 import threading
 import warnings as _warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .layers import Layer, SoilInputError, SoilProfile
-from .strain_curves import StrainCurve, curve_from_spec, mean_effective_stress
+from .strain_curves import (
+    HyperbolicCurve,
+    StrainCurve,
+    TableCurve,
+    curve_from_spec,
+    mean_effective_stress,
+)
 
 STRAIN_MEASURES = ("max_shear", "octahedral")
 DAMPING_RULES = ("increment", "curves")
@@ -404,6 +410,41 @@ class EquivalentLinear:
         # the stress inputs are checked by mean_effective_stress; check them now, not mid-run
         mean_effective_stress(SoilProfile([Layer(None, 1e6, 0.3, 1000.0)]), [0.0],
                               self.water_table, self.K0, self.surcharge)
+
+    SETTINGS = ("strain_ratio", "sublayer", "water_table", "K0", "surcharge", "strain_measure",
+                "strain_amplitude", "damping", "tolerance", "max_iterations", "iteration_table")
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> EquivalentLinear:
+        """From a plain mapping (scenario files, CLI): ``curves`` (list of curve specs
+        ``{"model": …}`` or None/empty for a linear layer) and any of :attr:`SETTINGS`.
+        Unknown keys raise :class:`SoilInputError` naming the key."""
+        d = dict(d)
+        unknown = sorted(set(d) - set(cls.SETTINGS) - {"curves"})
+        if unknown:
+            raise SoilInputError(f"unknown key(s) {unknown}; allowed 'curves' and "
+                                 f"{list(cls.SETTINGS)}", field=unknown[0])
+        curves = [c or None for c in d.pop("curves", [])]
+        return cls(curves, **d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The plain-mapping form read by :meth:`from_dict` (exact round trip)."""
+        def spec(c: StrainCurve | None) -> dict[str, Any]:
+            if c is None:
+                return {}
+            if isinstance(c, TableCurve):
+                return {"model": "table", "strain": list(c.strain),
+                        "modulus_ratio": list(c.modulus_ratio_values),
+                        "damping": list(c.damping_values)}
+            name = "hyperbolic" if isinstance(c, HyperbolicCurve) else "darendeli"
+            out = {"model": name}
+            out.update({f.name: getattr(c, f.name) for f in fields(c)
+                        if getattr(c, f.name) is not None})
+            return out
+
+        d: dict[str, Any] = {"curves": [spec(c) for c in self.curves]}
+        d.update({k: getattr(self, k) for k in self.SETTINGS})
+        return d
 
     # ------------------------------------------------------------------ profile handling
     def layer_curves(self, profile: SoilProfile) -> tuple[StrainCurve | None, ...]:

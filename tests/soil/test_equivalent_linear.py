@@ -180,3 +180,16 @@ def test_finite_solver_takes_the_moving_moduli():
     assert "moving iteration" in el.meta["soil_model"]
     assert el.meta["equivalent_linear"].profile.n_layers == 3
     assert el.peak_to_peak * 1e6 == pytest.approx(lin.peak_to_peak, rel=1e-3)
+
+
+def test_dict_round_trip_and_unknown_key():
+    """Scenario/CLI form: to_dict → from_dict is exact; an unknown key is named."""
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+
+    m = ledsgaard_model(rd.presets.track("model1"), strain_ratio=0.5)
+    back = EquivalentLinear.from_dict(m.to_dict())
+    assert back.to_dict() == m.to_dict() and back.curves == m.curves
+    assert m.surcharge == pytest.approx(18270.0 * 9.81 / 9.0)
+    with pytest.raises(SoilInputError) as err:
+        EquivalentLinear.from_dict({"curves": [], "strain_ration": 0.5})
+    assert err.value.field == "strain_ration"
