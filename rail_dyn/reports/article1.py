@@ -247,8 +247,10 @@ def _strain_compatible(report: HtmlReport, soil: Any) -> None:
                          f"21 mm (target ±15 %) — {'within' if abs(dev) <= 0.15 else 'DIFFERS'}")
     lines.append("curves: Darendeli (2001) with assumed PI/OCR (rail_dyn.soil.equivalent_linear."
                  "LEDSGAARD_CURVES), water table 1.1 m, K0 = 0.5, the embankment's weight as "
-                 "surcharge; strain = maximum shear strain on the track centre line, effective "
-                 "= 0.65 × max; no parameter fitted to the measurements")
+                 "surcharge; strain = maximum shear strain on the track centre line, its "
+                 "amplitude half the largest strain range of the passage (unload–reload loops "
+                 "under a line in service), effective = 0.65 × amplitude; no parameter fitted "
+                 "to the measurements. The soft-clay strain column is that amplitude.")
     report.add(Section("Strain-compatible soil — computed (linear and equivalent-linear) "
                        "against measured", table,
                        thesis=("The thesis computes with small-strain moduli and over-predicts "

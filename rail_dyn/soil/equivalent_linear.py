@@ -645,11 +645,15 @@ def ledsgaard_model(track: Any = None, **settings: Any) -> EquivalentLinear:
     """The documented Ledsgaard choice: :data:`LEDSGAARD_CURVES`, water table
     :data:`LEDSGAARD_WATER_TABLE`, K0 = 0.5 and the embankment's weight as surcharge under the
     track centre line (``track.mass``·g/``track.width``, 19.9 kPa for Model 1; None: no
-    surcharge). ``settings`` override any other :class:`EquivalentLinear` field."""
+    surcharge) and the strain amplitude ``"half_range"``: the line has carried many trains, so
+    the soil under it works on unload–reload (Masing) loops from rest to the peak strain, whose
+    single amplitude is half the peak (the ``"peak"`` amplitude would be the secant modulus of a
+    first, virgin loading). ``settings`` override any other :class:`EquivalentLinear` field."""
     from .strain_curves import GRAVITY
 
     surcharge = 0.0 if track is None else float(track.mass) * GRAVITY / float(track.width)
-    kw: dict[str, Any] = dict(water_table=LEDSGAARD_WATER_TABLE, K0=0.5, surcharge=surcharge)
+    kw: dict[str, Any] = dict(water_table=LEDSGAARD_WATER_TABLE, K0=0.5, surcharge=surcharge,
+                              strain_amplitude="half_range")
     kw.update(settings)
     return EquivalentLinear(LEDSGAARD_CURVES, **kw)
 
