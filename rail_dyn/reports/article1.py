@@ -3,8 +3,11 @@
 Ledsgaard site (DATA.md site values), the three track models (Article I Table 2), X2000 axle and
 bogie loads and a single bogie, moving-frame (steady-state) solver. Sections: the wave-speed
 table (Table 3), snapshots along the track (Fig. 7), histories and spectra at 70 and 200 km/h
-(Figs. 8–9) against the Ledsgaard measurements, DAF versus speed (Fig. 10) and the dispersion
-diagram with the 180 km/h line (Fig. 11). Every number is computed at run time.
+(Figs. 8–9) against the Ledsgaard measurements, the table of computed (linear and
+strain-compatible, :mod:`rail_dyn.soil.equivalent_linear`) against measured peaks at 70, 185 and
+200 km/h (full report only: one equivalent-linear iteration per speed), DAF versus speed
+(Fig. 10) and the dispersion diagram with the 180 km/h line (Fig. 11). Every number is computed
+at run time.
 """
 
 from __future__ import annotations
