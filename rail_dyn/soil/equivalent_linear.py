@@ -636,7 +636,14 @@ Where the parameters come from: Madshus & Kaynia (2000) and Hall (2003) describe
 a soft organic clay (gyttja) of very high water content over soft marine clay, but the material
 available here gives no index properties, so PI and OCR are *assumed* from typical West-Swedish
 values: PI 60 % for the organic clay, 30 % for the clays and the crust; OCR 4 for the desiccated
-crust, 1.5 for the organic clay and 1.2 below. Not fitted to the measurements."""
+crust, 1.5 for the organic clay and 1.2 below. Not fitted to the measurements.
+
+With them the iteration softens the organic clay to G/G_max ≈ 0.26 already at 70 km/h and the
+strain-compatible deflections exceed the measured ones at 70, 185 and 200 km/h (the Article I
+report's table). Organic clays and peats are markedly more linear than Darendeli's mineral
+soils; a curve about 2.5 times more linear for layer 2 (Darendeli with PI = 200, an
+extrapolation beyond his data: γ_r ≈ 0.16 % instead of 0.064 % at σ'_m ≈ 25 kPa) brings both
+70 and 200 km/h close to the measurements — a sensitivity, not the documented choice."""
 LEDSGAARD_WATER_TABLE = 1.1
 """m: assumed at the base of the dry crust (layer 1 of DATA.md)."""
 
