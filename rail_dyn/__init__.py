@@ -30,9 +30,10 @@ _EXPORTS = {
     "speed_sweep": "rail_dyn.sweeps",
     "critical_speed": "rail_dyn.dispersion",
     "dispersion_map": "rail_dyn.dispersion",
+    "ground_response": "rail_dyn.ground",
 }
 _SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies",
-               "sweeps", "dispersion", "scenario", "plots", "units"}
+               "sweeps", "dispersion", "scenario", "plots", "units", "ground"}
 
 __all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)
 
