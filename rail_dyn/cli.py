@@ -101,6 +101,16 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", required=True, help="output directory")
     rp.add_argument("--quick", action="store_true",
                     help="fewer speeds and a coarser resolution (a fast smoke run)")
+
+    gr = sub.add_parser("ground", help="ground vibration beside the track at receivers",
+                        description="Surface vibration around the train for each scenario "
+                                    "speed: receiver table and band spectra (CSV) and a PNG.")
+    gr.add_argument("scenario", help="scenario TOML file")
+    gr.add_argument("--y", required=True, metavar="D1,D2,...",
+                    help="receiver distances from the track's centre line, m (e.g. 0,5,10,20,40)")
+    gr.add_argument("--out", default="rail_dyn_ground", help="output directory")
+    gr.add_argument("--quantity", choices=("displacement", "velocity", "acceleration"),
+                    default="displacement", help="quantity of the field image")
     return p
 
 
@@ -242,8 +252,15 @@ def cmd_reproduce(args) -> int:
     return EXIT_OK
 
 
+def cmd_ground(args: argparse.Namespace) -> int:
+    from .ground.cli import run_ground
+
+    run_ground(args.scenario, args.y, args.out, quantity=args.quantity)
+    return EXIT_OK
+
+
 COMMANDS = {"run": cmd_run, "sweep": cmd_sweep, "study": cmd_study, "presets": cmd_presets,
-            "reproduce": cmd_reproduce}
+            "reproduce": cmd_reproduce, "ground": cmd_ground}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

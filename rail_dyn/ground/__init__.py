@@ -10,7 +10,9 @@ from .field import (
     ReceiverHistory,
     ground_response,
     mach_angle,
+    mach_angles,
 )
 
 __all__ = ["GroundInputError", "GroundResponse", "ReceiverHistory", "ground_response",
-           "mach_angle"]
+           "mach_angle",
+           "mach_angles"]

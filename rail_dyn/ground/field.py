@@ -275,5 +275,20 @@ def mach_angle(wave_speed: float, speed: float) -> float | None:
     return math.asin(c / v) if 0 < c < v else None
 
 
+def mach_angles(soil: SoilProfile, speed: float) -> list[tuple[str, float, float]]:
+    """Mach cones of the soil's slowest wave speeds that ``speed`` (m/s) exceeds:
+    (label, c m/s, θ rad) with sin θ = c/v, for the lowest Rayleigh, shear and pressure speeds
+    over the layers (the surface waves of a layered soil are dispersive; these are the guides
+    the field is compared with)."""
+    rows = soil.wave_speeds()
+    out = []
+    for label, c in (("R", min(r.cr for r in rows)), ("S", min(r.cs for r in rows)),
+                     ("P", min(r.cp for r in rows))):
+        theta = mach_angle(c, speed)
+        if theta is not None:
+            out.append((label, float(c), theta))
+    return out
+
+
 __all__ = ["GroundInputError", "GroundResponse", "QUANTITIES", "ReceiverHistory", "UNITS",
-           "check_positions", "check_quantity", "ground_response", "mach_angle"]
+           "check_positions", "check_quantity", "ground_response", "mach_angle", "mach_angles"]
