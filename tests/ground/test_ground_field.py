@@ -265,3 +265,15 @@ def test_width_load_profile_agrees_between_the_two_soil_tables():
     expected = bell * np.exp(0.5 * (kx * sigma) ** 2)[:, None]
     scale = np.abs(expected).max(axis=0)
     assert np.all(np.abs(width - expected).max(axis=0) <= 5e-3 * scale)
+
+
+def test_centre_line_on_layered_ledsgaard_equals_moving_track_displacement():
+    """The same identity on the five-layer Ledsgaard site near its critical speed (200 km/h)."""
+    site = rd.presets.site("ledsgaard")
+    v = rd.units.kmh_to_ms(200.0)
+    res = _quiet(rd.simulate, site, MODEL1, X2000, v)
+    keep = (res.profile_x > -400) & (res.profile_x < 100)
+    g = _quiet(ground_response, site, MODEL1, X2000, v, x=res.profile_x[keep], y=[0.0, 15.0])
+    w = res.profile[keep]
+    assert np.max(np.abs(g.values[0] - w)) <= 5e-3 * np.max(np.abs(w))
+    assert np.abs(g.values[1]).max() < 0.5 * np.abs(w).max()
