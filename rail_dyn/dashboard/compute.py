@@ -1,11 +1,12 @@
-"""Engine calls of the dashboard: one case, the speed sweep, the dispersion map, the study.
+"""Engine calls of the dashboard: one case, critical speeds, the DAF sweep, the dispersion map,
+the parameter study.
 
-No Panel import. Every function takes a validated :class:`~rail_dyn.dashboard.state.Inputs`
-and calls the public engine API (``rd.simulate``, ``rd.speed_sweep``, ``rd.dispersion_map``,
-``rd.critical_speed``, ``rd.modal_dispersion``, :mod:`rail_dyn.studies`). Products shared by all
-sessions (sweep tables, dispersion maps) go through ``rail_dyn.cache.CACHE`` keyed on the frozen
-inputs, so two sessions on the same site compute them once. Work runs on :data:`EXECUTOR`
-(threads: NumPy/SciPy release the GIL), never on the server's event loop.
+No Panel import. Every function takes a validated :class:`~rail_dyn.dashboard.store.Inputs`
+and calls the public engine API (``rd.simulate``, ``rd.speed_sweep``, ``rd.critical_speed``,
+``rd.dispersion_map``, :mod:`rail_dyn.studies`). Products that a speed change does not alter
+(sweep, critical speeds, dispersion map) go through ``rail_dyn.cache.CACHE`` keyed on
+:meth:`Inputs.case_key`, so a slider move and a second session on the same site reuse them.
+Work runs on :data:`EXECUTOR` (threads: NumPy/SciPy release the GIL), never on the event loop.
 """
 
 from __future__ import annotations
@@ -14,177 +15,170 @@ import logging
 import math
 import time
 import warnings
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
+import rail_dyn as rd
+
+from ..cache import CACHE
+from ..dispersion import CriticalSpeed
+from ..soil import kernel
 from ..soil.layers import SoilProfile
 from ..soil.winkler import WinklerFoundation
-from .state import Inputs
+from ..solvers import SolverInputError
+from ..units import kmh_to_ms
+
+if TYPE_CHECKING:
+    from ..results import Result
+    from .store import Inputs
 
 log = logging.getLogger("rail_dyn.dashboard")
 
-EXECUTOR = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rail_dyn-dashboard")
+EXECUTOR = ThreadPoolExecutor(max_workers=6, thread_name_prefix="rail_dyn-dashboard")
 """Process-wide worker threads for the dashboard's computations."""
 
 OBSERVATION_HALF_WIDTH = 17.0
 """m: half the finite solver's peak-averaging window around the observation point."""
 
-N_SWEEP = 24
-"""Number of speeds of the dashboard's DAF sweep."""
+SWEEP_STEP = kmh_to_ms(1.5)
+"""Speed step of the DAF curve (m/s): 1.5 km/h, so the sampled maximum is within 0.75 km/h of
+a smooth peak; the refined critical speed is added as one more point. The moving solver costs
+a few milliseconds per speed once the soil table is built."""
 
 
-def _cache():
-    try:
-        from ..cache import CACHE
-    except ImportError:  # pragma: no cover - the cache module is part of the package
-        return None
-    return CACHE
-
-
-def cached(key: tuple, fn):
+def cached(key: tuple, fn: Callable[[], Any]) -> Any:
     """``CACHE.get_or_compute(key, fn)`` (single-flight, shared by all sessions)."""
-    cache = _cache()
-    return fn() if cache is None else cache.get_or_compute(key, fn)
+    return CACHE.get_or_compute(key, fn)
 
 
 def cache_stats() -> dict[str, Any]:
     """Counters of the shared cache and of the soil kernel (for the status pane and tests)."""
-    out: dict[str, Any] = {}
-    cache = _cache()
-    if cache is not None:
-        out["cache"] = cache.stats()
-    try:
-        from ..soil import green
-
-        counter = green.KERNEL_COUNTER
-        out["kernel_points"] = int(getattr(counter, "value", counter))
-    except (ImportError, AttributeError, TypeError):
-        pass
-    return out
+    return {"cache": CACHE.stats(), "kernel_points": int(kernel.KERNEL_COUNTER.value)}
 
 
-def solver_options(inputs: Inputs) -> dict[str, Any]:
-    return {"coupling": inputs.coupling, "f_max": inputs.f_max}
+def run_case(inputs: Inputs, method: str | None = None,
+             progress: Callable[[int, int], None] | None = None, **options: Any) -> Result:
+    """One simulation at ``inputs.speed`` (m/s) → :class:`rail_dyn.results.Result`.
 
-
-def run_case(inputs: Inputs, method: str | None = None, progress=None):
-    """One simulation at ``inputs.speed`` → :class:`rail_dyn.results.Result`."""
-    from ..solvers import simulate
-
+    ``options`` go to the solver on top of :meth:`Inputs.solver_options` (e.g.
+    ``soil_table="coarse"``)."""
     method = method or inputs.method
-    opts = solver_options(inputs)
+    opts = inputs.solver_options() | options
     if method == "finite":
         # Article II averages the peaks over the nodes of 201–235 m of the 335 m model: keep that
         # 34 m window, centred on the observation point (default 218 m gives exactly 201–235 m).
         x = inputs.observation_x
         opts.update(progress=progress,
                     observation=(x - OBSERVATION_HALF_WIDTH, x + OBSERVATION_HALF_WIDTH))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        res = simulate(inputs.soil, inputs.track, inputs.train, inputs.speed, method=method,
-                       **opts)
-    for w in caught:
-        log.info("solver warning: %s", w.message)
-    return res
-
-
-def reference_speed(soil) -> float:
-    """Reference Rayleigh speed (m/s) for v/c_R: that of the bottom layer (the half-space), the
-    Article II convention; NaN for a Winkler bed."""
-    if isinstance(soil, SoilProfile):
-        return soil.layers[-1].cr
-    return float("nan")
-
-
-def sweep_speeds(inputs: Inputs) -> np.ndarray:
-    """Speeds (m/s) of the dashboard's sweep: 0.1…1.2 × the reference speed — the half-space's
-    c_R for a layered site, the beam-on-springs critical speed for a Winkler bed — and always
-    up to 1.2 × the current speed."""
-    soil = inputs.soil
-    if isinstance(soil, WinklerFoundation):
-        try:
-            ref = float(inputs.track.critical_speed_winkler(soil.k))
-        except (AttributeError, TypeError, ValueError):
-            ref = 100.0
-    else:
-        ref = reference_speed(soil)
-    top = max(1.2 * ref, 1.2 * inputs.speed)
-    return np.linspace(0.1 * ref, top, N_SWEEP)
-
-
-def speed_table(inputs: Inputs, speeds) -> pd.DataFrame:
-    """Moving-solver sweep → DataFrame(speed m/s, peak_up, peak_down, peak_to_peak m, daf).
-
-    ``rd.speed_sweep`` when available; otherwise a loop over ``rd.simulate`` with DAF(v) =
-    peak-to-peak(v) / peak-to-peak(lowest speed) (DESIGN §2.5)."""
-    speeds = [float(v) for v in speeds]
-    opts = solver_options(inputs)
-    try:
-        from ..sweeps import speed_sweep
-    except ImportError:
-        speed_sweep = None
+        opts.pop("soil_table", None)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if speed_sweep is not None:
-            tab = pd.DataFrame(speed_sweep(inputs.soil, inputs.track, inputs.train, speeds,
-                                           method="moving", **opts))
-            return tab[["speed", "peak_up", "peak_down", "peak_to_peak", "daf"]]
-        from ..solvers import simulate
-
-        rows = []
-        for v in speeds:
-            r = simulate(inputs.soil, inputs.track, inputs.train, v, method="moving", **opts)
-            rows.append({"speed": v, "peak_up": r.peak_up, "peak_down": r.peak_down,
-                         "peak_to_peak": r.peak_to_peak})
-    tab = pd.DataFrame(rows)
-    tab["daf"] = tab["peak_to_peak"] / tab.loc[tab["speed"].idxmin(), "peak_to_peak"]
-    return tab
+        # the solver's messages travel in ``Result.warnings`` and are shown on the page
+        warnings.simplefilter("ignore", UserWarning)
+        return rd.simulate(inputs.soil, inputs.track, inputs.train, inputs.speed, method=method,
+                           **opts)
 
 
-def sweep(inputs: Inputs) -> pd.DataFrame:
-    """The cached sweep table of ``inputs`` (independent of the current speed except for the
-    range, which grows with it)."""
-    speeds = sweep_speeds(inputs)
-    key = ("dashboard.sweep", inputs.soil, inputs.track, inputs.train, inputs.coupling,
-           inputs.f_max, tuple(np.round(speeds, 9)))
-    return cached(key, lambda: speed_table(inputs, speeds))
+def critical(inputs: Inputs, **options: Any) -> CriticalSpeed | None:
+    """Cached ``rd.critical_speed`` of the snapshot's soil, track and train (the refined sweep
+    maximum and the two dispersion estimates, m/s); None when it finds no resonance."""
+    def work() -> CriticalSpeed | None:
+        try:
+            return rd.critical_speed(inputs.soil, inputs.track, inputs.train,
+                                     coupling=inputs.coupling, f_max=inputs.f_max, **options)
+        except SolverInputError as err:
+            log.info("no critical speed for %s: %s", inputs.fingerprint, err)
+            return None
+
+    return cached(("dashboard.critical", inputs.case_key(), tuple(sorted(options.items()))),
+                  work)
+
+
+def sweep_range(inputs: Inputs, crit: CriticalSpeed | None) -> tuple[float, float]:
+    """Speed range (m/s) of the DAF curve: from ``rd.critical_speed``'s reference (lowest)
+    speed, so both DAFs share one quasi-static reference, to 1.3 × the highest layer Rayleigh
+    speed (layered ground) or 1.5 × the critical speed (Winkler bed)."""
+    soil = inputs.soil
+    if crit is not None:
+        lo = float(crit.reference_speed)
+        if isinstance(soil, SoilProfile):
+            cands = [lay.cr for lay in soil.layers]
+            cands += [c for c in (crit.track_soil_dispersion, crit.sweep) if math.isfinite(c)]
+            hi = 1.3 * max(cands)
+        else:
+            hi = 1.5 * max(crit.sweep, crit.track_soil_dispersion
+                           if math.isfinite(crit.track_soil_dispersion) else 0.0)
+        return lo, hi
+    if isinstance(soil, WinklerFoundation):
+        ref = float(inputs.track.critical_speed_winkler(soil.k))
+    else:
+        ref = min(lay.cr for lay in soil.layers)
+    return 0.1 * ref, 1.5 * ref
+
+
+def sweep_speeds(inputs: Inputs, crit: CriticalSpeed | None) -> np.ndarray:
+    """Speeds (m/s) of the DAF curve: :data:`SWEEP_STEP` apart over :func:`sweep_range`, plus
+    the refined critical speed, so the curve's maximum is the refined one."""
+    lo, hi = sweep_range(inputs, crit)
+    n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, 20)
+    speeds = np.linspace(lo, hi, n)
+    if crit is not None and lo < crit.sweep < hi:
+        speeds = np.unique(np.append(speeds, float(crit.sweep)))
+    return speeds
+
+
+def sweep(inputs: Inputs, crit: CriticalSpeed | None, **options: Any) -> pd.DataFrame:
+    """Cached ``rd.speed_sweep`` table of the DAF curve (speed m/s, peak_up, peak_down,
+    peak_to_peak m, daf –) over :func:`sweep_speeds`."""
+    speeds = sweep_speeds(inputs, crit)
+
+    def work() -> pd.DataFrame:
+        return rd.speed_sweep(inputs.soil, inputs.track, inputs.train, speeds, method="moving",
+                              **(inputs.solver_options() | options))
+
+    return cached(("dashboard.sweep", inputs.case_key(), tuple(np.round(speeds, 12)),
+                   tuple(sorted(options.items()))), work)
+
+
+def coarse_table_helps(inputs: Inputs) -> bool:
+    """True when the progressive coarse soil table (issue 10) would give a first result sooner:
+    the solver offers it and the full table of this soil is not built yet."""
+    from ..soil import green
+
+    ready = getattr(green, "moving_table_ready", None)  # issue 10's function, once merged
+    if ready is None or not isinstance(inputs.soil, SoilProfile):
+        return False
+    return not ready(inputs.soil, coupling=inputs.coupling, sigma=inputs.track.bell_sigma)
 
 
 @dataclass(frozen=True)
 class DispersionData:
-    """Data of the dispersion diagram: k (rad/m), f (Hz), magnitude (n_f, n_k), modal curves
-    [(f Hz, c m/s, label)], guide speeds {name: m/s}, critical-speed estimates {name: m/s}."""
+    """Data of the dispersion diagram: k (rad/m), f (Hz), magnitude (n_f, n_k) m²/N, modal
+    curves [(f Hz, c m/s, label)], guide speeds {name: m/s}."""
 
     k: np.ndarray
     f: np.ndarray
     magnitude: np.ndarray
     modes: tuple
     guides: dict
-    estimates: dict
 
 
 def dispersion(inputs: Inputs) -> DispersionData | None:
     """Cached dispersion-diagram data (None for a Winkler bed: no waves, nothing to map)."""
-    soil = inputs.soil
-    if not isinstance(soil, SoilProfile):
+    if not isinstance(inputs.soil, SoilProfile):
         return None
-    key = ("dashboard.dispersion", soil, inputs.track, inputs.train, inputs.coupling,
-           inputs.f_max)
+    key = ("dashboard.dispersion", inputs.soil, inputs.track, inputs.coupling,
+           float(inputs.f_max))
     return cached(key, lambda: _dispersion(inputs))
 
 
-CRITICAL_NAMES = {"sweep": "fine sweep, DAF max", "track_soil_dispersion":
-                  "track–soil dispersion", "soil_rayleigh_min": "soil fundamental mode, min c"}
-
-
 def _dispersion(inputs: Inputs) -> DispersionData:
-    """``rd.dispersion_map`` on an even (k, f) grid up to f_max plus ``rd.critical_speed``."""
-    import rail_dyn as rd
-
+    """``rd.dispersion_map`` on an even (k, f) grid up to f_max (an even grid draws as one
+    image glyph)."""
     from ..plots import wave_speed_guides
 
     soil = inputs.soil
@@ -196,38 +190,12 @@ def _dispersion(inputs: Inputs) -> DispersionData:
     if mag.shape == (k.size, f.size):
         mag = mag.T
     modes = []
-    mode_c = np.atleast_2d(np.asarray(m.mode_c, float))
-    for i, c in enumerate(mode_c):
+    for i, c in enumerate(np.atleast_2d(np.asarray(m.mode_c, float))):
         if np.isfinite(c).any():
             modes.append((np.asarray(m.mode_f, float), c,
                           "fundamental mode" if i == 0 else f"mode {i + 1}"))
-    estimates: dict[str, float] = {}
-    try:
-        est = rd.critical_speed(soil, inputs.track, inputs.train, coupling=inputs.coupling)
-        for name, label in CRITICAL_NAMES.items():
-            val = getattr(est, name, float("nan"))
-            if isinstance(val, int | float) and math.isfinite(val):
-                estimates[label] = float(val)
-    except (ValueError, TypeError) as err:
-        log.info("critical-speed estimates unavailable: %s", err)
     return DispersionData(np.asarray(m.k, float), np.asarray(m.f, float), mag, tuple(modes),
-                          wave_speed_guides(soil), estimates)
-
-
-def daf_at(result, table: pd.DataFrame | None) -> float:
-    """DAF of ``result``: its peak-to-peak over that of the sweep's lowest (quasi-static) speed
-    (DESIGN §2.5); NaN without a table."""
-    if table is None or len(table) == 0:
-        return float("nan")
-    ref = float(table.loc[table["speed"].idxmin(), "peak_to_peak"])
-    return result.peak_to_peak / ref if ref > 0 else float("nan")
-
-
-def sweep_maximum(table: pd.DataFrame | None) -> float:
-    """Speed (m/s) of the DAF maximum of the sweep (the DESIGN §2.5 critical-speed estimate)."""
-    if table is None or len(table) == 0:
-        return float("nan")
-    return float(table.loc[table["daf"].idxmax(), "speed"])
+                          wave_speed_guides(soil))
 
 
 STUDY_PARAMETERS = {
@@ -239,21 +207,33 @@ STUDY_PARAMETERS = {
 }
 """Study parameters offered by the dashboard → (rail_dyn.studies parameter, values are factors)."""
 
+STUDY_FRACTIONS = np.linspace(0.1, 1.3, 61)
+"""Speeds of each study curve as fractions of the reference speed (0.02 apart: smooth curves,
+peaks not snapped to a coarse grid)."""
 
-def run_study(scenario, label: str, values, fractions=None, progress=None,
-              speeds=None) -> dict[str, pd.DataFrame]:
-    """A one-parameter study with :mod:`rail_dyn.studies` (threads) → {label: sweep table}.
 
-    ``values``: factors or absolute values (see :data:`STUDY_PARAMETERS`); ``fractions`` of the
-    half-space's Rayleigh speed, or absolute ``speeds`` (m/s; a Winkler bed has no c_R);
-    ``progress(done, total)`` is called as cases start."""
+def study_speeds(inputs: Inputs) -> np.ndarray:
+    """Speeds (m/s) of every study curve: :data:`STUDY_FRACTIONS` of the softest layer's
+    Rayleigh speed (the sidebar's reference), or of the beam-on-springs critical speed on a
+    Winkler bed (no c_R)."""
+    soil = inputs.soil
+    if isinstance(soil, WinklerFoundation):
+        ref = float(inputs.track.critical_speed_winkler(soil.k))
+    else:
+        ref = min(lay.cr for lay in soil.layers)
+    return STUDY_FRACTIONS * ref
+
+
+def run_study(scenario: Any, label: str, values: list[float], speeds: np.ndarray,
+              progress: Callable[[int, int], None] | None = None) -> dict[str, pd.DataFrame]:
+    """A one-parameter study with :mod:`rail_dyn.studies` (threads) → {legend label: sweep}.
+
+    ``values``: factors or absolute values (see :data:`STUDY_PARAMETERS`); ``speeds`` (m/s) of
+    every curve; ``progress(done, total)`` is called as cases finish."""
     from .. import studies
 
     parameter, factors = STUDY_PARAMETERS[label]
-    if speeds is not None:
-        sp = studies.StudySpeeds(speeds=tuple(float(v) for v in speeds))
-    else:
-        sp = studies.StudySpeeds(fractions=tuple(fractions), relative_to="layer -1")
+    sp = studies.StudySpeeds(speeds=tuple(float(v) for v in speeds))
     study = studies.Study(base=scenario, vary=(studies.Vary(parameter, tuple(values), factors),),
                           speeds=sp, name="dashboard", method="moving")
     total = study.n_cases
@@ -265,19 +245,18 @@ def run_study(scenario, label: str, values, fractions=None, progress=None,
             progress(done[0], total)
 
     res = studies.run_study(study, executor=2, hook=hook)
-    out = {}
-    for (cid, tab), v in zip(res.curves.items(), values, strict=False):
-        out[f"{'×' if factors else ''}{v:g}"] = tab
-        del cid
-    return out
+    unit = "×" if factors else ""
+    return {f"{label} = {unit}{v:g}": tab
+            for tab, v in zip(res.curves.values(), values, strict=False)}
 
 
 class Timer:
-    """Wall-clock timer (ms) for the server-side update time shown in the status pane."""
+    """Wall-clock timer (ms)."""
 
     def __init__(self) -> None:
         self.t0 = time.perf_counter()
 
     @property
     def ms(self) -> float:
+        """Milliseconds since construction."""
         return (time.perf_counter() - self.t0) * 1e3

@@ -12,19 +12,21 @@ here, in one place.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
-from dataclasses import dataclass
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import pandas as pd
 import param
 
-from .. import presets
+from .. import presets, trains
 from ..soil.layers import SoilInputError, SoilProfile
 from ..soil.winkler import WinklerFoundation
-from ..units import kmh_to_ms
+from ..units import kmh_to_ms, ms_to_kmh
+from .store import Inputs
 
 # ---------------------------------------------------------------------------------------------
 # Layer table columns (keys → display titles). E is shown in MPa: a widget edge unit.
@@ -118,7 +120,8 @@ def wave_speed_frame(profile: SoilProfile) -> pd.DataFrame:
     rows = []
     for i, ws in enumerate(profile.wave_speeds()):
         rows.append({"layer": i + 1, "cP_ms": ws.cp, "cS_ms": ws.cs, "cR_ms": ws.cr,
-                     "cP_kmh": ws.cp * 3.6, "cS_kmh": ws.cs * 3.6, "cR_kmh": ws.cr * 3.6})
+                     "cP_kmh": float(ms_to_kmh(ws.cp)), "cS_kmh": float(ms_to_kmh(ws.cs)),
+                     "cR_kmh": float(ms_to_kmh(ws.cr))})
     return pd.DataFrame(rows)
 
 
@@ -195,6 +198,11 @@ class SiteState(param.Parameterized):
         except SoilInputError as err:
             self.error = soil_error_message(err)
             return
+        old = self._profile
+        if old is not None and old.name == profile.name and _same_profile(profile, old):
+            # the E–ν ↔ c_S–c_P conversion only rounds (12 digits): keep the exact profile, so
+            # switching the entry mode changes no snapshot and recomputes nothing
+            profile = old
         self._profile = profile
         self.error = ""
         if not self._loading_preset and self.preset != CUSTOM:
@@ -315,7 +323,7 @@ def _track_param_class(model: str) -> type[param.Parameterized]:
             attrs[f.name] = param.Number(default=value, bounds=bounds, label=label,
                                          doc=f"{f.name}, {unit}.")
 
-    def build(self):
+    def build(self: param.Parameterized) -> Any:
         kw = {n: getattr(self, n) for n in self.param if n != "name"}
         return type(base)(**kw)
 
@@ -338,7 +346,7 @@ class Model1Params(param.Parameterized):
     loss = param.Number(default=0.01, bounds=(0.0, 0.5), label="loss factor α (–)",
                         doc="Hysteretic loss factor of the beam, –.")
 
-    def build(self):
+    def build(self) -> Any:
         from ..track import EulerBernoulliTrack
 
         return EulerBernoulliTrack(EI=self.EI, mass=self.mass, width=self.width, loss=self.loss)
@@ -372,18 +380,12 @@ class TrackState(param.Parameterized):
 
     @param.depends("model", watch=True)
     def _new_params(self) -> None:
-        try:
-            self.params = track_params(TRACK_MODELS[self.model])
-        except ImportError:
-            self.params = Model1Params()
+        self.params = track_params(TRACK_MODELS[self.model])
 
-    def track(self):
+    def track(self) -> Any:
         """The engine's track object; raises :class:`InputError` when invalid or unavailable."""
         try:
             obj = self.params.build()
-        except ImportError:
-            self.error = "the track models are not available in this build"
-            raise InputError("track", self.error) from None
         except ValueError as err:
             self.error = str(err)
             raise InputError("track", self.error) from None
@@ -401,6 +403,9 @@ class TrackState(param.Parameterized):
 
 
 # ---------------------------------------------------------------------------------------------
+MAX_UPLOAD_BYTES = 1_000_000
+"""Largest accepted upload (train CSV, scenario TOML), bytes."""
+
 TRAIN_KINDS = {"X2000 axles": "axle", "X2000 bogies": "bogie", "single bogie": "single",
                "custom": CUSTOM}
 
@@ -439,30 +444,42 @@ class TrainState(param.Parameterized):
     custom = param.DataFrame(default=None, allow_None=True, label="Custom axles",
                              doc="Columns x (m, from the first axle) and load_kN (kN, downward).")
     error = param.String(default="")
+    upload_error = param.String(default="", doc="Why the last uploaded CSV was refused.")
+
+    @param.depends("kind", watch=True)
+    def _forget_upload_error(self) -> None:
+        if TRAIN_KINDS[self.kind] != CUSTOM:
+            self.upload_error = ""
 
     def set_custom_csv(self, data: bytes | str) -> None:
-        """Load an uploaded CSV as the custom train (errors go to ``error``)."""
+        """Load an uploaded CSV as the custom train; a refused file sets ``upload_error`` (shown
+        next to the upload, and the snapshot is not updated) — never silently ignored."""
         try:
-            self.custom = parse_train_csv(data)
+            if len(data) > MAX_UPLOAD_BYTES:
+                raise InputError("train", f"the file is larger than 1 MB ({len(data)} bytes); "
+                                          "refused")
+            custom = parse_train_csv(data)
+            trains.Train(tuple(np.asarray(custom["x"], float)),
+                         tuple(np.asarray(custom["load_kN"], float) * 1e3))
         except InputError as err:
-            self.error = err.message
+            self.param.update(upload_error=err.message, kind="custom")
             return
-        self.error = ""
-        self.kind = "custom"
+        except ValueError as err:  # the engine's TrainInputError names the field
+            self.param.update(upload_error=f"train CSV: {err}", kind="custom")
+            return
+        self.param.update(custom=custom, upload_error="", kind="custom")
 
-    def train(self):
+    def train(self) -> trains.Train:
         """The engine's train; raises :class:`InputError` when invalid or unavailable."""
-        try:
-            from .. import trains
-        except ImportError:
-            self.error = "the train module is not available in this build"
-            raise InputError("train", self.error) from None
+        if self.upload_error:
+            # a rejected upload stays reported until a valid upload or another train replaces it
+            raise InputError("train", self.upload_error)
         try:
             if TRAIN_KINDS[self.kind] == CUSTOM:
                 if self.custom is None or len(self.custom) == 0:
                     raise ValueError("upload a CSV with columns x (m) and load (kN)")
-                obj = trains.Train(np.asarray(self.custom["x"], float),
-                                   np.asarray(self.custom["load_kN"], float) * 1e3)
+                obj = trains.Train(tuple(np.asarray(self.custom["x"], float)),
+                                   tuple(np.asarray(self.custom["load_kN"], float) * 1e3))
             else:
                 obj = trains.x2000(TRAIN_KINDS[self.kind])
         except ValueError as err:
@@ -473,29 +490,6 @@ class TrainState(param.Parameterized):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Inputs:
-    """A validated set of engine inputs (all SI; speed in m/s)."""
-
-    soil: Any
-    track: Any
-    train: Any
-    speed: float
-    method: str
-    f_max: float
-    observation_x: float
-    coupling: str = "bell"
-
-    def same_case_except_speed(self, other: Inputs | None) -> bool:
-        """True when only the speed (or nothing) differs from ``other``."""
-        if other is None:
-            return False
-        return (self.soil == other.soil and self.track == other.track
-                and self.train == other.train and self.method == other.method
-                and self.f_max == other.f_max and self.coupling == other.coupling
-                and self.observation_x == other.observation_x)
-
-
 class DashboardState(param.Parameterized):
     """All inputs of one dashboard session, validated together.
 
@@ -519,6 +513,9 @@ class DashboardState(param.Parameterized):
     coupling = param.Selector(default="bell", objects=["bell", "width"], label="Soil coupling",
                               doc="Track–soil coupling weight (DESIGN §2.2): the seed's Gaussian "
                                   "bell, or a width-averaged Gaussian (Sheng et al. 1999).")
+    soil_model = param.Parameter(default=None, label="Soil model",
+                                 doc="Soil model passed to the solver unchanged (None: linear "
+                                     "viscoelastic; issue 13's equivalent-linear model).")
     errors = param.Dict(default={}, doc="Input group → message.")
     inputs = param.ClassSelector(class_=Inputs, allow_None=True, default=None,
                                  doc="The last valid inputs.")
@@ -536,6 +533,18 @@ class DashboardState(param.Parameterized):
         self._watch_track_params()
         self.validate()
 
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """Change several inputs as one: validation (and so the snapshot) waits until the end
+        (lessons, uploads)."""
+        self._hold = True
+        try:
+            yield
+        finally:
+            self._hold = False
+            self.site._validate()
+            self.validate()
+
     def _watch_track_params(self, *_):
         p = self.track.params
         p.param.watch(lambda *_: self.validate(), [n for n in p.param if n != "name"])
@@ -545,7 +554,8 @@ class DashboardState(param.Parameterized):
         """Train speed, m/s."""
         return float(kmh_to_ms(self.speed_kmh))
 
-    @param.depends("speed_kmh", "method", "f_max", "observation_x", "coupling", watch=True)
+    @param.depends("speed_kmh", "method", "f_max", "observation_x", "coupling", "soil_model",
+                   watch=True)
     def validate(self) -> Inputs | None:
         """Build the engine objects; record messages; keep the last valid :class:`Inputs`."""
         if self._hold:
@@ -560,18 +570,19 @@ class DashboardState(param.Parameterized):
                 errors[group] = err.message
         if not errors:
             new = Inputs(built["site"], built["track"], built["train"], self.speed, self.method,
-                         float(self.f_max), float(self.observation_x), self.coupling)
-            self.param.update(errors=errors, inputs=new)
+                         float(self.f_max), float(self.observation_x), self.coupling,
+                         self.soil_model)
+            if self.inputs is not None and new.fingerprint == self.inputs.fingerprint:
+                if self.errors:
+                    self.errors = {}
+            else:
+                self.param.update(errors=errors, inputs=new)
         elif errors != self.errors:
             self.errors = errors
         return None if errors else self.inputs
 
-    def v_over_cr(self) -> float:
-        """Train speed over the reference Rayleigh speed (NaN for a Winkler bed)."""
-        return self.speed / self.site.rayleigh_speed()
-
     # -- scenarios (rail_dyn.scenario) -----------------------------------------------------------
-    def to_scenario(self, name: str = "dashboard", description: str = ""):
+    def to_scenario(self, name: str = "dashboard", description: str = "") -> Any:
         """The current inputs as a :class:`rail_dyn.scenario.Scenario` (speeds = the current
         speed, m/s). Raises :class:`InputError` while an input is invalid."""
         from .. import scenario as sc
@@ -610,7 +621,7 @@ class DashboardState(param.Parameterized):
                            speeds=(self.speed,), solver=solver, name=name,
                            description=description)
 
-    def apply_scenario(self, scenario) -> None:
+    def apply_scenario(self, scenario: Any) -> None:
         """Set every input from a :class:`rail_dyn.scenario.Scenario` (first speed → slider)."""
         self._hold = True
         try:
@@ -658,7 +669,7 @@ class DashboardState(param.Parameterized):
             if scenario.solver.f_max is not None:
                 upd["f_max"] = scenario.solver.f_max
             if scenario.speeds:
-                upd["speed_kmh"] = round(scenario.speeds[0] * 3.6, 9)
+                upd["speed_kmh"] = round(float(ms_to_kmh(scenario.speeds[0])), 9)
             self.param.update(**upd)
         finally:
             self._hold = False

@@ -1,4 +1,5 @@
-"""The dashboard session without a server: live updates, errors, finite runs, exports, lessons.
+"""One dashboard session without a server: views render the store's result, errors, finite
+runs, exports, lessons, study.
 
 Uses a Winkler bed (no soil table to build) so each test takes about a second."""
 
@@ -14,10 +15,10 @@ import panel as pn
 import pytest
 
 from rail_dyn import scenario
-from rail_dyn.dashboard import compute
-from rail_dyn.dashboard.app import create_app
+from rail_dyn.dashboard.app import TABS, create_app
 from rail_dyn.dashboard.lessons import LESSONS
 from rail_dyn.dashboard.state import DashboardState
+from rail_dyn.dashboard.views.base import StoreView
 
 
 @pytest.fixture(autouse=True)
@@ -34,109 +35,154 @@ def wait(cond, timeout=60.0):
         time.sleep(0.02)
 
 
+def settle(app):
+    store = app.store
+    wait(lambda: store.result is not None and not store.busy
+         and store.result.fingerprint == store.inputs.fingerprint)
+    time.sleep(0.05)  # watchers of the last publish
+
+
 @pytest.fixture
-def session():
+def app():
     st = DashboardState(speed_kmh=150.0)
     st.site.param.update(foundation="winkler", winkler_k=5e7)
-    s = create_app(st).session
-    wait(lambda: s.result is not None and not s.busy)
-    yield s
-    s.destroy()
+    a = create_app(st)
+    a.views["start"]()
+    settle(a)
+    yield a
+    a.views["destroy"](None)
 
 
-def test_speed_change_updates_case_but_not_the_sweep(session):
-    s = session
-    res0, table0 = s.result, s.table
-    s.state.speed_kmh = 250.0
-    wait(lambda: s.result is not res0)
-    assert s.result.speed == pytest.approx(250 / 3.6)
-    assert s.result.peak_to_peak != res0.peak_to_peak
-    assert s.table is table0  # the speed alone does not rerun the sweep
-    assert s.speed_stream.speed == pytest.approx(250 / 3.6)
-    # the headline DAF is peak-to-peak over the sweep's lowest-speed value (DESIGN §2.5)
-    assert compute.daf_at(s.result, s.table) == pytest.approx(
-        s.result.peak_to_peak / table0["peak_to_peak"].iloc[0])
+def fingerprints(app):
+    """data-fp of every result pane's tag (name → (fp, state))."""
+    out = {}
+    views = [*app.views["tabs"].values(), app.views["headline"], *app.views["sidebar"]]
+    for v in views:
+        for f in v.frames:
+            m = re.search(r'data-fp="(\w*)" data-state="(\w+)"', f.tag.object)
+            out[f.name] = m.groups()
+    return out
 
 
-def test_invalid_input_shows_message_and_keeps_the_result(session):
-    s = session
-    res0 = s.result
-    s.state.site.foundation = "layered"
-    wait(lambda: s.result is not res0 or not s.busy)
-    res1 = s.result
-    s.layer_table.value.loc[0, "cs"] = -1.0
-    s._on_table_edit(None)
-    assert s.site_alert.visible and s.site_alert.object.startswith("Layer 1, c_S")
+def test_tabs_are_an_ordered_list_of_view_classes():
+    assert [label for label, _ in TABS][:3] == ["Live", "Animation", "Study"]
+    assert all(issubclass(cls, StoreView) for _, cls in TABS)
+
+
+def test_every_pane_shows_the_fingerprint_of_the_inputs(app):
+    fp = app.store.inputs.fingerprint
+    tags = fingerprints(app)
+    assert {"snapshot", "daf", "peaks", "dispersion", "headline", "speed_info"} <= set(tags)
+    assert all(t == (fp, "current") for t in tags.values()), tags
+    app.store.state.speed_kmh = 230.0
+    settle(app)
+    fp2 = app.store.inputs.fingerprint
+    assert fp2 != fp
+    assert all(t == (fp2, "current") for t in fingerprints(app).values())
+
+
+def test_winkler_bed_replaces_dispersion_plot_and_disables_layer_table(app):
+    live = app.views["tabs"]["Live"]
+    assert not live.panes["dispersion"].visible and live.winkler_note.visible
+    site = app.views["sidebar"][0]
+    assert site.table.disabled and site.add.disabled
+    app.store.state.site.foundation = "layered"
+    assert not site.table.disabled
+
+
+def test_invalid_input_shows_message_marks_plots_and_keeps_the_result(app):
+    store = app.store
+    res0 = store.result
+    st = store.state
+    st.train.set_custom_csv(b"x,load\n0,-100\n")
+    assert "train" in st.errors and "load" in st.errors["train"]
+    assert app.views["notices"].invalid.visible
+    assert "not updated: invalid input" in app.views["notices"].invalid.object
+    assert all(state == "invalid" for _, state in fingerprints(app).values())
     time.sleep(0.2)
-    assert s.result is res1
+    assert store.result is res0
 
 
-def test_finite_run_on_demand_with_progress(session):
-    s = session
-    s.state.method = "finite"
-    assert not s.w["run"].disabled
-    s.run_finite()
-    wait(lambda: s.result.method == "finite", timeout=120)
-    wait(lambda: not s.progress.visible)
-    assert s.result.peak_down < 0
+def test_malformed_train_csv_is_reported_not_ignored(app):
+    st = app.store.state
+    st.train.set_custom_csv(b"x,load\n0,100\nabc,120\n")
+    assert st.train.kind == "custom"
+    assert "row 2" in st.errors["train"]
+    card = app.views["sidebar"][2]
+    assert card.alert.visible and "row 2" in card.alert.object
+    st.train.set_custom_csv(b"x" * 1_000_001)
+    assert "larger than 1 MB" in st.errors["train"]
+    st.train.set_custom_csv(b"x,load\n0,100\n3,120\n")
+    assert "train" not in st.errors
+    assert st.inputs.train.loads == (100e3, 120e3)
+
+
+def test_finite_run_with_progress_and_slider_after_run(app):
+    store = app.store
+    store.state.method = "finite"
+    settle(app)
+    speed = app.views["sidebar"][3]
+    assert not speed.run.disabled
+    speed.run.clicks += 1
+    assert speed.run.disabled  # disabled while running
+    wait(lambda: store.result.finite is not None, timeout=300)
+    settle(app)
+    res = store.result
+    assert res.shown.method == "finite" and res.finite.peak_down < 0
     # default observation point 218 m → Article II's averaging window 201–235 m
-    assert s.result.observation == pytest.approx((201.0, 235.0))
+    assert res.finite.observation == pytest.approx((201.0, 235.0))
+    assert not speed.run.disabled
+    # a new speed after Run: a new snapshot without a finite result — never the old peaks
+    store.state.speed_kmh = 160.0
+    settle(app)
+    assert store.result.finite is None and store.result.shown.method == "moving"
+    head = app.views["headline"].html.object
+    assert "not run for these inputs" in head
 
 
-def test_exports_csv_html_and_toml_round_trip(session):
-    s = session
-    snap = pd.read_csv(s._csv("snapshot"))
-    np.testing.assert_allclose(snap["displacement_m"], s.result.profile)
-    hist = pd.read_csv(s._csv("history"))
-    assert list(hist.columns) == ["t_s", "displacement_m"]
-    sweep = pd.read_csv(s._csv("speed_sweep"))
-    np.testing.assert_allclose(sweep["daf"], s.table["daf"])
-    html = s._html().read().decode()
-    # self-contained: BokehJS inline, no <script src> / <link href> to any remote server
+def test_exports_csv_html_and_toml_round_trip(app):
+    dl = app.views["downloads"]
+    res = app.store.result
+    snap = pd.read_csv(dl.csv("snapshot"))
+    np.testing.assert_allclose(snap["displacement_m"], res.moving.profile)
+    sweep = pd.read_csv(dl.csv("speed_sweep"))
+    np.testing.assert_allclose(sweep["daf"], res.sweep["daf"])
+    html = dl.html().read().decode()
     assert "Bokeh" in html and len(html) > 500_000
     assert not re.search(r'<(script|link)[^>]+(src|href)="(https?:)?//', html)
-    text = s._toml().read()
+    text = dl.toml().read()
     assert tomllib.loads(text)["site"]["winkler_k"] == 5e7
-    other = create_app(DashboardState()).session
-    other.up_toml.filename = "x.toml"
-    other._on_toml_upload(type("E", (), {"new": text.encode()})())
-    assert other.state.to_scenario() == scenario.loads(text)
-    other._on_toml_upload(type("E", (), {"new": b"speeds = 'fast'"})())
-    assert other.toml_alert.visible and "Scenario not loaded" in other.toml_alert.object
-    other.destroy()
+    other = create_app(DashboardState())
+    odl = other.views["downloads"]
+    odl.load(text.encode(), "x.toml")
+    assert other.store.state.to_scenario() == scenario.loads(text)
+    odl.load(b"speeds = 'fast'", "bad.toml")
+    assert odl.alert.visible and "Scenario not loaded" in odl.alert.object
+    odl.load(b"#" * 1_000_001, "big.toml")
+    assert "larger than 1 MB" in odl.alert.object
+    other.views["destroy"](None)
 
 
-def test_study_gives_one_daf_curve_per_value(session):
-    s = session
-    s.study_values.value = "0.5, 2"
-    s.study_param.value = "embankment EI (Model 1)"
-    s.run_study()
-    wait(lambda: bool(s.study), timeout=120)
-    assert list(s.study) == ["×0.5", "×2"]
-    # a stiffer beam on the same springs has a higher critical speed: lower DAF at top speed
-    assert s.study["×2"]["daf"].iloc[-1] != s.study["×0.5"]["daf"].iloc[-1]
+def test_study_gives_one_daf_curve_per_value(app):
+    study = app.views["tabs"]["Study"]
+    study.values.value = "0.5, 2"
+    study.parameter.value = "embankment EI (Model 1)"
+    study.run()
+    wait(lambda: bool(study.study), timeout=120)
+    assert list(study.study) == ["embankment EI (Model 1) = ×0.5",
+                                 "embankment EI (Model 1) = ×2"]
+    a, b = study.study.values()
+    assert len(a) == 61
+    assert a["daf"].iloc[-1] != b["daf"].iloc[-1]
 
 
 @pytest.mark.parametrize("key", list(LESSONS))
-def test_lessons_set_valid_inputs(key):
-    st = DashboardState()
-    LESSONS[key].apply(st)
-    assert st.errors == {} and st.inputs is not None
+def test_lessons_set_valid_inputs_in_one_snapshot(key):
+    a = create_app(DashboardState())
+    seen = []
+    a.store.state.param.watch(lambda e: seen.append(e.new), "inputs")
+    a.views["tabs"]["Lessons"].apply(key)
+    assert a.store.state.errors == {} and a.store.state.inputs is not None
+    assert len(seen) <= 1
     assert len(LESSONS[key].explanation) > 100
-
-
-def test_failed_computation_shows_alert_keeps_result_and_logs(session, monkeypatch, caplog):
-    s = session
-    res0 = s.result
-
-    def boom(*a, **k):
-        raise RuntimeError("solver exploded")
-
-    monkeypatch.setattr(compute, "run_case", boom)
-    with caplog.at_level("ERROR", logger="rail_dyn.dashboard"):
-        s.state.speed_kmh = 222.0
-        wait(lambda: s.alert.visible)
-    assert "failed" in s.alert.object and "Traceback" not in s.alert.object
-    assert "solver exploded" not in s.alert.object  # the detail goes to the log only
-    assert s.result is res0
-    assert any("solver exploded" in (r.exc_text or str(r.exc_info)) for r in caplog.records)
+    a.views["destroy"](None)

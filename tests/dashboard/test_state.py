@@ -141,7 +141,12 @@ def test_train_csv_parsing_and_errors():
         parse_train_csv("x,load\n0,100\n1,abc\n")
     tr = TrainState()
     tr.set_custom_csv(b"nope")
-    assert "columns" in tr.error and tr.kind != "custom"
+    # a refused upload is reported (and selects the custom train so it is not silently ignored)
+    assert "columns" in tr.upload_error and tr.kind == "custom"
+    with pytest.raises(InputError, match="columns"):
+        tr.train()
+    tr.kind = "X2000 axles"
+    assert tr.upload_error == "" and tr.train() is not None
 
 
 def test_frame_needs_its_columns():

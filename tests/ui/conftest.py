@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from rail_dyn.dashboard.serving import CHROMIUM, CHROMIUM_ARGS, Server
+from serving import CHROMIUM, CHROMIUM_ARGS, Server
 
 
 @pytest.fixture(scope="session")

@@ -10,8 +10,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
-from rail_dyn.dashboard.serving import JS_SOURCE_DATA, ROOT
+from serving import JS_SOURCE_DATA, ROOT
 
 pytestmark = [pytest.mark.ui, pytest.mark.timeout(300)]
 
@@ -25,13 +24,20 @@ def open_app(page, server, errors=None, failed=None):
     if failed is not None:
         page.on("requestfailed", lambda r: failed.append(r.url))
     page.goto(server.url)
-    page.locator(".rd-headline").get_by_text("peak up").wait_for(timeout=120_000)
-    for _ in range(300):  # let the first computation finish (plots re-render, layout settles)
-        if not status(page)["busy"]:
-            break
-        page.wait_for_timeout(200)
+    page.locator(".rd-headline .rd-verdict").wait_for(timeout=180_000)
+    settle(page)
     page.wait_for_timeout(500)
     return page
+
+
+def settle(page, timeout_s=180.0):
+    """Wait until the latest inputs' result is on screen (status: idle, result = inputs)."""
+    for _ in range(int(timeout_s * 5)):
+        s = status(page)
+        if not s["busy"] and s["result"] == s["inputs"]:
+            return s
+        page.wait_for_timeout(200)
+    raise TimeoutError("the dashboard did not settle")
 
 
 def snapshot(page):
@@ -44,11 +50,11 @@ def snapshot(page):
 
 def headline(page):
     """The numbers behind the headline (JSON in a data attribute; SI units)."""
-    return json.loads(page.locator(".rd-headline [data-result]").get_attribute("data-result"))
+    return json.loads(page.locator(".rd-verdict").get_attribute("data-result"))
 
 
 def status(page):
-    return json.loads(page.locator(".rd-status-json").text_content())
+    return json.loads(page.locator(".rd-status-data").get_attribute("data-status"))
 
 
 def wait_changed(page, before, timeout=30_000):
@@ -89,10 +95,7 @@ def test_page_loads_without_errors_and_screenshot(page, server):
     assert not errors, f"console errors: {errors}"
     assert min(snapshot(page)) < 0  # a downward trough is plotted
     assert "Traceback" not in page.content()
-    for _ in range(600):  # the dispersion map takes a few seconds on a cold cache
-        if not status(page)["busy"]:
-            break
-        page.wait_for_timeout(200)
+    settle(page)
     page.wait_for_timeout(1000)
     page.screenshot(path=str(ROOT / "assets" / "dashboard.png"))
 

@@ -1,0 +1,99 @@
+"""Base of every view: the store reference and the freshness tag each result pane carries.
+
+A pane shows data of exactly one snapshot. Its tag holds that snapshot's fingerprint in the DOM
+(``<div class="rd-fp" data-pane=… data-fp=… data-state=…>``) and says, visibly, when the
+inputs on screen have moved on: "updating…" (dimmed) while the new result is computed, "not
+updated: invalid input" while an input is invalid, "first result (coarse soil table)" for the
+quick progressive result.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+import panel as pn
+import param
+
+from ..store import CaseResult, DataStore
+
+STALE_OPACITY = "0.45"
+"""Opacity of a pane whose data belong to an older snapshot."""
+
+STATE_TEXT = {"current": "inputs {fp}", "updating": "updating… (shows inputs {fp})",
+              "invalid": "not updated: invalid input (shows inputs {fp})",
+              "coarse": "first result (coarse soil table), refining… ({fp})",
+              "empty": "computing…"}
+STATE_COLOR = {"current": "#888", "updating": "#b35900", "invalid": "#b00020",
+               "coarse": "#b35900", "empty": "#b35900"}
+
+
+def freshness(store: DataStore, shown: CaseResult | None) -> str:
+    """'current', 'updating', 'invalid', 'coarse' or 'empty' for a pane showing ``shown``."""
+    if shown is None:
+        return "empty"
+    if store.state.errors:
+        return "invalid"
+    if store.inputs is None or shown.fingerprint != store.inputs.fingerprint:
+        return "updating"
+    if shown.coarse:
+        return "coarse"
+    return "current"
+
+
+class PaneFrame:
+    """A result pane with its freshness tag; ``layout`` goes into the page."""
+
+    def __init__(self, name: str, content: Any, **layout: Any) -> None:
+        self.name = name
+        self.shown: CaseResult | None = None
+        self.tag = pn.pane.HTML(self._tag_html("empty"), margin=(0, 5),
+                                css_classes=["rd-fp-pane"], sizing_mode="stretch_width")
+        self.layout = pn.Column(self.tag, content, css_classes=[f"rd-pane-{name}"], **layout)
+
+    def _tag_html(self, state: str) -> str:
+        fp = self.shown.fingerprint if self.shown is not None else ""
+        text = STATE_TEXT[state].format(fp=fp)
+        return (f'<div class="rd-fp" data-pane="{html.escape(self.name)}" data-fp="{fp}" '
+                f'data-state="{state}" style="font-size:0.7em;color:{STATE_COLOR[state]}">'
+                f"{html.escape(text)}</div>")
+
+    def mark(self, store: DataStore) -> None:
+        """Refresh the tag and the dimming for the store's current inputs."""
+        state = freshness(store, self.shown)
+        self.tag.object = self._tag_html(state)
+        self.layout.styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
+
+
+class StoreView(pn.viewable.Viewer):
+    """A view of a :class:`DataStore`: subclasses build ``self._layout`` and the frames of their
+    result panes, and implement :meth:`render` (called with each new complete result)."""
+
+    store = param.ClassSelector(class_=DataStore, doc="The session's data store.")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.frames: list[PaneFrame] = []
+        self._layout: Any = pn.Column()
+        self.store.param.watch(self._on_result, "result")
+        self.store.param.watch(self._on_inputs, "inputs")
+        self.store.state.param.watch(self._on_inputs, "errors")
+
+    def _on_result(self, event: param.parameterized.Event) -> None:
+        if event.new is not None:
+            self.render(event.new)
+        self.mark()
+
+    def _on_inputs(self, event: param.parameterized.Event) -> None:
+        self.mark()
+
+    def render(self, result: CaseResult) -> None:
+        """Show ``result`` (every pane of this view: one snapshot)."""
+
+    def mark(self) -> None:
+        """Refresh the freshness tags of this view's panes."""
+        for frame in self.frames:
+            frame.mark(self.store)
+
+    def __panel__(self) -> Any:
+        return self._layout

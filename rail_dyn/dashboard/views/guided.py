@@ -1,0 +1,43 @@
+"""The Lessons tab as before the restructure (choose a lesson: it sets the inputs). Issue 9B's
+``views/lessons.py`` replaces it."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import panel as pn
+
+from ..lessons import LESSONS
+from .base import StoreView
+
+log = logging.getLogger("rail_dyn.dashboard")
+
+
+class GuidedView(StoreView):
+    """Lesson selector and its explanation."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.lesson = pn.widgets.Select(name="Lesson", css_classes=["rd-lesson"],
+                                        options={"—": ""} | {
+                                            lesson.title: key for key, lesson in LESSONS.items()})
+        self.text = pn.pane.Markdown("Choose a guided scenario.")
+        self.lesson.param.watch(self._on_lesson, "value")
+        self._layout = pn.Column(self.lesson, self.text, sizing_mode="stretch_width")
+
+    def apply(self, key: str) -> None:
+        """Set the inputs of lesson ``key`` (one snapshot when they are all set)."""
+        lesson = LESSONS[key]
+        try:
+            with self.store.state.batch():
+                lesson.apply(self.store.state)
+        except Exception:  # the message on the page, the detail in the log
+            log.exception("lesson %s failed", key)
+            self.text.object = "That lesson could not be applied; the server log has details."
+            return
+        self.text.object = f"### {lesson.title}\n\n{lesson.explanation}"
+
+    def _on_lesson(self, event: Any) -> None:
+        if event.new:
+            self.apply(event.new)

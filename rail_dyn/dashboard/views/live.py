@@ -1,0 +1,172 @@
+"""The Live tab: deflection snapshot, history, spectrum, DAF and peaks versus speed, and the
+dispersion diagram — every pane from one complete result, each with its freshness tag.
+
+Data go through ``hv.streams.Pipe`` s into ``hv.DynamicMap`` s, so the plots update in place
+(zoom kept, framewise ranges). A speed change re-sends the case and the speed markers; the
+sweep and dispersion data are re-sent only when they are other objects (another site).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+import panel as pn
+
+from ... import plots
+from ...soil.layers import SoilProfile
+from ...units import ms_to_kmh
+from ..store import CaseResult
+from .base import PaneFrame, StoreView
+
+PLOT_OPTS = dict(responsive=True, height=300, tools=["hover"], show_grid=True)
+NORM = dict(framewise=True)  # (axiswise=True stops framewise ranges updating here)
+LEDSGAARD_NAMES = ("ledsgaard", "ledsgaard_thesis_table1")
+
+WINKLER_DISPERSION_TEXT = (
+    "**No dispersion diagram on a Winkler bed.** A bed of independent springs carries no "
+    "waves: there are no soil modes and no wave speeds to draw. The only critical speed is that "
+    "of the beam on springs, v_cr = (4·k·EI/m²)^¼ (the headline). Choose the layered ground "
+    "to see the f–k diagram.")
+
+
+def live_opts() -> tuple:
+    """Options of every live plot: axis ranges follow each new frame (framewise)."""
+    return (hv.opts.Curve(**PLOT_OPTS, **NORM), hv.opts.Scatter(**NORM),
+            hv.opts.Overlay(**NORM), hv.opts.Image(responsive=True, height=380,
+                                                   tools=["hover"], **NORM))
+
+
+def _empty_snapshot() -> hv.Overlay:
+    return plots.deflection_snapshot([0.0, 1.0], [0.0, 0.0], [], moving_frame=True)
+
+
+class LiveView(StoreView):
+    """The live plots of the current case (moving solver, or the finite run when asked)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self._render_lock = threading.Lock()
+        self.case_pipe = hv.streams.Pipe(data=None)
+        self.sweep_pipe = hv.streams.Pipe(data=None)
+        self.disp_pipe = hv.streams.Pipe(data=None)
+        self.speed_stream = hv.streams.Stream.define("Speed", speed=float("nan"))()
+        self._sent_sweep: Any = None
+        self._sent_disp: Any = None
+        self._disp_k = (0.1, 1.0)
+        self._disp_fmax = 1.0
+        self.dm = self._dynamic_maps()
+        self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
+                      for name, dm in self.dm.items()}
+        self.winkler_note = pn.pane.Markdown(WINKLER_DISPERSION_TEXT, visible=False,
+                                             css_classes=["rd-winkler-note"],
+                                             sizing_mode="stretch_width")
+        self.frame = {name: PaneFrame(name, pane, sizing_mode="stretch_width")
+                      for name, pane in self.panes.items()}
+        self.frame["dispersion"].layout.append(self.winkler_note)
+        self.frames = list(self.frame.values())
+        f = self.frame
+        self._layout = pn.Column(
+            pn.Row(f["snapshot"].layout, f["history"].layout),
+            pn.Row(f["daf"].layout, f["peaks"].layout),
+            pn.Row(f["spectrum"].layout, f["dispersion"].layout),
+            sizing_mode="stretch_width")
+        if self.store.result is not None:
+            self.render(self.store.result)
+        self.mark()
+
+    def _dynamic_maps(self) -> dict[str, hv.DynamicMap]:
+        def snap(data: dict | None) -> hv.Overlay:
+            if data is None:
+                return _empty_snapshot()
+            res = data["result"]
+            if res.is_moving:
+                title = f"Deflection in the train frame at {ms_to_kmh(res.speed):.0f} km/h"
+            else:
+                title = (f"Finite track at t = 0 (fixed frame), "
+                         f"{ms_to_kmh(res.speed):.0f} km/h")
+            return plots.snapshot_from_result(res).opts(title=title)
+
+        def hist(data: dict | None) -> hv.Curve:
+            if data is None:
+                return plots.history([0.0, 1.0], [0.0, 0.0])
+            return plots.history_from_result(data["result"])
+
+        def spec(data: dict | None) -> hv.Curve:
+            if data is None:
+                return plots.spectrum([0.0, 1.0], [0.0, 0.0])
+            return plots.spectrum_from_result(data["result"], f_max=data["f_max"])
+
+        def daf(data: dict | None) -> hv.Overlay:
+            if data is None:
+                return plots.daf_vs_speed([1.0, 2.0], [1.0, 1.0])
+            tab = data["table"]
+            return plots.daf_vs_speed(tab["speed"], tab["daf"])
+
+        def peaks(data: dict | None) -> hv.Overlay:
+            if data is None:
+                return plots.peaks_vs_speed([1.0, 2.0], [0.0, 0.0], [0.0, 0.0])
+            tab = data["table"]
+            return plots.peaks_vs_speed(tab["speed"], tab["peak_up"], tab["peak_down"],
+                                        ledsgaard=data["ledsgaard"])
+
+        def disp(data: dict | None) -> hv.Image:
+            if data is None:
+                k = np.linspace(0.1, 1.0, 4)
+                f = np.linspace(0.0, 1.0, 3)
+                return plots.dispersion_diagram(k, f, np.ones((3, 4)))
+            d = data["disp"]
+            return plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
+                                            wave_speeds=d.guides)
+
+        def marker(speed: float) -> hv.VLine:
+            return plots.speed_marker(speed)
+
+        def line(speed: float) -> hv.Curve:
+            return plots.speed_line(speed if np.isfinite(speed) else None, self._disp_k,
+                                    self._disp_fmax)
+
+        mk = hv.DynamicMap
+        dms = {
+            "snapshot": mk(snap, streams=[self.case_pipe]),
+            "history": mk(hist, streams=[self.case_pipe]),
+            "spectrum": mk(spec, streams=[self.case_pipe]),
+            "daf": mk(daf, streams=[self.sweep_pipe]) * mk(marker, streams=[self.speed_stream]),
+            "peaks": mk(peaks, streams=[self.sweep_pipe])
+            * mk(marker, streams=[self.speed_stream]),
+            "dispersion": mk(disp, streams=[self.disp_pipe])
+            * mk(line, streams=[self.speed_stream]),
+        }
+        # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
+        return {k: dm.opts(*live_opts()) for k, dm in dms.items()}
+
+    def render(self, result: CaseResult) -> None:
+        """Send every plot the data of ``result`` (one snapshot), then tag the panes."""
+        inputs = result.inputs
+        with self._render_lock, pn.io.hold():
+            self.case_pipe.send({"result": result.shown, "f_max": inputs.f_max})
+            if result.sweep is not self._sent_sweep:
+                ledsgaard = getattr(inputs.soil, "name", "") in LEDSGAARD_NAMES
+                self.sweep_pipe.send({"table": result.sweep, "ledsgaard": ledsgaard})
+                self._sent_sweep = result.sweep
+            layered = isinstance(inputs.soil, SoilProfile)
+            d = result.dispersion
+            if d is not None and d is not self._sent_disp:
+                self._disp_k = (float(d.k[0]), float(d.k[-1]))
+                self._disp_fmax = float(d.f[-1])
+                self.disp_pipe.send({"disp": d})
+                self._sent_disp = d
+            self.panes["dispersion"].visible = layered
+            self.winkler_note.visible = not layered
+            self.speed_stream.event(speed=inputs.speed)
+            for frame in self.frames:
+                frame.shown = result
+
+    def destroy(self) -> None:
+        """Drop cached frames and stream subscribers (the page closed)."""
+        for dm in self.dm.values():
+            dm.data.clear()
+        for stream in (self.case_pipe, self.sweep_pipe, self.disp_pipe, self.speed_stream):
+            stream.clear()

@@ -1,0 +1,351 @@
+"""Sidebar cards: the inputs (site, track, train, speed and solver) and the server status.
+
+The cards bind widgets to the input model (:class:`~rail_dyn.dashboard.state.DashboardState`,
+``store.state``); every valid change becomes a new snapshot that the store computes. Messages
+of invalid inputs appear next to the input that caused them. The speed card's v/c_min line is
+a result pane (it needs the soil's modal minimum), tagged with its fingerprint like the plots.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import math
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import panel as pn
+import param
+
+from ...units import ms_to_kmh
+from .. import compute
+from ..state import CS_CP_COLUMNS, E_NU_COLUMNS, ENTRY_MODES, WAVE_SPEED_TITLES
+from ..store import CaseResult
+from .base import PaneFrame, StoreView
+
+log = logging.getLogger("rail_dyn.dashboard")
+
+_EDITORS_E = {"thickness": {"type": "number", "step": 0.1, "min": 0},
+              "E_MPa": {"type": "number", "step": 0.5}, "nu": {"type": "number", "step": 0.01},
+              "rho": {"type": "number", "step": 10}, "eta": {"type": "number", "step": 0.01}}
+_EDITORS_C = {"thickness": {"type": "number", "step": 0.1, "min": 0},
+              "cs": {"type": "number", "step": 1}, "cp": {"type": "number", "step": 10},
+              "rho": {"type": "number", "step": 10}, "eta": {"type": "number", "step": 0.01}}
+EDITORS = {"E–ν": _EDITORS_E, "c_S–c_P": _EDITORS_C}
+
+SLIDER_RANGE_KMH = (20.0, 400.0)
+"""Speed slider range, km/h (step 1 km/h; the typed speed accepts the model's full range)."""
+
+SESSIONS: dict[int, Any] = {}
+"""Live sessions' stores by id (the status pane reports their number)."""
+SESSIONS_LOCK = threading.Lock()
+
+
+def card(title: str, *objs: Any, collapsed: bool = False) -> pn.Card:
+    """A sidebar card."""
+    return pn.Card(*objs, title=title, collapsed=collapsed, sizing_mode="stretch_width",
+                   margin=(4, 0))
+
+
+def guarded(fn: Callable[[], Any], alert: pn.pane.Alert) -> Callable[[Any], None]:
+    """A widget callback that shows a message instead of raising into the server log only."""
+    def callback(event: Any = None) -> None:
+        try:
+            fn()
+        except Exception:  # never a traceback in the page; the detail goes to the log
+            log.exception("dashboard callback failed")
+            alert.param.update(object="That action failed; the server log has the details.",
+                               visible=True)
+
+    return callback
+
+
+def wave_table_html(frame: pd.DataFrame) -> str:
+    """The derived wave-speed table as compact HTML."""
+    head = "".join(f"<th>{html.escape(WAVE_SPEED_TITLES[c])}</th>" for c in frame.columns)
+    rows = []
+    for rec in frame.to_dict("records"):
+        cells = "".join(f"<td>{int(v)}</td>" if c == "layer" else f"<td>{v:.1f}</td>"
+                        for c, v in rec.items())
+        rows.append(f"<tr>{cells}</tr>")
+    return (f'<table class="rd-wave-speeds" style="font-size:0.8em;width:100%">'
+            f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
+
+
+def _alert(css: str) -> pn.pane.Alert:
+    return pn.pane.Alert(" ", alert_type="danger", visible=False, css_classes=[css])
+
+
+class SiteCard(StoreView):
+    """Site preset, ground model, editable layer table, derived wave speeds."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        site = self.store.state.site
+        self.site = site
+        self._syncing = False
+        self._pushing_table = False
+        self.alert = _alert("rd-site-error")
+        self.preset = pn.widgets.Select.from_param(site.param.preset, name="Site preset")
+        self.foundation = pn.widgets.RadioButtonGroup.from_param(site.param.foundation,
+                                                                 button_type="default")
+        self.winkler_k = pn.widgets.FloatInput.from_param(site.param.winkler_k,
+                                                          name="Winkler k (N/m²)")
+        self.entry_mode = pn.widgets.RadioButtonGroup.from_param(site.param.entry_mode)
+        self.damping = pn.widgets.Select.from_param(site.param.damping, name="Soil damping")
+        self.table = pn.widgets.Tabulator(
+            site.layers.copy(), show_index=False, layout="fit_columns",
+            titles=ENTRY_MODES[site.entry_mode], editors=EDITORS[site.entry_mode],
+            selectable="checkbox", sizing_mode="stretch_width", css_classes=["rd-layers"],
+            stylesheets=[":host .tabulator {font-size: 0.85em}"],
+            formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
+        self.table.on_edit(self._on_table_edit)
+        # Panel may process the table-edit event before the edited data (served with threads,
+        # the two messages can race): the value event fires once the data has arrived.
+        self.table.param.watch(self._on_table_value, "value")
+        self.add = pn.widgets.Button(name="Add layer", button_type="light", width=100,
+                                     css_classes=["rd-add-layer"])
+        self.remove = pn.widgets.Button(name="Remove layer", button_type="light", width=110,
+                                        css_classes=["rd-remove-layer"])
+        self.add.on_click(guarded(site.add_layer, self.alert))
+        self.remove.on_click(guarded(self._remove_selected, self.alert))
+        self.winkler_note = pn.pane.Markdown(
+            "Winkler bed: the layer table does not apply (springs of stiffness k instead).",
+            visible=False, styles={"font-size": "0.8em", "color": "#8a5a00"})
+        self.wave_table = pn.pane.HTML(wave_table_html(site.wave_speeds()),
+                                       css_classes=["rd-wave-table"])
+        site.param.watch(self._on_site_table, ["layers", "entry_mode"])
+        site.param.watch(self._on_foundation, "foundation")
+        site.param.watch(self._on_error, "error")
+        self.store.state.param.watch(self._on_error, "errors")
+        self._on_foundation()
+        self._layout = card(
+            "Site", self.preset, self.foundation, self.winkler_k, self.entry_mode,
+            pn.pane.Markdown("Layers from the surface down; the **last row is the half-space** "
+                             "(its thickness is ignored). Click a cell to edit it.",
+                             styles={"font-size": "0.8em"}),
+            self.winkler_note, self.table, pn.Row(self.add, self.remove), self.alert,
+            self.damping, pn.pane.Markdown("**Wave speeds** (derived)", margin=(0, 10)),
+            self.wave_table)
+
+    def _remove_selected(self) -> None:
+        sel = self.table.selection
+        self.site.remove_layer(sel[0] if sel else None)
+
+    def _on_table_edit(self, event: Any) -> None:
+        self._syncing = True
+        try:
+            self.site.layers = self.table.value.copy()
+        finally:
+            self._syncing = False
+
+    def _on_table_value(self, event: Any) -> None:
+        if not self._pushing_table:
+            self._on_table_edit(event)
+
+    def _on_site_table(self, *_: Any) -> None:
+        site = self.site
+        if not self._syncing:
+            mode = site.entry_mode
+            self._pushing_table = True
+            try:
+                with pn.io.hold():
+                    self.table.param.update(titles=ENTRY_MODES[mode], editors=EDITORS[mode],
+                                            value=site.layers.copy())
+            finally:
+                self._pushing_table = False
+        self.wave_table.object = wave_table_html(site.wave_speeds())
+
+    def _on_foundation(self, *_: Any) -> None:
+        winkler = self.site.foundation == "winkler"
+        for w in (self.table, self.add, self.remove, self.entry_mode, self.damping, self.preset):
+            w.disabled = winkler
+        self.winkler_k.visible = winkler
+        self.winkler_note.visible = winkler
+
+    def _on_error(self, *_: Any) -> None:
+        msg = self.store.state.errors.get("site", "")
+        self.alert.param.update(object=msg or " ", visible=bool(msg))
+
+
+class TrackCard(StoreView):
+    """Track model and its parameters (one numeric input per field, with its unit)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        track = self.store.state.track
+        self.track = track
+        self.model = pn.widgets.Select.from_param(track.param.model, name="Track model",
+                                                  css_classes=["rd-track-model"])
+        self.fields = pn.Column(sizing_mode="stretch_width", css_classes=["rd-track-fields"])
+        self.alert = _alert("rd-track-error")
+        track.param.watch(self._on_params, "params")
+        self.store.state.param.watch(self._on_error, "errors")
+        self._on_params()
+        self._layout = card("Track", self.model, self.fields, self.alert, collapsed=True)
+
+    def _on_params(self, *_: Any) -> None:
+        p = self.track.params
+        names = [n for n in p.param if n != "name"]
+        widgets = {n: {"type": pn.widgets.IntInput if isinstance(p.param[n], param.Integer)
+                       else pn.widgets.FloatInput} for n in names}
+        self.fields[:] = [pn.Param(p, parameters=names, widgets=widgets, show_name=False,
+                                   sizing_mode="stretch_width")]
+
+    def _on_error(self, *_: Any) -> None:
+        msg = self.store.state.errors.get("track", "")
+        self.alert.param.update(object=msg or " ", visible=bool(msg))
+
+
+class TrainCard(StoreView):
+    """Train preset or a custom axle table uploaded as CSV (≤ 1 MB)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        train = self.store.state.train
+        self.train = train
+        self.kind = pn.widgets.Select.from_param(train.param.kind, name="Train",
+                                                 css_classes=["rd-train-kind"])
+        self.upload = pn.widgets.FileInput(accept=".csv", name="Custom train CSV",
+                                           css_classes=["rd-train-upload"])
+        self.alert = _alert("rd-train-error")
+        self.upload.param.watch(self._on_upload, "value")
+        self.store.state.param.watch(self._on_error, "errors")
+        self._layout = card(
+            "Train", self.kind, self.upload,
+            pn.pane.Markdown("Custom CSV: columns `x` (m behind the first axle) and `load` (kN), "
+                             "at most 1 MB.", styles={"font-size": "0.8em"}), self.alert)
+
+    def _on_upload(self, event: Any) -> None:
+        if event.new:
+            guarded(lambda: self.train.set_custom_csv(event.new), self.alert)()
+
+    def _on_error(self, *_: Any) -> None:
+        msg = self.store.state.errors.get("train", "")
+        self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
+
+
+class SpeedCard(StoreView):
+    """Speed (slider and typed), v/c_min, solver choice and the finite run (Run, Cancel,
+    percentage with a time estimate)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        st = self.store.state
+        lo, hi = SLIDER_RANGE_KMH
+        self.slider = pn.widgets.FloatSlider(name="Speed (km/h)", start=lo, end=hi, step=1.0,
+                                             value=float(np.clip(st.speed_kmh, lo, hi)),
+                                             css_classes=["rd-speed"],
+                                             sizing_mode="stretch_width")
+        self.slider.param.watch(self._on_slider, "value_throttled")
+        self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
+                                                      "(km/h)", step=1.0, width=140,
+                                                      css_classes=["rd-speed-typed"])
+        st.param.watch(self._on_speed_param, "speed_kmh")
+        self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
+        self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
+        self.frames = [self.frame]
+        self.method = pn.widgets.RadioButtonGroup.from_param(st.param.method)
+        self.coupling = pn.widgets.Select.from_param(st.param.coupling, name="Soil coupling")
+        self.f_max = pn.widgets.FloatInput.from_param(st.param.f_max, name="f_max (Hz)")
+        self.observation_x = pn.widgets.FloatInput.from_param(
+            st.param.observation_x, name="Observation point, finite solver (m)")
+        self.run = pn.widgets.Button(name="Run finite solver", button_type="primary",
+                                     css_classes=["rd-run"])
+        self.cancel = pn.widgets.Button(name="Cancel", button_type="warning",
+                                        css_classes=["rd-cancel"], visible=False)
+        self.run.on_click(lambda e: self.store.run_finite())
+        self.cancel.on_click(lambda e: self.store.cancel())
+        self.progress = pn.indicators.Progress(value=0, max=100, visible=False,
+                                               sizing_mode="stretch_width", bar_color="primary")
+        self.progress_text = pn.pane.Markdown("", css_classes=["rd-progress-text"],
+                                              margin=(0, 10))
+        st.param.watch(self._on_run_state, "method")
+        self.store.param.watch(self._on_run_state, ["finite_running", "progress",
+                                                    "progress_text"])
+        self._on_run_state()
+        self._layout = card("Speed and solver", self.slider, self.typed, self.frame.layout,
+                            self.method, pn.Row(self.run, self.cancel), self.progress,
+                            self.progress_text, self.coupling, self.f_max, self.observation_x)
+        if self.store.result is not None:
+            self.render(self.store.result)
+        self.mark()
+
+    def _on_slider(self, event: Any) -> None:
+        self.store.state.speed_kmh = float(event.new)
+
+    def _on_speed_param(self, event: Any) -> None:
+        # Only echo changes that did not come from the slider (typed speed, lessons, uploads):
+        # echoing the slider's own throttled value would reset a handle already moved on.
+        lo, hi = SLIDER_RANGE_KMH
+        new = float(np.clip(event.new, lo, hi))
+        if new not in (self.slider.value, self.slider.value_throttled):
+            self.slider.value = new
+
+    def _on_run_state(self, *_: Any) -> None:
+        running = self.store.finite_running
+        self.run.disabled = running or self.store.state.method != "finite"
+        self.cancel.visible = running
+        self.progress.param.update(visible=running, value=int(100 * self.store.progress))
+        self.progress_text.object = self.store.progress_text if (
+            running or self.store.progress_text == "cancelled") else ""
+
+    def render(self, result: CaseResult) -> None:
+        """v/c_min of ``result``: the governing ratio of the speed to the soil's slowest wave."""
+        v = result.inputs.speed
+        cmin = result.c_min
+        soil = result.inputs.soil
+        if math.isfinite(cmin) and cmin > 0:
+            crs = [lay.cr for lay in soil.layers]
+            txt = (f"v = {ms_to_kmh(v):.0f} km/h · **v/c_min = {v / cmin:.2f}** (c_min = "
+                   f"{ms_to_kmh(cmin):.0f} km/h: minimum phase velocity of the soil's "
+                   f"fundamental mode) · v/c_R of the softest layer {v / min(crs):.2f}")
+        else:
+            txt = f"v = {ms_to_kmh(v):.0f} km/h (spring bed: no waves, no c_min)"
+        self.info.object = txt
+        self.frame.shown = result
+
+
+class StatusCard(StoreView):
+    """Server status: sessions, updates, timings, cache and soil-kernel counters, and the
+    fingerprint of the inputs on screen (``.rd-inputs-fp``)."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.html = pn.pane.HTML("", css_classes=["rd-status"], styles={"font-size": "0.75em"})
+        self.store.param.watch(lambda *e: self.refresh(), ["busy", "error", "updates"])
+        self._layout = card("Server status", self.html)
+        self.refresh()
+
+    def status(self) -> dict[str, Any]:
+        """The numbers shown (and read by tests and the benchmark)."""
+        with SESSIONS_LOCK:
+            n = len(SESSIONS)
+        st = self.store
+        return {"sessions": n, "updates": st.updates, "busy": st.busy,
+                "errors": dict(st.state.errors),
+                "inputs": st.inputs.fingerprint if st.inputs is not None else "",
+                "result": st.result.fingerprint if st.result is not None else "",
+                "last_compute_s": round(st.last_seconds, 4)
+                if math.isfinite(st.last_seconds) else None,
+                **compute.cache_stats()}
+
+    def refresh(self) -> None:
+        """Redraw the status."""
+        s = self.status()
+        cache = s["cache"]
+        text = (f"inputs <b class='rd-inputs-fp' data-fp='{s['inputs']}'>{s['inputs']}</b>"
+                f" · {'computing…' if s['busy'] else 'idle'} · {s['sessions']} session(s) · "
+                f"{s['updates']} results<br>last computation "
+                f"{s['last_compute_s'] if s['last_compute_s'] is not None else '–'} s · "
+                f"cache {cache['hits']} hits / {cache['computations']} computations, "
+                f"{cache['bytes'] / 1e6:.1f} MB · soil kernel {s['kernel_points']:,} points")
+        self.html.object = (f"<div class='rd-status-data' data-status='"
+                            f"{html.escape(json.dumps(s))}'>{text}</div>")
+
+    def _on_inputs(self, event: param.parameterized.Event) -> None:
+        self.refresh()

@@ -1,0 +1,94 @@
+"""The Study tab: vary one parameter of the current scenario, get the family of DAF curves
+(Article II Figs. 8–12), with progress. Runs on worker threads via :mod:`rail_dyn.studies`."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+import pandas as pd
+import panel as pn
+
+from ... import plots
+from ...soil.layers import SoilProfile
+from .. import compute
+from ..state import InputError
+from .base import StoreView
+from .live import live_opts
+
+log = logging.getLogger("rail_dyn.dashboard")
+
+
+class StudyView(StoreView):
+    """Parameter, values, Run; a family of DAF curves against speed."""
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.study: dict[str, pd.DataFrame] = {}
+        self.pipe = hv.streams.Pipe(data={})
+        self.parameter = pn.widgets.Select(name="Parameter",
+                                           options=list(compute.STUDY_PARAMETERS))
+        self.values = pn.widgets.TextInput(name="Values (factors for E and EI)",
+                                           value="0.5, 1, 2")
+        self.run_button = pn.widgets.Button(name="Run study", button_type="primary",
+                                            css_classes=["rd-study-run"])
+        self.progress = pn.indicators.Progress(value=0, max=100, visible=False,
+                                               sizing_mode="stretch_width")
+        self.msg = pn.pane.Alert("", alert_type="danger", visible=False)
+        self.run_button.on_click(lambda e: self.run())
+        dm = hv.DynamicMap(lambda data: plots.study_family(data or {},
+                                                           title="Parameter study: DAF curves"),
+                           streams=[self.pipe]).opts(*live_opts())
+        self.dm = dm
+        self.pane = pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
+        self._layout = pn.Column(
+            pn.pane.Markdown("Vary one parameter of the current scenario; each value is a speed "
+                             "sweep of 61 speeds from 0.1 to 1.3 × c_R of the softest layer "
+                             "(the sidebar's reference; Article II Figs. 8–12)."),
+            pn.Row(self.parameter, self.values, self.run_button), self.progress, self.msg,
+            self.pane, sizing_mode="stretch_width")
+
+    def run(self) -> None:
+        """Run the selected one-parameter study on worker threads (progress bar)."""
+        inputs = self.store.inputs
+        try:
+            values = [float(v) for v in self.values.value.replace(";", ",").split(",")
+                      if v.strip()]
+            if not values:
+                raise ValueError("give at least one value")
+            base = self.store.state.to_scenario()
+        except ValueError as err:
+            self.msg.param.update(object=f"Study values: {err}", visible=True)
+            return
+        except InputError as err:
+            self.msg.param.update(object=f"Study: {err.message}", visible=True)
+            return
+        if inputs is None:
+            return
+        self.msg.visible = False
+        label = self.parameter.value
+        if label.startswith("top-layer") and not isinstance(inputs.soil, SoilProfile):
+            self.msg.param.update(object="Study: a Winkler bed has no layers to vary.",
+                                  visible=True)
+            return
+        speeds = compute.study_speeds(inputs)
+        self.progress.param.update(value=0, visible=True)
+
+        def progress(done: int, total: int) -> None:
+            self.progress.value = int(np.clip(100 * done / max(total, 1), 0, 100))
+
+        def work() -> None:
+            try:
+                fam = compute.run_study(base, label, values, speeds, progress)
+                self.study = fam
+                self.pipe.send(fam)
+            except Exception as err:  # the message on the page, the detail in the log
+                log.exception("study failed")
+                self.msg.param.update(object=f"The study failed ({type(err).__name__}: "
+                                             f"{err}).", visible=True)
+            finally:
+                self.progress.visible = False
+
+        compute.EXECUTOR.submit(work)

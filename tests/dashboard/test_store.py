@@ -1,0 +1,167 @@
+"""The data store without a server: one snapshot → one complete result; newer snapshots
+supersede older work as a whole."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+import rail_dyn as rd
+from rail_dyn.dashboard import compute
+from rail_dyn.dashboard.state import DashboardState
+from rail_dyn.dashboard.store import Computation, DataStore, Inputs
+
+
+def wait(cond, timeout=120.0):
+    t_end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > t_end:
+            raise TimeoutError
+        time.sleep(0.01)
+
+
+def winkler_state(k=5e7, speed_kmh=150.0) -> DashboardState:
+    st = DashboardState(speed_kmh=speed_kmh)
+    st.site.param.update(foundation="winkler", winkler_k=k)
+    return st
+
+
+def test_fingerprint_is_content_not_identity():
+    a = winkler_state().inputs
+    b = winkler_state().inputs
+    assert a is not b and a.fingerprint == b.fingerprint
+    assert len(a.fingerprint) == 10 and int(a.fingerprint, 16) >= 0
+    assert a.with_speed(a.speed + 1e-9).fingerprint != a.fingerprint
+    c = Inputs(rd.WinklerFoundation(5.0000001e7), a.track, a.train, a.speed)
+    assert c.fingerprint != Inputs(rd.WinklerFoundation(5e7), a.track, a.train,
+                                   a.speed).fingerprint
+
+
+def test_two_quick_snapshots_leave_exactly_the_second_complete_result(monkeypatch):
+    """The second snapshot arrives while the first is being computed (its sweep is held back
+    on an event); the store must publish the second snapshot's complete result only."""
+    st = winkler_state()
+    first = st.inputs
+    second = Inputs(rd.WinklerFoundation(8e7), first.track, first.train, 42.0)
+    gate = threading.Event()
+    entered = threading.Event()
+    real_sweep = compute.sweep
+
+    def slow_sweep(inputs, crit, **kw):
+        if inputs.fingerprint == first.fingerprint:
+            entered.set()
+            gate.wait(30)
+        return real_sweep(inputs, crit, **kw)
+
+    monkeypatch.setattr(compute, "sweep", slow_sweep)
+    store = DataStore(st, autostart=False)
+    published = []
+    store.param.watch(lambda e: published.append(e.new), "result")
+    store.submit(first)
+    assert entered.wait(60)
+    store.submit(second)          # supersedes the first while it is in its sweep
+    gate.set()
+    wait(lambda: not store.busy)
+    assert [r.fingerprint for r in published] == [second.fingerprint]
+    res = store.result
+    assert res.inputs is second and res.fingerprint == second.fingerprint
+    # complete: every quantity belongs to the second snapshot
+    assert res.moving.speed == pytest.approx(42.0)
+    direct = Computation(second).run()
+    assert res.moving.peak_to_peak == pytest.approx(direct.moving.peak_to_peak, rel=1e-12)
+    assert res.sweep["daf"].tolist() == pytest.approx(direct.sweep["daf"].tolist(), rel=1e-12)
+    assert res.critical == direct.critical
+    assert res.dispersion is None  # Winkler bed: no dispersion diagram
+
+
+def test_repeated_identical_snapshot_computes_once():
+    st = winkler_state()
+    store = DataStore(st, autostart=False)
+    assert store.submit(st.inputs)
+    assert not store.submit(winkler_state().inputs)  # same content, other object: ignored
+    wait(lambda: store.result is not None and not store.busy)
+    assert store.updates == 1
+    assert not store.submit(winkler_state().inputs)
+
+
+def test_speed_change_reuses_sweep_and_critical_speed():
+    st = winkler_state()
+    store = DataStore(st)
+    wait(lambda: store.result is not None and not store.busy)
+    r0 = store.result
+    st.speed_kmh = 200.0
+    wait(lambda: store.result is not r0 and not store.busy)
+    r1 = store.result
+    assert r1.inputs.speed == pytest.approx(200 / 3.6)
+    assert r1.sweep is r0.sweep and r1.critical is r0.critical  # cached: same objects
+    assert r1.moving.peak_to_peak != r0.moving.peak_to_peak
+    # DAF at the current speed: peak-to-peak over that at the sweep's lowest speed (§2.5)
+    assert r1.daf == pytest.approx(r1.moving.peak_to_peak / r1.sweep["peak_to_peak"].iloc[0])
+
+
+def test_failed_computation_keeps_result_and_reports(monkeypatch, caplog):
+    st = winkler_state()
+    store = DataStore(st)
+    wait(lambda: store.result is not None and not store.busy)
+    r0 = store.result
+
+    def boom(*a, **k):
+        raise RuntimeError("solver exploded")
+
+    monkeypatch.setattr(compute, "run_case", boom)
+    with caplog.at_level("ERROR", logger="rail_dyn.dashboard"):
+        st.speed_kmh = 222.0
+        wait(lambda: bool(store.error))
+    assert "failed" in store.error and "solver exploded" not in store.error
+    assert store.result is r0
+    assert any("solver exploded" in (r.exc_text or str(r.exc_info)) for r in caplog.records)
+
+
+def test_entry_mode_switch_changes_no_snapshot():
+    st = DashboardState()
+    fp = st.inputs.fingerprint
+    st.site.entry_mode = "E–ν"
+    assert st.inputs.fingerprint == fp
+    st.site.entry_mode = "c_S–c_P"
+    assert st.inputs.fingerprint == fp
+
+
+def test_finite_run_cancel_keeps_moving_result():
+    st = winkler_state()
+    st.method = "finite"
+    store = DataStore(st)
+    wait(lambda: store.result is not None and not store.busy)
+    assert store.result.finite is None
+    assert store.run_finite()
+    assert store.finite_running
+    assert not store.run_finite()  # Run is refused while running
+    wait(lambda: store.progress > 0 or not store.busy, timeout=120)
+    store.cancel()
+    wait(lambda: not store.busy, timeout=120)
+    assert store.result.finite is None and store.result.inputs.fingerprint == st.inputs.fingerprint
+    assert store.progress_text == "cancelled"
+
+
+def test_ledsgaard_verdict_matches_refined_critical_speed():
+    """Ledsgaard, X2000 axles, Model 1: the headline's governing critical speed is within
+    2 km/h of ``rd.critical_speed(...).sweep`` (refined sweep maximum), and the DAF curve's
+    maximum is within 2 km/h of it (the issue's acceptance criterion)."""
+    st = DashboardState()
+    assert st.site.preset == "ledsgaard" and st.track.model_key == "model1"
+    res = Computation(st.inputs).run()
+    v = res.verdict
+    soil, track, train = rd.presets.site("ledsgaard"), rd.presets.track("model1"), \
+        rd.trains.x2000("axle")
+    ref = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0)
+    assert abs(v.critical_speed - ref.sweep) * 3.6 <= 2.0
+    curve_max = float(res.sweep["speed"].iloc[int(res.sweep["daf"].idxmax())])
+    assert abs(curve_max - ref.sweep) * 3.6 <= 2.0
+    assert res.sweep["daf"].max() == pytest.approx(ref.sweep_daf, rel=0.02)
+    # the three estimates, their range and the line speed ratio
+    lo, hi = v.estimate_range
+    assert lo <= v.critical_speed <= hi
+    assert v.ratio == pytest.approx(st.speed / ref.sweep)
+    assert v.allowed_speed(0.7) == pytest.approx(0.7 * ref.sweep)
+    assert not v.respects(0.7)  # 185 km/h on a ≈ 173 km/h site
