@@ -19,11 +19,11 @@ With k = ω·s and k_x = ω·σ (slownesses), dk_y = k dk/√(k²−k_x²) and
 
     F_zz(σ, ω) = (ω/π) ∫_σ^∞ g(s) · s/√(s²−σ²) ds,      g(s) = G_zz(ωs, ω)·W(ωs).
 
-g is sampled on the fixed slowness grid of :mod:`rail_dyn.soil.grids` (which resolves every pole)
-and integrated by *product integration*: g linear between samples, the weight s/√(s²−σ²) — with
-its integrable singularity at s = σ — integrated in closed form. The weights depend on σ only, so
-F on the ray σ = 1/v of a train at speed v is one weighted sum over a cached table: a new speed
-costs no kernel evaluation.
+g is sampled on the fixed slowness grid of :mod:`rail_dyn.soil.table_grids` (which resolves every
+pole) and integrated by *product integration*: g linear between samples, the weight s/√(s²−σ²) —
+with its integrable singularity at s = σ — integrated in closed form. The weights depend on σ
+only, so F on the ray σ = 1/v of a train at speed v is one weighted sum over a cached table: a new
+speed costs no kernel evaluation.
 
 Nodal flexibility (finite solver)
 ---------------------------------
@@ -44,18 +44,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
+from scipy.interpolate import CubicSpline
 
 from ..cache import CACHE
-from .grids import (
+from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
+from .layers import SoilProfile
+from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
     default_rel,
+    halve_steps,
     ladder_window,
     moving_frequency_grid,
     slowness_grid,
 )
-from .kernel import KERNEL_COUNTER, surface_flexibility
-from .layers import SoilProfile
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
@@ -185,12 +188,16 @@ class KernelTable:
 
 
 def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
-                  sigma: float, k_max: float) -> KernelTable:
+                  sigma: float, k_max: float,
+                  omega_eval: np.ndarray | None = None) -> KernelTable:
+    """The table on k = ω_m·s_j (ω_m real, > 0); the kernel is evaluated at ``omega_eval``
+    (default ω_m; complex ω_m − iε for the finite solver's exponential window)."""
     n_w, n_s = omega.size, s.size
     K = omega[:, None] * s[None, :]
     live = K <= k_max
     kk = K[live]
-    ww = np.broadcast_to(omega[:, None], K.shape)[live]
+    w_at = omega if omega_eval is None else omega_eval
+    ww = np.broadcast_to(w_at[:, None], K.shape)[live]
     f = surface_flexibility(profile, kk, ww)
     wgt = _weight(coupling, kk, sigma)
     comps = []
@@ -204,7 +211,7 @@ def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupli
 def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray, coupling: str,
                          sigma: float, k_max: float, tol: float = MIDPOINT_TOL,
                          n_sample: int = 24, max_passes: int = 8) -> np.ndarray:
-    """Insert midpoints where the seed's criterion fails (see :mod:`rail_dyn.soil.grids`).
+    """Insert midpoints where the seed's criterion fails (see :mod:`rail_dyn.soil.table_grids`).
 
     The criterion is checked at ``n_sample`` log-spaced frequencies of ``omegas`` (rad/s, > 0).
     """
@@ -238,14 +245,19 @@ def _sample_g(profile, omegas, s, coupling, sigma, k_max):
     return out
 
 
-def _grid(profile, omegas, coupling, sigma, k_max, rel):
+def _grid(profile: SoilProfile, omegas: np.ndarray, coupling: str, sigma: float,
+          k_max: float, rel: float, res: TableResolution | None = None) -> np.ndarray:
     """The refined slowness grid for a table over ``omegas`` (cached: it costs kernel calls)."""
+    res = TableResolution() if res is None else res
     w_min = float(np.min(omegas[omegas > 0]))
-    key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)))
+    steps = (res.body_rel, res.tail_rel, res.midpoint_tol)
+    key = ("sgrid", _profile_key(profile), coupling, sigma, rel, w_min, float(np.max(omegas)),
+           steps)
 
-    def build():
-        base = slowness_grid(profile, w_min, k_max, rel)
-        return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max)
+    def build() -> np.ndarray:
+        base = slowness_grid(profile, w_min, k_max, rel, res.body_rel, res.tail_rel)
+        return refine_slowness_grid(profile, base, omegas, coupling, sigma, k_max,
+                                    tol=res.midpoint_tol)
 
     return CACHE.get_or_compute(key, build)
 
@@ -254,20 +266,90 @@ def _profile_key(profile: SoilProfile):
     return ("profile", profile.layers, profile.damping)
 
 
-def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
-                 rel: float | None = None) -> KernelTable:
-    """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid)."""
-    sigma = _check(profile, coupling, sigma)
-    rel = default_rel(profile) if rel is None else float(rel)
-    k_max = cutoff_wavenumber(coupling, sigma)
-    key = ("moving_table", _profile_key(profile), coupling, sigma, rel)
+@dataclass(frozen=True)
+class TableResolution:
+    """Steps of the moving solver's soil table (:func:`moving_table`), relative unless noted.
 
-    def build():
-        omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE)
-        s = _grid(profile, omega, coupling, sigma, k_max, rel)
+    ``omega_rel`` over 0.2–60 Hz and ``omega_tail_rel`` outside (log-spaced ω, the ray
+    interpolation of :func:`strip_flexibility_on_ray`); slowness steps ``body_rel`` (body-wave
+    region), ``s_rel`` (surface-wave band; None: η_min/5 clipped to [0.1 %, 0.4 %]),
+    ``tail_rel`` (evanescent tail), then the seed's midpoint refinement to ``midpoint_tol``
+    (:mod:`rail_dyn.soil.table_grids`). ``halve`` > 0 inserts a midpoint into every step of both
+    final grids that many times (the convergence check of the tests).
+    """
+
+    omega_rel: float = 7.5e-3
+    omega_tail_rel: float = 0.03
+    s_rel: float | None = None
+    body_rel: float = 0.05
+    tail_rel: float = 0.03
+    midpoint_tol: float = MIDPOINT_TOL
+    halve: int = 0
+
+
+TABLE_RESOLUTIONS = {
+    "full": TableResolution(omega_rel=0.015, omega_tail_rel=0.06, s_rel=0.008, body_rel=0.1,
+                            tail_rel=0.03),
+    "coarse": TableResolution(omega_rel=0.04, omega_tail_rel=0.12, s_rel=0.025, body_rel=0.15,
+                              tail_rel=0.12, midpoint_tol=0.04),
+}
+"""Named resolutions of the moving table. ``"full"`` (default): steps chosen so that halving
+every step of both grids changes the peak-to-peak by < 0.5 % from 0.5 to 1.5 × the critical speed
+(measured ≤ 0.21 % on Ledsgaard and peat over sand, tests/solvers/test_moving_table.py), with the
+seed's 1 % midpoint criterion on the slowness grid — about a third of the points of the
+``TableResolution()`` defaults (which the finite solver's nodal tables keep). ``"coarse"``: the
+progressive first answer, ≤ 2 % off "full" in peak-to-peak (measured ≤ 1.1 %) with about a
+quarter of its points."""
+
+
+def table_resolution(soil_table: str | TableResolution) -> TableResolution:
+    """The :class:`TableResolution` named ``soil_table`` ("full" | "coarse"), or itself."""
+    if isinstance(soil_table, TableResolution):
+        return soil_table
+    try:
+        return TABLE_RESOLUTIONS[soil_table]
+    except (KeyError, TypeError):
+        raise ValueError(f"soil_table must be one of {sorted(TABLE_RESOLUTIONS)}, got "
+                         f"{soil_table!r}") from None
+
+
+def _moving_key(profile: SoilProfile, coupling: str, sigma: float, rel: float | None,
+                res: TableResolution) -> tuple:
+    rel = default_rel(profile) if rel is None and res.s_rel is None else (
+        float(rel) if rel is not None else res.s_rel)
+    return ("moving_table", _profile_key(profile), coupling, float(sigma), rel, res), rel
+
+
+def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
+                 rel: float | None = None,
+                 soil_table: str | TableResolution = "full") -> KernelTable:
+    """The cached kernel table of the moving solver (log-spaced ω, fixed slowness grid) at the
+    resolution ``soil_table`` ("full" | "coarse" | a :class:`TableResolution`); ``rel``
+    overrides the slowness step of the surface-wave band."""
+    sigma = _check(profile, coupling, sigma)
+    res = table_resolution(soil_table)
+    k_max = cutoff_wavenumber(coupling, sigma)
+    key, rel = _moving_key(profile, coupling, sigma, rel, res)
+
+    def build() -> KernelTable:
+        omega = moving_frequency_grid(profile, k_max, V_MAX_TABLE, res.omega_rel,
+                                      res.omega_tail_rel)
+        s = _grid(profile, omega, coupling, sigma, k_max, rel, res)
+        omega = halve_steps(omega, res.halve, geometric=True)
+        s = halve_steps(s, res.halve)
         return _kernel_table(profile, omega, s, coupling, sigma, k_max)
 
     return CACHE.get_or_compute(key, build)
+
+
+def moving_table_ready(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
+                       soil_table: str | TableResolution = "full") -> bool:
+    """True when the moving solver's table for this soil is already cached (a run is then
+    arithmetic plus one FFT); no computation. The dashboard asks it to decide whether to show a
+    ``soil_table="coarse"`` answer first."""
+    sigma = _check(profile, coupling, sigma)
+    key, _ = _moving_key(profile, coupling, sigma, None, table_resolution(soil_table))
+    return key in CACHE
 
 
 _BLAS = None
@@ -308,10 +390,13 @@ class _RayStrip:
         self.k_max = table.k_max
         self._cache: dict[str, np.ndarray] = {}
 
-    def _on_grid(self, ray_values, odd):
+    def _on_grid(self, ray_values: np.ndarray, odd: bool) -> np.ndarray:
         kv = self._kr * ray_values
-        y = (np.interp(self._lk, self._lkr, kv.real)
-             + 1j * np.interp(self._lk, self._lkr, kv.imag)) / self._ak
+        # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
+        # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
+        m = min(self._rows + 2, kv.size)
+        spline = CubicSpline(self._lkr[:m], kv[:m], extrapolate=True)
+        y = spline(np.minimum(self._lk, self._lkr[m - 1])) / self._ak
         # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
         # xz is odd in k_x, which flips its sign on both half-lines.
         y = np.where(self._pos, np.conj(y), y)
@@ -348,22 +433,25 @@ class _RayStrip:
     xz = property(lambda self: self._get("xz"))
 
 
-def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx, coupling: str = "bell",
-                             sigma: float = 1.5, f_max: float | None = None):
+def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
+                             coupling: str = "bell", sigma: float = 1.5,
+                             f_max: float | None = None,
+                             soil_table: str | TableResolution = "full") -> _RayStrip:
     """Strip flexibility F(k_x, ω = −k_x·v) on the ray of a load moving at ``speed`` (m/s).
 
     ``kx`` (rad/m) may have any sign (F is even in k_x for zz/xx, odd for xz; negative ω are the
     conjugates). Values come from the cached :func:`moving_table` — no kernel evaluation after the
     first call per site — by the exact product-integration weights at σ = 1/v and linear
     interpolation of k_x·F in log k_x between the table's ray points k_x = ω_m/v (relative spacing
-    0.75 %). ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
+    0.75 %; ``soil_table="coarse"``: the coarse table, see :data:`TABLE_RESOLUTIONS`).
+    ``f_max`` (Hz), if given, zeroes the flexibility where |ω| > 2π·f_max (a low-pass
     soil, for comparisons with the finite solver's f_max). Returns an object with the attributes
     of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
     speed = float(speed)
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
-    table = moving_table(profile, coupling, sigma)
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
     return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
 
 
@@ -375,7 +463,7 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     solvers use the cached :func:`strip_flexibility_on_ray` / :func:`nodal_flexibility`.
     """
     sigma = _check(profile, coupling, sigma)
-    kx, omega = np.broadcast_arrays(np.asarray(kx, dtype=float), np.asarray(omega, dtype=float))
+    kx, omega = np.broadcast_arrays(np.asarray(kx, dtype=float), as_frequency(omega))
     shape = kx.shape
     kx, omega = kx.ravel(), omega.ravel()
     k_max = cutoff_wavenumber(coupling, sigma)
@@ -383,10 +471,14 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
     zz = np.zeros(kx.size, complex)
     xx = np.zeros(kx.size, complex)
     xz = np.zeros(kx.size, complex)
-    w_eff = np.maximum(np.abs(omega), 1e-6)
+    # complex ω = ω_r − iε: slownesses (and k = ω_r·s) from ω_r, the kernel at ω_r − iε
+    w_pos, neg = positive_half(omega)
+    w_eff = np.maximum(w_pos.real, 1e-6) + 1j * w_pos.imag
     wu, row = np.unique(w_eff, return_inverse=True)
-    s = _grid(profile, wu, coupling, sigma, k_max, rel)
-    tab = _kernel_table(profile, wu, s, coupling, sigma, k_max)
+    s = _grid(profile, wu.real, coupling, sigma, k_max, rel)
+    tab = _kernel_table(profile, wu.real, s, coupling, sigma, k_max,
+                        omega_eval=wu if np.iscomplexobj(omega) else None)
+    wu = wu.real
     for i in range(kx.size):
         m = row[i]
         a, b, c, d = _segment_weights(s, abs(kx[i]) / wu[m])
@@ -394,7 +486,6 @@ def strip_flexibility(profile: SoilProfile, kx, omega, coupling: str = "bell",
         zz[i] = pre * (tab.zz[m] @ a)
         xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
         xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
-    neg = omega < 0
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))
@@ -444,20 +535,31 @@ def _nodal_from_strip(kx_nodes, F, n_nodes, dx, odd: bool):
 
 def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f_max: float,
                       coupling: str = "bell", sigma: float = 1.5,
-                      rel: float | None = None) -> NodalFlexibility:
+                      rel: float | None = None, decay: float = 0.0) -> NodalFlexibility:
     """Flexibility between coupling points of the finite solver, cached (see module docstring).
 
     Frequencies ω_m = 2π m/T for m = 0..floor(f_max·T) (T from :func:`ladder_window`); the
     ω = 0 term is evaluated at 1e-3·2π/T (quasi-static). A table for a longer window of the same
     site serves shorter windows by taking every (T'/T)-th frequency.
+
+    ``decay`` ε (1/s, ≥ 0): the flexibility at the complex frequencies ω_m − iε — the transfer
+    function of the exponentially windowed signal u(t)·e^{−εt} (Kausel & Roësset's complex
+    frequency method against wrap-around). ``omega`` stays the real ω_m; the moduli take the
+    hysteretic sign of ω_m and the analytically continued viscous term (see
+    :func:`rail_dyn.soil.kernel.surface_flexibility`). The slowness grid is the real-frequency
+    one (a decay only widens the poles it resolves). Cached per decay; ``decay=0`` is today's
+    real-frequency table.
     """
     sigma = _check(profile, coupling, sigma)
     n_nodes, dx, T, f_max = int(n_nodes), float(dx), float(T), float(f_max)
     if n_nodes < 1 or dx <= 0 or T <= 0 or f_max <= 0:
         raise ValueError("n_nodes, dx, T and f_max must be positive")
+    decay = float(decay)
+    if not np.isfinite(decay) or decay < 0:
+        raise ValueError(f"decay must be finite and >= 0 1/s, got {decay}")
     rel = default_rel(profile) if rel is None else float(rel)
     m_max = int(np.floor(f_max * T + 1e-9))
-    base = ("nodal", _profile_key(profile), coupling, sigma, rel, n_nodes, dx, f_max)
+    base = ("nodal", _profile_key(profile), coupling, sigma, rel, n_nodes, dx, f_max, decay)
     # a longer window of the same site already cached? slice it (no kernel evaluation)
     for factor in (2, 4, 8, 16):
         longer = CACHE.peek(base + (T * factor,))
@@ -472,7 +574,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
         w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
         k_max = cutoff_wavenumber(coupling, sigma)
         s = _grid(profile, w_eval, coupling, sigma, k_max, rel)
-        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max)
+        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max,
+                            omega_eval=w_eval - 1j * decay if decay > 0 else None)
         Wm = CACHE.get_or_compute(("weights", s.tobytes()), lambda: _weights_matrix(s, s))
         zz_s = tab.zz @ Wm[0].T
         xx_s = tab.rr @ Wm[1].T + tab.tt @ Wm[2].T
@@ -493,7 +596,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
     return CACHE.get_or_compute(base + (T,), build)
 
 
-def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float = 1.5,
+def nodal_flexibility_hankel(profile: SoilProfile, r: ArrayLike, omega: complex,
+                             sigma: float = 1.5,
                              refine: int = 4) -> np.ndarray:
     """Bell coupling: G(r, ω) = (1/2π) ∫_0^∞ G_zz(k, ω) e^{−k²σ²/2} J0(kr) k dk (m/N).
 
@@ -505,7 +609,13 @@ def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float
 
     _check(profile, "bell", sigma)
     r = np.atleast_1d(np.asarray(r, dtype=float))
-    w = max(abs(float(omega)), 1e-6)
+    w_c = complex(omega)
+    if w_c.imag > 0:
+        raise ValueError("complex frequencies must be omega_r - i*eps with eps >= 0")
+    negative = w_c.real < 0
+    w_c = -w_c.conjugate() if negative else w_c      # X(ω) = conj X(−conj ω)
+    w = max(w_c.real, 1e-6)
+    w_at = w if w_c.imag == 0 else complex(w, w_c.imag)
     k_max = cutoff_wavenumber("bell", sigma)
     s = slowness_grid(profile, w, k_max)
     s = s[s * w <= k_max]
@@ -513,10 +623,10 @@ def nodal_flexibility_hankel(profile: SoilProfile, r, omega: float, sigma: float
     # also bound the step by the J0 oscillation at the largest r
     dk_max = 2 * np.pi / (16 * max(r.max(), 1e-9))
     k = np.unique(np.concatenate([k, np.arange(0.0, k_max, dk_max)]))
-    g = surface_flexibility(profile, k, w).zz * np.exp(-0.5 * (k * sigma) ** 2)
+    g = surface_flexibility(profile, k, w_at).zz * np.exp(-0.5 * (k * sigma) ** 2)
     integrand = g[None, :] * j0(k[None, :] * r[:, None]) * k[None, :]
     G = np.trapezoid(integrand, k, axis=1) / (2 * np.pi)
-    return np.conj(G) if omega < 0 else G
+    return np.conj(G) if negative else G
 
 
 def midpoint_error(profile: SoilProfile, omegas, coupling: str = "bell", sigma: float = 1.5,
