@@ -14,12 +14,14 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import holoviews as hv
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from .units import ms_to_kmh
+from .units import m_to_mm, ms_to_kmh
 
 # ---------------------------------------------------------------------------------------------
 # Dimensions (name, label, unit). Display units: mm for displacement, km/h for speed.
@@ -37,6 +39,8 @@ U_MEAS = hv.Dimension("u_measured", label="Measured displacement (up +)", unit="
 AMP = hv.Dimension("amplitude", label="Amplitude |ũ(f)|", unit="mm·s")
 DAF = hv.Dimension("daf", label="DAF = peak-to-peak / quasi-static", unit="–")
 MAG = hv.Dimension("magnitude", label="|response|", unit="m²/N")
+DEPTH = hv.Dimension("depth", label="Depth below the surface", unit="m")
+CS = hv.Dimension("c_s", label="Shear-wave speed c_S", unit="m/s")
 
 SNAPSHOT_COLOR = "#1f4e79"
 UP_COLOR = "#c0392b"
@@ -52,16 +56,35 @@ LEDSGAARD_TRACE_FILES = {70.0: "MadshusKaynia2000_digitised_70kmh.csv",
                          185.0: "MadshusKaynia2000_digitised_185kmh.csv"}
 
 
-def _mm(u) -> np.ndarray:
-    return np.asarray(u, dtype=float) * 1e3
+LEGEND = dict(legend_position="right")
+"""Legends outside the frame, on the right: they never cover a curve's peak (issue 9)."""
+AXLE_MARK = dict(marker="dash", angle=90,  # degrees (HoloViews converts)
+                  size=10, line_width=1.5, color="black")
+"""Axles as thin vertical ticks: X2000 axles 2.9 m apart stay separate marks on a 300 m axis,
+where filled triangles merged into one black bar."""
 
 
-def _f32(a) -> np.ndarray:
+def _mm(u: ArrayLike) -> np.ndarray:
+    return m_to_mm(np.asarray(u, dtype=float))
+
+
+def hide_empty_legend_items(plot: Any, element: Any) -> None:
+    """Bokeh hook: hide the legend entries of glyphs with no data (e.g. the Ledsgaard
+    measurements on another site), so an overlay keeps one structure for a DynamicMap while its
+    legend lists only what is drawn. Runs on every frame update (HoloViews executes hooks in
+    ``update_frame`` too)."""
+    for legend in plot.state.legend:
+        for item in legend.items:
+            item.visible = any(len(next(iter(r.data_source.data.values()), ())) > 0
+                               for r in item.renderers if hasattr(r, "data_source"))
+
+
+def _f32(a: ArrayLike) -> np.ndarray:
     # Bokeh ships arrays with their dtype: float32 halves the websocket traffic.
     return np.asarray(a, dtype=np.float32)
 
 
-def decimate(x, *ys, max_points: int = 2000):
+def decimate(x: ArrayLike, *ys: ArrayLike, max_points: int = 2000) -> tuple[np.ndarray, ...]:
     """Keep every n-th sample so that about ``max_points`` remain (screen resolution), plus the
     samples of each ``y``'s minimum and maximum, so the plotted extremes are exact."""
     x = np.asarray(x)
@@ -78,27 +101,36 @@ def decimate(x, *ys, max_points: int = 2000):
 
 
 # ---------------------------------------------------------------------------------------------
-def deflection_snapshot(x, u, axles=None, *, moving_frame: bool = False,
+def _tips(*pairs: tuple[str, str, str, str]) -> list[tuple[str, str]]:
+    """Hover tooltips with rounded values and units: (label, column, format, unit)."""
+    return [(label, f"@{{{col}}}{{{fmt}}} {unit}".rstrip()) for label, col, fmt, unit in pairs]
+
+
+def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = None, *,
+                        moving_frame: bool = False,
                         title: str = "Track deflection") -> hv.Overlay:
     """Deflection along the track with the axle positions marked.
 
     x : positions (m) — fixed track coordinate, or the moving-frame coordinate x′ = x − front
-        (``moving_frame=True``).
+        (``moving_frame=True``: leading axle at 0, the train moving towards +x, so the axles
+        behind it at x′ < 0).
     u : displacement (m, upward positive).
-    axles : axle positions in the same coordinate (m), drawn as markers on the zero line.
+    axles : axle positions in the same coordinate (m), drawn as thin ticks on the zero line.
     Returns Overlay[Curve, Scatter] (displacement in mm).
     """
     xd = X_PRIME if moving_frame else X
     xs, us = decimate(x, u)
     curve = hv.Curve((_f32(xs), _f32(_mm(us))), xd, U_SNAP, label="deflection").opts(
-        color=SNAPSHOT_COLOR, line_width=2)
+        color=SNAPSHOT_COLOR, line_width=2,
+        hover_tooltips=_tips(("distance", xd.name, "0.0", "m"),
+                             ("displacement", U_SNAP.name, "0.00", "mm")))
     ax = np.asarray([] if axles is None else axles, dtype=float)
     marks = hv.Scatter((_f32(ax), np.zeros(ax.size, np.float32)), xd, U_SNAP,
-                       label="axles").opts(marker="inverted_triangle", size=9, color="black")
+                       label="axles").opts(**AXLE_MARK)
     return (curve * marks).opts(title=title, show_legend=False)
 
 
-def snapshot_from_result(result, t: float = 0.0) -> hv.Overlay:
+def snapshot_from_result(result: Any, t: float = 0.0) -> hv.Overlay:
     """:func:`deflection_snapshot` of a :class:`rail_dyn.results.Result` at time ``t`` (s).
 
     Moving solver: drawn in the train frame x′ (the profile at full resolution, axles at
@@ -110,19 +142,22 @@ def snapshot_from_result(result, t: float = 0.0) -> hv.Overlay:
                                title=f"Track deflection at t = {t:.2f} s")
 
 
-def history(t, u, *, x_obs: float | None = None) -> hv.Curve:
+def history(t: ArrayLike, u: ArrayLike, *, x_obs: float | None = None) -> hv.Curve:
     """Displacement history u(t) at the observation point (t in s, u in m → mm)."""
     ts, us = decimate(t, u)
-    where = "" if x_obs is None else f" at x = {x_obs:g} m"
+    where = "" if x_obs is None else f" at x = {x_obs:.0f} m"
     return hv.Curve((_f32(ts), _f32(_mm(us))), T, U_HIST).opts(
-        title=f"History at the observation point{where}", color=SNAPSHOT_COLOR, line_width=2)
+        title=f"History at the observation point{where}", color=SNAPSHOT_COLOR, line_width=2,
+        hover_tooltips=_tips(("time", T.name, "0.000", "s"),
+                             ("displacement", U_HIST.name, "0.00", "mm")))
 
 
-def history_from_result(result) -> hv.Curve:
+def history_from_result(result: Any) -> hv.Curve:
+    """:func:`history` of a :class:`rail_dyn.results.Result` (its observation point)."""
     return history(result.history_t, result.history, x_obs=result.observation_x)
 
 
-def spectrum(f, amplitude, *, f_max: float | None = None) -> hv.Curve:
+def spectrum(f: ArrayLike, amplitude: ArrayLike, *, f_max: float | None = None) -> hv.Curve:
     """Amplitude spectrum |ũ(f)| (f in Hz, amplitude in m·s → mm·s), optionally cut at f_max."""
     f = np.asarray(f, float)
     a = np.asarray(amplitude, float)
@@ -131,16 +166,20 @@ def spectrum(f, amplitude, *, f_max: float | None = None) -> hv.Curve:
         f, a = f[keep], a[keep]
     fs, as_ = decimate(f, a)
     return hv.Curve((_f32(fs), _f32(_mm(as_))), F, AMP).opts(
-        title="Spectrum at the observation point", color=SNAPSHOT_COLOR, line_width=2)
+        title="Spectrum at the observation point", color=SNAPSHOT_COLOR, line_width=2,
+        hover_tooltips=_tips(("frequency", F.name, "0.00", "Hz"),
+                             ("amplitude", AMP.name, "0.000", "mm·s")))
 
 
-def spectrum_from_result(result, f_max: float | None = None) -> hv.Curve:
+def spectrum_from_result(result: Any, f_max: float | None = None) -> hv.Curve:
+    """:func:`spectrum` of a :class:`rail_dyn.results.Result` (cut at ``f_max``, Hz)."""
     f, a = result.spectrum()
     return spectrum(f, a, f_max=f_max)
 
 
 # ---------------------------------------------------------------------------------------------
-def dispersion_diagram(k, f, magnitude, *, speed: float | None = None,
+def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
+                       speed: float | None = None,
                        modes: Sequence[tuple] | None = None,
                        wave_speeds: Mapping[str, float] | None = None,
                        clim: tuple[float, float] | None = None) -> hv.Overlay:
@@ -151,8 +190,10 @@ def dispersion_diagram(k, f, magnitude, *, speed: float | None = None,
     magnitude : (n_f, n_k) magnitude (> 0; drawn with a log colour scale).
     speed : train speed (m/s) → the line f = v·k/(2π) where the moving load excites the ground.
     modes : [(f (Hz) array, c (m/s) array, label), …] modal phase velocities → k = 2πf/c.
-    wave_speeds : {'c_P': m/s, 'c_S': …, 'c_R': …} → straight lines f = c·k/(2π) (guides).
-    Returns Overlay[Image, Curve (speed line), Curve × modes, Curve × wave lines].
+    wave_speeds : {'c_P': m/s, 'c_S': …, 'c_R': …} → straight lines f = c·k/(2π) (guides),
+        labelled with their value in km/h.
+    Returns Overlay[Image, Curve (speed line), Curve × modes, Curve × wave lines]; the legend
+    sits outside, right of the colour bar, so it covers neither the modal curves nor the map.
     """
     k = np.asarray(k, float)
     f = np.asarray(f, float)
@@ -184,10 +225,10 @@ def dispersion_diagram(k, f, magnitude, *, speed: float | None = None,
                                  label=label).opts(color="orange", line_width=2))
     for name, c in (wave_speeds or {}).items():
         kk = np.linspace(kline[0], min(kline[1], 2 * np.pi * fmax / c), 20)
-        elements.append(hv.Curve((kk, c * kk / (2 * np.pi)), K, F, label=name).opts(
+        elements.append(hv.Curve((kk, c * kk / (2 * np.pi)), K, F,
+                                 label=f"{name} = {ms_to_kmh(c):.0f} km/h").opts(
             color="lightgray", line_width=1, line_dash="dotted"))
-    return hv.Overlay(elements).opts(title="Dispersion diagram (log colour scale)",
-                                     legend_position="top_left")
+    return hv.Overlay(elements).opts(title="Dispersion diagram (log colour scale)", **LEGEND)
 
 
 def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
@@ -209,10 +250,65 @@ def speed_marker(speed: float | None) -> hv.VLine:
 
 
 # ---------------------------------------------------------------------------------------------
+def cs_versus_depth(profile: Any, *, half_space_depth: float | None = None) -> hv.Overlay:
+    """Shear-wave speed c_S (m/s) versus depth (m, downward) of a layered site, as a step plot.
+
+    The half-space has no bottom: it is drawn down to ``half_space_depth`` (m; default the depth
+    of its top plus the larger of 5 m and half the layered thickness) and labelled, so the plot
+    never shows NaN or an infinite thickness. A ``WinklerFoundation`` (no layers) gives an empty
+    curve titled accordingly. Returns Overlay[Curve (steps), Scatter (layer mid-points, hover
+    shows layer, thickness, c_S, c_P)].
+    """
+    layers = list(getattr(profile, "layers", ()))
+    mid_dims = [CS, "layer", "h_m", "c_p"]
+    if not layers:
+        empty = hv.Curve(([], []), DEPTH, CS)
+        mids = hv.Scatter(([], [], [], [], []), DEPTH, mid_dims)
+        return (empty * mids).opts(title="c_S versus depth: no layers (Winkler bed)",
+                                   show_legend=False)
+    tops = np.concatenate([[0.0], np.cumsum([lay.thickness for lay in layers[:-1]])])
+    top_hs = float(tops[-1])
+    bottom = (half_space_depth if half_space_depth is not None
+              else top_hs + max(5.0, 0.5 * top_hs))
+    if bottom <= top_hs:
+        raise ValueError(f"half_space_depth must exceed the half-space's top at {top_hs:g} m, "
+                         f"got {bottom:g}")
+    bottoms = np.concatenate([tops[1:], [bottom]])
+    z = np.column_stack([tops, bottoms]).ravel()
+    cs = np.repeat([lay.cs for lay in layers], 2)
+    steps = hv.Curve((z, cs), DEPTH, CS, label="c_S").opts(color=SNAPSHOT_COLOR, line_width=2)
+    h = [lay.thickness if lay.thickness is not None else np.nan for lay in layers]
+    mid = 0.5 * (tops + bottoms)
+    mids = hv.Scatter((mid, [lay.cs for lay in layers], np.arange(1, len(layers) + 1),
+                       np.nan_to_num(h, nan=-1.0), [lay.cp for lay in layers]),
+                      DEPTH, mid_dims).opts(
+        color=SNAPSHOT_COLOR, size=6,
+        hover_tooltips=[("layer", "@{layer}"), ("c_S", "@{c_s}{0.0} m/s"),
+                        ("c_P", "@{c_p}{0.0} m/s"), ("depth", "@{depth}{0.00} m")])
+    # Given as (depth, c_S): the overlay's invert_axes swaps it like the curve.
+    label = hv.Text(0.5 * (top_hs + bottom), float(cs[-1]), " half-space (no bottom)",
+                    halign="left", fontsize=9)
+    # Depth downward: the axes are swapped (depth vertical) and the depth axis inverted.
+    return (steps * mids * label).opts(
+        hv.opts.Curve(invert_axes=True, invert_yaxis=True),
+        hv.opts.Scatter(invert_axes=True, invert_yaxis=True),
+        hv.opts.Overlay(title="Shear-wave speed c_S versus depth", show_legend=False))
+
+
+# ---------------------------------------------------------------------------------------------
 def ledsgaard_trace(speed_kmh: float) -> pd.DataFrame:
-    """A digitised Ledsgaard track-displacement trace (Madshus & Kaynia 2000): columns x (m,
-    along the train, arbitrary offset) and w_mm (mm, upward +). ``speed_kmh`` ∈ {70, 185}."""
+    """A digitised Ledsgaard track-displacement trace (Madshus & Kaynia 2000) as stored: columns
+    x (m, along the train, the axles behind the first at x > 0, arbitrary offset) and w_mm (mm,
+    upward +). ``speed_kmh`` ∈ {70, 185}. :func:`measured_traces` draws it in the train frame."""
     return _read_trace(float(speed_kmh)).copy()
+
+
+def ledsgaard_trace_train_frame(speed_kmh: float) -> pd.DataFrame:
+    """The trace of :func:`ledsgaard_trace` in the Live tab's train frame: column ``x_prime``
+    (m) = −x (leading axle near 0, the train moving towards +x, the axles behind at x′ < 0),
+    ``w_mm`` (mm, up +)."""
+    df = _read_trace(float(speed_kmh))
+    return pd.DataFrame({"x_prime": -df["x"].to_numpy(), "w_mm": df["w_mm"].to_numpy()})
 
 
 @lru_cache(maxsize=4)
@@ -227,43 +323,74 @@ def _read_trace(speed_kmh: float) -> pd.DataFrame:
     return df
 
 
-def measured_traces() -> hv.Overlay:
-    """The two digitised Ledsgaard traces (70 and 185 km/h) along the train."""
+MEASURED_COLORS = {70.0: "#7f8c8d", 185.0: "#8e44ad"}
+COMPUTED_COLORS = {70.0: "#2c3e50", 185.0: "#c0392b"}
+
+
+def measured_traces(computed: Mapping[float, tuple[ArrayLike, ArrayLike]] | None = None,
+                    *, uploaded: tuple[ArrayLike, ArrayLike, str] | None = None
+                    ) -> hv.Overlay:
+    """The two digitised Ledsgaard traces (70 and 185 km/h) in the train frame of the Live tab
+    (x′ = −x: leading axle at 0, the train moving towards +x), with computed traces overlaid.
+
+    computed : {speed km/h: (x′ m, displacement m)} — e.g. the moving solver's profile
+        (``Result.profile_x``, ``Result.profile``) at 70 and 185 km/h; drawn solid, the
+        measurements dashed. Missing speeds give empty curves (one structure for a DynamicMap).
+    uploaded : (x′ m, displacement mm, label) — a user's measured trace (already in the train
+        frame, see ``rail_dyn.dashboard.measurements``).
+    Returns Overlay[Curve meas 70, Curve meas 185, Curve comp 70, Curve comp 185, Curve upload].
+    """
     curves = []
-    for v, color in ((70.0, "#7f8c8d"), (185.0, "#8e44ad")):
-        df = _read_trace(v)
-        curves.append(hv.Curve((df["x"].to_numpy(), df["w_mm"].to_numpy()), X_PRIME, U_MEAS,
-                               label=f"measured {v:.0f} km/h").opts(color=color))
-    return hv.Overlay(curves).opts(title="Ledsgaard measured track displacement "
-                                         "(Madshus & Kaynia 2000, digitised)",
-                                   legend_position="bottom_right")
+    for v, color in MEASURED_COLORS.items():
+        df = ledsgaard_trace_train_frame(v)
+        curves.append(hv.Curve((df["x_prime"].to_numpy(), df["w_mm"].to_numpy()), X_PRIME,
+                               U_MEAS, label=f"measured {v:.0f} km/h").opts(
+            color=color, line_dash="dashed", line_width=2))
+    for v, color in COMPUTED_COLORS.items():
+        xp, u = (computed or {}).get(v, ((), ()))
+        xs, us = decimate(np.asarray(xp, float), np.asarray(u, float))
+        curves.append(hv.Curve((_f32(xs), _f32(_mm(us))), X_PRIME, U_MEAS,
+                               label=f"computed {v:.0f} km/h").opts(color=color, line_width=2))
+    ux, uu, ulabel = uploaded if uploaded is not None else ((), (), "your measurement")
+    curves.append(hv.Curve((_f32(ux), _f32(uu)), X_PRIME, U_MEAS, label=ulabel).opts(
+        color="#27ae60", line_width=2))
+    return hv.Overlay(curves).opts(
+        title="Ledsgaard: measured (Madshus & Kaynia 2000, digitised) and computed",
+        hooks=[hide_empty_legend_items], **LEGEND)
 
 
-def daf_vs_speed(speeds, daf, *, current_speed: float | None = None) -> hv.Overlay:
+def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
+                 current_speed: float | None = None) -> hv.Overlay:
     """DAF versus speed (speeds m/s → km/h) with the current speed (m/s) as a dashed line.
     Returns Overlay[Curve, Scatter, VLine]."""
     v = _f32(ms_to_kmh(np.asarray(speeds, float)))
     vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
     marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
-    return (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2)
-            * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=4)
+    tips = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF.name, "0.00", ""))
+    return (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2,
+                                                               hover_tooltips=tips)
+            * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=3,
+                                                      hover_tooltips=tips)
             * marker).opts(title="Dynamic amplification factor", show_legend=False)
 
 
-def peaks_vs_speed(speeds, peak_up, peak_down, *, current_speed: float | None = None,
-                   ledsgaard: bool = False) -> hv.Overlay:
+def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
+                   current_speed: float | None = None, ledsgaard: bool = False) -> hv.Overlay:
     """Peak upward and downward displacement versus speed (m/s → km/h, m → mm, up +).
 
     ``ledsgaard=True`` overlays the Ledsgaard measurements of DATA.md (digitised extremes at
-    70/185 km/h, the thesis's ranges at 70/200 km/h); otherwise those scatters are empty.
+    70/185 km/h, the thesis's ranges at 70/200 km/h); otherwise those scatters are empty and
+    their legend entries hidden (:func:`hide_empty_legend_items`). The legend sits outside the
+    frame, right, so it never covers the peak-up curve.
     Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine]."""
     v = _f32(ms_to_kmh(np.asarray(speeds, float)))
     vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
     marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
-    up = hv.Curve((v, _f32(_mm(peak_up))), V, U_PEAK, label="peak up").opts(color=UP_COLOR,
-                                                                          line_width=2)
+    tips = _tips(("speed", V.name, "0.0", "km/h"), ("peak", U_PEAK.name, "0.00", "mm"))
+    up = hv.Curve((v, _f32(_mm(peak_up))), V, U_PEAK, label="peak up").opts(
+        color=UP_COLOR, line_width=2, hover_tooltips=tips)
     down = hv.Curve((v, _f32(_mm(peak_down))), V, U_PEAK, label="peak down").opts(
-        color=DOWN_COLOR, line_width=2)
+        color=DOWN_COLOR, line_width=2, hover_tooltips=tips)
     if ledsgaard:
         dig = np.array([(s, lo) for s, lo, _ in LEDSGAARD_DIGITISED_EXTREMES]
                        + [(s, hi) for s, _, hi in LEDSGAARD_DIGITISED_EXTREMES])
@@ -273,16 +400,17 @@ def peaks_vs_speed(speeds, peak_up, peak_down, *, current_speed: float | None = 
         dig = thesis = np.empty((0, 2))
     meas1 = hv.Scatter((dig[:, 0], dig[:, 1]), V, U_PEAK,
                        label="Ledsgaard measured (Madshus & Kaynia 2000)").opts(
-        marker="diamond", size=10, color="#8e44ad")
+        marker="diamond", size=10, color="#8e44ad", hover_tooltips=tips)
     meas2 = hv.Scatter((thesis[:, 0], thesis[:, 1]), V, U_PEAK,
                        label="Ledsgaard measured (thesis)").opts(marker="square", size=8,
-                                                                 color="#16a085")
-    return (up * down * meas1 * meas2 * marker).opts(title="Peak displacement versus speed",
-                                                     legend_position="bottom_left")
+                                                                 color="#16a085",
+                                                                 hover_tooltips=tips)
+    return (up * down * meas1 * meas2 * marker).opts(
+        title="Peak displacement versus speed", hooks=[hide_empty_legend_items], **LEGEND)
 
 
-def speed_curves(speeds, peak_up, peak_down, daf, *, current_speed: float | None = None,
-                 ledsgaard: bool = False) -> hv.Layout:
+def speed_curves(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, daf: ArrayLike,
+                 *, current_speed: float | None = None, ledsgaard: bool = False) -> hv.Layout:
     """:func:`daf_vs_speed` + :func:`peaks_vs_speed` side by side (speeds m/s, peaks m)."""
     return (daf_vs_speed(speeds, daf, current_speed=current_speed)
             + peaks_vs_speed(speeds, peak_up, peak_down, current_speed=current_speed,
@@ -297,15 +425,24 @@ def speed_curves_from_table(table: pd.DataFrame, *, current_speed: float | None 
                         current_speed=current_speed, ledsgaard=ledsgaard)
 
 
+def study_label(parameter: str, value: float, unit: str = "") -> str:
+    """Legend label of one study curve: parameter, value rounded to 3 significant digits, unit
+    (e.g. ``"EI = 8e+07 N·m²"``, ``"E factor = 0.5"``)."""
+    return f"{parameter} = {value:.3g}" + (f" {unit}" if unit and unit != "–" else "")
+
+
 def study_family(tables: Mapping[str, pd.DataFrame], *, normalise_by: float | None = None,
-                 title: str = "Parameter study") -> hv.Overlay:
+                 reference: str = "c_R", title: str = "Parameter study") -> hv.Overlay:
     """Family of DAF curves (Article II Figs. 8–12): one curve per study value.
 
-    tables : label → speed-sweep table (columns speed m/s, daf).
-    normalise_by : a reference speed (m/s) → the x axis is v / c_ref instead of km/h.
+    tables : label → speed-sweep table (columns speed m/s, daf); give labels with the parameter
+        and unit (:func:`study_label`).
+    normalise_by : a reference speed (m/s) → the x axis is v / ``reference`` instead of km/h;
+        ``reference`` names it on the axis (e.g. "c_R,min (softest layer)").
+    The legend sits outside, right.
     """
     if normalise_by:
-        xd = hv.Dimension("v_ratio", label="v / c_R", unit="–")
+        xd = hv.Dimension("v_ratio", label=f"v / {reference}", unit="–")
     else:
         xd = V
     curves = []
@@ -316,13 +453,25 @@ def study_family(tables: Mapping[str, pd.DataFrame], *, normalise_by: float | No
             line_width=2))
     if not curves:
         curves.append(hv.Curve(([], []), xd, DAF))
-    return hv.Overlay(curves).opts(title=title, legend_position="top_left")
+    return hv.Overlay(curves).opts(title=title, **LEGEND)
 
 
-def wave_speed_guides(profile) -> dict[str, float]:
+def wave_speed_guides(profile: Any) -> dict[str, float]:
     """{'c_P': …, 'c_S': …, 'c_R': …} of the softest layer (lowest c_S), m/s, for the
     dispersion diagram's guide lines."""
     speeds = profile.wave_speeds()
     soft = min(speeds, key=lambda w: w.cs)
     return {"c_P (softest layer)": soft.cp, "c_S (softest layer)": soft.cs,
             "c_R (softest layer)": soft.cr}
+
+
+def pinned_overlay(x: ArrayLike, u: ArrayLike, label: str, *,
+                   dim: hv.Dimension = X_PRIME, vdim: hv.Dimension = U_SNAP,
+                   scale_mm: bool = True) -> hv.Curve:
+    """A pinned case's curve to overlay on a live plot (grey, dashed), in that plot's
+    dimensions: ``x`` in the plot's x unit, ``u`` in m (→ mm when ``scale_mm``) or already
+    display units. ``label`` names the pinned inputs (e.g. "pinned: Winkler k = 50 MN/m²")."""
+    xs, us = decimate(np.asarray(x, float), np.asarray(u, float))
+    ys = _mm(us) if scale_mm else us
+    return hv.Curve((_f32(xs), _f32(ys)), dim, vdim, label=label).opts(
+        color="#7f7f7f", line_dash="dashed", line_width=2)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import holoviews as hv
 import numpy as np
+import pandas as pd
 import pytest
 from bokeh.models import GridPlot, LogColorMapper
 
@@ -26,6 +27,10 @@ def test_snapshot_converts_to_mm_and_marks_axles():
     np.testing.assert_allclose(line.data_source.data["u_snapshot"], u * 1e3, rtol=1e-6)
     (marks,) = _renderers(fig, "Scatter")
     np.testing.assert_allclose(marks.data_source.data["x_prime"], axles, rtol=1e-6)
+    # thin vertical ticks, not filled triangles that merge into a bar at 2.9 m axle spacing
+    assert marks.glyph.marker == "dash"
+    assert marks.glyph.angle == pytest.approx(np.pi / 2)
+    assert marks.glyph.line_width <= 2
     assert fig.xaxis.axis_label == "Distance from the leading axle (m)"
     assert fig.yaxis.axis_label == "Displacement (up +) (mm)"
 
@@ -96,6 +101,36 @@ def test_speed_curves_mark_current_speed_and_overlay_ledsgaard():
     off = hv.render(plots.speed_curves(v, up, down, daf), backend="bokeh")
     peak_off = off.children[1][0]
     assert all(len(s.data_source.data["u_peak"]) == 0 for s in _renderers(peak_off, "Scatter"))
+    # no empty "Ledsgaard measured" legend entries on other sites; shown on Ledsgaard
+    assert _visible_legend(peak_off) == ["peak up", "peak down"]
+    assert _visible_legend(peak_fig) == ["peak up", "peak down",
+                                         "Ledsgaard measured (Madshus & Kaynia 2000)",
+                                         "Ledsgaard measured (thesis)"]
+
+
+def _visible_legend(fig) -> list[str]:
+    (legend,) = fig.legend
+    return [item.label.value for item in legend.items if item.visible]
+
+
+def _legend_outside(fig) -> bool:
+    (legend,) = fig.legend
+    return legend in fig.right
+
+
+@pytest.mark.parametrize("make", [
+    lambda: plots.peaks_vs_speed([10.0, 50.0], [0.0, 3e-3], [-4e-3, -9e-3]),
+    lambda: plots.dispersion_diagram(np.linspace(0.1, 1, 5), np.linspace(0, 10, 4),
+                                     np.ones((4, 5)), speed=40.0,
+                                     modes=[(np.linspace(0, 10, 4), np.full(4, 45.0), "mode 1")]),
+    lambda: plots.measured_traces(),
+    lambda: plots.study_family({f"EI = {e} N·m²": pd.DataFrame({"speed": [1.0, 2.0],
+                                                              "daf": [1.0, e]})
+                                for e in (2.0, 3.0)}),
+], ids=["peaks", "dispersion", "measured", "study"])
+def test_legends_sit_outside_the_frame(make):
+    """A legend inside the frame covered the DAF peak, the peak-up curve and the modal curves."""
+    assert _legend_outside(hv.render(make(), backend="bokeh"))
 
 
 def test_ledsgaard_traces_match_data_md_extremes():
@@ -107,16 +142,84 @@ def test_ledsgaard_traces_match_data_md_extremes():
     with pytest.raises(ValueError):
         plots.ledsgaard_trace(100)
     fig = hv.render(plots.measured_traces(), backend="bokeh")
-    assert len(_renderers(fig, "Line")) == 2
+    lines = _renderers(fig, "Line")  # 2 measured + 2 computed + 1 uploaded (empty here)
+    assert [len(r.data_source.data["u_measured"]) > 0 for r in lines] == [True, True, False,
+                                                                          False, False]
 
 
-def test_study_family_one_curve_per_value_normalised():
-    import pandas as pd
-
-    tabs = {f"EI={e:g}": pd.DataFrame({"speed": [10.0, 20.0], "daf": [1.0, 1.0 + e]})
-            for e in (1, 2, 3)}
-    fig = hv.render(plots.study_family(tabs, normalise_by=40.0), backend="bokeh")
+def test_study_family_one_curve_per_value_normalised_labelled_with_parameter_and_unit():
+    tabs = {plots.study_label("EI", e * 1e7, "N·m²"):
+            pd.DataFrame({"speed": [10.0, 20.0], "daf": [1.0, 1.0 + e]}) for e in (1, 2, 3)}
+    fig = hv.render(plots.study_family(tabs, normalise_by=40.0,
+                                       reference="c_R,min (softest layer)"), backend="bokeh")
     lines = _renderers(fig, "Line")
     assert len(lines) == 3
     np.testing.assert_allclose(lines[0].data_source.data["v_ratio"], [0.25, 0.5])
-    assert fig.xaxis.axis_label == "v / c_R (–)"
+    assert fig.xaxis.axis_label == "v / c_R,min (softest layer) (–)"
+    assert _visible_legend(fig) == ["EI = 1e+07 N·m²", "EI = 2e+07 N·m²", "EI = 3e+07 N·m²"]
+    assert plots.study_label("E factor", 0.5, "–") == "E factor = 0.5"
+    assert plots.study_label("h", 1.23456, "m") == "h = 1.23 m"
+
+
+def test_cs_versus_depth_steps_with_finite_half_space():
+    import rail_dyn as rd
+
+    prof = rd.presets.site("ledsgaard")
+    fig = hv.render(plots.cs_versus_depth(prof), backend="bokeh")
+    (line,) = _renderers(fig, "Line")
+    z, cs = line.data_source.data["depth"], line.data_source.data["c_s"]
+    thick = [lay.thickness for lay in prof.layers[:-1]]
+    tops = np.concatenate([[0.0], np.cumsum(thick)])
+    # two points per layer (top, bottom) at that layer's c_S: a step plot
+    np.testing.assert_allclose(z[0::2], tops)
+    np.testing.assert_allclose(cs[0::2], [lay.cs for lay in prof.layers])
+    np.testing.assert_allclose(cs[1::2], cs[0::2])
+    assert np.all(np.isfinite(z)) and np.all(np.isfinite(cs))
+    assert z[-1] > tops[-1]  # the half-space drawn down to a finite depth
+    assert z[-1] == pytest.approx(tops[-1] + max(5.0, tops[-1] / 2))
+    assert fig.yaxis.axis_label == "Depth below the surface (m)"
+    assert fig.xaxis.axis_label == "Shear-wave speed c_S (m/s)"
+    assert fig.y_range.start > fig.y_range.end  # depth increases downward
+    (text,) = _renderers(fig, "Text")
+    assert "half-space" in text.data_source.data["text"][0]
+    assert "nan" not in str(text.data_source.data).lower()
+    winkler = hv.render(plots.cs_versus_depth(rd.WinklerFoundation(50e6)), backend="bokeh")
+    assert "Winkler" in winkler.title.text
+    with pytest.raises(ValueError, match="half_space_depth"):
+        plots.cs_versus_depth(prof, half_space_depth=1.0)
+
+
+def test_hover_values_rounded_with_units():
+    fig = hv.render(plots.peaks_vs_speed([10.0, 50.0], [0.0, 3e-3], [-4e-3, -9e-3]),
+                    backend="bokeh")
+    tips = [t.tooltips for t in fig.tools if type(t).__name__ == "HoverTool"]
+    text = str(tips)
+    assert "{0.0} km/h" in text and "{0.00} mm" in text
+
+
+def test_measured_traces_in_train_frame_with_computed_overlay():
+    """The Live tab draws the train frame x′ (leading axle 0, axles behind at x′ < 0, the train
+    moving towards +x); the stored traces have the axles behind at x > 0: x′ = −x."""
+    x70 = plots.ledsgaard_trace(70)
+    tf = plots.ledsgaard_trace_train_frame(70)
+    np.testing.assert_allclose(tf["x_prime"], -x70["x"])
+    # the trace's deepest trough under the leading bogie sits near the leading axle (|x′| < 2 m)
+    # and the rest of the train is behind it (x′ < 0)
+    assert abs(tf["x_prime"][tf["w_mm"].idxmin()]) < 2.0
+    assert np.median(tf["x_prime"]) < 0
+    xp = np.linspace(-120.0, 20.0, 500)
+    comp = -5e-3 * np.exp(-(xp / 3) ** 2)
+    fig = hv.render(plots.measured_traces({185.0: (xp, comp)},
+                                          uploaded=(np.array([-1.0, 0.0]),
+                                                    np.array([-2.0, -3.0]), "site A")),
+                    backend="bokeh")
+    lines = {r.name: r for r in _renderers(fig, "Line")}
+    data = [r.data_source.data for r in _renderers(fig, "Line")]
+    assert len(data) == 5
+    np.testing.assert_allclose(data[3]["u_measured"], comp * 1e3, rtol=1e-5,
+                               atol=1e-6)  # computed, mm
+    np.testing.assert_allclose(data[4]["u_measured"], [-2.0, -3.0])
+    assert fig.xaxis.axis_label == "Distance from the leading axle (m)"
+    assert _visible_legend(fig) == ["measured 70 km/h", "measured 185 km/h",
+                                    "computed 185 km/h", "site A"]
+    assert lines  # renderers exist
