@@ -1,0 +1,43 @@
+"""The dashboard's scenario file: TOML in the units the user typed (exact round trip).
+
+``rail_dyn.scenario`` stores speeds in m/s (its canonical form) and also reads ``speeds_kmh``.
+A speed typed as 185 km/h written as ``speeds = [51.388888888888886]`` reads back through a
+division and a multiplication by 3.6, which is not exact for every value; written as
+``speeds_kmh = [185.0]`` it is the number the user typed. This module writes that form through
+the public scenario API (``Scenario.to_dict`` + ``dumps_dict``) and, when reading, returns the
+typed km/h values from the file itself, so 185 km/h → save → load gives 185 km/h exactly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from .. import scenario as sc
+
+
+def dumps_kmh(scenario: sc.Scenario, speeds_kmh: Sequence[float] | None) -> str:
+    """TOML text of ``scenario`` with its speeds as the typed ``speeds_kmh`` (km/h) instead of
+    ``speeds`` (m/s). ``speeds_kmh=None`` writes the canonical SI form."""
+    if speeds_kmh is None:
+        return sc.dumps(scenario)
+    d = scenario.to_dict()
+    d.pop("speeds")
+    # Keep the key order of the file layout: name, description, speeds, then the tables.
+    head = {k: d.pop(k) for k in ("name", "description") if k in d}
+    return sc.dumps_dict({**head, "speeds_kmh": [float(v) for v in speeds_kmh], **d})
+
+
+def loads_kmh(text: str, source: str = "upload") -> tuple[sc.Scenario, tuple[float, ...]]:
+    """Parse a scenario file; returns the scenario and its speeds in km/h — exactly as written
+    when the file gives ``speeds_kmh``, else converted from the m/s ``speeds``. Raises
+    :class:`rail_dyn.scenario.ScenarioError` naming the file, table and key."""
+    from ..units import ms_to_kmh
+
+    raw = sc.read_toml_text(text, source)
+    scen = sc.Scenario.from_dict(raw, source)
+    if "speeds_kmh" in raw:
+        return scen, tuple(float(v) for v in raw["speeds_kmh"])
+    return scen, tuple(float(ms_to_kmh(v)) for v in scen.speeds)
+
+
+__all__ = ["dumps_kmh", "loads_kmh"]
