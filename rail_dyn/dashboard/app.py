@@ -28,6 +28,7 @@ from .state import DashboardState
 from .store import DataStore
 from .views.base import StoreView
 from .views.downloads import DownloadsCard
+from .views.ground import GroundView
 from .views.guided import GuidedView
 from .views.headline import HeadlineView
 from .views.live import LiveView
@@ -62,6 +63,7 @@ TABS: list[tuple[str, type[StoreView]]] = [
     ("Study", StudyView),
     ("Lessons", GuidedView),
     ("Measurements", MeasuredView),
+    ("Ground", GroundView),
 ]
 """The main area's tabs in order: (label, view class); each class takes ``store=``."""
 
