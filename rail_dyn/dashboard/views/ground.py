@@ -180,8 +180,14 @@ class GroundView(StoreView):
             return
         if not self._current(token):
             return
+        try:
+            self._publish(result, g, histories, table)
+        except Exception:  # a failed page update must not vanish inside the executor
+            log.exception("ground view update failed for inputs %s", result.fingerprint)
+
+    def _publish(self, result: CaseResult, g: Any, histories: list, table: pd.DataFrame) -> None:
         with pn.io.hold():
-            self.pipes["field"].send({"response": g, "soil": inputs.soil})
+            self.pipes["field"].send({"response": g, "soil": result.inputs.soil})
             self.pipes["histories"].send({"histories": histories})
             self.pipes["ppv"].send({"table": table})
             self.computed = {"response": g, "table": table, "fingerprint": result.fingerprint}
