@@ -37,9 +37,10 @@ _EXPORTS = {
     "DarendeliCurve": "rail_dyn.soil.strain_curves",
     "TableCurve": "rail_dyn.soil.strain_curves",
     "dispersion_map": "rail_dyn.dispersion",
+    "ground_response": "rail_dyn.ground",
 }
 _SUBMODULES = {"presets", "trains", "cache", "soil", "track", "solvers", "results", "studies",
-               "sweeps", "dispersion", "scenario", "plots", "units"}
+               "sweeps", "dispersion", "scenario", "plots", "units", "ground"}
 
 __all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)
 
