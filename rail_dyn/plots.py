@@ -289,10 +289,9 @@ def cs_versus_depth(profile: Any, *, half_space_depth: float | None = None) -> h
     label = hv.Text(0.5 * (top_hs + bottom), float(cs[-1]), " half-space (no bottom)",
                     halign="left", fontsize=9)
     # Depth downward: the axes are swapped (depth vertical) and the depth axis inverted.
-    return (steps * mids * label).opts(
-        hv.opts.Curve(invert_axes=True, invert_yaxis=True),
-        hv.opts.Scatter(invert_axes=True, invert_yaxis=True),
-        hv.opts.Overlay(title="Shear-wave speed c_S versus depth", show_legend=False))
+    flip = dict(invert_axes=True, invert_yaxis=True)
+    return (steps.opts(**flip) * mids.opts(**flip) * label).opts(
+        title="Shear-wave speed c_S versus depth", show_legend=False)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -475,3 +474,31 @@ def pinned_overlay(x: ArrayLike, u: ArrayLike, label: str, *,
     ys = _mm(us) if scale_mm else us
     return hv.Curve((_f32(xs), _f32(ys)), dim, vdim, label=label).opts(
         color="#7f7f7f", line_dash="dashed", line_width=2)
+
+
+U_PINNED = hv.Dimension("u_pinned", label="Displacement (up +)", unit="mm")
+DAF_PINNED = hv.Dimension("daf_pinned", label="DAF = peak-to-peak / quasi-static", unit="–")
+PEAK_PINNED = hv.Dimension("u_peak_pinned", label="Peak displacement (up +)", unit="mm")
+"""Value dimensions of pinned curves: same labels as the live ones (one y axis), own names so
+a reader (and a browser test) can tell the pinned data from the live data."""
+
+
+def uploaded_vs_computed(computed_x: ArrayLike, computed_u: ArrayLike, *,
+                         measured_x: ArrayLike = (), measured_mm: ArrayLike = (),
+                         measured_label: str = "your measurement",
+                         speed_kmh: float | None = None) -> hv.Overlay:
+    """A user's measured trace beside the computed deflection, both in the train frame x′ (m;
+    leading axle at 0, the train moving towards +x).
+
+    computed_x, computed_u : the moving solver's profile (m, m → mm) at the line speed.
+    measured_x, measured_mm : the uploaded trace (m, mm; see ``dashboard.measurements``).
+    Returns Overlay[Curve computed, Curve measured] (the measured curve empty before an upload).
+    """
+    xs, us = decimate(np.asarray(computed_x, float), np.asarray(computed_u, float))
+    at = f" at {speed_kmh:.0f} km/h" if speed_kmh is not None else ""
+    comp = hv.Curve((_f32(xs), _f32(_mm(us))), X_PRIME, U_MEAS,
+                    label=f"computed{at}").opts(color=SNAPSHOT_COLOR, line_width=2)
+    meas = hv.Curve((_f32(measured_x), _f32(measured_mm)), X_PRIME, U_MEAS,
+                    label=measured_label).opts(color="#27ae60", line_width=2)
+    return (comp * meas).opts(title="Your measured trace and the computed deflection",
+                              hooks=[hide_empty_legend_items], **LEGEND)

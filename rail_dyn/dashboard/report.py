@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import holoviews as hv
+import holoviews.plotting.bokeh  # noqa: F401  (the Bokeh backend, without a notebook extension)
 import numpy as np
 from bokeh.embed import components
 from bokeh.model import Model
@@ -81,9 +82,17 @@ def _table(rows: Rows, header: tuple[str, str] | None = None) -> str:
     return f"<table class=\"rd\">{head}<tbody>{body}</tbody></table>"
 
 
+def use_bokeh_backend() -> None:
+    """Make Bokeh HoloViews' current backend (the plot functions set Bokeh options), as
+    ``hv.extension("bokeh")`` does in the app — here without a notebook or server."""
+    if hv.Store.current_backend != "bokeh":
+        hv.Store.set_current_backend("bokeh")
+
+
 def _fixed_size(element: Any) -> Any:
     """The element at the report's fixed size (not responsive)."""
-    return element.opts(width=PLOT_WIDTH, height=PLOT_HEIGHT, responsive=False, clone=True)
+    return element.opts(width=PLOT_WIDTH, height=PLOT_HEIGHT, responsive=False, clone=True,
+                        backend="bokeh")
 
 
 def _check_bokeh_only(models: Sequence[Model]) -> None:
@@ -110,6 +119,7 @@ def build_report(*, title: str, inputs: Mapping[str, Rows], verdict: str, verdic
     """
     if not plots:
         raise ValueError("a report needs at least one plot")
+    use_bokeh_backend()
     figs = [hv.render(_fixed_size(el), backend="bokeh") for el in plots.values()]
     _check_bokeh_only(figs)
     script, divs = components(figs)
@@ -246,6 +256,7 @@ def case_plots(case: Any) -> dict[str, Any]:
 
 def case_report(case: Any, *, margin: float, title: str = "rail_dyn case report") -> str:
     """:func:`build_report` of one ``store.CaseResult`` (inputs, verdict, every plot)."""
+    use_bokeh_backend()
     sentence, rows = verdict_text(case, margin)
     return build_report(title=title, inputs=input_rows(case.inputs), verdict=sentence,
                         verdict_rows=rows, plots=case_plots(case),

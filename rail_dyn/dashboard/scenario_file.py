@@ -10,9 +10,12 @@ typed km/h values from the file itself, so 185 km/h → save → load gives 185 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 from .. import scenario as sc
+from ..units import kmh_to_ms
 
 
 def dumps_kmh(scenario: sc.Scenario, speeds_kmh: Sequence[float] | None) -> str:
@@ -40,4 +43,26 @@ def loads_kmh(text: str, source: str = "upload") -> tuple[sc.Scenario, tuple[flo
     return scen, tuple(float(ms_to_kmh(v)) for v in scen.speeds)
 
 
-__all__ = ["dumps_kmh", "loads_kmh"]
+def apply_scenario(state: Any, scenario: sc.Scenario, speed_kmh: float | None = None) -> None:
+    """Set every input of the dashboard's input model (``state``: ``DashboardState``) from
+    ``scenario``, the speed exactly ``speed_kmh`` (km/h) when given.
+
+    A preset site is selected *before* the rest is applied: ``DashboardState.apply_scenario``
+    updates ``foundation`` and ``preset`` in one ``param.update``, and the site's validation
+    then runs for the new foundation while the table still holds the old site's layers, so it
+    marks the new preset "custom" (seen going from a Winkler bed to a preset). Selecting the
+    preset first loads its layers, so the later update finds the table already matching.
+    """
+    if speed_kmh is not None:
+        scenario = dataclasses.replace(scenario, speeds=(kmh_to_ms(speed_kmh),)
+                                       + tuple(scenario.speeds[1:]))
+    preset = scenario.site.preset
+    if preset is not None and state.site.preset != preset:
+        with state.batch():
+            state.site.preset = preset
+    state.apply_scenario(scenario)
+    if speed_kmh is not None and state.speed_kmh != speed_kmh:
+        state.speed_kmh = speed_kmh  # the typed value, exactly
+
+
+__all__ = ["apply_scenario", "dumps_kmh", "loads_kmh"]
