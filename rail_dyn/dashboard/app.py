@@ -26,13 +26,12 @@ import param
 from . import compute
 from .state import DashboardState
 from .store import DataStore
+from .views.animation import AnimationView
 from .views.base import StoreView
-from .views.downloads import DownloadsCard
-from .views.guided import GuidedView
+from .views.exports import ExportsCard
 from .views.headline import HeadlineView
-from .views.live import LiveView
-from .views.measured import MeasuredView
-from .views.player import PlayerView
+from .views.lessons import LessonsView
+from .views.measurements import MeasurementsView
 from .views.sidebar import (
     SESSIONS,
     SESSIONS_LOCK,
@@ -43,6 +42,7 @@ from .views.sidebar import (
     TrainCard,
 )
 from .views.study import StudyView
+from .views.teaching import TeachingLiveView
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -57,11 +57,11 @@ the speed; watch the plots. The *Lessons* tab has guided scenarios.
 """
 
 TABS: list[tuple[str, type[StoreView]]] = [
-    ("Live", LiveView),
-    ("Animation", PlayerView),
+    ("Live", TeachingLiveView),
+    ("Animation", AnimationView),
     ("Study", StudyView),
-    ("Lessons", GuidedView),
-    ("Measurements", MeasuredView),
+    ("Lessons", LessonsView),
+    ("Measurements", MeasurementsView),
 ]
 """The main area's tabs in order: (label, view class); each class takes ``store=``."""
 
@@ -121,7 +121,7 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         SESSIONS[id(store)] = store
     sidebar = [cls(store=store) for cls in SIDEBAR]
     tabs = {label: cls(store=store) for label, cls in TABS}
-    downloads = DownloadsCard(store=store)
+    downloads = ExportsCard(store=store)
     downloads.live = tabs["Live"]
     status = StatusCard(store=store)
     headline = HeadlineView(store=store)

@@ -56,6 +56,12 @@ class Lesson:
         if not self.steps:
             raise ValueError(f"lesson {self.key!r} needs at least one step")
 
+    @property
+    def explanation(self) -> str:
+        """The whole lesson as one text: its summary and every step's text, in order."""
+        return " ".join([self.summary, *(f"{i}. {st.title}: {st.text}"
+                                         for i, st in enumerate(self.steps, start=1))])
+
     def step(self, index: int) -> LessonStep:
         """Step ``index`` (0-based), clamped to the first/last step."""
         return self.steps[min(max(int(index), 0), len(self.steps) - 1)]

@@ -57,7 +57,10 @@ def apply_scenario(state: Any, scenario: sc.Scenario, speed_kmh: float | None = 
         scenario = dataclasses.replace(scenario, speeds=(kmh_to_ms(speed_kmh),)
                                        + tuple(scenario.speeds[1:]))
     preset = scenario.site.preset
-    if preset is not None and state.site.preset != preset:
+    # Only needed when the foundation changes too (otherwise the preset loads first anyway);
+    # skipping it keeps a lesson step or an upload to one new snapshot in the common case.
+    if (preset is not None and state.site.foundation != "layered"
+            and state.site.preset != preset):
         with state.batch():
             state.site.preset = preset
     state.apply_scenario(scenario)
