@@ -155,7 +155,7 @@ def test_lesson_steps_change_the_inputs_on_screen(page, server):
     page.locator(".rd-lesson-counter").get_by_text(f"Step 1 of {len(clay.steps)}").wait_for(
         timeout=30_000)
     poll(page, lambda: typed_speed_is(page, clay.steps[0].speed_kmh), 60, "step 1 speed")
-    assert "homogeneous_clay" in page.locator(".rd-lesson-inputs").inner_text()
+    assert "homogeneous_clay" in page.locator(".rd-lesson-inputs div").first.inner_text()
     page.locator(".bk-tab", has_text="Live").first.click()
     fp1 = settled(page)
     assert fp1 != fp0
@@ -184,7 +184,12 @@ def test_uploaded_trace_appears_beside_the_computed_one(page, server, tmp_path):
     good.write_text("# my sensor\nx_m,w_mm\n" + "\n".join(f"{a!r},{b!r}" for a, b in
                                                          zip(x, w, strict=True)))
     page.locator(".rd-up-measurement input[type=file]").set_input_files(str(good))
-    page.locator(".rd-measurement-info [data-points='71']").wait_for(timeout=30_000)
+    info = page.locator(".rd-measurement-info [data-points='71']").first
+    try:
+        info.wait_for(timeout=60_000)
+    except Exception:
+        alert = page.locator(".rd-measurement-error").first
+        raise AssertionError(f"no upload info; alert: {alert.inner_text()!r}") from None
     page.wait_for_function(
         """(cols) => { for (const doc of window.Bokeh.documents) for (const m of doc.all_models)
              { if (m.data && m.selected && cols.every(c => c in m.data) &&

@@ -171,9 +171,15 @@ class TeachingLiveView(LiveView):
         dms = super()._dynamic_maps()
         extra = {"snapshot": _pinned_snapshot, "history": _pinned_history, "daf": _pinned_daf,
                  "peaks": _pinned_peaks}
+        # The composed overlay takes the live plots' options again: legends outside, right,
+        # empty entries hidden (an unpinned curve lists nothing); no legend on the snapshot
+        # and history (the bar names the pinned case).
+        legend = {"snapshot": False, "history": False, "daf": True, "peaks": True}
         for name, fn in extra.items():
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
-            dms[name] = (dms[name] * pinned).opts(*live_opts())
+            dms[name] = (dms[name] * pinned).opts(
+                *live_opts(), hv.opts.Overlay(show_legend=legend[name], legend_position="right",
+                                              hooks=[plots.hide_empty_legend_items]))
         return dms
 
     # ------------------------------------------------------------------ pin
