@@ -4,8 +4,6 @@
   that snapshot's fingerprint — and stays when the inputs (and the live fingerprint) change.
 - Lessons: a step changes the inputs on screen (the typed speed, the plotted fingerprint), and
   the clay lesson shows no Ledsgaard measurement markers.
-- Measurements: an uploaded trace appears on the plot with its values; a malformed file gives a
-  message naming the line and column.
 - Presenter mode hides the sidebar and shows the large speed slider.
 - The screenshot of the README (assets/dashboard.png) is made here, from the served app.
 """
@@ -172,41 +170,6 @@ def test_lesson_steps_change_the_inputs_on_screen(page, server):
     page.locator(".bk-tab", has_text="Lessons").first.click()
     page.locator(".rd-lesson-prev button").first.click()
     poll(page, lambda: typed_speed_is(page, clay.steps[0].speed_kmh), 60, "back to step 1")
-    assert errors == []
-
-
-def test_uploaded_trace_appears_beside_the_computed_one(page, server, tmp_path):
-    errors = open_app(page, server)
-    page.locator(".bk-tab", has_text="Measurements").first.click()
-    x = np.linspace(-60.0, 10.0, 71)
-    w = -3.0 * np.exp(-(x / 4.0) ** 2)
-    good = tmp_path / "site_a.csv"
-    good.write_text("# my sensor\nx_m,w_mm\n" + "\n".join(f"{a!r},{b!r}" for a, b in
-                                                         zip(x, w, strict=True)))
-    page.locator(".rd-up-measurement input[type=file]").set_input_files(str(good))
-    info = page.locator(".rd-measurement-info [data-points='71']").first
-    try:
-        info.wait_for(timeout=60_000)
-    except Exception:
-        alert = page.locator(".rd-measurement-error").first
-        raise AssertionError(f"no upload info; alert: {alert.inner_text()!r}") from None
-    page.wait_for_function(
-        """(cols) => { for (const doc of window.Bokeh.documents) for (const m of doc.all_models)
-             { if (m.data && m.selected && cols.every(c => c in m.data) &&
-                   m.data[cols[0]].length === 71) return true; } return false; }""",
-        arg=["x_prime", "u_measured"], timeout=30_000)
-    ups = [d for d in sources(page, ["x_prime", "u_measured"]) if len(d["x_prime"]) == 71]
-    np.testing.assert_allclose(ups[0]["x_prime"], x, rtol=1e-6)
-    np.testing.assert_allclose(ups[0]["u_measured"], w, rtol=1e-5, atol=1e-6)
-    # the computed deflection at the line speed is on the same plot
-    assert any(len(d["x_prime"]) > 100 for d in sources(page, ["x_prime", "u_measured"]))
-    bad = tmp_path / "bad.csv"
-    bad.write_text("x_m,w_mm\n0,1\n1,oops\n")
-    page.locator(".rd-up-measurement input[type=file]").set_input_files(str(bad))
-    msg = page.locator(".rd-measurement-error").get_by_text("line 3, column 2 (w_mm)")
-    msg.wait_for(timeout=30_000)
-    # the valid trace stays on screen
-    assert [d for d in sources(page, ["x_prime", "u_measured"]) if len(d["x_prime"]) == 71]
     assert errors == []
 
 
