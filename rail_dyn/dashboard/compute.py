@@ -45,10 +45,10 @@ EXECUTOR = ThreadPoolExecutor(max_workers=6, thread_name_prefix="rail_dyn-dashbo
 OBSERVATION_HALF_WIDTH = 17.0
 """m: half the finite solver's peak-averaging window around the observation point."""
 
-SWEEP_STEP = kmh_to_ms(1.5)
-"""Speed step of the DAF curve (m/s): 1.5 km/h, so the sampled maximum is within 0.75 km/h of
-a smooth peak; the refined critical speed is added as one more point. The moving solver costs
-a few milliseconds per speed once the soil table is built."""
+SWEEP_STEP = kmh_to_ms(3.0)
+"""Speed step of the DAF curve (m/s): 3 km/h (smooth curves); every local maximum is then refined
+to ≤ 1 km/h by ``rd.speed_sweep(refine=True)``, so the curve's maximum is the refined one. The
+moving solver costs a few milliseconds per speed once the soil table is built."""
 
 
 def cached(key: tuple, fn: Callable[[], Any]) -> Any:
@@ -83,13 +83,30 @@ def run_case(inputs: Inputs, method: str | None = None,
                            **opts)
 
 
+def critical_n_speeds(inputs: Inputs) -> int:
+    """Grid size of the critical-speed sweep: :data:`SWEEP_STEP` apart over
+    ``rd.critical_speed``'s default range (≈ 0.1 c_low … 1.3 c_high), 60 … 400 speeds. Finer
+    than its default 60 so close double peaks of an axle pattern are both bracketed (Ledsgaard:
+    the 60-point grid refines the lower peak at 173.5 km/h, DAF 6.876; this grid the higher one
+    at 176.2 km/h, DAF 6.894)."""
+    soil = inputs.soil
+    if isinstance(soil, SoilProfile):
+        top = 1.3 * max(lay.cr for lay in soil.layers)
+    else:
+        top = 1.5 * float(inputs.track.critical_speed_winkler(soil.k))
+    return int(np.clip(math.ceil(top / SWEEP_STEP), 60, 400))
+
+
 def critical(inputs: Inputs, **options: Any) -> CriticalSpeed | None:
-    """Cached ``rd.critical_speed`` of the snapshot's soil, track and train (the refined sweep
-    maximum and the two dispersion estimates, m/s); None when it finds no resonance."""
+    """Cached ``rd.critical_speed`` of the snapshot's soil, track and train on a fine grid
+    (:func:`critical_n_speeds`), every DAF maximum refined to ≤ 1 km/h: the governing (sweep)
+    estimate, the two dispersion estimates (m/s) and the refined sweep table that draws the DAF
+    curve. None when it finds no resonance."""
     def work() -> CriticalSpeed | None:
         try:
             return rd.critical_speed(inputs.soil, inputs.track, inputs.train,
-                                     coupling=inputs.coupling, f_max=inputs.f_max, **options)
+                                     coupling=inputs.coupling, f_max=inputs.f_max,
+                                     n_speeds=critical_n_speeds(inputs), **options)
         except SolverInputError as err:
             log.info("no critical speed for %s: %s", inputs.fingerprint, err)
             return None
@@ -121,24 +138,25 @@ def sweep_range(inputs: Inputs, crit: CriticalSpeed | None) -> tuple[float, floa
 
 
 def sweep_speeds(inputs: Inputs, crit: CriticalSpeed | None) -> np.ndarray:
-    """Speeds (m/s) of the DAF curve: :data:`SWEEP_STEP` apart over :func:`sweep_range`, plus
-    the refined critical speed, so the curve's maximum is the refined one."""
+    """Speeds (m/s) of the DAF curve's grid: :data:`SWEEP_STEP` apart over :func:`sweep_range`
+    (the refinement adds points around each maximum)."""
     lo, hi = sweep_range(inputs, crit)
     n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, 20)
-    speeds = np.linspace(lo, hi, n)
-    if crit is not None and lo < crit.sweep < hi:
-        speeds = np.unique(np.append(speeds, float(crit.sweep)))
-    return speeds
+    return np.linspace(lo, hi, n)
 
 
 def sweep(inputs: Inputs, crit: CriticalSpeed | None, **options: Any) -> pd.DataFrame:
-    """Cached ``rd.speed_sweep`` table of the DAF curve (speed m/s, peak_up, peak_down,
-    peak_to_peak m, daf –) over :func:`sweep_speeds`."""
+    """The DAF curve's table (speed m/s, peak_up, peak_down, peak_to_peak m, daf –, refined):
+    ``crit.sweep_table``, the refined sweep of the critical-speed estimate itself, so the
+    curve's maximum *is* the governing critical speed; without an estimate a cached
+    ``rd.speed_sweep(refine=True)`` over :func:`sweep_speeds`."""
+    if crit is not None and crit.sweep_table is not None:
+        return crit.sweep_table
     speeds = sweep_speeds(inputs, crit)
 
     def work() -> pd.DataFrame:
         return rd.speed_sweep(inputs.soil, inputs.track, inputs.train, speeds, method="moving",
-                              **(inputs.solver_options() | options))
+                              refine=True, **(inputs.solver_options() | options))
 
     return cached(("dashboard.sweep", inputs.case_key(), tuple(np.round(speeds, 12)),
                    tuple(sorted(options.items()))), work)
@@ -147,12 +165,12 @@ def sweep(inputs: Inputs, crit: CriticalSpeed | None, **options: Any) -> pd.Data
 def coarse_table_helps(inputs: Inputs) -> bool:
     """True when the progressive coarse soil table (issue 10) would give a first result sooner:
     the solver offers it and the full table of this soil is not built yet."""
-    from ..soil import green
+    from ..soil.green import moving_table_ready
 
-    ready = getattr(green, "moving_table_ready", None)  # issue 10's function, once merged
-    if ready is None or not isinstance(inputs.soil, SoilProfile):
+    if not isinstance(inputs.soil, SoilProfile):
         return False
-    return not ready(inputs.soil, coupling=inputs.coupling, sigma=inputs.track.bell_sigma)
+    return not moving_table_ready(inputs.soil, coupling=inputs.coupling,
+                                  sigma=inputs.track.bell_sigma)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,8 @@ import param
 from .. import presets, trains
 from ..soil.layers import SoilInputError, SoilProfile
 from ..soil.winkler import WinklerFoundation
+from ..track import registry
+from ..track.models import TrackInputError
 from ..units import kmh_to_ms, ms_to_kmh
 from .store import Inputs
 
@@ -286,88 +288,45 @@ def _same_profile(a: SoilProfile, b: SoilProfile, rtol: float = 1e-9) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-_UNITS = (("EI", "N·m²", (1e3, 1e12)), ("kv", "N/m", (1e4, 1e13)), ("kh", "N/m", (1e4, 1e13)),
-          ("_E", "Pa", (1e4, 1e13)), ("_A", "m²", (1e-5, 100.0)), ("rho", "kg/m³", (1.0, 2e4)),
-          ("loss", "–", (0.0, 0.5)), ("spacing", "m", (0.1, 5.0)), ("nu", "–", (0.0, 0.499)),
-          ("ks", "–", (0.1, 1.0)), ("height", "m", (0.1, 10.0)), ("width", "m", (0.5, 30.0)),
-          ("mass", "kg/m", (10.0, 1e5)), ("n_layers", "–", (1, 20)))
-
-
-def _unit_and_bounds(field: str) -> tuple[str, tuple]:
-    for suffix, unit, bounds in _UNITS:
-        if field.endswith(suffix) or field == suffix.lstrip("_"):
-            return unit, bounds
-    return "SI", (0.0, None)
+TRACK_MODELS = {m.label: m.key for m in registry.TRACK_MODELS.values()}
+"""Menu label → registry key of every track model (:mod:`rail_dyn.track.registry`)."""
 
 
 def _track_param_class(model: str) -> type[param.Parameterized]:
-    """A param class with one ``param.Number`` per field of the engine's track dataclass (bounds,
-    unit in ``doc`` and ``label``), defaults from the DATA.md preset."""
-    import dataclasses
-
-    from ..track import presets as track_presets
-
-    factory, desc = track_presets.TRACKS[model]
-    base = factory()
-    attrs: dict[str, Any] = {"__doc__": desc}
-    for f in dataclasses.fields(base):
-        if not f.init:
-            continue
-        value = getattr(base, f.name)
-        unit, bounds = _unit_and_bounds(f.name)
-        label = f"{f.name} ({unit})"
-        if isinstance(value, int) and not isinstance(value, bool):
-            attrs[f.name] = param.Integer(default=value, bounds=bounds, label=label,
-                                          doc=f"{f.name}, {unit}.")
-        elif isinstance(value, float):
-            attrs[f.name] = param.Number(default=value, bounds=bounds, label=label,
-                                         doc=f"{f.name}, {unit}.")
+    """A param class with one parameter per field of the registered model ``model``: label,
+    unit, widget range (softbounds) and optionality from its field metadata
+    (:func:`rail_dyn.track.fields.field_info`); defaults are the class defaults (the DATA.md
+    preset). No hard bounds here: the engine validates and names the field in its message, which
+    the track card shows."""
+    entry = registry.track_model(model)
+    attrs: dict[str, Any] = {"__doc__": entry.description, "model": model}
+    for name, info in entry.fields.items():
+        default = entry.cls.__dataclass_fields__[name].default
+        doc = f"{info.doc} ({info.unit})" if info.doc else f"{info.label}, {info.unit}."
+        kind = param.Integer if info.integer else param.Number
+        attrs[name] = kind(default=default, label=info.label, doc=doc,
+                           allow_None=info.optional, softbounds=info.softbounds)
 
     def build(self: param.Parameterized) -> Any:
-        kw = {n: getattr(self, n) for n in self.param if n != "name"}
-        return type(base)(**kw)
+        return entry.build(**{n: getattr(self, n) for n in entry.fields})
 
     attrs["build"] = build
-    attrs["model"] = model
-    return type(f"{type(base).__name__}Params", (param.Parameterized,), attrs)
+    return type(f"{entry.cls.__name__}Params", (param.Parameterized,), attrs)
 
 
-class Model1Params(param.Parameterized):
-    """Model 1 (DATA.md, Article I Table 2): one Euler–Bernoulli beam for rail + embankment."""
-
-    model = "model1"
-    EI = param.Number(default=80e6, bounds=(1e5, 1e11), label="EI (N·m²)",
-                      doc="Bending stiffness of the track–embankment beam, N·m².")
-    mass = param.Number(default=18270.0, bounds=(10.0, 1e5), label="mass (kg/m)",
-                        doc="Mass per metre of track, kg/m (ρ·A = 1800 × 10.15).")
-    width = param.Number(default=9.0, bounds=(0.5, 30.0), label="bottom width (m)",
-                         doc="Embankment bottom width in contact with the soil, m "
-                             "(bell σ = width/6).")
-    loss = param.Number(default=0.01, bounds=(0.0, 0.5), label="loss factor α (–)",
-                        doc="Hysteretic loss factor of the beam, –.")
-
-    def build(self) -> Any:
-        from ..track import EulerBernoulliTrack
-
-        return EulerBernoulliTrack(EI=self.EI, mass=self.mass, width=self.width, loss=self.loss)
-
-
-TRACK_MODELS = {"Model 1 (beam)": "model1",
-                "Model 2 (rail, sleepers, Timoshenko embankment)": "model2",
-                "Model 3 (rail, sleepers, continuum embankment)": "model3"}
+_PARAM_CLASSES = {key: _track_param_class(key) for key in registry.TRACK_MODELS}
 
 
 def track_params(model: str) -> param.Parameterized:
     """A fresh parameter object for track model ``model`` ('model1', 'model2', 'model3')."""
-    if model == "model1":
-        return Model1Params()
-    return _track_param_class(model)()
+    return _PARAM_CLASSES[model]()
 
 
 class TrackState(param.Parameterized):
     """Track model selector and the selected model's parameters."""
 
-    model = param.Selector(default="Model 1 (beam)", objects=list(TRACK_MODELS),
+    model = param.Selector(default=registry.TRACK_MODELS["model1"].label,
+                           objects=list(TRACK_MODELS),
                            label="Track model", doc="Track–embankment model (Article I Fig. 2).")
     params = param.ClassSelector(class_=param.Parameterized, label="Track parameters",
                                  doc="Parameters of the selected model.")
@@ -386,7 +345,11 @@ class TrackState(param.Parameterized):
         """The engine's track object; raises :class:`InputError` when invalid or unavailable."""
         try:
             obj = self.params.build()
-        except ValueError as err:
+        except TrackInputError as err:
+            info = registry.track_model(self.model_key).fields.get(err.field)
+            self.error = f"{info.label if info else err.field}: {err.reason}"
+            raise InputError("track", self.error) from None
+        except (TypeError, ValueError) as err:
             self.error = str(err)
             raise InputError("track", self.error) from None
         self.error = ""
@@ -607,8 +570,11 @@ class DashboardState(param.Parameterized):
                     layers.append(sc.LayerSpec(h, float(rec["rho"]), float(rec["eta"]),
                                                cs=float(rec["cs"]), cp=float(rec["cp"])))
             site_spec = sc.SiteSpec(layers=tuple(layers), damping=site.damping)
+        # None (an optional field left at "not modelled", e.g. Model 1's EA) has no TOML form:
+        # omitted, the scenario takes the class default
+        values = {k: v for k, v in self.track.values().items() if v is not None}
         track_spec = sc.TrackSpec(model=self.track.model_key,
-                                  params=tuple(sorted(self.track.values().items())))
+                                  params=tuple(sorted(values.items())))
         kind = TRAIN_KINDS[self.train.kind]
         if kind == CUSTOM:
             tr = self.train.custom

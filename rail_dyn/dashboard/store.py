@@ -436,12 +436,14 @@ class DataStore(param.Parameterized):
                 self.last_seconds = res.seconds
                 self.published_at = time.perf_counter()
                 try:
-                    self.param.update(result=res, busy=False, finite_running=False, error="",
-                                      progress=1.0 if finite else 0.0,
+                    # the views render in the result's watchers; only then is the store idle
+                    self.param.update(result=res, error="", progress=1.0 if finite else 0.0,
                                       updates=self.updates + 1)
+                    self.param.update(busy=False, finite_running=False)
                 except Exception:  # a view failed to render: say so on the page
                     log.exception("rendering the result %s failed", res.fingerprint)
-                    self.param.update(busy=False, error="Showing the new result failed; the "
+                    self.param.update(busy=False, finite_running=False,
+                                      error="Showing the new result failed; the "
                                                         "server log has the details.")
                 return
 

@@ -172,7 +172,7 @@ def test_study_gives_one_daf_curve_per_value(app):
     assert list(study.study) == ["embankment EI (Model 1) = ×0.5",
                                  "embankment EI (Model 1) = ×2"]
     a, b = study.study.values()
-    assert len(a) == 61
+    assert len(a) >= 61  # 61 speeds + the refinement around each maximum
     assert a["daf"].iloc[-1] != b["daf"].iloc[-1]
 
 
@@ -184,5 +184,5 @@ def test_lessons_set_valid_inputs_in_one_snapshot(key):
     a.views["tabs"]["Lessons"].apply(key)
     assert a.store.state.errors == {} and a.store.state.inputs is not None
     assert len(seen) <= 1
-    assert len(LESSONS[key].explanation) > 100
+    assert a.store.state.inputs.speed == pytest.approx(LESSONS[key].step(0).scenario.speeds[0])
     a.views["destroy"](None)

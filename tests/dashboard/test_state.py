@@ -196,14 +196,22 @@ def test_invalid_state_cannot_be_saved():
         st.to_scenario()
 
 
-@pytest.mark.parametrize("model", ["model2", "model3"])
-def test_track_models_expose_their_fields_with_bounds_and_units(model):
+@pytest.mark.parametrize("model", ["model1", "model2", "model3"])
+def test_track_forms_come_from_the_registry_metadata(model):
     from rail_dyn.dashboard.state import TRACK_MODELS, track_params
+    from rail_dyn.track.registry import track_model
 
     p = track_params(model)
     names = [n for n in p.param if n != "name"]
-    assert names and all(p.param[n].bounds is not None for n in names)
-    assert all("(" in p.param[n].label for n in names)  # the unit is in the label
+    info = track_model(model).fields
+    assert names == list(info)
+    assert all(p.param[n].label == info[n].label for n in names)  # "EI (N·m²)": unit shown
     st = DashboardState()
     st.track.model = next(k for k, v in TRACK_MODELS.items() if v == model)
-    assert st.errors == {} and type(st.inputs.track).__name__.startswith("Model")
+    assert st.errors == {} and type(st.inputs.track) is track_model(model).cls
+    good = st.inputs
+    # an invalid field: the message names it by its label; the last valid inputs stay
+    field = next(n for n in names if info[n].unit == "m" and not info[n].optional)
+    setattr(st.track.params, field, -1.0)
+    assert st.errors["track"].startswith(info[field].label)
+    assert st.inputs is good

@@ -146,22 +146,32 @@ def test_finite_run_cancel_keeps_moving_result():
 
 def test_ledsgaard_verdict_matches_refined_critical_speed():
     """Ledsgaard, X2000 axles, Model 1: the headline's governing critical speed is within
-    2 km/h of ``rd.critical_speed(...).sweep`` (refined sweep maximum), and the DAF curve's
-    maximum is within 2 km/h of it (the issue's acceptance criterion)."""
+    2 km/h of ``rd.critical_speed(...).sweep`` (refined sweep maximum) on the dashboard's grid,
+    and the DAF curve's maximum is within 2 km/h of it (the issue's acceptance criterion)."""
+    from rail_dyn.dashboard.compute import critical_n_speeds
+
     st = DashboardState()
     assert st.site.preset == "ledsgaard" and st.track.model_key == "model1"
     res = Computation(st.inputs).run()
     v = res.verdict
     soil, track, train = rd.presets.site("ledsgaard"), rd.presets.track("model1"), \
         rd.trains.x2000("axle")
-    ref = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0)
+    n = critical_n_speeds(st.inputs)
+    ref = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0, n_speeds=n)
     assert abs(v.critical_speed - ref.sweep) * 3.6 <= 2.0
     curve_max = float(res.sweep["speed"].iloc[int(res.sweep["daf"].idxmax())])
     assert abs(curve_max - ref.sweep) * 3.6 <= 2.0
-    assert res.sweep["daf"].max() == pytest.approx(ref.sweep_daf, rel=0.02)
+    assert res.sweep["daf"].max() == pytest.approx(ref.sweep_daf, rel=1e-6)
+    # the issue's own figure: at ≤ 2 km/h resolution the maximum is at 176 km/h, DAF 6.9
+    assert v.critical_speed * 3.6 == pytest.approx(176.0, abs=2.0)
+    assert v.critical_daf == pytest.approx(6.9, abs=0.05)
+    # rd.critical_speed's default 60-speed grid refines the lower of two close peaks: it may
+    # only find a DAF at most the fine grid's
+    default = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0)
+    assert default.sweep_daf <= v.critical_daf * (1 + 1e-9)
     # the three estimates, their range and the line speed ratio
     lo, hi = v.estimate_range
     assert lo <= v.critical_speed <= hi
     assert v.ratio == pytest.approx(st.speed / ref.sweep)
     assert v.allowed_speed(0.7) == pytest.approx(0.7 * ref.sweep)
-    assert not v.respects(0.7)  # 185 km/h on a ≈ 173 km/h site
+    assert not v.respects(0.7)  # 185 km/h on a ≈ 176 km/h site

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from serving import CHROMIUM, CHROMIUM_ARGS, Server
 
@@ -19,6 +21,6 @@ def browser_context_args(browser_context_args):
 
 @pytest.fixture(scope="session")
 def server():
-    srv = Server("--warm")
+    srv = Server("--setup", str(Path(__file__).with_name("warm_cache.py")), timeout=400.0)
     yield srv
     srv.stop()

@@ -23,7 +23,7 @@ def open_app(page, server, errors=None, failed=None):
         page.on("pageerror", lambda e: errors.append(str(e)))
     if failed is not None:
         page.on("requestfailed", lambda r: failed.append(r.url))
-    page.goto(server.url)
+    page.goto(server.url, timeout=180_000)
     page.locator(".rd-headline .rd-verdict").wait_for(timeout=180_000)
     settle(page)
     page.wait_for_timeout(500)
@@ -196,7 +196,7 @@ def test_scenario_upload_restores_state(page, server, tmp_path):
     path.write_text(scenario.dumps(st.to_scenario()))
     open_app(page, server)
     page.locator(".rd-up-toml input[type=file]").set_input_files(str(path))
-    page.locator(".rd-headline").get_by_text("100 km/h").wait_for(timeout=60_000)
+    page.locator(".rd-headline .rd-num").get_by_text("100 km/h").wait_for(timeout=120_000)
     downloaded = scenario.loads(_download(page, "rd-dl-toml").read_text())
     assert downloaded == scenario.loads(path.read_text())
 

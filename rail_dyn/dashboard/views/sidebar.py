@@ -90,12 +90,15 @@ class SiteCard(StoreView):
         self._syncing = False
         self._pushing_table = False
         self.alert = _alert("rd-site-error")
-        self.preset = pn.widgets.Select.from_param(site.param.preset, name="Site preset")
+        self.preset = pn.widgets.Select.from_param(site.param.preset, name="Site preset",
+                                                 css_classes=["rd-preset"])
         self.foundation = pn.widgets.RadioButtonGroup.from_param(site.param.foundation,
-                                                                 button_type="default")
+                                                                 button_type="default",
+                                                                 css_classes=["rd-foundation"])
         self.winkler_k = pn.widgets.FloatInput.from_param(site.param.winkler_k,
                                                           name="Winkler k (N/m²)")
-        self.entry_mode = pn.widgets.RadioButtonGroup.from_param(site.param.entry_mode)
+        self.entry_mode = pn.widgets.RadioButtonGroup.from_param(site.param.entry_mode,
+                                                                 css_classes=["rd-entry-mode"])
         self.damping = pn.widgets.Select.from_param(site.param.damping, name="Soil damping")
         self.table = pn.widgets.Tabulator(
             site.layers.copy(), show_index=False, layout="fit_columns",
@@ -186,7 +189,7 @@ class TrackCard(StoreView):
         track.param.watch(self._on_params, "params")
         self.store.state.param.watch(self._on_error, "errors")
         self._on_params()
-        self._layout = card("Track", self.model, self.fields, self.alert, collapsed=True)
+        self._layout = card("Track", self.model, self.fields, self.alert)
 
     def _on_params(self, *_: Any) -> None:
         p = self.track.params
