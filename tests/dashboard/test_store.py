@@ -175,3 +175,23 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     assert v.ratio == pytest.approx(st.speed / ref.sweep)
     assert v.allowed_speed(0.7) == pytest.approx(0.7 * ref.sweep)
     assert not v.respects(0.7)  # 185 km/h on a ≈ 176 km/h site
+
+
+def test_new_soil_shows_a_coarse_result_first_then_the_full_one():
+    """Progressive soil (issue 10's soil_table="coarse"): for a soil whose full table is not
+    built, the store publishes a complete coarse result (marked coarse) and then the full one,
+    both for the same snapshot; the peaks agree within the coarse table's 2 %."""
+    st = DashboardState()
+    df = st.site.layers.copy()
+    df.loc[1, "cs"] = 43.7  # a soil no other test builds
+    st.site.layers = df
+    store = DataStore(st, autostart=False)
+    published = []
+    store.param.watch(lambda e: published.append(e.new), "result")
+    store.submit(st.inputs)
+    wait(lambda: not store.busy, timeout=600)
+    assert [r.coarse for r in published] == [True, False]
+    assert {r.fingerprint for r in published} == {st.inputs.fingerprint}
+    coarse, full = published
+    assert coarse.moving.peak_to_peak == pytest.approx(full.moving.peak_to_peak, rel=0.02)
+    assert store.result is full

@@ -322,6 +322,7 @@ def test_every_pane_shows_the_inputs_on_screen(page, server, tmp_path):
         worst = max(worst, check_daf_curve(page, expected))
         driver.log.append(f"{i}: {actions} → {expected.fingerprint} "
                           f"(settled after {time.monotonic() - t_seq:.1f} s)")
+        print(driver.log[-1], flush=True)
     print(f"\n{N_SEQUENCES} sequences in {time.monotonic() - t0:.0f} s; worst DAF difference "
           f"{worst:.1e}\n" + "\n".join(driver.log))
     assert math.isfinite(worst)
