@@ -5,6 +5,8 @@
 - :mod:`.sidebar` — site, track, train, speed/solver and status cards (inputs);
 - :mod:`.headline` — the verdict (governing critical speed, margin, line speed);
 - :mod:`.live` — the live plots; :mod:`.study` — the parameter study;
-- :mod:`.downloads`, :mod:`.player`, :mod:`.guided`, :mod:`.measured` — exports, animation,
-  lessons and measurements as they were before the restructure (issue 9B replaces them).
+- :mod:`.teaching` — the Live tab with Pin and presenter mode; :mod:`.player`,
+  :mod:`.animation` — the train passing and the automatic speed sweep; :mod:`.lessons` —
+  guided scenarios in steps; :mod:`.measurements` — Ledsgaard and uploaded traces;
+  :mod:`.exports` — report, CSV and TOML; :mod:`.ground` — the field beside the track.
 """
