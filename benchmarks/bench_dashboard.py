@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "ui"))
 
 from playwright.sync_api import sync_playwright  # noqa: E402
-from serving import CHROMIUM, CHROMIUM_ARGS, Server  # noqa: E402
+from serving import CHROMIUM, CHROMIUM_ARGS, WARM_SETUP, Server  # noqa: E402
 
 JS_TAGS = """() => { const out = [];
   const walk = (root) => root.querySelectorAll('*').forEach(el => {
@@ -91,7 +91,7 @@ def main() -> None:
     ap.add_argument("--edits", type=int, default=5)
     args = ap.parse_args()
     print("load:", os.getloadavg())
-    srv = Server("--setup", str(ROOT / "tests" / "ui" / "warm_cache.py"), timeout=600.0)
+    srv = Server("--setup", str(WARM_SETUP), timeout=600.0)
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)

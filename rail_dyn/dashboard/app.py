@@ -162,9 +162,12 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
 
 
 def warm() -> None:
-    """Fill the shared cache for the default site (server start: ``panel serve --warm``)."""
+    """Load (or compile) the soil kernel and fill the shared cache for the default site
+    (server start: ``panel serve --setup rail_dyn/dashboard/warm_cache.py``)."""
+    from ..soil.kernel import warm_up
     from .store import Computation
 
+    warm_up()
     st = DashboardState()
     if st.inputs is not None:
         try:

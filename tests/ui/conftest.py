@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-from serving import CHROMIUM, CHROMIUM_ARGS, Server
+from serving import CHROMIUM, CHROMIUM_ARGS, WARM_SETUP, Server
 
 
 @pytest.fixture(scope="session")
@@ -21,6 +19,6 @@ def browser_context_args(browser_context_args):
 
 @pytest.fixture(scope="session")
 def server():
-    srv = Server("--setup", str(Path(__file__).with_name("warm_cache.py")), timeout=400.0)
+    srv = Server("--setup", str(WARM_SETUP), timeout=400.0)
     yield srv
     srv.stop()

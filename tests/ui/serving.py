@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+WARM_SETUP = ROOT / "rail_dyn" / "dashboard" / "warm_cache.py"
+"""The ``--setup`` script of ``make serve``: compile/load the kernel, fill the default site."""
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]

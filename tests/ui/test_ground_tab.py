@@ -6,7 +6,7 @@ distance is named next to its input while the image stays."""
 from __future__ import annotations
 
 import pytest
-from serving import CHROMIUM, CHROMIUM_ARGS, Server
+from serving import CHROMIUM, CHROMIUM_ARGS, WARM_SETUP, Server
 
 pytestmark = [pytest.mark.ui, pytest.mark.timeout(1800)]
 
@@ -24,7 +24,7 @@ def browser_context_args(browser_context_args):
 
 @pytest.fixture(scope="module")
 def ground_server():
-    srv = Server("--warm", timeout=400)  # a loaded 2-core machine: warm-up takes minutes
+    srv = Server("--setup", str(WARM_SETUP), timeout=400)  # warm-up can take minutes
     yield srv
     srv.stop()
 

@@ -1,0 +1,10 @@
+"""``panel serve --setup`` script (``make serve`` and the browser tests): load or compile the
+soil kernel and fill the shared cache for the default site before the server accepts sessions.
+
+No Panel object is created here. ``--warm`` would run app.py outside a session, after which
+Panel served its stylesheets from the CDN (a failed request on a closed network).
+"""
+
+from rail_dyn.dashboard.app import warm
+
+warm()
