@@ -35,7 +35,8 @@ def contact_transfer(track: object, kx: np.ndarray, omega: np.ndarray,
     Tx = np.zeros(kx.shape, dtype=complex)
     if not live.any():
         return Tz, Tx
-    if not hasattr(track, "dynamic_stiffness"):
+    # Model 1 without its axial DOF (EA None) has no 2×2 form: the vertical route
+    if not hasattr(track, "dynamic_stiffness") or getattr(track, "EA", 0.0) is None:
         # (F = 0 where the soil is rigid: 1/F overflows there, and those points are not used)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             H = np.asarray(track.rail_receptance(kx, omega, flex), dtype=complex)

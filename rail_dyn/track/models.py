@@ -172,13 +172,16 @@ class EulerBernoulliTrack(_SoilContact):
     mass : mass per unit length, kg/m (default 18 270 = 1800 kg/m³ × 10.15 m²).
     width : bottom width in contact with the soil, m (default 9).
     loss : hysteretic loss factor α of the beam, – (K̃ = K(1 + iα) − ω²M; default 0.01).
-    EA : axial stiffness, N, or None. Default THESIS_EA = E·A = 100e6 Pa × 10.15 m² = 1.015e9 N
-        (DATA.md Model 1): the thesis's Model 1 (Article II) moves vertically *and*
+    EA : axial stiffness, N, or None (default: None, vertical only). ``EA=THESIS_EA`` = E·A =
+        100e6 Pa × 10.15 m² = 1.015e9 N (DATA.md Model 1) gives the thesis's Model 1 (Article
+        II), which moves vertically *and*
         longitudinally, its axis coupled to the soil's longitudinal flexibility (xx, and xz
         between the directions) at every coupling point. None: vertical only (w, θ), the soil
         entering through zz alone. The longitudinal motion carries the same mass per length.
         On a soil with ν → 0.5 the coupling G_xz vanishes and EA changes nothing; on Article
         II's sand (ν = 0.4) and clay (ν = 0.3) it stiffens the track (tests/track/test_axial.py).
+        The default stays vertical-only until every result built on the track's contact force
+        (ground field, Article II checks, the dashboard's verdict) is re-validated with it.
     """
 
     EI: float = track_field(80e6, unit="N·m²", label="EI (N·m²)", **POSITIVE,
@@ -191,7 +194,7 @@ class EulerBernoulliTrack(_SoilContact):
                                doc="Bottom width in contact with the soil (bell σ = width/6).")
     loss: float = track_field(0.01, unit="–", label="loss factor α (–)", loss_factor=True,
                               softbounds=(0.0, 0.5), doc="Hysteretic loss factor of the beam.")
-    EA: float | None = track_field(THESIS_EA, unit="N", label="EA (N)", **POSITIVE, optional=True,
+    EA: float | None = track_field(None, unit="N", label="EA (N)", **POSITIVE, optional=True,
                                    softbounds=(1e6, 1e12),
                                    doc="Axial stiffness of the beam (None: vertical only).")
 

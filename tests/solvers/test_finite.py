@@ -13,6 +13,7 @@ from rail_dyn.solvers import SolverInputError
 from rail_dyn.solvers import finite as fin
 from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track
 from rail_dyn.track.assembly import assemble, to_banded, winkler_matrix
+from rail_dyn.track.models import THESIS_EA
 
 # DATA.md closed-form example: EI = 1e8 N·m², k = 1e7 N/m², m = 1e4 kg/m, P = 1e5 N.
 EI, K, MASS, P = 1e8, 1e7, 1e4, 1e5
@@ -86,7 +87,7 @@ def _toeplitz_soil(n, omega):
     return toeplitz(c, c)
 
 
-@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(),
+@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(EA=THESIS_EA),
                                    Model2Track()])
 @pytest.mark.parametrize("omega", [0.0, 12.0])
 def test_coupled_dynamic_stiffness_is_reciprocal(track, omega):

@@ -83,7 +83,7 @@ def test_model2_finite_and_wavenumber_forms_on_clay_at_three_speeds():
 
     for ratio in (0.3, 0.6, 0.8):
         diffs = []
-        for track in (rd.Model2Track(), EulerBernoulliTrack()):
+        for track in (rd.Model2Track(), EulerBernoulliTrack(EA=THESIS_EA)):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 fin = simulate(soil, track, X2000, ratio * cr, method="finite")

@@ -10,6 +10,7 @@ from rail_dyn.solvers.block_selected_inverse import node_blocks
 from rail_dyn.solvers.toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
 from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track
 from rail_dyn.track.assembly import assemble, to_banded
+from rail_dyn.track.models import THESIS_EA
 
 
 def _stand_in_soil(n, omega):
@@ -36,7 +37,7 @@ def _dense_G(zz, xx, xz, c):
     return G
 
 
-@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(),
+@pytest.mark.parametrize("track", [EulerBernoulliTrack(EA=None), EulerBernoulliTrack(EA=THESIS_EA),
                                    Model2Track(), Model3Track()],
                          ids=["model1", "model1-EA", "model2", "model3"])
 def test_gmres_coupling_equals_the_dense_solve(track):

@@ -8,6 +8,7 @@ import pytest
 import rail_dyn as rd
 from rail_dyn.soil.winkler import WinklerFoundation
 from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track, TrackInputError
+from rail_dyn.track.models import THESIS_EA
 
 
 def test_presets_hold_data_md_values():
@@ -79,7 +80,7 @@ def test_receptance_accepts_strip_flexibility_like_soil():
                                beam.rail_receptance(kx, kx * 0, WinklerFoundation(1e7)))
     # with the axial DOF the vertical response feels the soil's xz coupling; without it
     # (xz = 0) the two directions decouple and the vertical-only receptance is recovered
-    axial = EulerBernoulliTrack()
+    axial = EulerBernoulliTrack(EA=THESIS_EA)
     strip = Strip(11)
     H = axial.rail_receptance(kx, kx * 0, strip)
     assert not np.allclose(H, beam.rail_receptance(kx, kx * 0, strip), rtol=1e-3, atol=0)

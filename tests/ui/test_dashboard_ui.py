@@ -173,15 +173,17 @@ def test_csv_and_scenario_downloads(page, server):
     page.wait_for_timeout(500)
     snap = _download(page, "rd-dl-snapshot").read_text()
     header, *rows = snap.strip().splitlines()
-    assert header == "x_prime_m,displacement_m"
-    values = [float(r.split(",")[1]) for r in rows]
-    assert len(rows) > 100 and min(values) < 0
-    assert min(values) * 1e3 == pytest.approx(min(snapshot(page)), rel=1e-3)
+    assert header == "x_prime_m,displacement_mm,displacement_m"   # plotted units, then SI
+    mm = [float(r.split(",")[1]) for r in rows]
+    si = [float(r.split(",")[2]) for r in rows]
+    assert len(rows) > 100 and min(mm) < 0
+    assert min(mm) == pytest.approx(min(snapshot(page)), rel=1e-3)
+    assert min(si) * 1e3 == pytest.approx(min(mm), rel=1e-9)
     sweep = _download(page, "rd-dl-speed_sweep").read_text().splitlines()
-    assert sweep[0].split(",")[:2] == ["speed_m_s", "peak_up_m"] and len(sweep) > 10
+    assert sweep[0].split(",")[:2] == ["speed_kmh", "peak_up_mm"] and len(sweep) > 10
     toml = tomllib.loads(_download(page, "rd-dl-toml").read_text())
     assert toml["site"]["preset"] == "ledsgaard"
-    assert toml["speeds"][0] * 3.6 == pytest.approx(185.0)
+    assert toml["speeds_kmh"][0] == 185.0                  # the typed km/h, exactly
     assert toml["track"]["EI"] == 80e6
 
 
