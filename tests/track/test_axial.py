@@ -29,7 +29,7 @@ def _change(soil, ratio):
     v = ratio * soil.wave_speeds()[-1].cr
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        axial = rd.simulate(soil, EulerBernoulliTrack(), TRAIN, v)
+        axial = rd.simulate(soil, EulerBernoulliTrack(EA=THESIS_EA), TRAIN, v)
         vertical = rd.simulate(soil, EulerBernoulliTrack(EA=None), TRAIN, v)
     return axial.peak_to_peak / vertical.peak_to_peak - 1
 
@@ -40,7 +40,7 @@ def test_model1_preset_is_the_thesis_model_with_axial_stiffness():
     assert EulerBernoulliTrack(EA=None).EA is None
     from rail_dyn.track.assembly import assemble
 
-    assert assemble(EulerBernoulliTrack(), 10, 0.67).dofs_per_node == 3
+    assert assemble(EulerBernoulliTrack(EA=THESIS_EA), 10, 0.67).dofs_per_node == 3
     assert assemble(EulerBernoulliTrack(EA=None), 10, 0.67).dofs_per_node == 2
 
 
@@ -49,12 +49,12 @@ def test_winkler_bed_decouples_the_axial_dof():
     # finite solution (its axial DOF is held by the bed but never loaded)
     kx = np.linspace(-2, 2, 41)
     bed = WinklerFoundation(2e7)
-    np.testing.assert_allclose(EulerBernoulliTrack().rail_receptance(kx, -30 * kx, bed),
+    np.testing.assert_allclose(EulerBernoulliTrack(EA=THESIS_EA).rail_receptance(kx, -30 * kx, bed),
                                EulerBernoulliTrack(EA=None).rail_receptance(kx, -30 * kx, bed))
     from rail_dyn.solvers.finite import simulate_finite
 
-    a = simulate_finite(bed, EulerBernoulliTrack(loss=0.1), rd.Train([0.0], [1e5]), 30.0,
-                        steady_state_check=False)
+    a = simulate_finite(bed, EulerBernoulliTrack(loss=0.1, EA=THESIS_EA), rd.Train([0.0], [1e5]),
+                        30.0, steady_state_check=False)
     b = simulate_finite(bed, EulerBernoulliTrack(loss=0.1, EA=None), rd.Train([0.0], [1e5]), 30.0,
                         steady_state_check=False)
     np.testing.assert_allclose(a.displacement, b.displacement, rtol=0,
