@@ -23,7 +23,7 @@ import numpy as np
 from .. import plots
 from ..presets import site as preset_site
 from ..presets import track as preset_track
-from ..units import kmh_to_ms, m_to_mm
+from ..units import kmh_to_ms, m_to_mm, ms_to_kmh
 from .common import (
     curves,
     dim,
@@ -53,16 +53,16 @@ def _sim(soil: Any, track: Any, train: Any, v_kmh: float) -> Any:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return rd.simulate(soil, track, train, v_kmh / 3.6)
+        return rd.simulate(soil, track, train, kmh_to_ms(v_kmh))
 
 
 def _wave_speeds(report: HtmlReport, soil: Any) -> None:
     hv = ensure_backends()
     rows, devs = [], []
     for i, w in enumerate(soil.wave_speeds()):
-        rows.append((i + 1, round(w.cs * 3.6, 1), THESIS_CS_KMH[i], round(w.cr * 3.6, 1),
-                     THESIS_CR_KMH[i], round(w.cp * 3.6, 1)))
-        devs.append(abs(w.cr * 3.6 / THESIS_CR_KMH[i] - 1))
+        rows.append((i + 1, round(ms_to_kmh(w.cs), 1), THESIS_CS_KMH[i], round(ms_to_kmh(w.cr), 1),
+                     THESIS_CR_KMH[i], round(ms_to_kmh(w.cp), 1)))
+        devs.append(abs(ms_to_kmh(w.cr) / THESIS_CR_KMH[i] - 1))
     table = hv.Table(rows, ["layer"], ["c_S km/h", "c_S thesis", "c_R km/h", "c_R thesis",
                                        "c_P km/h"]).opts(title="Table 3: wave speeds")
     report.add(Section(
@@ -72,7 +72,7 @@ def _wave_speeds(report: HtmlReport, soil: Any) -> None:
         measured=[f"c_R computed from the exact Rayleigh root with the site's ν: largest "
                   f"difference to the printed c_R {max(devs):.1%} (the thesis used ν = 0.49 "
                   "for every layer)",
-                  f"lowest c_R (layer 2): {soil.layers[1].cr * 3.6:.0f} km/h"]))
+                  f"lowest c_R (layer 2): {ms_to_kmh(soil.layers[1].cr):.0f} km/h"]))
 
 
 def _snapshots(report: HtmlReport, out: Path, soil: Any, speeds: tuple[float, ...]) -> dict:
@@ -145,7 +145,7 @@ def _histories(report: HtmlReport, out: Path, soil: Any, peaks: dict, finite: bo
         if finite:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                fr = rd.simulate(soil, track1, train, v / 3.6, method="finite")
+                fr = rd.simulate(soil, track1, train, kmh_to_ms(v), method="finite")
             lines.append(f"thesis method (finite track, 500 × 0.67 m, nodes 201–235 m): "
                          f"{mm(fr.peak_up)} / {mm(fr.peak_down)}; peak-to-peak finite/moving = "
                          f"{fr.peak_to_peak / m1.peak_to_peak:.3f}")
@@ -275,31 +275,33 @@ def _daf(report: HtmlReport, out: Path, soil: Any, step: float) -> float:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             tab = rd.speed_sweep(soil, preset_track(model), rd.trains.x2000(kind),
-                                 speeds_kmh / 3.6)
+                                 kmh_to_ms(speeds_kmh))
         v = tab["speed"].to_numpy()
         groups[f"{model} {kind}"] = (v / cr2, tab["daf"])
         if (model, kind) == ("model1", "axle"):
-            ups["up"] = (v * 3.6, tab["peak_up"] * 1e3)
-            ups["|down|"] = (v * 3.6, -tab["peak_down"] * 1e3)
+            ups["up"] = (ms_to_kmh(v), m_to_mm(tab["peak_up"]))
+            ups["|down|"] = (ms_to_kmh(v), -m_to_mm(tab["peak_down"]))
         d = tab["daf"].to_numpy()
         i = int(np.argmax(d))
         if (model, kind) == ("model1", "axle"):
             crit = float(v[i])
         local = [j for j in range(1, d.size - 1) if d[j] > d[j - 1] and d[j] >= d[j + 1]]
-        lines.append(f"{model} {kind}: maximum DAF {d[i]:.2f} at {v[i] * 3.6:.0f} km/h "
+        lines.append(f"{model} {kind}: maximum DAF {d[i]:.2f} at {ms_to_kmh(v[i]):.0f} km/h "
                      f"({v[i] / cr2:.2f} c_R of layer 2); local maxima at "
-                     + ", ".join(f"{v[j] * 3.6:.0f} km/h (DAF {d[j]:.2f})" for j in local))
+                     + ", ".join(f"{ms_to_kmh(v[j]):.0f} km/h (DAF {d[j]:.2f})" for j in local))
     if step <= 20:  # full report only: the estimates cost a minute on this machine
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             cs = rd.critical_speed(soil, preset_track("model1"), rd.trains.x2000("axle"),
-                                   speed_range=(20 / 3.6, 300 / 3.6))
+                                   speed_range=(kmh_to_ms(20.0), kmh_to_ms(300.0)))
         lines.append(f"rd.critical_speed (model 1, axles, refined sweep 20–300 km/h): "
-                     f"{cs.sweep * 3.6:.0f} km/h (DAF {cs.sweep_daf:.2f}); lowest phase velocity "
-                     f"of the coupled track–soil system {cs.track_soil_dispersion * 3.6:.0f} "
-                     f"km/h; soil's first-mode minimum {cs.soil_rayleigh_min * 3.6:.0f} km/h")
-    lines.append(f"critical speed (model 1, axles, {step:.0f} km/h steps): {crit * 3.6:.0f} km/h; "
-                 f"thesis ≈ 180 km/h — {verdict(abs(crit * 3.6 - 180) <= max(20, step))}")
+                     f"{ms_to_kmh(cs.sweep):.0f} km/h (DAF {cs.sweep_daf:.2f}); lowest phase "
+                     f"velocity of the coupled track–soil system "
+                     f"{ms_to_kmh(cs.track_soil_dispersion):.0f} "
+                     f"km/h; soil's first-mode minimum {ms_to_kmh(cs.soil_rayleigh_min):.0f} km/h")
+    lines.append(f"critical speed (model 1, axles, {step:.0f} km/h steps): "
+                 f"{ms_to_kmh(crit):.0f} km/h; "
+                 f"thesis ≈ 180 km/h — {verdict(abs(ms_to_kmh(crit) - 180) <= max(20, step))}")
     fa = curves(ups, plots.V, dim("u_abs", "|peak displacement|", "mm"),
                 "Fig. 10a: peak up / |down| (model 1, axles)")
     fb = curves(groups, dim("v_ratio", "v / c_R (layer 2)"), plots.DAF, "Fig. 10b: DAF",
@@ -323,7 +325,7 @@ def _dispersion(report: HtmlReport, out: Path, soil: Any, crit: float, quick: bo
     dm = rd.dispersion_map(soil, k=np.linspace(0.01, 2.0, n_k), f=np.linspace(0.25, 30.0, n_f),
                            n_modes=1 if quick else 2)
     modes = [(dm.mode_f, dm.mode_c[i], f"Rayleigh mode {i + 1}") for i in range(dm.mode_c.shape[0])]
-    fig = plots.dispersion_diagram(dm.k, dm.f, dm.magnitude, speed=180 / 3.6, modes=modes,
+    fig = plots.dispersion_diagram(dm.k, dm.f, dm.magnitude, speed=kmh_to_ms(180.0), modes=modes,
                                    wave_speeds=plots.wave_speed_guides(soil))
     fig = fig.opts(hv.opts.Image(logz=True, backend="matplotlib"))
     png = save_png(fig, out / "article1_fig11.png").name
@@ -332,11 +334,11 @@ def _dispersion(report: HtmlReport, out: Path, soil: Any, crit: float, quick: bo
     c_min = float(np.min(c1[band]))
     f_min = float(dm.mode_f[band][int(np.argmin(c1[band]))])
     lines = [f"lowest phase velocity of the first Rayleigh mode over 2–20 Hz: {c_min:.1f} m/s = "
-             f"{c_min * 3.6:.0f} km/h at {f_min:.1f} Hz (DATA.md: about 45–47 m/s); at "
+             f"{ms_to_kmh(c_min):.0f} km/h at {f_min:.1f} Hz (DATA.md: about 45–47 m/s); at "
              f"{dm.mode_f[-1]:.0f} Hz it is {c1[-1]:.1f} m/s",
-             f"critical speed of the model-1 sweep: {crit * 3.6:.0f} km/h"]
+             f"critical speed of the model-1 sweep: {ms_to_kmh(crit):.0f} km/h"]
     ok = np.isfinite(c1) & (dm.mode_f <= 20.0)  # modal curves verified up to 20 Hz
-    diff = c1[ok] - 180 / 3.6
+    diff = c1[ok] - kmh_to_ms(180.0)
     cross = np.flatnonzero(np.sign(diff[:-1]) * np.sign(diff[1:]) < 0)
     if cross.size:
         fc = dm.mode_f[ok][cross]
