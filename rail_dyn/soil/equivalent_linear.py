@@ -80,10 +80,10 @@ surface-wave poles cancel); the Boussinesq test checks 1 % with it."""
 AMPLITUDES = ("peak", "half_range")
 RATIO_FLOOR = 1e-3
 """Smallest G/G_max an iteration step may reach (keeps a runaway step from a zero modulus)."""
-MAX_PAIR_SAMPLES = 400
-"""half_range amplitude: the strain histories are decimated to at most this many samples (in
-the part of the window where the strain exceeds 1e-3 of its maximum) before the pairwise
-search."""
+ANDERSON_MEMORY = 4
+"""Iterations remembered by the Anderson-accelerated step (:meth:`EquivalentLinear._step`)."""
+MAX_STEP_FACTOR = 3.0
+"""Largest factor by which one iteration step may change a modulus."""
 
 
 class EquivalentLinearError(RuntimeError):
@@ -116,13 +116,21 @@ class CentrelineStrains:
         e = np.sort(np.stack([mean + rad, mean - rad, self.eyy]), axis=0)
         return e[2], e[1], e[0]
 
+    def _coordinates(self) -> np.ndarray:
+        """(a, b, c) = (½(ε_xx − ε_zz), ½γ_xz, ε_yy − ½(ε_xx + ε_zz)), shape (3, n_z, n_x): the
+        in-plane principal strains are m ± r with r = √(a² + b²), the third is m + c, so
+        ε_1 − ε_3 = r + max(r, |c|) and γ_oct = ⅔√(6r² + 2c²) (no sorting needed)."""
+        return np.stack([0.5 * (self.exx - self.ezz), 0.5 * self.gxz,
+                         self.eyy - 0.5 * (self.exx + self.ezz)])
+
     def shear_strain(self, measure: str = "max_shear") -> np.ndarray:
         """γ (n_z, n_x): maximum shear ε_1 − ε_3 or octahedral ⅔√Σ(ε_i − ε_j)²."""
-        e1, e2, e3 = self.principal()
+        a, b, c = self._coordinates()
+        r = np.hypot(a, b)
         if measure == "max_shear":
-            return e1 - e3
+            return r + np.maximum(r, np.abs(c))
         if measure == "octahedral":
-            return (2.0 / 3.0) * np.sqrt((e1 - e2) ** 2 + (e2 - e3) ** 2 + (e3 - e1) ** 2)
+            return (2.0 / 3.0) * np.sqrt(6.0 * r * r + 2.0 * c * c)
         raise SoilInputError(f"unknown strain measure {measure!r}; use one of "
                              f"{STRAIN_MEASURES}", field="strain_measure")
 
@@ -134,53 +142,107 @@ class CentrelineStrains:
         unstrained state ahead of the train). ``"half_range"``: half the largest shear strain of
         a strain *difference*, ½·max over x′₁, x′₂ of γ(ε(x′₁) − ε(x′₂)) — the single amplitude
         of cyclic tests (half the double amplitude), which for a one-sided quasi-static pulse is
-        half the peak and for a wave of ± A is A."""
+        half the peak and for a wave of ± A is A.
+
+        The half range is computed without the pairs (on the vertices of the convex hull of
+        the (a, b, c) samples): γ is a seminorm of the strain, the
+        largest of a family of linear functionals of (a, b, c) (:meth:`_coordinates`) —
+        maximum shear: 2(a cos θ + b sin θ) and a cos θ + b sin θ + c; octahedral: ⅔√6 times
+        the unit vectors u of (a, b, c/√3) — so max over pairs of γ(ε₁ − ε₂) is the largest
+        width (max − min over x′) of these functionals, over :data:`HALF_RANGE_DIRECTIONS`
+        directions (relative error ≤ 1 − cos(½ of their spacing): 1.5e-4 for maximum shear,
+        ≈ 2e-3 for octahedral)."""
         if amplitude == "peak":
             return self.shear_strain(measure).max(axis=1)
         if amplitude != "half_range":
             raise SoilInputError(f"unknown strain amplitude {amplitude!r}; use one of "
                                  f"{AMPLITUDES}", field="strain_amplitude")
+        if measure not in STRAIN_MEASURES:
+            raise SoilInputError(f"unknown strain measure {measure!r}; use one of "
+                                 f"{STRAIN_MEASURES}", field="strain_measure")
+        from scipy.spatial import ConvexHull, QhullError
+
+        q = self._coordinates()                                   # (3, n_z, n_x)
+        A = _half_range_functionals(measure)                      # (3, n_f)
         out = np.empty(self.depth.size)
-        comps = np.stack([self.exx, self.eyy, self.ezz, self.gxz])   # (4, n_z, n_x)
         for i in range(self.depth.size):
-            c = comps[:, i]
-            size = np.abs(c).max(axis=0)
-            live = np.flatnonzero(size > 1e-3 * size.max()) if size.max() > 0 else [0]
-            c = c[:, live[0]:live[-1] + 1]
-            step = max(1, int(math.ceil(c.shape[1] / MAX_PAIR_SAMPLES)))
-            c = c[:, ::step]
-            d = c[:, :, None] - c[:, None, :]
-            diff = CentrelineStrains(self.x[:1], self.depth[:1], d[0], d[1], d[2], d[3])
-            out[i] = 0.5 * float(diff.shear_strain(measure).max())
+            pts = q[:, i].T                                       # (n_x, 3)
+            # a linear functional is largest on a vertex of the convex hull of the points:
+            # only those (tens to hundreds of the thousands of x′) need the functionals
+            try:
+                pts = pts[ConvexHull(pts, qhull_options="QJ").vertices]
+            except (QhullError, ValueError):    # degenerate (all equal, too few): all points
+                pass
+            vals = pts @ A                                        # (n_vertices, n_f)
+            out[i] = 0.5 * float((vals.max(axis=0) - vals.min(axis=0)).max())
         return out
 
 
+HALF_RANGE_DIRECTIONS = 180
+"""Angles θ over [0, 2π) (2°: relative error ≤ 1 − cos 1° = 1.5e-4) of the half-range
+functionals of maximum shear; the octahedral measure uses 8·180 unit vectors of a Fibonacci
+sphere (≈ 2e-3)."""
+
+
+def _half_range_functionals(measure: str) -> np.ndarray:
+    """The linear functionals (3, n_f) of (a, b, c) whose largest value is the strain measure
+    (:meth:`CentrelineStrains.peak_shear_strain`)."""
+    if measure == "max_shear":
+        th = 2.0 * np.pi * np.arange(HALF_RANGE_DIRECTIONS) / HALF_RANGE_DIRECTIONS
+        c, s = np.cos(th), np.sin(th)
+        return np.hstack([np.stack([2 * c, 2 * s, 0 * c]), np.stack([c, s, np.ones_like(c)])])
+    n = 8 * HALF_RANGE_DIRECTIONS
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = np.pi * (1.0 + 5.0 ** 0.5) * i
+    rho = np.sqrt(1.0 - z * z)
+    u = np.stack([rho * np.cos(phi), rho * np.sin(phi), z])
+    u[2] /= math.sqrt(3.0)
+    return (2.0 / 3.0) * math.sqrt(6.0) * u
+
+
 def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: np.ndarray,
-                coupling: str, sigma: float) -> dict[str, np.ndarray]:
+                coupling: str, sigma: float,
+                resolution: Any = None) -> dict[str, np.ndarray]:
     """Strip integrals S_c(k_x, ω = k_x·v) (per unit line load, 1/N·m… as strain per N) for
     c = exx, eyy, ezz, gxz, each (n_z, n_rows), and the surface F_zz ("F", (n_rows,), m²/N) on
-    the rows ``k_rows`` (> 0), for ω > 0 (the caller maps to the speed line ω = −k_x v)."""
+    the rows ``k_rows`` (> 0), for ω > 0 (the caller maps to the speed line ω = −k_x v).
+
+    ``resolution``: None (the slowness grid of :func:`rail_dyn.soil.table_grids.slowness_grid`
+    at its default steps) or a :class:`rail_dyn.soil.green.TableResolution` whose slowness steps
+    are used (the moving table's "full" or "coarse" steps, without the midpoint refinement).
+    With no ``depths`` only F is computed (by the surface kernel)."""
     from . import green
-    from .kernel import soil_displacement
+    from .kernel import soil_displacement, surface_flexibility
 
     k_max = green.cutoff_wavenumber(coupling, sigma)
     omega = k_rows * speed
     s_min = 1.0 / speed
-    s = green.slowness_grid(profile, float(omega.min()), k_max)
+    if resolution is None:
+        s = green.slowness_grid(profile, float(omega.min()), k_max)
+    else:
+        rel = green.default_rel(profile) if resolution.s_rel is None else resolution.s_rel
+        s = green.slowness_grid(profile, float(omega.min()), k_max, rel, resolution.body_rel,
+                                resolution.tail_rel, resolution.far_rel)
     s = s[s >= s[max(int(np.searchsorted(s, s_min)) - 1, 0)]]
     w_zz, w_rr, w_tt, w_rz = green._segment_weights(s, s_min)
     K = omega[:, None] * s[None, :]
     live = K <= k_max
     z = np.concatenate([[0.0], depths])
-    disp = soil_displacement(profile, K[live], np.broadcast_to(omega[:, None], K.shape)[live], z)
+    w_live = np.broadcast_to(omega[:, None], K.shape)[live]
     wgt = green._weight(coupling, K[live], sigma)[:, None]
     pre = omega / np.pi * green._post_factor(coupling, k_rows, sigma)
 
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
         g = np.zeros(K.shape + values.shape[-1:], dtype=complex)
         g[live] = values * wgt
-        return pre[None, :] * np.einsum("mjz,j->zm", g, w.astype(complex))
+        # (n_rows, n_s, n_z) · (n_s,): a matrix product per depth, rows × depths in one go
+        return pre[None, :] * np.tensordot(g, w.astype(complex), axes=([1], [0])).T
 
+    if depths.size == 0:
+        surface = surface_flexibility(profile, K[live], w_live).zz[:, None]
+        return {"F": strip(surface, w_zz)[0]}
+    disp = soil_displacement(profile, K[live], w_live, z)
     return {"F": strip(disp.uz[:, :1], w_zz)[0],
             "ezz": strip(disp.ezz[:, 1:], w_zz),
             "exx": strip(disp.ehh[:, 1:], w_rr),
@@ -191,16 +253,18 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
 def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: ArrayLike, *,
                        deflection: np.ndarray | None = None,
                        contact_force: np.ndarray | None = None, coupling: str = "bell",
-                       sigma: float = 1.5) -> CentrelineStrains:
+                       sigma: float = 1.5, row_step: float = ROW_STEP,
+                       resolution: Any = None) -> CentrelineStrains:
     """Strains on the track centre line at ``depths`` (m) under a load moving at ``speed`` (m/s),
     from either the soil-surface ``deflection`` ŵ(k_x) (downward, m²) or the ``contact_force``
     q̂(k_x) (downward, N), on ``grid.k`` of a :class:`~rail_dyn.solvers.grids.MovingGrid` (the
     speed line ω = −k_x·v; positive k_x, conjugate symmetry for the rest).
 
     With ``deflection`` the strains are ŵ·(S_c/F_zz) (the contact force q̂ = ŵ/F_zz, module
-    docstring), with ``contact_force`` q̂·S_c; S_c the strip integrals of the strain kernels.
+    docstring), with ``contact_force`` q̂·S_c; S_c the strip integrals of the strain kernels on
+    log-spaced rows k_x of relative step ``row_step``, with the slowness steps of
+    ``resolution`` (see :func:`_ray_strips`).
     """
-    from ..solvers.grids import transform_profile
     from . import green
 
     if (deflection is None) == (contact_force is None):
@@ -209,45 +273,174 @@ def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: Ar
     k_max = green.cutoff_wavenumber(coupling, sigma)
     k = grid.k
     k_top = min(float(k[-1]), k_max)
-    n_rows = max(int(math.ceil(math.log(k_top / k[0]) / math.log1p(ROW_STEP))), 1) + 1
+    n_rows = max(int(math.ceil(math.log(k_top / k[0]) / math.log1p(row_step))), 1) + 1
     rows = k[0] * (k_top / k[0]) ** (np.arange(n_rows) / (n_rows - 1))
     by_ratio = deflection is not None
-    strips = _ray_strips(profile, speed, rows, depths, coupling, sigma)
-    F = strips.pop("F")
+    strips = _ray_strips(profile, speed, rows, depths, coupling, sigma, resolution)
     spectrum = deflection if by_ratio else contact_force
-    lk, lrows = np.log(k), np.log(rows)
+    return _strains_on_grid(grid, rows, strips, np.asarray(spectrum), by_ratio, k_max, depths)
+
+
+def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
+                     spectrum: np.ndarray, by_ratio: bool, k_max: float,
+                     depths: np.ndarray) -> CentrelineStrains:
+    """The row values of :func:`_ray_strips` interpolated (linearly in log k_x; the ratios
+    S/F are smooth) onto ``grid.k``, times ``spectrum`` (ŵ if ``by_ratio``, else q̂), and one
+    inverse FFT per component."""
+    from ..solvers.grids import transform_profile
+
+    strips = dict(strips)
+    F = strips.pop("F")
+    k = grid.k
+    lk, lrows = np.log(np.clip(k, rows[0], rows[-1])), np.log(rows)
     beyond = k > k_max
     out = {}
     for name, S in strips.items():
-        R = S / F[None, :] if by_ratio else S
+        with np.errstate(divide="ignore", invalid="ignore"):
+            R = np.where(F[None, :] != 0, S / F[None, :], 0.0) if by_ratio else S
         on = np.array([np.interp(lk, lrows, r.real) + 1j * np.interp(lk, lrows, r.imag)
                        for r in R])
         # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
         on = np.conj(on) * (-1.0 if name == "gxz" else 1.0)
         on[:, beyond] = 0.0
-        out[name] = transform_profile(grid, on * np.asarray(spectrum)[None, :])
+        out[name] = transform_profile(grid, on * spectrum[None, :])
     return CentrelineStrains(x=grid.x, depth=depths, **out)
 
 
-def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, speed: float,
-                              depths: ArrayLike, *, coupling: str = "bell",
-                              f_max: float | None = None,
-                              soil_table: str = "full") -> CentrelineStrains:
-    """Strains on the track centre line at ``depths`` (m) under ``train`` at ``speed`` (m/s):
-    the moving solution for ``profile`` (cached table of resolution ``soil_table``, "full" or
-    "coarse" — see :func:`rail_dyn.solvers.moving.simulate_moving`), then
-    :func:`centreline_strains`.
+STRAIN_ROW_STRIDE = 3
+"""The strain integrals of :func:`ray_moving_solution` are evaluated on every third row of the
+F ray (a relative step of ≈ 12 % for the coarse resolution, 4.5 % for the full one): the ratios
+S/F are smooth. Its effect on the strain-compatible result is measured in
+benchmarks/bench_equivalent_linear.py (``--check``)."""
 
-    Model 1 (:class:`~rail_dyn.track.models.EulerBernoulliTrack`) only: there the soil surface
-    moves with the beam, so ŵ_soil = ŵ_rail."""
+
+class RayReceptance:
+    """Model 1 rail receptance H(k; v) on the speed line ω = −k·v of one speed, from the strip
+    flexibility F evaluated on that speed's ray only (no site table).
+
+    The moving solver's table (:func:`rail_dyn.soil.green.moving_table`) tabulates the kernel on
+    (ω_m, s_j) for every speed up to 400 m/s: right for a linear soil that many speeds reuse, but
+    each strain-compatible iteration is a new soil used at one speed. Here the rows are the
+    table's own frequencies ω_m = k_x·v up to the coupling cut-off (``soil_table`` "full" or
+    "coarse": the steps of :data:`rail_dyn.soil.green.TABLE_RESOLUTIONS`), the slownesses
+    s ≥ 1/v of the same steps without the midpoint refinement, the same product-integration
+    weights and the same cubic spline of k_x·F in log k_x as
+    :func:`rail_dyn.soil.green.strip_flexibility_on_ray`. Vertical coupling only (EA = None).
+    """
+
+    def __init__(self, profile: SoilProfile, track: Any, speed: float, coupling: str = "bell",
+                 f_max: float | None = None, soil_table: str = "coarse") -> None:
+        from scipy.interpolate import CubicSpline
+
+        from . import green
+
+        self.soil, self.track, self.coupling, self.f_max = profile, track, coupling, f_max
+        self.speed = float(speed)
+        self.resolution = green.table_resolution(soil_table)
+        sigma = float(track.bell_sigma)
+        self.k_max = green.cutoff_wavenumber(coupling, sigma)
+        res = self.resolution
+        omega = green.moving_frequency_grid(profile, self.k_max, self.speed, res.omega_rel,
+                                            res.omega_tail_rel)
+        kr = omega / self.speed
+        m = min(int(np.searchsorted(kr, self.k_max, side="right")) + 2, kr.size)
+        self.rows = kr[:m]
+        self.F = _ray_strips(profile, self.speed, self.rows, np.empty(0), coupling, sigma,
+                             res)["F"]
+        self._spline = CubicSpline(np.log(self.rows), self.rows * self.F, extrapolate=True)
+
+    def flexibility(self, k: np.ndarray) -> np.ndarray:
+        """F(k_x, ω = −k_x·v) (m²/N) on signed ``k`` (the conventions of
+        :func:`rail_dyn.soil.green.strip_flexibility_on_ray`)."""
+        ak = np.maximum(np.abs(k), self.rows[0])
+        y = self._spline(np.log(np.minimum(ak, self.rows[-1]))) / ak
+        y = np.where(k > 0, np.conj(y), y)
+        beyond = np.abs(k) > self.k_max
+        if self.f_max is not None:
+            beyond |= np.abs(k) * self.speed > 2 * np.pi * float(self.f_max)
+        y[beyond] = 0.0
+        return y
+
+    def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
+        """H(k, −k·v) as :class:`rail_dyn.solvers.moving.Receptance` (only at this speed)."""
+        from types import SimpleNamespace
+
+        if float(speed) != self.speed:
+            raise ValueError(f"this receptance is for {self.speed} m/s, asked for {speed}")
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            flex = SimpleNamespace(zz=self.flexibility(np.asarray(k, dtype=float)),
+                                   k_max=self.k_max)
+            H = np.asarray(self.track.rail_receptance(k, -k * self.speed, flex), dtype=complex)
+        return np.where(np.isfinite(H), H, 0.0)
+
+    @property
+    def undamped(self) -> bool:
+        from ..solvers.moving import track_is_undamped
+
+        return self.soil.is_undamped and track_is_undamped(self.track)
+
+    def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
+                stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
+        """Centre-line strains at ``depths`` for the soil-surface ``deflection`` ŵ on
+        ``grid.k``: the strain strips on every ``stride``-th row, as ratios S/F."""
+        n = int(np.searchsorted(self.rows, self.k_max, side="right"))   # F ≠ 0 on these
+        idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+        rows = self.rows[idx]
+        strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
+                             float(self.track.bell_sigma), self.resolution)
+        return _strains_on_grid(grid, rows, strips, deflection, True, self.k_max, depths)
+
+
+def _check_model1(track: Any) -> None:
     from ..solvers import SolverInputError
-    from ..solvers.moving import Receptance, load_spectrum_on_grid, solve_moving
     from ..track.models import EulerBernoulliTrack
 
     if not isinstance(track, EulerBernoulliTrack):
         raise SolverInputError("the strain-compatible soil model supports Model 1 "
                                "(EulerBernoulliTrack), whose beam lies on the soil; got "
                                f"{type(track).__name__}", field="track")
+
+
+def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: float,
+                        depths: ArrayLike, *, coupling: str = "bell",
+                        f_max: float | None = None,
+                        soil_table: str = "coarse") -> tuple[Any, CentrelineStrains | None]:
+    """The moving solution (:class:`rail_dyn.solvers.moving.MovingSolution`, the grid rule of
+    :mod:`rail_dyn.solvers.grids`) of ``train`` at ``speed`` on ``profile`` through a
+    :class:`RayReceptance`, and the centre-line strains at ``depths`` (None if no depths).
+    Model 1 with vertical coupling (EA = None): the soil surface moves with the beam,
+    ŵ_soil = ŵ_rail."""
+    from ..solvers.moving import load_spectrum_on_grid, solve_moving
+
+    _check_model1(track)
+    rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table)
+    with _warnings.catch_warnings():
+        _warnings.simplefilter("ignore")
+        sol = solve_moving(rec, train, speed)
+    depths = np.atleast_1d(np.asarray(depths, dtype=float))
+    if depths.size == 0:
+        return sol, None
+    deflection = sol.H * load_spectrum_on_grid(train, sol.grid)
+    return sol, rec.strains(deflection, sol.grid, depths)
+
+
+def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, speed: float,
+                              depths: ArrayLike, *, coupling: str = "bell",
+                              f_max: float | None = None,
+                              soil_table: str = "full") -> CentrelineStrains:
+    """Strains on the track centre line at ``depths`` (m) under ``train`` at ``speed`` (m/s).
+
+    Vertical coupling (EA = None): :func:`ray_moving_solution` (the soil on this speed's ray at
+    the steps of ``soil_table``). With the axial DOF (EA set): the moving solution from the
+    cached site table, then :func:`centreline_strains` with the rail deflection (the
+    horizontal contact force does not enter the strains). Model 1 only: there the soil surface
+    moves with the beam, so ŵ_soil = ŵ_rail."""
+    from ..solvers.moving import Receptance, load_spectrum_on_grid, solve_moving
+
+    _check_model1(track)
+    if getattr(track, "EA", None) is None:
+        return ray_moving_solution(profile, track, train, speed, depths, coupling=coupling,
+                                   f_max=f_max, soil_table=soil_table)[1]
     rec = Receptance(profile, track, coupling, f_max, soil_table)
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore")
@@ -527,7 +720,7 @@ class EquivalentLinear:
 
         eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         iterations: list[Iteration] = []
-        prev: tuple[np.ndarray, np.ndarray] | None = None
+        memory: list[tuple[np.ndarray, np.ndarray]] = []
         G_max = np.array([lay.mu for lay in base.layers])
         for _ in range(self.max_iterations):
             profile = self._with_moduli(base, ratio, eta)
@@ -537,10 +730,10 @@ class EquivalentLinear:
             peak = strains.peak_shear_strain(self.strain_measure, self.strain_amplitude)
             gamma = self.strain_ratio * peak
             target, _ = update(gamma)
-            step = self._step(ratio, target, prev)
+            step = self._step(ratio, target, memory)
             change = float(np.max(np.abs(step) / ratio))
             iterations.append(Iteration(ratio.copy(), peak, gamma, change))
-            prev = (ratio, target)
+            memory.append((ratio, target))
             if change < self.tolerance:
                 if change >= 1e-9:   # solve once more on the fixed-point estimate
                     ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
@@ -564,24 +757,34 @@ class EquivalentLinear:
 
     @staticmethod
     def _step(ratio: np.ndarray, target: np.ndarray,
-              prev: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
-        """Next change of G/G_max: the plain substitution step ``target − ratio`` (SHAKE),
-        accelerated per sublayer by the secant slope s of the map ratio → target between the
-        last two iterations (Steffensen/Aitken): step = (target − ratio)/(1 − s), s clipped to
-        [0, 0.8] (the map is increasing: stiffer soil, smaller strains; at most ×5), and every
-        step limited to halving or doubling G (a runaway near the critical speed must not
-        overshoot to a vanishing modulus). Near the fixed point the step is the estimated
-        distance to it, so "every modulus changes < 1 %" means "within ~1 % of the
+              memory: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> np.ndarray:
+        """Next change of G/G_max. Plain substitution (SHAKE) would step to ``target``; the
+        sublayers are strongly coupled near the critical speed (all of them soften the same
+        surface wave), so the step is Anderson-accelerated (Anderson 1965; Walker & Ni 2011)
+        over the last :data:`ANDERSON_MEMORY` iterations ``memory`` (pairs ratio, target,
+        oldest first), in x = ln(G/G_max) with the map g(x) = ln(target): with the residuals
+        f = g − x, x_new = g_k − ΔG·γ, γ the least-squares solution of ΔF·γ = f_k (ΔF, ΔG the
+        differences of successive f and g). Safeguards: every step at most a factor
+        :data:`MAX_STEP_FACTOR` on G (a runaway near the critical speed must not overshoot to a
+        vanishing modulus), G/G_max in [RATIO_FLOOR, 1]. Near the fixed point the step is the
+        estimated distance to it, so "every modulus changes < 1 %" means "within ~1 % of the
         strain-compatible moduli"."""
-        resid = target - ratio
-        step = resid
-        if prev is not None:
-            r0, t0 = prev
-            dr = ratio - r0
-            ok = np.abs(dr) > 1e-12
-            slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
-            step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
-        return np.clip(step, -0.5 * ratio, ratio)
+        x = np.log(ratio)
+        g = np.log(np.maximum(target, RATIO_FLOOR))
+        x_new = g
+        pairs = list(memory)[-ANDERSON_MEMORY:]
+        if pairs:
+            xs = [np.log(r) for r, _ in pairs] + [x]
+            gs = [np.log(np.maximum(tg, RATIO_FLOOR)) for _, tg in pairs] + [g]
+            fs = [gi - xi for gi, xi in zip(gs, xs, strict=True)]
+            dF = np.stack([fs[i + 1] - fs[i] for i in range(len(fs) - 1)], axis=1)
+            dG = np.stack([gs[i + 1] - gs[i] for i in range(len(gs) - 1)], axis=1)
+            if np.any(dF != 0):
+                gamma = np.linalg.lstsq(dF, fs[-1], rcond=1e-10)[0]
+                x_new = g - dG @ gamma
+        lim = math.log(MAX_STEP_FACTOR)
+        x_new = np.clip(np.clip(x_new, x - lim, x + lim), math.log(RATIO_FLOOR), 0.0)
+        return np.exp(x_new) - ratio
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
@@ -609,18 +812,74 @@ class EquivalentLinear:
         """``rd.simulate`` with strain-compatible moduli → Result whose
         ``meta["equivalent_linear"]`` is the :class:`EquivalentLinearSolution`.
 
-        ``method="moving"``: the moving solution for the converged profile. ``"finite"``: the
-        moduli from the moving iteration at this speed, then one finite-track run on them."""
+        ``method="moving"``: the moving solution for the converged profile — on the speed's
+        own ray (:func:`ray_moving_solution`, the ``soil_table`` option's steps, default
+        "full") for Model 1 with vertical coupling and the automatic grid; otherwise (EA set,
+        grid overrides) by :func:`rail_dyn.solvers.moving.simulate_moving` with its cached
+        site table. ``"finite"``: the moduli from the moving iteration at this speed, then one
+        finite-track run on them."""
         from ..solvers import solver_for
 
         coupling = options.get("coupling", "bell")
         f_max = options.get("f_max") if method == "moving" else None
         sol = self.solve(soil, track, train, speed, coupling=coupling, f_max=f_max)
-        res = solver_for(method)(sol.profile, track, train, speed, **options)
+        if method == "moving" and _ray_applies(track, options):
+            res = _ray_result(sol.profile, track, train, speed, options)
+        else:
+            res = solver_for(method)(sol.profile, track, train, speed, **options)
         res.meta["equivalent_linear"] = sol
         res.meta["soil_model"] = ("equivalent-linear (moduli from the moving iteration)"
                                   if method == "finite" else "equivalent-linear")
         return res
+
+
+def _ray_applies(track: Any, options: Mapping[str, Any]) -> bool:
+    """The final moving solution can come from the speed's ray (Model 1, EA None, no grid
+    overrides or progress callback)."""
+    from ..track.models import EulerBernoulliTrack
+
+    return (isinstance(track, EulerBernoulliTrack) and getattr(track, "EA", None) is None
+            and set(options) <= {"coupling", "f_max", "soil_table"})
+
+
+def _ray_result(profile: SoilProfile, track: Any, train: Any, speed: float,
+                options: Mapping[str, Any]) -> Any:
+    """The :class:`~rail_dyn.results.Result` of :func:`ray_moving_solution` (the checks and the
+    meta of :func:`rail_dyn.solvers.moving.simulate_moving`)."""
+    from ..results import Result
+    from ..solvers import SolverInputError, check_speed
+    from ..solvers.grids import TAIL_TOL
+    from ..solvers.moving import COUPLINGS, SOIL_TABLES, MovingSolverWarning
+
+    v = check_speed(speed)
+    coupling = options.get("coupling", "bell")
+    soil_table = options.get("soil_table", "full")
+    f_max = options.get("f_max")
+    if coupling not in COUPLINGS:
+        raise SolverInputError(f"unknown coupling {coupling!r}; use one of {COUPLINGS}",
+                               field="coupling")
+    if soil_table not in SOIL_TABLES:
+        raise SolverInputError(f"unknown soil table resolution {soil_table!r}; use one of "
+                               f"{SOIL_TABLES}", field="soil_table")
+    if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
+        raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
+    sol, _ = ray_moving_solution(profile, track, train, v, [], coupling=coupling,
+                                 f_max=f_max, soil_table=soil_table)
+    notes = list(sol.warnings)
+    if v >= profile.cp_min:
+        notes.insert(0, f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
+                        f"{profile.cp_min:.4g} m/s; the steady-state solution exists only "
+                        "thanks to soil damping (loss factor eta)")
+    for note in notes:
+        _warnings.warn(note, MovingSolverWarning, stacklevel=3)
+    g = sol.grid
+    meta = {"solver": "moving", "coupling": coupling, "f_max": f_max,
+            "soil_table": soil_table, "soil_ray": "single-speed ray (RayReceptance)",
+            "soil": type(profile).__name__, "n_k": g.n, "dx": g.dx, "window": g.length,
+            "dk": g.dk, "k_max": g.k_max, "x0": g.x0, "decay_length": sol.decay_length,
+            "tail_tol": TAIL_TOL, "grid": "auto"}
+    return Result.from_moving_profile(speed=v, train=train, x_prime=g.x, profile=sol.profile,
+                                      warnings=notes, meta=meta)
 
 
 LEDSGAARD_CURVES = (
