@@ -27,6 +27,7 @@ from .units import kmh_to_ms, m_to_mm, ms_to_kmh
 
 if TYPE_CHECKING:
     from .results import Result
+    from .scenario import Scenario
 
 __all__ = ["main", "parse_speeds", "BadInput"]
 
@@ -104,6 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="scenario TOML file")
     r.add_argument("--out", default="rail_dyn_run", help="output directory (default %(default)s)")
     r.add_argument("--method", choices=("moving", "finite"), help="override the scenario solver")
+    _soil_model_options(r)
 
     s = sub.add_parser("sweep", help="peaks and DAF versus speed for a scenario",
                        description="Speed sweep of a scenario: peak up/down, peak-to-peak and DAF "
@@ -113,6 +115,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="km/h: START:STOP:STEP (e.g. 20:300:10) or a list V1,V2,...")
     s.add_argument("--out", default="rail_dyn_sweep", help="output directory")
     s.add_argument("--method", choices=("moving", "finite"), help="override the scenario solver")
+    _soil_model_options(s)
     s.add_argument("--refine", action=argparse.BooleanOptionalAction, default=True,
                    help="refine every local DAF maximum to 1 km/h (default: on)")
 
@@ -151,6 +154,42 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _soil_model_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--soil-model", choices=("scenario", "linear", "ledsgaard"),
+                   default="scenario",
+                   help="soil model: the scenario's [soil_model] (default), linear (ignore it) "
+                        "or ledsgaard (the documented strain-compatible Ledsgaard curves)")
+    p.add_argument("--strain-ratio", type=float, metavar="R",
+                   help="effective/maximum strain of the strain-compatible soil, in (0, 1]")
+    p.add_argument("--sublayer", type=float, metavar="M",
+                   help="largest sublayer thickness (m, > 0) of the strain-compatible soil")
+
+
+def _soil_model_scenario(s: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with the --soil-model/--strain-ratio/--sublayer overrides applied
+    (validated like the file: a bad value names [soil_model] and the key)."""
+    import dataclasses
+
+    from . import scenario as sc
+
+    if args.soil_model == "linear":
+        if args.strain_ratio is not None or args.sublayer is not None:
+            raise ValueError("--strain-ratio/--sublayer need a strain-compatible soil model "
+                             "(not --soil-model linear)")
+        return dataclasses.replace(s, soil_model=None)
+    d = s.to_dict()
+    if args.soil_model == "ledsgaard":
+        d["soil_model"] = {"model": "equivalent_linear", "preset": "ledsgaard"}
+    over = {k: v for k, v in (("strain_ratio", args.strain_ratio),
+                              ("sublayer", args.sublayer)) if v is not None}
+    if over:
+        if "soil_model" not in d:
+            raise ValueError("--strain-ratio/--sublayer: the scenario has no [soil_model] "
+                             "(add one, or use --soil-model ledsgaard)")
+        d["soil_model"].update(over)
+    return sc.Scenario.from_dict(d, source=f"{args.scenario} (with the command-line options)")
+
+
 def _fmt_mm(v: float) -> str:
     return f"{m_to_mm(v):+.2f} mm"
 
@@ -162,22 +201,41 @@ def cmd_run(args: argparse.Namespace) -> int:
     from . import scenario as sc
     from .solvers import simulate
 
-    s = sc.load(args.scenario)
+    s = _soil_model_scenario(sc.load(args.scenario), args)
     if args.method:
         s = dataclasses.replace(s, solver=dataclasses.replace(s.solver, method=args.method))
     soil, track, train = s.build()
+    opts = s.solver_kwargs(track)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     for v in s.speeds:
         tag = f"{ms_to_kmh(v):.0f}kmh"
-        res = simulate(soil, track, train, v, method=s.solver.method, **s.solver.kwargs())
+        res = simulate(soil, track, train, v, method=s.solver.method, **opts)
         for kind in ("history", "snapshot", "spectrum", "peaks"):
             res.to_csv(out / f"{tag}_{kind}.csv", kind=kind)
         _run_png(res, out / f"{tag}.png")
         print(f"{ms_to_kmh(v):7.1f} km/h  peak up {_fmt_mm(res.peak_up)}  down "
               f"{_fmt_mm(res.peak_down)}  peak-to-peak {m_to_mm(res.peak_to_peak):.2f} mm  "
               f"→ {out / tag}_*.csv")
+        sol = res.meta.get("equivalent_linear")
+        if sol is not None:
+            _soil_csv(sol, out / f"{tag}_soil.csv")
+            j = int(sol.peak_strain.argmax())
+            print(f"{'':9}strain-compatible soil: {len(sol.iterations)} iterations, largest "
+                  f"strain {100 * sol.peak_strain[j]:.3g} % at {sol.depth[j]:.2f} m "
+                  f"(G/G_max {sol.modulus_ratio[j]:.2f}) → {out / tag}_soil.csv")
     return EXIT_OK
+
+
+def _soil_csv(sol: object, path: Path) -> None:
+    """The strain-compatible state per sublayer (SI units) as CSV."""
+    import csv
+
+    rows = sol.table()
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
 
 
 def _run_png(res: Result, path: Path) -> None:
@@ -202,12 +260,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from . import scenario as sc
     from .sweeps import speed_sweep
 
-    s = sc.load(args.scenario)
+    s = _soil_model_scenario(sc.load(args.scenario), args)
     speeds = [kmh_to_ms(v) for v in parse_speeds(args.speeds)]
     method = args.method or s.solver.method
     soil, track, train = s.build()
     tab = speed_sweep(soil, track, train, speeds, method, refine=args.refine,
-                      **s.solver.kwargs())
+                      **s.solver_kwargs(track))
     tab.insert(1, "speed_kmh", ms_to_kmh(tab["speed"].to_numpy()))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -36,6 +36,16 @@ File layout (every table and key is checked; unknown keys are errors)::
     [solver.options]                    # optional extra keyword options of rd.simulate
     n_elements = 500
 
+    [soil_model]                        # optional: strain-compatible soil (rd.EquivalentLinear)
+    model = "equivalent_linear"         # the only soil model
+    preset = "ledsgaard"                # optional: start from ledsgaard_model(track)
+    strain_ratio = 0.65                 # any setting of EquivalentLinear.SETTINGS (SI units)
+    sublayer = 1.0                      # m
+    [[soil_model.curves]]               # one per layer, surface first (one fewer: the
+    model = "darendeli"                 #   half-space linear); an empty table: a linear layer
+    PI = 30.0                           # hyperbolic: reference_strain, damping_min/max …
+    OCR = 4.0                           # table: strain, modulus_ratio, damping (lists)
+
 Everything is stored in SI (speeds m/s, loads N). :func:`save` writes a canonical form
 (``speeds`` in m/s, loads in N, floats with ``repr`` precision), so ``save → load`` returns an
 equal :class:`Scenario` and ``load → save → load`` is stable.
@@ -66,7 +76,8 @@ Track: TypeAlias = "EulerBernoulliTrack | Model2Track | Model3Track"
 __all__ = ["Scenario", "ScenarioError", "TableReader", "parse_scenario", "read_toml",
            "read_toml_text", "dumps_dict", "track_class", "track_fields", "track_int_fields",
            "SiteSpec", "LayerSpec", "TrackSpec", "TrainSpec",
-           "SolverSpec", "load", "save", "loads", "dumps", "TRACK_MODELS", "METHODS",
+           "SolverSpec", "SoilModelSpec", "load", "save", "loads", "dumps", "TRACK_MODELS",
+           "METHODS",
            "COUPLINGS", "TRAIN_KINDS"]
 
 METHODS = ("moving", "finite")
@@ -363,6 +374,59 @@ class SolverSpec:
         return d
 
 
+SOIL_MODELS = ("equivalent_linear",)
+SOIL_MODEL_PRESETS = ("ledsgaard",)
+
+
+def _frozen(v: Any) -> Any:
+    """Lists → tuples (hashable, comparable) for the stored soil-model settings."""
+    return tuple(_frozen(x) for x in v) if isinstance(v, list | tuple) else v
+
+
+def _thawed(v: Any) -> Any:
+    return [_thawed(x) for x in v] if isinstance(v, tuple) else v
+
+
+@dataclass(frozen=True)
+class SoilModelSpec:
+    """The ``[soil_model]`` table: a strain-compatible soil (:class:`rail_dyn.EquivalentLinear`).
+
+    ``preset`` ("ledsgaard": :func:`rail_dyn.soil.equivalent_linear.ledsgaard_model`, whose
+    surcharge follows the track) or None; ``curves`` (one spec per layer as sorted key/value
+    pairs, empty for a linear layer; None: the preset's) and ``settings`` (sorted pairs of
+    :attr:`rail_dyn.EquivalentLinear.SETTINGS`, SI units)."""
+
+    model: str = "equivalent_linear"
+    preset: str | None = None
+    curves: tuple[tuple[tuple[str, Any], ...], ...] | None = None
+    settings: tuple[tuple[str, Any], ...] = ()
+
+    def build(self, track: Any = None) -> Any:
+        """The :class:`rail_dyn.EquivalentLinear` (``track``: for the preset's surcharge)."""
+        from .soil.equivalent_linear import EquivalentLinear, ledsgaard_model
+
+        settings = {k: _thawed(v) for k, v in self.settings}
+        curves = None if self.curves is None else [
+            {k: _thawed(v) for k, v in c} or None for c in self.curves]
+        if self.preset == "ledsgaard":
+            model = ledsgaard_model(track, **settings)
+            if curves is None:
+                return model
+            d = model.to_dict()
+            d["curves"] = curves
+            return EquivalentLinear.from_dict(d)
+        return EquivalentLinear.from_dict({"curves": curves or [], **settings})
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"model": self.model}
+        if self.preset is not None:
+            d["preset"] = self.preset
+        d.update({k: _thawed(v) for k, v in self.settings})
+        if self.curves is not None:
+            d["curves"] = [{k: _thawed(v) for k, v in c} for c in self.curves]
+        return d
+
+
 MODEL1_REFERENCE = TrackSpec(model="model1", params=(("EI", 80e6), ("loss", 0.01),
                                                     ("mass", 18270.0), ("width", 9.0)))
 """Article I Table 2 / Article II Table 1 Model 1 beam (EI N·m², mass kg/m, width m)."""
@@ -379,10 +443,20 @@ class Scenario:
     solver: SolverSpec = field(default_factory=SolverSpec)
     name: str = ""
     description: str = ""
+    soil_model: SoilModelSpec | None = None
 
     def build(self) -> tuple[SoilProfile | WinklerFoundation, Track, Train]:
         """Engine objects ``(soil, track, train)``."""
         return self.site.build(), self.track.build(), self.train.build()
+
+    def solver_kwargs(self, track: Any = None) -> dict[str, Any]:
+        """:meth:`SolverSpec.kwargs` plus ``soil_model`` (the built
+        :class:`rail_dyn.EquivalentLinear`) when the scenario has a ``[soil_model]``."""
+        kw = self.solver.kwargs()
+        if self.soil_model is not None:
+            kw["soil_model"] = self.soil_model.build(self.track.build() if track is None
+                                                     else track)
+        return kw
 
     def to_dict(self) -> dict:
         """Plain nested dict in the file layout (SI: ``speeds`` m/s, loads N)."""
@@ -396,6 +470,8 @@ class Scenario:
         d["track"] = self.track.to_dict()
         d["train"] = self.train.to_dict()
         d["solver"] = self.solver.to_dict()
+        if self.soil_model is not None:
+            d["soil_model"] = self.soil_model.to_dict()
         return d
 
     @classmethod
@@ -407,7 +483,7 @@ class Scenario:
 
 # --------------------------------------------------------------------------- parsing
 SCENARIO_KEYS = {"name", "description", "speeds", "speeds_kmh", "site", "track", "train",
-                 "solver"}
+                 "solver", "soil_model"}
 
 
 def _parse_speeds(d: Mapping, ctx: TableReader) -> tuple[float, ...]:
@@ -432,8 +508,51 @@ def parse_scenario(d: Mapping[str, Any], ctx: TableReader, *,
     track = _parse_track(d["track"], ctx.sub("track"))
     train = _parse_train(d["train"], ctx.sub("train"))
     solver = _parse_solver(d.get("solver", {}), ctx.sub("solver"))
+    soil_model = (_parse_soil_model(d["soil_model"], ctx.sub("soil_model"), site, track)
+                  if "soil_model" in d else None)
     return Scenario(site=site, track=track, train=train, speeds=speeds, solver=solver, name=name,
-                    description=desc)
+                    description=desc, soil_model=soil_model)
+
+
+def _parse_soil_model(d: Any, ctx: TableReader, site: SiteSpec,
+                      track: TrackSpec) -> SoilModelSpec:
+    """The ``[soil_model]`` table, validated by building the model (and matching its curves to
+    the site's layers): a bad value raises ScenarioError at ``soil_model`` (settings) or
+    ``soil_model.curves[i]`` (the layer's curve) naming the key."""
+    from .soil.equivalent_linear import EquivalentLinear
+    from .soil.layers import SoilInputError
+
+    settings_keys = set(EquivalentLinear.SETTINGS)
+    d = ctx.table_of(d, {"model", "preset", "curves"} | settings_keys)
+    model = ctx.string(d, "model", SOIL_MODELS) if "model" in d else "equivalent_linear"
+    preset = ctx.string(d, "preset", SOIL_MODEL_PRESETS) if "preset" in d else None
+    curves = None
+    if "curves" in d:
+        raw = d["curves"]
+        if not isinstance(raw, list):
+            raise ctx.error("must be an array of tables ([[soil_model.curves]]), one per layer",
+                            "curves")
+        for i, c in enumerate(raw):
+            if not isinstance(c, Mapping):
+                raise ctx.sub(f"curves[{i}]").error(f"must be a table, got {type(c).__name__}")
+        curves = tuple(tuple(sorted((k, _frozen(v)) for k, v in c.items())) for c in raw)
+    elif preset is None:
+        raise ctx.error("missing required key (one curve table per layer, or preset)", "curves")
+    for k in sorted(set(d) & settings_keys):
+        v = d[k]
+        if isinstance(v, Mapping | list) or (isinstance(v, bool) and k != "max_iterations"):
+            raise ctx.error(f"must be a number or a string, got {v!r}", k)
+    settings = tuple(sorted((k, d[k]) for k in set(d) & settings_keys))
+    spec = SoilModelSpec(model=model, preset=preset, curves=curves, settings=settings)
+    try:
+        built = spec.build(track.build())
+        if not site.is_winkler:
+            built.layer_curves(site.build())
+    except SoilInputError as err:
+        if err.layer is not None:
+            raise ctx.sub(f"curves[{err.layer}]").error(err.reason, err.field) from None
+        raise ctx.error(err.reason, err.field) from None
+    return spec
 
 
 def _parse_layer(d: Any, ctx: TableReader, last: bool) -> LayerSpec:

@@ -721,6 +721,7 @@ class EquivalentLinear:
         eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         iterations: list[Iteration] = []
         memory: list[tuple[np.ndarray, np.ndarray]] = []
+        last_resid = math.inf
         G_max = np.array([lay.mu for lay in base.layers])
         for _ in range(self.max_iterations):
             profile = self._with_moduli(base, ratio, eta)
@@ -730,10 +731,18 @@ class EquivalentLinear:
             peak = strains.peak_shear_strain(self.strain_measure, self.strain_amplitude)
             gamma = self.strain_ratio * peak
             target, _ = update(gamma)
-            step = self._step(ratio, target, memory)
+            resid = float(np.max(np.abs(np.log(np.maximum(target, RATIO_FLOOR) / ratio))))
+            if memory and resid > last_resid:
+                # the accelerated step made things worse (strongly non-linear near the
+                # critical speed): restart the memory with the per-sublayer secant step
+                step = self._secant_step(ratio, target, memory[-1])
+                memory.clear()
+            else:
+                step = self._step(ratio, target, memory)
+                memory.append((ratio, target))
+            last_resid = resid
             change = float(np.max(np.abs(step) / ratio))
             iterations.append(Iteration(ratio.copy(), peak, gamma, change))
-            memory.append((ratio, target))
             if change < self.tolerance:
                 if change >= 1e-9:   # solve once more on the fixed-point estimate
                     ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
@@ -766,9 +775,10 @@ class EquivalentLinear:
         f = g − x, x_new = g_k − ΔG·γ, γ the least-squares solution of ΔF·γ = f_k (ΔF, ΔG the
         differences of successive f and g). Safeguards: every step at most a factor
         :data:`MAX_STEP_FACTOR` on G (a runaway near the critical speed must not overshoot to a
-        vanishing modulus), G/G_max in [RATIO_FLOOR, 1]. Near the fixed point the step is the
-        estimated distance to it, so "every modulus changes < 1 %" means "within ~1 % of the
-        strain-compatible moduli"."""
+        vanishing modulus), G/G_max in [RATIO_FLOOR, 1]; when the largest residual grows, the
+        memory restarts with :meth:`_secant_step` (:meth:`solve`). Near the fixed point the
+        step is the estimated distance to it, so "every modulus changes < 1 %" means "within
+        ~1 % of the strain-compatible moduli"."""
         x = np.log(ratio)
         g = np.log(np.maximum(target, RATIO_FLOOR))
         x_new = g
@@ -785,6 +795,21 @@ class EquivalentLinear:
         lim = math.log(MAX_STEP_FACTOR)
         x_new = np.clip(np.clip(x_new, x - lim, x + lim), math.log(RATIO_FLOOR), 0.0)
         return np.exp(x_new) - ratio
+
+    @staticmethod
+    def _secant_step(ratio: np.ndarray, target: np.ndarray,
+                     prev: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The fallback step: substitution ``target − ratio`` accelerated per sublayer by the
+        secant slope s of the map ratio → target between ``prev`` and now (Steffensen):
+        step = (target − ratio)/(1 − s), s clipped to [0, 0.8], the step limited to halving or
+        doubling G."""
+        resid = target - ratio
+        r0, t0 = prev
+        dr = ratio - r0
+        ok = np.abs(dr) > 1e-12
+        slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
+        step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
+        return np.clip(step, -0.5 * ratio, ratio)
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
