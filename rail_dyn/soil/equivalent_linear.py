@@ -24,15 +24,23 @@ Iteration (:meth:`EquivalentLinear.solve`)
    or η = 2ξ(γ_eff) (``damping="curves"``).
 4. Repeat until every sublayer's G changes by less than ``tolerance`` (1 %) between two
    iterations; at most ``max_iterations`` (15), else :class:`EquivalentLinearError`. The change
-   is the substitution step of SHAKE accelerated per sublayer by the secant slope of the last two
-   iterations (:meth:`EquivalentLinear._step`; plain substitution creeps when the strains feed
-   back strongly near the critical speed, and stops with its 1 % step several per cent away from
-   the fixed point). The result is one more linear solution on the last (fixed-point) moduli.
+   is the substitution step of SHAKE, Anderson-accelerated in ln G over the last four iterations
+   (:meth:`EquivalentLinear._step`; the sublayers are coupled through the one surface wave they
+   all soften, and plain substitution creeps when the strains feed back strongly near the
+   critical speed, stopping with its 1 % step several per cent away from the fixed point), with
+   a restart by a per-sublayer secant step whenever the residual grows. The result is one more
+   linear solution on the last (fixed-point) moduli.
 
 Sweeps: every speed iterates on its own, starting from the moduli the same model converged to for
-the previous speed with the same soil, track, train and coupling (a memo inside the
+the nearest speed already solved with the same soil, track, train and coupling (a memo inside the
 :class:`EquivalentLinear` object). The finite solver takes its moduli from this moving iteration
 at the same speed (the steady-state strains), then runs once on that profile.
+
+Cost: each iteration is a new soil used at one speed only, so the soil is evaluated on that
+speed's ray alone (:class:`RayReceptance`: the moving table's ω rows k_x = ω/v and slowness
+steps, without the site-wide table for all speeds), at the coarse steps inside the iteration
+(``iteration_table``) and the caller's ``soil_table`` (default "full") for the final solution;
+the strain integrals on every third of those rows (:data:`STRAIN_ROW_STRIDE`).
 
 Contact force and strains at depth
 ----------------------------------
@@ -46,7 +54,8 @@ vector (k_x, k_y), k = |k|, W the coupling weight):
 
 evaluated with the product-integration weights of :mod:`rail_dyn.soil.green` on the slowness
 grid (exact for integrands linear between samples, including the 1/√(s² − σ²) singularity),
-on log-spaced rows k_x (``ROW_STEP``) and interpolated to the moving grid as ratios S/F_zz —
+on log-spaced rows k_x (``ROW_STEP``, or the ray's rows) and interpolated to the moving grid as
+ratios S/F_zz —
 the surface-wave poles of S and F cancel in the ratio, which is smooth — so that
 ŝ(k_x) = ŵ(k_x)·(S/F)(k_x), and one inverse FFT per component gives the strains along x′.
 """
@@ -467,12 +476,16 @@ class Sublayer:
 @dataclass(frozen=True)
 class Iteration:
     """One pass: the moduli ratios used (G/G_max per sublayer), the peak and effective strains
-    (–) they gave, and the largest relative change of G they call for."""
+    (–) they gave, the largest relative change of G they call for (``max_change``: the curves'
+    G at these strains against the G used, SHAKE's change between iterations) and the
+    estimated largest relative distance to the strain-compatible G (``distance``, the
+    stopping test)."""
 
     modulus_ratio: np.ndarray
     peak_strain: np.ndarray
     effective_strain: np.ndarray
     max_change: float
+    distance: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -684,8 +697,9 @@ class EquivalentLinear:
         """Iterate strain-compatible moduli for ``train`` at ``speed`` (m/s) → the converged
         :class:`EquivalentLinearSolution` (:class:`EquivalentLinearError` if not converged).
 
-        ``start``: initial G/G_max per sublayer (default: the memo of the previous speed for
-        the same soil/track/train/coupling, else 1 — the small-strain moduli)."""
+        ``start``: initial G/G_max per sublayer (default: the converged moduli of the nearest
+        speed already solved for the same soil/track/train/coupling, else 1 — the small-strain
+        moduli)."""
         if not isinstance(soil, SoilProfile):
             raise SoilInputError("the strain-compatible model needs a layered SoilProfile, not "
                                  f"{type(soil).__name__}", field="soil")
@@ -700,7 +714,9 @@ class EquivalentLinear:
         key = (soil, track, train, coupling, f_max)
         if start is None:
             with self._lock:
-                start = self._memo.get(key)
+                solved = self._memo.get(key, {})
+                if solved:   # the moduli of the nearest speed solved (a refinement goes back)
+                    start = solved[min(solved, key=lambda s: abs(s - float(speed)))]
         ratio = np.ones(len(subs)) if start is None else np.asarray(start, dtype=float).copy()
         if ratio.shape != (len(subs),) or np.any(~(ratio > 0)) or np.any(ratio > 1):
             raise SoilInputError(f"start needs {len(subs)} values of G/G_max in (0, 1]",
@@ -721,6 +737,7 @@ class EquivalentLinear:
         eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         iterations: list[Iteration] = []
         memory: list[tuple[np.ndarray, np.ndarray]] = []
+        prev: tuple[np.ndarray, np.ndarray] | None = None
         last_resid = math.inf
         G_max = np.array([lay.mu for lay in base.layers])
         for _ in range(self.max_iterations):
@@ -741,15 +758,24 @@ class EquivalentLinear:
                 step = self._step(ratio, target, memory)
                 memory.append((ratio, target))
             last_resid = resid
-            change = float(np.max(np.abs(step) / ratio))
-            iterations.append(Iteration(ratio.copy(), peak, gamma, change))
+            # the distance to the fixed point: the larger of the step and the per-sublayer
+            # secant estimate from the last two iterations (Anderson's extrapolation from far
+            # iterates can understate it)
+            distance = np.abs(step)
+            if prev is not None:
+                distance = np.maximum(distance, np.abs(self._secant_step(
+                    ratio, target, prev, limit=False)))
+            prev = (ratio, target)
+            change = float(np.max(distance / ratio))
+            called = float(np.max(np.abs(target - ratio) / ratio))
+            iterations.append(Iteration(ratio.copy(), peak, gamma, called, change))
             if change < self.tolerance:
                 if change >= 1e-9:   # solve once more on the fixed-point estimate
                     ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
                     eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
                     profile = self._with_moduli(base, ratio, eta)
                 with self._lock:
-                    self._memo[key] = ratio.copy()
+                    self._memo.setdefault(key, {})[float(speed)] = ratio.copy()
                 return EquivalentLinearSolution(
                     speed=float(speed), sublayers=subs, profile=profile, depth=depth,
                     peak_strain=peak, effective_strain=gamma, modulus_ratio=ratio.copy(),
@@ -798,18 +824,18 @@ class EquivalentLinear:
 
     @staticmethod
     def _secant_step(ratio: np.ndarray, target: np.ndarray,
-                     prev: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """The fallback step: substitution ``target − ratio`` accelerated per sublayer by the
-        secant slope s of the map ratio → target between ``prev`` and now (Steffensen):
-        step = (target − ratio)/(1 − s), s clipped to [0, 0.8], the step limited to halving or
-        doubling G."""
+                     prev: tuple[np.ndarray, np.ndarray], limit: bool = True) -> np.ndarray:
+        """The fallback step (and the distance estimate of the stopping test): substitution
+        ``target − ratio`` accelerated per sublayer by the secant slope s of the map
+        ratio → target between ``prev`` and now (Steffensen): step = (target − ratio)/(1 − s),
+        s clipped to [0, 0.8]; with ``limit`` the step is limited to halving or doubling G."""
         resid = target - ratio
         r0, t0 = prev
         dr = ratio - r0
         ok = np.abs(dr) > 1e-12
         slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
         step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
-        return np.clip(step, -0.5 * ratio, ratio)
+        return np.clip(step, -0.5 * ratio, ratio) if limit else step
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
