@@ -42,6 +42,7 @@ from .views.sidebar import (
     TrackCard,
     TrainCard,
 )
+from .views.soil_model import SoilModelView
 from .views.study import StudyView
 from .views.teaching import TeachingLiveView
 
@@ -64,6 +65,7 @@ TABS: list[tuple[str, type[StoreView]]] = [
     ("Lessons", LessonsView),
     ("Measurements", MeasurementsView),
     ("Ground", GroundView),
+    ("Soil model", SoilModelView),
 ]
 """The main area's tabs in order: (label, view class); each class takes ``store=``."""
 

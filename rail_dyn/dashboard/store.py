@@ -184,6 +184,10 @@ class CaseResult:
     seconds: float = math.nan
     notes: tuple[str, ...] = ()
     fingerprint: str = field(default="", compare=False)
+    soil_model_sweep: pd.DataFrame | None = None
+    """With ``inputs.soil_model``: its strain-compatible sweep beside the linear ``sweep``
+    (``rail_dyn.soil.equivalent_linear.strain_compatible_sweep``, :data:`SOIL_MODEL_SPEEDS`
+    speeds over the sweep's range); None for a linear soil and the coarse first result."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fingerprint", self.inputs.fingerprint)
@@ -219,6 +223,10 @@ class CaseResult:
         if self.critical is None:
             return math.nan
         return float(self.critical.soil_rayleigh_min)
+
+
+SOIL_MODEL_SPEEDS = 16
+"""Speeds of the strain-compatible sweep (each one an iteration of a few linear solutions)."""
 
 
 class Superseded(Exception):
@@ -262,6 +270,17 @@ class Computation:
         sweep = compute.sweep(inputs, critical, **extra)
         self._check()
         disp = compute.dispersion(inputs)
+        soil_model_sweep = None
+        if inputs.soil_model is not None and self.soil_table != "coarse":
+            from ..soil.equivalent_linear import strain_compatible_sweep
+
+            self._check()
+            speeds = np.linspace(sweep["speed"].min(), sweep["speed"].max(), SOIL_MODEL_SPEEDS)
+            soil_model_sweep = compute.cached(
+                ("dashboard.soil_model_sweep", inputs.case_key(), SOIL_MODEL_SPEEDS),
+                lambda: strain_compatible_sweep(inputs.soil, inputs.track, inputs.train, speeds,
+                                                inputs.soil_model, coupling=inputs.coupling,
+                                                f_max=inputs.f_max))
         finite = None
         if self.finite:
             def progress(done: int, total: int) -> None:
@@ -275,7 +294,8 @@ class Computation:
                                      *(finite.warnings if finite is not None else ()))))
         return CaseResult(inputs, moving, sweep, critical, disp, finite,
                           coarse=self.soil_table == "coarse",
-                          seconds=time.perf_counter() - t0, notes=notes)
+                          seconds=time.perf_counter() - t0, notes=notes,
+                          soil_model_sweep=soil_model_sweep)
 
 
 class DataStore(param.Parameterized):

@@ -66,7 +66,7 @@ import math
 import threading
 import warnings as _warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -580,10 +580,12 @@ class EquivalentLinear:
     max_iterations: int = 15
     iteration_table: str = "coarse"
     strain_function: StrainFunction = moving_centreline_strains
-    _memo: dict = field(default_factory=dict, repr=False)
-    _lock: Any = field(default_factory=threading.Lock, repr=False)
 
     def __post_init__(self) -> None:
+        # the warm-start memo and its lock are state, not settings: plain attributes, so that
+        # the fields (and any fingerprint made of them) stay those of the settings
+        object.__setattr__(self, "_memo", {})
+        object.__setattr__(self, "_lock", threading.Lock())
         specs = self.curves
         if isinstance(specs, Mapping) or not isinstance(specs, Sequence):
             raise SoilInputError("curves must be a sequence with one entry per layer",
@@ -933,6 +935,41 @@ def _ray_result(profile: SoilProfile, track: Any, train: Any, speed: float,
                                       warnings=notes, meta=meta)
 
 
+def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: ArrayLike,
+                            model: EquivalentLinear, **options: Any) -> Any:
+    """Peaks of the strain-compatible solution at every speed of ``speeds`` (m/s, ascending:
+    each starts from the nearest solved speed's moduli) → pandas DataFrame with the columns of
+    ``rd.speed_sweep`` (speed, peak_up, peak_down, peak_to_peak m, daf –) plus ``converged``
+    (bool) and ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
+    smallest G/G_max over the sublayers). A speed whose iteration does not converge gives NaN
+    peaks (and its message in ``attrs["warnings"]``) instead of failing the whole sweep; the
+    DAF is relative to the first converged speed. ``options`` go to ``rd.simulate``."""
+    import pandas as pd
+
+    from ..solvers import simulate
+
+    rows, notes = [], []
+    for v in np.sort(np.asarray(speeds, dtype=float)):
+        try:
+            with _warnings.catch_warnings():
+                _warnings.simplefilter("ignore")
+                res = simulate(soil, track, train, float(v), soil_model=model, **options)
+        except EquivalentLinearError as err:
+            notes.append(str(err))
+            rows.append((v, math.nan, math.nan, math.nan, False, math.nan, math.nan))
+            continue
+        sol = res.meta["equivalent_linear"]
+        rows.append((v, res.peak_up, res.peak_down, res.peak_to_peak, True,
+                     float(sol.effective_strain.max()), float(sol.modulus_ratio.min())))
+    frame = pd.DataFrame(rows, columns=["speed", "peak_up", "peak_down", "peak_to_peak",
+                                        "converged", "max_strain", "min_modulus_ratio"])
+    ok = frame["peak_to_peak"].to_numpy()
+    ref = next((p for p in ok if math.isfinite(p) and p > 0), math.nan)
+    frame.insert(4, "daf", ok / ref)
+    frame.attrs["warnings"] = tuple(notes)
+    return frame
+
+
 LEDSGAARD_CURVES = (
     {"model": "darendeli", "PI": 30.0, "OCR": 4.0},    # 1 dry crust (desiccated: over-consolidated)
     {"model": "darendeli", "PI": 60.0, "OCR": 1.5},    # 2 organic clay (gyttja)
@@ -977,4 +1014,5 @@ def ledsgaard_model(track: Any = None, **settings: Any) -> EquivalentLinear:
 
 __all__ = ["LEDSGAARD_CURVES", "LEDSGAARD_WATER_TABLE", "CentrelineStrains", "EquivalentLinear",
            "EquivalentLinearError", "EquivalentLinearSolution", "Iteration", "Sublayer",
-           "centreline_strains", "ledsgaard_model", "moving_centreline_strains"]
+           "RayReceptance", "centreline_strains", "ledsgaard_model", "moving_centreline_strains",
+           "ray_moving_solution", "strain_compatible_sweep"]
