@@ -985,12 +985,18 @@ available here gives no index properties, so PI and OCR are *assumed* from typic
 values: PI 60 % for the organic clay, 30 % for the clays and the crust; OCR 4 for the desiccated
 crust, 1.5 for the organic clay and 1.2 below. Not fitted to the measurements.
 
-With them the iteration softens the organic clay to G/G_max ≈ 0.26 already at 70 km/h and the
-strain-compatible deflections exceed the measured ones at 70, 185 and 200 km/h (the Article I
-report's table). Organic clays and peats are markedly more linear than Darendeli's mineral
-soils; a curve about 2.5 times more linear for layer 2 (Darendeli with PI = 200, an
-extrapolation beyond his data: γ_r ≈ 0.16 % instead of 0.064 % at σ'_m ≈ 25 kPa) brings both
-70 and 200 km/h close to the measurements — a sensitivity, not the documented choice."""
+With them (X2000 axles, Model 1; measured in this session) the organic clay softens to
+G/G_max = 0.25 already at 70 km/h (strain amplitude 0.33 %) and 0.13 at 200 km/h (0.81 %); the
+strain-compatible peak-to-peak is 13.0 / 32.1 / 29.6 mm at 70 / 185 / 200 km/h (measured 6.45 /
+17.4 / 21 mm; linear 4.83 / 21.2 / 21.35 mm), the ratio 200/70 ×2.27 (measured ×3.5).
+Sensitivities, one change at a time (ratio 200/70, p2p at 200 km/h): the maximum-shear "peak"
+amplitude ×1.17, 46 mm; octahedral strain ×2.50, 26.8 mm; crust kept linear ×2.62, 22.1 mm;
+η = 2ξ(γ) ×2.22, 29.0 mm; strain ratio 0.5 ×2.84, 25.8 mm; no surcharge ×1.20, 35.7 mm; organic
+clay PI 100 / 150 / 200 ×2.75 / 3.05 / 3.04, 25.6 / 23.9 / 22.2 mm. Organic clays and peats are
+markedly more linear than Darendeli's mineral soils; a curve 2.5–3 times more linear for layer 2
+(Darendeli with PI = 150–200, an extrapolation beyond his data: γ_r ≈ 0.13–0.16 % instead of
+0.064 % at σ'_m ≈ 25 kPa) brings 200 km/h within 15 % of the measurement, the ratio still
+≈ 13 % short of ×3.5 — sensitivities, not the documented choice."""
 LEDSGAARD_WATER_TABLE = 1.1
 """m: assumed at the base of the dry crust (layer 1 of DATA.md)."""
 

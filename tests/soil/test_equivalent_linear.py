@@ -193,3 +193,83 @@ def test_dict_round_trip_and_unknown_key():
     with pytest.raises(SoilInputError) as err:
         EquivalentLinear.from_dict({"curves": [], "strain_ration": 0.5})
     assert err.value.field == "strain_ration"
+
+
+# ---------------------------------------------------------------- the fast paths
+def test_half_range_without_pairs_equals_the_pairwise_maximum():
+    """The half-range amplitude from the convex hull and the functionals equals ½·max over all
+    pairs of γ(ε(x₁) − ε(x₂)) (brute force) to the stated direction error."""
+    from rail_dyn.soil.equivalent_linear import CentrelineStrains
+
+    rng = np.random.default_rng(7)
+    n = 120
+    comps = [rng.normal(size=(2, n)).cumsum(axis=1) for _ in range(4)]
+    s = CentrelineStrains(np.arange(n) * 0.5, np.array([1.0, 2.0]), *comps)
+    stack = np.stack([s.exx, s.eyy, s.ezz, s.gxz])
+    for measure, rtol in (("max_shear", 2e-4), ("octahedral", 3e-3)):
+        brute = []
+        for i in range(2):
+            c = stack[:, i]
+            d = c[:, :, None] - c[:, None, :]
+            e1, e2, e3 = CentrelineStrains(s.x[:1], s.depth[:1], *d).principal()
+            g = e1 - e3 if measure == "max_shear" else \
+                (2 / 3) * np.sqrt((e1 - e2) ** 2 + (e2 - e3) ** 2 + (e3 - e1) ** 2)
+            brute.append(0.5 * g.max())
+        fast = s.peak_shear_strain(measure, "half_range")
+        assert np.all(fast <= np.array(brute) * (1 + 1e-12))      # a lower bound …
+        np.testing.assert_allclose(fast, brute, rtol=rtol)         # … within the stated error
+        # the closed forms of the measures equal the sorted principal strains
+        e1, e2, e3 = s.principal()
+        ref = e1 - e3 if measure == "max_shear" else \
+            (2 / 3) * np.sqrt((e1 - e2) ** 2 + (e2 - e3) ** 2 + (e3 - e1) ** 2)
+        np.testing.assert_allclose(s.shear_strain(measure), ref, rtol=1e-12, atol=1e-12)
+
+
+def test_ray_receptance_matches_the_site_table():
+    """The single-speed ray (the iteration's soil) against the moving solver's site table:
+    Ledsgaard, X2000, the peak-to-peak within 0.5 % ("full" steps) and 1 % ("coarse")."""
+    from rail_dyn.soil.equivalent_linear import ray_moving_solution
+
+    soil = rd.presets.site("ledsgaard")
+    track = rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    for v in (kmh_to_ms_(185.0), kmh_to_ms_(70.0)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ref = rd.simulate(soil, track, train, v).peak_to_peak
+        for table, tol in (("full", 0.005), ("coarse", 0.01)):
+            sol, _ = ray_moving_solution(soil, track, train, v, [], soil_table=table)
+            p2p = sol.profile.max() - sol.profile.min()
+            assert p2p == pytest.approx(ref, rel=tol), (v, table)
+
+
+def kmh_to_ms_(v):
+    from rail_dyn.units import kmh_to_ms
+
+    return float(kmh_to_ms(v))
+
+
+def test_strain_compatible_sweep_keeps_failed_speeds_as_nan():
+    from rail_dyn.soil.equivalent_linear import strain_compatible_sweep
+
+    ok = strain_compatible_sweep(SOFT, TRACK, BOGIE, [SPEED - 4.0, SPEED],
+                                 EquivalentLinear(CURVES))
+    assert list(ok["converged"]) == [True, True] and ok["daf"].iloc[0] == 1.0
+    assert np.all(ok["min_modulus_ratio"] < 0.9)
+    bad = strain_compatible_sweep(SOFT, TRACK, BOGIE, [SPEED], EquivalentLinear(
+        CURVES, max_iterations=1))
+    assert not bad["converged"].iloc[0] and math.isnan(bad["peak_to_peak"].iloc[0])
+    assert "did not converge" in bad.attrs["warnings"][0]
+
+
+def test_settings_not_the_memo_make_the_model():
+    """The warm-start memo is not a field: a fingerprint of the fields does not change when the
+    model has solved a speed (the dashboard's snapshot of its inputs)."""
+    from dataclasses import fields
+
+    model = EquivalentLinear(CURVES)
+    names = {f.name for f in fields(model)}
+    assert "_memo" not in names and "_lock" not in names
+    before = repr([getattr(model, n) for n in sorted(names - {"strain_function"})])
+    model.solve(SOFT, TRACK, BOGIE, SPEED)
+    assert repr([getattr(model, n) for n in sorted(names - {"strain_function"})]) == before
