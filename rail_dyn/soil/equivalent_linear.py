@@ -176,11 +176,17 @@ class CentrelineStrains:
         out = np.empty(self.depth.size)
         for i in range(self.depth.size):
             pts = q[:, i].T                                       # (n_x, 3)
+            # ahead of and far behind the train the strain is < 1e-4 of its largest: those
+            # points change the widths by less than that, leave them to one stand-in (0)
+            size = np.abs(pts).max(axis=1)
+            big = size >= 1e-4 * size.max()
+            if 0 < big.sum() < big.size:
+                pts = np.vstack([pts[big], np.zeros((1, 3))])
             # a linear functional is largest on a vertex of the convex hull of the points:
             # only those (tens to hundreds of the thousands of x′) need the functionals
             try:
-                pts = pts[ConvexHull(pts, qhull_options="QJ").vertices]
-            except (QhullError, ValueError):    # degenerate (all equal, too few): all points
+                pts = pts[ConvexHull(pts).vertices]
+            except (QhullError, ValueError):    # degenerate (flat, too few): all points
                 pass
             vals = pts @ A                                        # (n_vertices, n_f)
             out[i] = 0.5 * float((vals.max(axis=0) - vals.min(axis=0)).max())
@@ -528,6 +534,24 @@ class EquivalentLinearSolution:
                                                  self.G, self.damping, strict=True)]
 
 
+def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.ndarray | None:
+    """Starting G/G_max at ``speed`` from the converged moduli of the speeds already solved:
+    linear in speed (in ln G/G_max) through the two nearest, when they bracket ``speed`` or it
+    lies at most their spacing beyond them; else the nearest one's (a refinement goes back to
+    speeds between far ones); None when nothing was solved."""
+    if not solved:
+        return None
+    near = sorted(solved, key=lambda s: abs(s - speed))[:2]
+    if len(near) < 2:
+        return solved[near[0]]
+    s1, s2 = near
+    if abs(speed - s1) > abs(s1 - s2) or s1 == s2:
+        return solved[s1]
+    w = (speed - s1) / (s2 - s1)
+    x = (1 - w) * np.log(solved[s1]) + w * np.log(solved[s2])
+    return np.clip(np.exp(x), RATIO_FLOOR, 1.0)
+
+
 def _positive(value: Any, name: str) -> float:
     try:
         x = float(value)
@@ -699,9 +723,9 @@ class EquivalentLinear:
         """Iterate strain-compatible moduli for ``train`` at ``speed`` (m/s) → the converged
         :class:`EquivalentLinearSolution` (:class:`EquivalentLinearError` if not converged).
 
-        ``start``: initial G/G_max per sublayer (default: the converged moduli of the nearest
-        speed already solved for the same soil/track/train/coupling, else 1 — the small-strain
-        moduli)."""
+        ``start``: initial G/G_max per sublayer (default: predicted from the converged moduli of
+        the nearest speeds already solved for the same soil/track/train/coupling,
+        :func:`_predicted_start`; else 1 — the small-strain moduli)."""
         if not isinstance(soil, SoilProfile):
             raise SoilInputError("the strain-compatible model needs a layered SoilProfile, not "
                                  f"{type(soil).__name__}", field="soil")
@@ -716,9 +740,7 @@ class EquivalentLinear:
         key = (soil, track, train, coupling, f_max)
         if start is None:
             with self._lock:
-                solved = self._memo.get(key, {})
-                if solved:   # the moduli of the nearest speed solved (a refinement goes back)
-                    start = solved[min(solved, key=lambda s: abs(s - float(speed)))]
+                start = _predicted_start(self._memo.get(key, {}), float(speed))
         ratio = np.ones(len(subs)) if start is None else np.asarray(start, dtype=float).copy()
         if ratio.shape != (len(subs),) or np.any(~(ratio > 0)) or np.any(ratio > 1):
             raise SoilInputError(f"start needs {len(subs)} values of G/G_max in (0, 1]",
