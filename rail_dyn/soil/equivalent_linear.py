@@ -248,11 +248,16 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     wgt = green._weight(coupling, K[live], sigma)[:, None]
     pre = omega / np.pi * green._post_factor(coupling, k_rows, sigma)
 
+    from scipy.sparse import csr_matrix
+
+    row_of, col_of = np.nonzero(live)          # the live points in the order of K[live]
+
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
-        g = np.zeros(K.shape + values.shape[-1:], dtype=complex)
-        g[live] = values * wgt
-        # (n_rows, n_s, n_z) · (n_s,): a matrix product per depth, rows × depths in one go
-        return pre[None, :] * np.tensordot(g, w.astype(complex), axes=([1], [0])).T
+        # Σ_j w_j g(ω_m s_j) per row m: a sparse (n_rows × n_live) matrix of the weights times
+        # the live values (n_live, n_z) — no dense (n_rows, n_s, n_z) array of zeros
+        M = csr_matrix((w[col_of] * wgt[:, 0], (row_of, np.arange(row_of.size))),
+                       shape=(K.shape[0], row_of.size))
+        return pre[None, :] * np.asarray(M @ values).T
 
     if depths.size == 0:
         surface = surface_flexibility(profile, K[live], w_live).zz[:, None]
@@ -723,12 +728,36 @@ class EquivalentLinear:
         """Iterate strain-compatible moduli for ``train`` at ``speed`` (m/s) → the converged
         :class:`EquivalentLinearSolution` (:class:`EquivalentLinearError` if not converged).
 
-        ``start``: initial G/G_max per sublayer (default: predicted from the converged moduli of
-        the nearest speeds already solved for the same soil/track/train/coupling,
-        :func:`_predicted_start`; else 1 — the small-strain moduli)."""
+        ``start``: initial G/G_max per sublayer. Default: predicted from the converged moduli
+        of the nearest speeds already solved for the same soil/track/train/coupling
+        (:func:`_predicted_start`), then — should that iteration not converge, as near a jump of
+        the strain-compatible state between speeds — the nearest solved speed's moduli, then 1
+        (the small-strain moduli); the error is raised only when all of them fail."""
         if not isinstance(soil, SoilProfile):
             raise SoilInputError("the strain-compatible model needs a layered SoilProfile, not "
                                  f"{type(soil).__name__}", field="soil")
+        kw = dict(coupling=coupling, f_max=f_max)
+        if start is not None:
+            return self._solve_from(soil, track, train, speed, start=start, **kw)
+        with self._lock:
+            solved = dict(self._memo.get((soil, track, train, coupling, f_max), {}))
+        starts = []
+        if solved:
+            starts.append(_predicted_start(solved, float(speed)))
+            nearest = solved[min(solved, key=lambda s: abs(s - float(speed)))]
+            if not np.array_equal(nearest, starts[0]):
+                starts.append(nearest)
+        for s in starts:
+            try:
+                return self._solve_from(soil, track, train, speed, start=s, **kw)
+            except EquivalentLinearError:
+                continue
+        return self._solve_from(soil, track, train, speed, start=None, **kw)
+
+    def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
+                    coupling: str, f_max: float | None,
+                    start: Sequence[float] | None) -> EquivalentLinearSolution:
+        """One iteration from ``start`` (None: the small-strain moduli)."""
         curves = self.layer_curves(soil)
         base, subs = self.split(soil)
         depth = np.array([s.mid for s in subs])
@@ -738,9 +767,6 @@ class EquivalentLinear:
         xi0 = np.array([0.0 if c is None else float(c.damping(0.0, sm))
                         for c, sm in zip(sub_curves, sigma_m, strict=True)])
         key = (soil, track, train, coupling, f_max)
-        if start is None:
-            with self._lock:
-                start = _predicted_start(self._memo.get(key, {}), float(speed))
         ratio = np.ones(len(subs)) if start is None else np.asarray(start, dtype=float).copy()
         if ratio.shape != (len(subs),) or np.any(~(ratio > 0)) or np.any(ratio > 1):
             raise SoilInputError(f"start needs {len(subs)} values of G/G_max in (0, 1]",
