@@ -279,8 +279,8 @@ class Computation:
             soil_model_sweep = compute.cached(
                 ("dashboard.soil_model_sweep", inputs.case_key(), SOIL_MODEL_SPEEDS),
                 lambda: strain_compatible_sweep(inputs.soil, inputs.track, inputs.train, speeds,
-                                                inputs.soil_model, coupling=inputs.coupling,
-                                                f_max=inputs.f_max))
+                                                inputs.soil_model, check=self._check,
+                                                coupling=inputs.coupling, f_max=inputs.f_max))
         finite = None
         if self.finite:
             def progress(done: int, total: int) -> None:

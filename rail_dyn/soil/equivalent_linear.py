@@ -984,20 +984,24 @@ def _ray_result(profile: SoilProfile, track: Any, train: Any, speed: float,
 
 
 def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: ArrayLike,
-                            model: EquivalentLinear, **options: Any) -> Any:
+                            model: EquivalentLinear, *, check: Callable[[], None] | None = None,
+                            **options: Any) -> Any:
     """Peaks of the strain-compatible solution at every speed of ``speeds`` (m/s, ascending:
     each starts from the nearest solved speed's moduli) → pandas DataFrame with the columns of
     ``rd.speed_sweep`` (speed, peak_up, peak_down, peak_to_peak m, daf –) plus ``converged``
     (bool) and ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
     smallest G/G_max over the sublayers). A speed whose iteration does not converge gives NaN
     peaks (and its message in ``attrs["warnings"]``) instead of failing the whole sweep; the
-    DAF is relative to the first converged speed. ``options`` go to ``rd.simulate``."""
+    DAF is relative to the first converged speed. ``check()``, if given, is called before
+    each speed (a caller's cancellation raises there). ``options`` go to ``rd.simulate``."""
     import pandas as pd
 
     from ..solvers import simulate
 
     rows, notes = [], []
     for v in np.sort(np.asarray(speeds, dtype=float)):
+        if check is not None:
+            check()
         try:
             with _warnings.catch_warnings():
                 _warnings.simplefilter("ignore")
