@@ -373,8 +373,7 @@ def build(out: Path, quick: bool = False) -> Path:
     speeds = QUICK_SNAP_KMH if quick else SNAP_KMH
     peaks = _snapshots(report, out, soil, speeds)
     _histories(report, out, soil, peaks, finite=not quick)
-    if not quick:  # a few minutes: one equivalent-linear iteration per speed
-        _strain_compatible(report, soil)
+    _strain_compatible(report, soil)   # ~7–20 s loaded: an iteration per speed (3 speeds)
     crit = _daf(report, out, soil, step=40.0 if quick else 10.0)
     _dispersion(report, out, soil, crit, quick)
     report.intro += f" Generated in {time.perf_counter() - t0:.1f} s."
