@@ -52,13 +52,11 @@ def _cpu(fn, repeat: int = 3) -> float:
 
 
 def _serial(p: rd.SoilProfile, k: np.ndarray, w: np.ndarray) -> None:
-    """The compiled kernel's single-thread loop on (k, ω) (its CPU time is not inflated by the
-    parallel runtime's waiting threads)."""
+    """The compiled kernel's driver as one chunk (one thread: its CPU time is not inflated by
+    the parallel runtime's waiting threads)."""
     from rail_dyn.soil import kernel
 
-    h, mu0, nu, rho, eta = kernel._layer_arrays(p)
-    out = np.empty((4, k.size), complex)
-    kernel._flex_serial(k, w.astype(complex), h, mu0, nu, rho, eta, True, p.cs_max, out)
+    kernel._launch(kernel.FLEXIBILITY, p, k, w.astype(complex), kernel._NO_DEPTHS, 4, n_chunks=1)
 
 
 def fresh_process_first_call() -> float:

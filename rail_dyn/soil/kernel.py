@@ -50,7 +50,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 from numpy.typing import ArrayLike
 
 from ..counters import Counter
@@ -62,6 +62,8 @@ PARALLEL_MIN_POINTS = 256
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _OMEGA_VISCOUS = 2 * math.pi * VISCOUS_REFERENCE_HZ
+_NO_DEPTHS = np.empty(0)
+_ARRAY_FLAGS = ("C_CONTIGUOUS", "ALIGNED", "WRITEABLE")
 
 
 @dataclass(frozen=True)
@@ -204,12 +206,20 @@ def _kinematic(k: float, w: complex, cs_max: float) -> complex:
     return floor + 0j
 
 
+FLEXIBILITY, STIFFNESS, DEPTH = 0, 1, 2
+"""What :func:`_point` writes per (k, ω) point: the surface flexibilities (zz, rr, rz, tt), the
+condensed P-SV surface stiffness and its pivot product, or the fields at the depths ``z``."""
+
+
 @njit(**_JIT)
-def _condense(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarray,
-              rho: np.ndarray, eta: np.ndarray, viscous: bool, cs_max: float,
-              want_pivots: bool) -> tuple:
-    """Bottom-up condensation at one (k, ω): the surface P-SV stiffness (4-tuple), the SH surface
-    stiffness and Π det(pivot blocks)/(μk)² (only with ``want_pivots``)."""
+def _point(mode: int, k: float, w: complex, z: np.ndarray, top: np.ndarray, h: np.ndarray,
+           mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+           cs_max: float, T: np.ndarray, out: np.ndarray, i: int) -> None:
+    """Every kernel output at one (k, ω) point, written to ``out[:, i, :]`` (see the ``mode``
+    constants): bottom-up condensation (Schur complement per interface), then either the
+    surface flexibility (with the SH recursion), the stiffness with Π det(pivot blocks)/(μk)²,
+    or the recovery of each layer's wave amplitudes and the fields at depth. ``T`` (n_layers, 4)
+    is scratch for the condensed layer maps U_bot = T·U_top."""
     n = h.size
     k2 = k * k
     wk = _kinematic(k, w, cs_max)
@@ -227,133 +237,82 @@ def _condense(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarr
         Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
         Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
         P = _add(Kbb, K)
-        if want_pivots:
+        if mode == STIFFNESS:
             piv = piv * (P[0] * P[3] - P[1] * P[2]) / (mu0[j] * max(k, 1e-300)) ** 2
-        Binv = _inv2(P[0], P[1], P[2], P[3])
-        K = _add(Ktt, _neg(_mul(_mul(Ktb, Binv), Kbt)))
-        # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
-        c = mu * nus * _recip(1 - Es * Es)
-        diag, off = c * (1 + Es * Es), -2 * c * Es
-        Ksh = diag - off * off * _recip(diag + Ksh)
-    return K, Ksh, piv
-
-
-@njit(**_JIT)
-def _flex_point(k: float, w: complex, h: np.ndarray, mu0: np.ndarray, nu: np.ndarray,
-                rho: np.ndarray, eta: np.ndarray, viscous: bool, cs_max: float) -> tuple:
-    K, Ksh, _ = _condense(k, w, h, mu0, nu, rho, eta, viscous, cs_max, False)
+        Tj = _neg(_mul(_inv2(P[0], P[1], P[2], P[3]), Kbt))
+        K = _add(Ktt, _mul(Ktb, Tj))
+        if mode == DEPTH:
+            T[j, 0], T[j, 1], T[j, 2], T[j, 3] = Tj[0], Tj[1], Tj[2], Tj[3]
+        elif mode == FLEXIBILITY:
+            # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
+            c = mu * nus * _recip(1 - Es * Es)
+            diag, off = c * (1 + Es * Es), -2 * c * Es
+            Ksh = diag - off * off * _recip(diag + Ksh)
+    if mode == STIFFNESS:
+        out[0, i, 0], out[1, i, 0], out[2, i, 0], out[3, i, 0] = K[0], K[1], K[2], K[3]
+        out[4, i, 0] = piv
+        return
     F11, F12, F21, F22 = _inv2(K[0], K[1], K[2], K[3])
-    return F22, F11, 0.5 * (F12 + F21), 1.0 / Ksh
+    if mode == FLEXIBILITY:
+        out[0, i, 0], out[1, i, 0] = F22, F11
+        out[2, i, 0], out[3, i, 0] = 0.5 * (F12 + F21), 1.0 / Ksh
+        return
+    # DEPTH: (X, u_z, ∂X/∂z, ∂u_z/∂z) at the sorted depths z, X the first P-SV variable
+    u0, u1 = F12, F22                    # surface displacements for the force (0, 1)
+    iz = 0
+    for j in range(n):
+        mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, w)
+        nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
+        A, B = _basis(k, nup, nus)
+        last = j == n - 1
+        if last:
+            Ainv = _inv2(A[0], A[1], A[2], A[3])
+            a0, a1 = _matvec(Ainv, u0, u1)
+            b0 = 0j
+            b1 = 0j
+            bottom = np.inf
+            v0, v1 = u0, u1
+        else:
+            _, _, Ainv, BE, G, Cinv, _ = _psv_layer(k, nup, nus, mu, ks2, h[j])
+            v0, v1 = _matvec((T[j, 0], T[j, 1], T[j, 2], T[j, 3]), u0, u1)
+            g0, g1 = _matvec(G, u0, u1)
+            b0, b1 = _matvec(Cinv, v0 - g0, v1 - g1)      # b = C⁻¹(U_bot − G U_top)
+            e0, e1 = _matvec(BE, b0, b1)
+            a0, a1 = _matvec(Ainv, u0 - e0, u1 - e1)      # a = A⁻¹(U_top − B E b)
+            bottom = top[j] + h[j]
+        while iz < z.size and (z[iz] <= bottom or last):
+            zeta = z[iz] - top[j]
+            dp = np.exp(-nup * zeta) * a0
+            ds = np.exp(-nus * zeta) * a1
+            if last:
+                up = 0j
+                us = 0j
+            else:
+                up = np.exp(-nup * (h[j] - zeta)) * b0
+                us = np.exp(-nus * (h[j] - zeta)) * b1
+            out[0, i, iz] = A[0] * dp + A[1] * ds + B[0] * up + B[1] * us
+            out[1, i, iz] = A[2] * dp + A[3] * ds + B[2] * up + B[3] * us
+            out[2, i, iz] = (-nup * (A[0] * dp - B[0] * up) - nus * (A[1] * ds - B[1] * us))
+            out[3, i, iz] = (-nup * (A[2] * dp - B[2] * up) - nus * (A[3] * ds - B[3] * us))
+            iz += 1
+        u0, u1 = v0, v1
 
 
 @njit(parallel=True, **_JIT)
-def _flex_parallel(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
-                   nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
-                   cs_max: float, out: np.ndarray) -> None:
-    for i in prange(k.size):
-        zz, rr, rz, tt = _flex_point(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max)
-        out[0, i] = zz
-        out[1, i] = rr
-        out[2, i] = rz
-        out[3, i] = tt
-
-
-@njit(**_JIT)
-def _flex_serial(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
-                 nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
-                 cs_max: float, out: np.ndarray) -> None:
-    for i in range(k.size):
-        zz, rr, rz, tt = _flex_point(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max)
-        out[0, i] = zz
-        out[1, i] = rr
-        out[2, i] = rz
-        out[3, i] = tt
-
-
-@njit(parallel=True, **_JIT)
-def _stiffness_parallel(k: np.ndarray, w: np.ndarray, h: np.ndarray, mu0: np.ndarray,
-                        nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
-                        cs_max: float, out: np.ndarray) -> None:
-    for i in prange(k.size):
-        K, _, piv = _condense(k[i], w[i], h, mu0, nu, rho, eta, viscous, cs_max, True)
-        out[0, i] = K[0]
-        out[1, i] = K[1]
-        out[2, i] = K[2]
-        out[3, i] = K[3]
-        out[4, i] = piv
-
-
-@njit(parallel=True, **_JIT)
-def _depth_parallel(k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
-                    mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray,
-                    viscous: bool, cs_max: float, out: np.ndarray) -> None:
-    """(X, u_z, ∂X/∂z, ∂u_z/∂z) at depths z (sorted ascending) for a unit vertical surface
-    traction, X the first P-SV variable (= ``rz`` at z = 0). ``out`` (4, n_points, n_z)."""
+def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
+         mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+         cs_max: float, n_chunks: int, out: np.ndarray) -> None:
+    """The one compiled driver: :func:`_point` over every point, the points split into
+    ``n_chunks`` contiguous chunks shared among numba's threads (``n_chunks = 1``: one thread)."""
     n = h.size
     top = np.zeros(n)
     for j in range(1, n):
         top[j] = top[j - 1] + h[j - 1]
-    for i in prange(k.size):
-        kk = k[i]
-        wi = w[i]
-        k2 = kk * kk
-        wk = _kinematic(kk, wi, cs_max)
-        w2 = wk * wk
-        # bottom-up condensation, keeping per layer the map U_bot = T·U_top
-        T = np.zeros((n, 4), dtype=np.complex128)
-        mu, lam = _moduli(mu0[n - 1], nu[n - 1], eta[n - 1], viscous, wi)
-        nup, nus, ks2 = _wavenumbers(k2, w2, rho[n - 1], mu, lam)
-        K = _psv_halfspace(kk, nup, nus, mu, ks2)
-        for j in range(n - 2, -1, -1):
-            mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, wi)
-            nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
-            Ktt, Ktb, _, _, _, _, _ = _psv_layer(kk, nup, nus, mu, ks2, h[j])
-            Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
-            Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
-            P = _add(Kbb, K)
-            Binv = _inv2(P[0], P[1], P[2], P[3])
-            Tj = _neg(_mul(Binv, Kbt))
-            T[j, 0], T[j, 1], T[j, 2], T[j, 3] = Tj[0], Tj[1], Tj[2], Tj[3]
-            K = _add(Ktt, _mul(Ktb, Tj))
-        F = _inv2(K[0], K[1], K[2], K[3])
-        u0, u1 = F[1], F[3]                  # surface displacements for the force (0, 1)
-        iz = 0
-        for j in range(n):
-            mu, lam = _moduli(mu0[j], nu[j], eta[j], viscous, wi)
-            nup, nus, ks2 = _wavenumbers(k2, w2, rho[j], mu, lam)
-            A, B = _basis(kk, nup, nus)
-            last = j == n - 1
-            if last:
-                Ainv = _inv2(A[0], A[1], A[2], A[3])
-                a0, a1 = _matvec(Ainv, u0, u1)
-                b0 = 0j
-                b1 = 0j
-                bottom = np.inf
-            else:
-                _, _, Ainv, BE, G, Cinv, _ = _psv_layer(kk, nup, nus, mu, ks2, h[j])
-                v0, v1 = _matvec((T[j, 0], T[j, 1], T[j, 2], T[j, 3]), u0, u1)
-                g0, g1 = _matvec(G, u0, u1)
-                b0, b1 = _matvec(Cinv, v0 - g0, v1 - g1)      # b = C⁻¹(U_bot − G U_top)
-                e0, e1 = _matvec(BE, b0, b1)
-                a0, a1 = _matvec(Ainv, u0 - e0, u1 - e1)      # a = A⁻¹(U_top − B E b)
-                bottom = top[j] + h[j]
-            while iz < z.size and (z[iz] <= bottom or last):
-                zeta = z[iz] - top[j]
-                dp = np.exp(-nup * zeta) * a0
-                ds = np.exp(-nus * zeta) * a1
-                if last:
-                    up = 0j
-                    us = 0j
-                else:
-                    up = np.exp(-nup * (h[j] - zeta)) * b0
-                    us = np.exp(-nus * (h[j] - zeta)) * b1
-                out[0, i, iz] = A[0] * dp + A[1] * ds + B[0] * up + B[1] * us
-                out[1, i, iz] = A[2] * dp + A[3] * ds + B[2] * up + B[3] * us
-                out[2, i, iz] = (-nup * (A[0] * dp - B[0] * up) - nus * (A[1] * ds - B[1] * us))
-                out[3, i, iz] = (-nup * (A[2] * dp - B[2] * up) - nus * (A[3] * ds - B[3] * us))
-                iz += 1
-            u0, u1 = _matvec((T[j, 0], T[j, 1], T[j, 2], T[j, 3]), u0, u1) if not last \
-                else (u0, u1)
+    n_points = k.size
+    for c in prange(n_chunks):
+        T = np.empty((n, 4), dtype=np.complex128)
+        for i in range(c * n_points // n_chunks, (c + 1) * n_points // n_chunks):
+            _point(mode, k[i], w[i], z, top, h, mu0, nu, rho, eta, viscous, cs_max, T, out, i)
 
 
 # --------------------------------------------------------------------------- Python wrappers
@@ -426,22 +385,31 @@ def surface_flexibility(profile: SoilProfile, k: ArrayLike,
     return SurfaceFlexibility(zz=zz, rr=rr, rz=rz, tt=tt)
 
 
+def _launch(mode: int, profile: SoilProfile, k: np.ndarray, w: np.ndarray, z: np.ndarray,
+            n_rows: int, n_chunks: int | None = None) -> np.ndarray:
+    """Run the compiled driver on 1-D k ≥ 0, Re ω ≥ 0 → complex (n_rows, n_points, max(z.size,
+    1)). By default fewer than ``PARALLEL_MIN_POINTS`` points run as one chunk (no work for the
+    other threads) and more as one chunk per numba thread (``n_chunks`` overrides)."""
+    h, mu0, nu, rho, eta = _layer_arrays(profile)
+    # writable C arrays always: a read-only one would be a second signature (a second compile)
+    kf = np.require(k, float, _ARRAY_FLAGS)
+    wf = np.require(np.broadcast_to(w, kf.shape), complex, _ARRAY_FLAGS)
+    zf = np.require(z, float, _ARRAY_FLAGS)
+    out = np.empty((n_rows, kf.size, max(zf.size, 1)), dtype=complex)
+    if n_chunks is None:
+        n_chunks = 1 if kf.size < PARALLEL_MIN_POINTS else min(get_num_threads(), kf.size)
+    _run(mode, kf, wf, zf, h, mu0, nu, rho, eta, profile.damping == "hysteretic+viscous",
+         profile.cs_max, max(n_chunks, 1), out)
+    KERNEL_COUNTER.add(kf.size)
+    return out
+
+
 def _evaluate(profile: SoilProfile, k: np.ndarray, w: np.ndarray,
               stiffness: bool = False) -> np.ndarray:
     """1-D arrays k ≥ 0, Re ω ≥ 0 → rows (zz, rr, rz, tt); with ``stiffness`` the condensed P-SV
     surface stiffness (K11, K12, K21, K22) in (i·u_x, u_z) and the pivot product instead."""
-    h, mu0, nu, rho, eta = _layer_arrays(profile)
-    kf = np.ascontiguousarray(k, dtype=float)
-    wf = np.ascontiguousarray(np.broadcast_to(w, kf.shape), dtype=complex)
-    viscous = profile.damping == "hysteretic+viscous"
-    out = np.empty((5 if stiffness else 4, kf.size), dtype=complex)
-    if stiffness:
-        _stiffness_parallel(kf, wf, h, mu0, nu, rho, eta, viscous, profile.cs_max, out)
-    else:
-        run = _flex_parallel if kf.size >= PARALLEL_MIN_POINTS else _flex_serial
-        run(kf, wf, h, mu0, nu, rho, eta, viscous, profile.cs_max, out)
-    KERNEL_COUNTER.add(kf.size)
-    return out
+    mode, rows = (STIFFNESS, 5) if stiffness else (FLEXIBILITY, 4)
+    return _launch(mode, profile, k, w, _NO_DEPTHS, rows)[:, :, 0]
 
 
 def surface_stiffness_determinant(profile: SoilProfile, k: ArrayLike,
@@ -512,13 +480,9 @@ def soil_displacement(profile: SoilProfile, k: ArrayLike, omega: ArrayLike,
     if zf.size and (not np.all(np.isfinite(zf)) or zf.min() < 0):
         raise ValueError("depths z must be finite and >= 0 m")
     order = np.argsort(zf, kind="stable")
-    h, mu0, nu, rho, eta = _layer_arrays(profile)
-    raw = np.empty((4, kf.size, zf.size), dtype=complex)
-    _depth_parallel(kf, wa, np.ascontiguousarray(zf[order]), h, mu0, nu, rho, eta,
-                    profile.damping == "hysteretic+viscous", profile.cs_max, raw)
-    KERNEL_COUNTER.add(kf.size)
-    out = np.empty_like(raw)
-    out[:, :, order] = raw
+    out = np.empty((4, kf.size, zf.size), dtype=complex)
+    if zf.size:
+        out[:, :, order] = _launch(DEPTH, profile, kf, wa, zf[order], 4)
     out[:, neg] = np.conj(out[:, neg])
     out[:, singular] = np.inf
     kf = np.where(singular, 0.0, kf)
@@ -533,19 +497,16 @@ def soil_displacement(profile: SoilProfile, k: ArrayLike, omega: ArrayLike,
 
 
 def warm_up() -> float:
-    """Load (or, on a machine's first run, compile and cache) every compiled entry point of the
-    kernel by one tiny call each; returns the seconds it took. The JIT cost is paid once per
-    machine (numba's disk cache next to this module); each new process then pays only the cache
-    load (~0.1–1 s). ``panel serve app.py --warm`` should call it once at start-up."""
+    """Load (or, on a machine's first run, compile and cache) the kernel's one compiled entry
+    point (:func:`_run`, one signature for every mode) by one tiny call; returns the seconds it
+    took. The JIT cost is paid once per machine (numba's disk cache next to this module); each
+    new process then pays only the cache load (~0.5 s). ``panel serve app.py --warm`` calls it
+    once at start-up."""
     import time
 
     t0 = time.perf_counter()
     p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
-    k_many = np.linspace(0.01, 1.0, PARALLEL_MIN_POINTS)
-    surface_flexibility(p, k_many, 10.0)                 # parallel path
-    surface_flexibility(p, k_many[:2], 10.0)             # serial path
-    surface_stiffness_determinant(p, k_many[:2], 10.0)
-    soil_displacement(p, k_many[:2], 10.0, [0.0, 2.0])
+    surface_flexibility(p, np.linspace(0.01, 1.0, 2), 10.0)
     return time.perf_counter() - t0
 
 

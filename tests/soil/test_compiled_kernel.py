@@ -57,8 +57,8 @@ def test_complex_frequency_and_negative_frequency_match_the_reference():
 def test_counter_counts_points_once_per_call():
     p = rd.presets.site("ledsgaard")
     before, calls = KERNEL_COUNTER.value, KERNEL_COUNTER.calls
-    surface_flexibility(p, np.linspace(0.1, 1, 1000), 20.0)        # parallel path
-    surface_flexibility(p, np.linspace(0.1, 1, 10), 20.0)          # serial path
+    surface_flexibility(p, np.linspace(0.1, 1, 1000), 20.0)        # parallel chunks
+    surface_flexibility(p, np.linspace(0.1, 1, 10), 20.0)          # one chunk
     assert KERNEL_COUNTER.value - before == 1010
     assert KERNEL_COUNTER.calls - calls == 2
 
@@ -75,9 +75,33 @@ def test_concurrent_calls_from_threads_agree():
         np.testing.assert_array_equal(g, expect)
 
 
-def test_warm_up_runs_every_entry_point():
-    from rail_dyn.soil.kernel import warm_up
+def test_one_compiled_entry_point_serves_every_output_and_size():
+    """Flexibilities (one thread and parallel), the stiffness determinant and the fields at depth
+    all run through the one driver with one signature: a warm-up compiles everything, and no
+    input (read-only, broadcast, tiny or large) triggers a second compilation."""
+    from rail_dyn.soil import kernel
 
     calls = KERNEL_COUNTER.calls
-    assert warm_up() >= 0.0
-    assert KERNEL_COUNTER.calls - calls == 4
+    assert kernel.warm_up() >= 0.0
+    assert KERNEL_COUNTER.calls - calls == 1
+    p = rd.presets.site("ledsgaard")
+    k = np.linspace(0.01, 3.0, 2 * kernel.PARALLEL_MIN_POINTS)
+    k.flags.writeable = False
+    surface_flexibility(p, k, 30.0)
+    surface_flexibility(p, k[:3], np.array([30.0 - 0.5j]))
+    rd.soil_displacement(p, k[:5], 30.0, [0.0, 1.0, 9.0])
+    kernel.surface_stiffness_determinant(p, k[:4], 30.0)
+    assert len(kernel._run.signatures) == 1
+
+
+def test_one_chunk_and_many_chunks_agree_bitwise():
+    """The chunking (one thread below PARALLEL_MIN_POINTS) does not change any value."""
+    from rail_dyn.soil import kernel
+
+    p = rd.presets.site("ledsgaard")
+    k = np.linspace(0.01, 3.0, 3 * kernel.PARALLEL_MIN_POINTS)
+    many = surface_flexibility(p, k, 40.0)
+    one = [surface_flexibility(p, k[i:i + 7], 40.0) for i in range(0, k.size, 7)]
+    for c in ("zz", "rr", "rz", "tt"):
+        np.testing.assert_array_equal(np.concatenate([getattr(o, c) for o in one]),
+                                      getattr(many, c))
