@@ -168,13 +168,13 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     s_min = 1.0 / speed
     s = green.slowness_grid(profile, float(omega.min()), k_max)
     s = s[s >= s[max(int(np.searchsorted(s, s_min)) - 1, 0)]]
-    w_zz, w_rr, w_tt, w_rz = green._segment_weights(s, s_min)
+    w_zz, w_rr, w_tt, w_rz = green.segment_weights(s, s_min)
     K = omega[:, None] * s[None, :]
     live = K <= k_max
     z = np.concatenate([[0.0], depths])
     disp = soil_displacement(profile, K[live], np.broadcast_to(omega[:, None], K.shape)[live], z)
-    wgt = green._weight(coupling, K[live], sigma)[:, None]
-    pre = omega / np.pi * green._post_factor(coupling, k_rows, sigma)
+    wgt = green.coupling_weight(coupling, K[live], sigma)[:, None]
+    pre = omega / np.pi * green.coupling_post_factor(coupling, k_rows, sigma)
 
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
         g = np.zeros(K.shape + values.shape[-1:], dtype=complex)

@@ -62,7 +62,8 @@ from .table_grids import (
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
-           "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE"]
+           "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE", "segment_weights",
+           "coupling_weight", "coupling_post_factor"]
 
 V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
@@ -111,7 +112,7 @@ def _check(profile: object, coupling: str, sigma: float) -> float:
 
 
 # --------------------------------------------------------------------------- product weights
-def _segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
+def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
     """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
 
     Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
@@ -155,19 +156,21 @@ def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
     W = np.empty((4, sigmas.size, s.size))
     for i, sg in enumerate(sigmas):
-        for c, w in enumerate(_segment_weights(s, float(sg))):
+        for c, w in enumerate(segment_weights(s, float(sg))):
             W[c, i] = w
     return W
 
 
 # --------------------------------------------------------------------------- kernel tables
-def _weight(coupling: str, k: np.ndarray, sigma: float) -> np.ndarray:
+def coupling_weight(coupling: str, k: np.ndarray, sigma: float) -> np.ndarray:
+    """The coupling's load transform W at radial wavenumber ``k`` (rad/m): exp(−k²σ²/2) for
+    ``"bell"``, exp(−k²σ²) for ``"width"`` (its k_x part is :func:`coupling_post_factor`)."""
     if coupling == "bell":
         return np.exp(-0.5 * (k * sigma) ** 2)
     return np.exp(-((k * sigma) ** 2))
 
 
-def _post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarray:
+def coupling_post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarray:
     """The k_x part taken out of the `width` weight exp(−k_y²σ²) = exp(−k²σ²)·exp(+k_x²σ²)."""
     if coupling == "bell":
         return np.ones_like(np.asarray(kx, dtype=float))
@@ -199,7 +202,7 @@ def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupli
     w_at = omega if omega_eval is None else omega_eval
     ww = np.broadcast_to(w_at[:, None], K.shape)[live]
     f = surface_flexibility(profile, kk, ww)
-    wgt = _weight(coupling, kk, sigma)
+    wgt = coupling_weight(coupling, kk, sigma)
     comps = []
     for name in ("zz", "rr", "tt", "rz"):
         arr = np.zeros((n_w, n_s), dtype=complex)
@@ -242,7 +245,7 @@ def _sample_g(profile: SoilProfile, omegas: np.ndarray, s: np.ndarray, coupling:
     live = K <= k_max
     out = np.zeros(K.shape, complex)
     f = surface_flexibility(profile, K[live], np.broadcast_to(omegas[:, None], K.shape)[live])
-    out[live] = f.zz * _weight(coupling, K[live], sigma)
+    out[live] = f.zz * coupling_weight(coupling, K[live], sigma)
     return out
 
 
@@ -385,10 +388,10 @@ class _RayStrip:
                  sigma: float, f_max: float | None) -> None:
         self._table, self._speed, self._coupling, self._sigma = table, speed, coupling, sigma
         self._kx = kx
-        self._weights = _segment_weights(table.s, 1.0 / speed)
+        self._weights = segment_weights(table.s, 1.0 / speed)
         self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
         self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
-        self._pre = table.omega / np.pi * _post_factor(coupling, table.omega / speed, sigma)
+        self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed, sigma)
         ak = np.abs(kx)
         kr = table.omega / speed
         self._kr, self._lkr = kr, np.log(kr)
@@ -496,8 +499,8 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     wu = wu.real
     for i in range(kx.size):
         m = row[i]
-        a, b, c, d = _segment_weights(s, abs(kx[i]) / wu[m])
-        pre = wu[m] / np.pi * _post_factor(coupling, abs(kx[i]), sigma)
+        a, b, c, d = segment_weights(s, abs(kx[i]) / wu[m])
+        pre = wu[m] / np.pi * coupling_post_factor(coupling, abs(kx[i]), sigma)
         zz[i] = pre * (tab.zz[m] @ a)
         xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
         xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
@@ -601,7 +604,7 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
             kxn = w * s
             keep = kxn <= k_max * 1.0000001
             kxn = kxn[keep]
-            pre = w / np.pi * _post_factor(coupling, kxn, sigma)
+            pre = w / np.pi * coupling_post_factor(coupling, kxn, sigma)
             if coupling == "width":
                 pre = pre * np.sinc(kxn * dx / (2 * np.pi)) ** 2   # tributary length dx
             out[0, m] = _nodal_from_strip(kxn, pre * zz_s[m, keep], n_nodes, dx, odd=False)
@@ -658,8 +661,8 @@ def midpoint_error(profile: SoilProfile, omegas: ArrayLike, coupling: str = "bel
     for w in omegas:
         s = s_all[s_all * w <= k_max]
         mid = 0.5 * (s[1:] + s[:-1])
-        g = surface_flexibility(profile, w * s, w).zz * _weight(coupling, w * s, sigma)
-        gm = surface_flexibility(profile, w * mid, w).zz * _weight(coupling, w * mid, sigma)
+        g = surface_flexibility(profile, w * s, w).zz * coupling_weight(coupling, w * s, sigma)
+        gm = surface_flexibility(profile, w * mid, w).zz * coupling_weight(coupling, w * mid, sigma)
         err = np.abs(gm - 0.5 * (g[1:] + g[:-1])) / np.abs(g).max()
         worst = max(worst, float(err.max()))
     return worst
