@@ -5,6 +5,7 @@ import pytest
 
 import rail_dyn as rd
 from rail_dyn.soil.kernel import surface_flexibility
+from rail_dyn.soil.layers import VISCOUS_REFERENCE_HZ
 
 
 def _half(nu, eta=0.0, E=1e8, rho=2000.0):
@@ -89,8 +90,24 @@ def test_high_frequency_thick_layer_is_stable():
     np.testing.assert_allclose(f.zz[far], alone.zz, rtol=1e-9)
 
 
-def test_damping_model_switch():
+@pytest.mark.parametrize("f_hz", [7.0, 100.0, 230.0])
+def test_damping_model_switch(f_hz):
+    """At one real frequency f the default model μ0(1 + iη(1 + f/100 Hz)) is the hysteretic model
+    with every loss factor scaled by (1 + f/100 Hz) (DESIGN §2.1), so the two kernels must agree to
+    round-off — and differ from the hysteretic model with the unscaled η by far more."""
     p = rd.presets.site("ledsgaard")
-    a = surface_flexibility(p, 0.5, 2 * np.pi * 100).zz
-    b = surface_flexibility(p.with_damping("hysteretic"), 0.5, 2 * np.pi * 100).zz
-    assert abs(a - b) / abs(a) > 1e-3
+    scale = 1 + f_hz / VISCOUS_REFERENCE_HZ
+    scaled = rd.SoilProfile([rd.Layer(lay.thickness, lay.E, lay.nu, lay.rho, lay.eta * scale)
+                             for lay in p.layers], damping="hysteretic")
+    k = np.linspace(0.02, 3.0, 300)
+    w = 2 * np.pi * f_hz
+    viscous = surface_flexibility(p, k, w)
+    hyst_scaled = surface_flexibility(scaled, k, w)
+    hyst = surface_flexibility(p.with_damping("hysteretic"), k, w)
+    for c in ("zz", "rr", "rz", "tt"):
+        a, b = getattr(viscous, c), getattr(hyst_scaled, c)
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * np.abs(b).max())
+    assert np.abs(viscous.zz - hyst.zz).max() > 1e-3 * np.abs(hyst.zz).max()
+    # negative frequencies: both models are conjugate-symmetric (the loss term flips with ω)
+    np.testing.assert_allclose(surface_flexibility(p, k, -w).zz, np.conj(viscous.zz),
+                               rtol=1e-12)
