@@ -40,14 +40,33 @@ class SoilInputError(ValueError):
         self.reason = message
 
 
+MAGNITUDE_RANGE = (1e-100, 1e100)
+"""Positive magnitudes a layer's E (Pa), ρ (kg/m³), thickness (m) and wave speeds (m/s, their
+square root: 1e-50 … 1e50) may take. The kernel squares moduli and multiplies them by ρω²: inside
+this range nothing overflows or underflows to zero, so a result is never inf/nan by accident of
+the float range (real soils are 1e3–1e12 Pa, 1–1e4 kg/m³)."""
+MAX_LOSS_FACTOR = 1e10
+
+
 def _finite(value: object, name: str, layer: int | None) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
         raise SoilInputError(f"must be a number, got {value!r}", layer=layer, field=name) from None
+    except OverflowError:       # an int beyond the float range
+        raise SoilInputError(f"must be finite, got an integer of {len(str(abs(value)))} digits "
+                             "(beyond the float range)", layer=layer, field=name) from None
     if not math.isfinite(x):
         raise SoilInputError(f"must be finite, got {x!r}", layer=layer, field=name)
     return x
+
+
+def _in_range(x: float, name: str, unit: str, layer: int | None, power: float = 1.0) -> None:
+    """``x`` > 0 within MAGNITUDE_RANGE**power (else SoilInputError naming ``name``)."""
+    lo, hi = (m**power for m in MAGNITUDE_RANGE)
+    if not lo <= x <= hi:
+        raise SoilInputError(f"must lie in {lo:g} … {hi:g} {unit} (the float range the kernel "
+                             f"computes in), got {x!r}", layer=layer, field=name)
 
 
 def rayleigh_ratio(nu: float) -> float:
@@ -128,6 +147,22 @@ class Layer:
             raise SoilInputError(f"density must be > 0 kg/m³, got {rho}", layer=index, field="rho")
         if eta < 0:
             raise SoilInputError(f"loss factor must be >= 0, got {eta}", layer=index, field="eta")
+        if self.thickness is not None:
+            _in_range(self.thickness, "thickness", "m", index)
+        _in_range(E, "E", "Pa", index)
+        _in_range(rho, "rho", "kg/m³", index)
+        if eta > MAX_LOSS_FACTOR:
+            raise SoilInputError(f"loss factor must be <= {MAX_LOSS_FACTOR:g} (|μ(ω)|² must stay "
+                                 f"in the float range), got {eta!r}", layer=index, field="eta")
+        # c_S² = E/(2(1+ν)ρ) must stay representable: E and ρ each in range can still overflow
+        # or vanish in the ratio (E = 1e100 Pa over ρ = 1e-100 kg/m³); blame the extreme one
+        cs2 = E / (2 * (1 + nu)) / rho
+        if not MAGNITUDE_RANGE[0] <= cs2 <= MAGNITUDE_RANGE[1]:
+            blame = "rho" if abs(math.log10(rho)) > abs(math.log10(E)) else "E"
+            raise SoilInputError(
+                f"E = {E!r} Pa with rho = {rho!r} kg/m³ gives c_S = sqrt(E/(2(1+nu)rho)) = "
+                f"{math.sqrt(cs2):.3g} m/s, outside 1e-50 … 1e50 m/s (the float range the "
+                "kernel computes in)", layer=index, field=blame)
         for name, value in (("E", E), ("nu", nu), ("rho", rho), ("eta", eta)):
             object.__setattr__(self, name, value)
         return self
@@ -150,9 +185,20 @@ class Layer:
                 field="cp")
         if rho_f <= 0:
             raise SoilInputError(f"density must be > 0 kg/m³, got {rho_f}", field="rho")
-        nu = (cp**2 - 2 * cs**2) / (2 * (cp**2 - cs**2))
+        _in_range(cs, "cs", "m/s", None, power=0.5)
+        _in_range(cp, "cp", "m/s", None, power=0.5)
+        _in_range(rho_f, "rho", "kg/m³", None)
+        # in the ratio q = c_S/c_P (no c_P² to overflow): ν = (1 − 2q²)/(2(1 − q²))
+        q2 = (cs / cp) ** 2
+        nu = (1 - 2 * q2) / (2 * (1 - q2))
         E = 2 * rho_f * cs**2 * (1 + nu)
-        return cls(thickness, E, nu, rho_f, eta)
+        try:
+            return cls(thickness, E, nu, rho_f, eta)
+        except SoilInputError as err:
+            if err.field != "E":
+                raise
+            raise SoilInputError(f"with rho = {rho_f!r} kg/m³ gives E = 2·rho·c_S²(1+nu) = {E!r} "
+                                 f"Pa: {err.reason}", field="cs") from None
 
     @property
     def is_halfspace(self) -> bool:

@@ -29,12 +29,6 @@ def junk_scalars(beyond_float: bool = True) -> st.SearchStrategy:
 
 
 junk_scalar = junk_scalars()
-# FINDINGS in rail_dyn/soil/layers.py (helper 10's file): `_finite` lets an int beyond the
-# float range raise OverflowError; `Layer.from_wave_speeds` overflows (cp**2) for c_P ≳ 1e154.
-# A density (or E) of 1e-309 is accepted and gives c_S = inf. The direct Layer API is fuzzed
-# with magnitudes in 1e-100 … 1e100 until that is fixed (the scenario tables, which are ours,
-# get the full range).
-junk_scalar_float_range = junk_scalars(beyond_float=False)
 junk_value = st.one_of(junk_scalar, st.lists(junk_scalar, max_size=3),
                        st.dictionaries(st.text(max_size=4), junk_scalar, max_size=2))
 

@@ -10,7 +10,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 from strategies import (
     junk_scalar,
-    junk_scalar_float_range,
     junk_value,
     layer_table,
     plausible,
@@ -28,12 +27,12 @@ from rail_dyn.trains import TrainInputError
 
 pytestmark = pytest.mark.fuzz
 
-JF = junk_scalar_float_range
+JF = junk_scalar
 LAYER_FIELDS = {"thickness", "E", "nu", "rho", "eta", "cs", "cp"}
 
 
 @CHEAP
-@given(h=st.one_of(st.none(), junk_scalar_float_range), E=plausible(1e5, 1e10, JF),
+@given(h=st.one_of(st.none(), junk_scalar), E=plausible(1e5, 1e10, JF),
        nu=plausible(0.0, 0.499, JF), rho=plausible(1000.0, 2500.0, JF),
        eta=plausible(0.0, 0.2, JF))
 def test_layer_accepts_or_names_the_field(h, E, nu, rho, eta):
@@ -50,7 +49,7 @@ def test_layer_accepts_or_names_the_field(h, E, nu, rho, eta):
 
 
 @CHEAP
-@given(h=st.one_of(st.none(), junk_scalar_float_range), cs=plausible(20.0, 2000.0, JF),
+@given(h=st.one_of(st.none(), junk_scalar), cs=plausible(20.0, 2000.0, JF),
        cp=plausible(40.0, 5000.0, JF), rho=plausible(1000.0, 2500.0, JF),
        eta=plausible(0.0, 0.2, JF))
 def test_layer_from_wave_speeds_accepts_or_names_the_field(h, cs, cp, rho, eta):

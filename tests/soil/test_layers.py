@@ -102,3 +102,56 @@ def test_halfspace_missing_or_mid_profile():
 def test_nothing_silently_clipped():
     lay = rd.Layer(None, 1e7, 0.4999, 1800, 0.0)
     assert lay.nu == 0.4999
+
+
+@pytest.mark.parametrize("field, value", [
+    ("E", 10**400), ("rho", -(10**400)), ("nu", 10**400), ("eta", 10**400),
+    ("thickness", 10**400)])
+def test_integers_beyond_the_float_range_name_the_field(field, value):
+    row = {**dict(thickness=2.0, E=1e7, nu=0.3, rho=1800.0, eta=0.05), field: value}
+    with pytest.raises(SoilInputError, match=f"field '{field}'.*beyond the float range"):
+        rd.Layer(**row)
+    rows = [row, dict(thickness=None, E=1e8, nu=0.3, rho=2000.0, eta=0.05)]
+    with pytest.raises(SoilInputError, match=f"layer 0, field '{field}'") as err:
+        rd.SoilProfile.from_rows(rows)
+    assert (err.value.layer, err.value.field) == (0, field)
+
+
+@pytest.mark.parametrize("cs, cp, field", [(100.0, 1e155, "cp"), (100.0, 10**400, "cp"),
+                                           (1e154, 1e155, "cs"), (1e49, 1e50, "cs")])
+def test_wave_speeds_that_overflow_name_the_field(cs, cp, field):
+    """c_P ≈ 1e155 used to raise OverflowError (c_P**2); c_S = 1e49 m/s gives E ≈ 1e98·ρ, beyond
+    the representable moduli."""
+    rows = [dict(thickness=1.0, cs=80.0, cp=300.0, rho=1700.0, eta=0.02),
+            dict(thickness=None, cs=cs, cp=cp, rho=1000.0, eta=0.02)]
+    with pytest.raises(SoilInputError, match=f"layer 1, field '{field}'") as err:
+        rd.SoilProfile.from_rows(rows)
+    assert (err.value.layer, err.value.field) == (1, field)
+
+
+@pytest.mark.parametrize("E, rho, field", [(1e10, 1e-309, "rho"), (1e-309, 1800.0, "E"),
+                                           (5e-324, 1800.0, "E"), (1e90, 1e-99, "rho"),
+                                           (1e-99, 1e90, "E"), (1e99, 1e-3, "E")])
+def test_moduli_and_densities_whose_wave_speed_is_not_representable_name_the_field(E, rho,
+                                                                                   field):
+    """E/ρ → inf or 0 (a subnormal density gave c_S = inf): refused, naming layer and field."""
+    with pytest.raises(SoilInputError, match=f"layer 2, field '{field}'"):
+        rd.SoilProfile([rd.Layer(1.0, 1e7, 0.3, 1800.0), rd.Layer(2.0, 2e7, 0.3, 1800.0),
+                        rd.Layer(None, 1e8, 0.3, 2000.0)]).replace_layer(2, E=E, rho=rho)
+
+
+def test_extreme_but_representable_layers_give_finite_flexibilities():
+    """At the edges of the accepted range the kernel still returns finite values."""
+    import numpy as np
+
+    from rail_dyn.soil.kernel import surface_flexibility
+
+    for lay in (rd.Layer(None, 1e100, 0.3, 1e50), rd.Layer(None, 1e-60, 0.49, 1e-100),
+                rd.Layer(None, 1e3, 0.0, 1e-3)):
+        f = surface_flexibility(rd.SoilProfile([lay]), [1e-3, 1.0, 30.0], 2 * np.pi * 50)
+        assert np.all(np.isfinite(f.zz)) and np.all(np.isfinite(f.tt))
+
+
+def test_loss_factor_beyond_the_representable_range_names_eta():
+    with pytest.raises(SoilInputError, match="field 'eta'"):
+        rd.Layer(None, 1e7, 0.3, 1800.0, 1e11)
