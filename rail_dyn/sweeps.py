@@ -9,8 +9,10 @@
   DAF is to mean "relative to quasi-static".
 
 With ``refine=True`` every interior local maximum of the DAF on the given speeds is bracketed by
-its two neighbours and refined by Brent's bounded search (golden section with parabolic steps,
-:func:`scipy.optimize.minimize_scalar`) until the bracket is below ``refine_tol``; the extra
+its two neighbours, a wide bracket is resampled on a finer grid (each of its local maxima
+becomes a bracket: two close peaks are both found), and each is refined by Brent's bounded
+search (golden section with parabolic steps, :func:`scipy.optimize.minimize_scalar`) until the
+bracket is below ``refine_tol``; the extra
 speeds become rows of the table (``refined`` True) and the refined maxima are listed in
 ``frame.attrs["maxima"]``. A coarse grid can step over a narrow resonance peak (light damping);
 the refined maximum is what a report should quote.
@@ -53,6 +55,9 @@ COLUMNS = ("speed", "peak_up", "peak_down", "peak_to_peak", "daf")
 """The physical columns of a sweep table (a ``refined`` flag column follows them)."""
 REFINE_TOL = kmh_to_ms(1.0)
 """Default bracket width (m/s) to which ``refine=True`` narrows every DAF maximum: 1 km/h."""
+ZOOM_POINTS = 6
+"""Interior speeds with which ``refine=True`` resamples a bracket wider than
+(ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_bracket``)."""
 
 __all__ = ["COLUMNS", "REFINE_TOL", "check_speeds", "daf", "local_maxima", "speed_sweep"]
 
@@ -166,13 +171,18 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
         p2p = np.array([run(float(vi)) for vi in v])
         if refine and v.size >= 3:
             peaks = local_maxima(p2p)
-            # golden-section steps to narrow the widest bracket to refine_tol, plus Brent's setup
+            # the zoom, golden-section steps to narrow its bracket to refine_tol, plus Brent's
+            # setup (an estimate for progress)
             widest = max((v[i + 1] - v[i - 1] for i in peaks), default=0.0)
-            per_peak = math.ceil(math.log(max(widest / refine_tol, 1.0)) / math.log(1.618)) + 3
+            zoom = widest > (ZOOM_POINTS + 1) * 2 * refine_tol
+            last = widest * (2 / (ZOOM_POINTS + 1) if zoom else 1.0)
+            per_peak = (ZOOM_POINTS * zoom
+                        + math.ceil(math.log(max(last / refine_tol, 1.0)) / math.log(1.618)) + 3)
             run.total = v.size + per_peak * len(peaks)
             for i in peaks:
-                maxima.append(_refine_bracket(run, float(v[i - 1]), float(v[i]),
+                maxima.extend(_refine_bracket(run, float(v[i - 1]), float(v[i]),
                                               float(v[i + 1]), tol=refine_tol))
+            maxima = list(dict(maxima).items())     # a speed found from two brackets: once
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
             if g in (0, v.size - 1):
                 end = "first" if g == 0 else "last"
@@ -200,16 +210,30 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
 
 
 def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
-                    tol: float) -> tuple[float, float]:
-    """The maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
+                    tol: float) -> list[tuple[float, float]]:
+    """Every maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
 
-    Brent's bounded method (golden section + parabolic interpolation) stops when
-    |x − midpoint| ≤ 2·tol₁ − (bracket)/2 with tol₁ = √ε·|x| + xatol/3 (SciPy's ``fminbound``),
-    i.e. a final bracket ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol + 4√ε·|x| < tol.
-    The best speed ever solved in [a, c] (grid point b included) is returned, so a bracket
-    holding two peaks never returns less than the grid maximum.
+    Zoom first: a bracket wider than (ZOOM_POINTS + 1)·2·tol is sampled once on ZOOM_POINTS
+    equally spaced interior speeds and each local maximum of that finer grid becomes a bracket
+    of its own — two peaks closer than the coarse grid step share one coarse bracket,
+    and a search that follows one of them may miss the higher (Ledsgaard under the X2000:
+    173.5 and 176.0 km/h, DAF 6.864 and 6.881). Then Brent's bounded method (golden section +
+    parabolic interpolation) on each bracket; it stops when |x − midpoint| ≤ 2·tol₁ −
+    (bracket)/2 with tol₁ = √ε·|x| + xatol/3 (SciPy's ``fminbound``), i.e. a final bracket
+    ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol + 4√ε·|x| < tol. Per bracket the best speed
+    ever solved in it is returned, so a bracket holding two peaks never returns less than its
+    grid maximum.
     """
-    minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
-                    options={"xatol": 0.5 * tol, "maxiter": 200})
-    inside = [(s, r[2]) for s, r in run.rows.items() if a <= s <= c and math.isfinite(r[2])]
-    return max(inside, key=lambda sp: sp[1], default=(b, run(b)))
+    todo = [(a, b, c)]
+    if (c - a) > (ZOOM_POINTS + 1) * 2 * tol:
+        xs = np.unique(np.append(np.linspace(a, c, ZOOM_POINTS + 2), b))
+        peaks = local_maxima(np.array([run(float(x)) for x in xs]))
+        if peaks.size:
+            todo = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
+    found: list[tuple[float, float]] = []
+    for a, b, c in todo:
+        minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
+                        options={"xatol": 0.5 * tol, "maxiter": 200})
+        inside = [(s, r[2]) for s, r in run.rows.items() if a <= s <= c and math.isfinite(r[2])]
+        found.append(max(inside, key=lambda sp: sp[1], default=(b, run(b))))
+    return found

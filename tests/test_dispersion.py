@@ -99,3 +99,22 @@ def test_ledsgaard_soil_mode_minimum_over_excitable_wavenumbers():
     p = rd.presets.site("ledsgaard")
     assert 45.0 <= soil_rayleigh_min(p, k_max=2.0 / 1.5) <= 47.5
     assert soil_rayleigh_min(p) < 43.0
+
+
+@pytest.mark.slow
+def test_ledsgaard_default_critical_speed_is_the_global_maximum_of_a_fine_scan():
+    """Under the X2000 the Ledsgaard DAF has two close maxima (≈173.5 and ≈176 km/h, DAF within
+    0.3 %) inside one step of the default 60-speed grid: the default call must return the higher
+    one — within 1 km/h of the best speed of a 0.25 km/h scan, and no lower than its DAF."""
+    from rail_dyn.sweeps import speed_sweep
+    from rail_dyn.units import kmh_to_ms, ms_to_kmh
+
+    soil, track, train = (rd.presets.site("ledsgaard"), rd.presets.track("model1"),
+                          rd.trains.x2000("axle"))
+    res = critical_speed(soil, track, train)
+    v_ref = res.reference_speed
+    scan = speed_sweep(soil, track, train,
+                       np.concatenate([[v_ref], kmh_to_ms(np.arange(165.1, 190.0, 0.25))]))
+    best = int(scan.daf.idxmax())
+    assert abs(ms_to_kmh(res.sweep) - ms_to_kmh(scan.speed[best])) <= 1.0
+    assert res.sweep_daf >= scan.daf[best] * (1 - 1e-3)
