@@ -222,20 +222,27 @@ def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray
     w_pos = w_pos[w_pos > 0]
     lo = min(max(w_pos.min(), 2 * np.pi * 0.05), w_pos.max())
     sample = np.unique(np.geomspace(lo, w_pos.max(), n_sample))
-    g = None
+    g = _sample_g(profile, sample, s, coupling, sigma, k_max)
+    # only intervals created by the last pass are checked again: one that passed keeps passing
+    # (the scale max|g| only grows as points are added), so this is the full re-check's grid
+    check = np.ones(s.size - 1, dtype=bool)
     for _ in range(max_passes):
-        mid = 0.5 * (s[1:] + s[:-1])
-        if g is None:
-            g = _sample_g(profile, sample, s, coupling, sigma, k_max)
+        idx = np.flatnonzero(check)
+        mid = 0.5 * (s[idx + 1] + s[idx])
         gm = _sample_g(profile, sample, mid, coupling, sigma, k_max)
         scale = np.abs(g).max(axis=1, keepdims=True)
         scale[scale == 0] = 1.0
-        err = (np.abs(gm - 0.5 * (g[:, 1:] + g[:, :-1])) / scale).max(axis=0)
-        bad = np.flatnonzero(err > tol)
+        err = (np.abs(gm - 0.5 * (g[:, idx + 1] + g[:, idx])) / scale).max(axis=0)
+        failed = err > tol
+        bad = idx[failed]
         if bad.size == 0:
             break
-        s = np.insert(s, bad + 1, mid[bad])
-        g = np.insert(g, bad + 1, gm[:, bad], axis=1)
+        s = np.insert(s, bad + 1, mid[failed])
+        g = np.insert(g, bad + 1, gm[:, failed], axis=1)
+        check = np.zeros(s.size - 1, dtype=bool)
+        new_left = bad + np.arange(bad.size)       # index of the left half after insertion
+        check[new_left] = True
+        check[new_left + 1] = True
     return s
 
 
