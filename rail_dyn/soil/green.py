@@ -63,7 +63,7 @@ from .table_grids import (
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
            "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE", "segment_weights",
-           "coupling_weight", "coupling_post_factor"]
+           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values"]
 
 V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
@@ -387,51 +387,31 @@ def _single_thread_blas():
     return _BLAS.limit(limits=1, user_api="blas")
 
 
-class _RayStrip:
-    """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
-    only ``zz``; the longitudinal terms cost three more table products)."""
+class RayValues:
+    """The per-speed part of the strip flexibility on the ray σ = 1/v: the table products with
+    the exact product-integration weights at σ and their cubic splines in log k_x, computed per
+    component on first use. :meth:`strip` evaluates them on any k_x — the moving solver asks
+    for several k grids at one speed (window doubling), which then cost spline evaluations only.
+    """
 
-    def __init__(self, table: KernelTable, speed: float, kx: np.ndarray, coupling: str,
-                 sigma: float, f_max: float | None) -> None:
-        self._table, self._speed, self._coupling, self._sigma = table, speed, coupling, sigma
-        self._kx = kx
-        self._weights = segment_weights(table.s, 1.0 / speed)
+    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float) -> None:
+        self.table, self.speed = table, speed
         self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
         self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
-        self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed, sigma)
-        ak = np.abs(kx)
-        kr = table.omega / speed
-        self._kr, self._lkr = kr, np.log(kr)
-        self._ak = np.maximum(ak, kr[0])
-        self._lk = np.log(self._ak)
-        # beyond the cut-off (weight < 1e-12), or — only for speeds above V_MAX_TABLE — beyond
-        # the table's top frequency: the soil is treated as rigid there
-        beyond = (ak > table.k_max) | (ak > kr[-1])
-        if f_max is not None:
-            beyond |= ak * speed > 2 * np.pi * float(f_max)
-        self._beyond = beyond
-        self._pos = kx > 0
-        self.k_max = table.k_max
-        self._cache: dict[str, np.ndarray] = {}
+        self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed,
+                                                               sigma)
+        self.kr = table.omega / speed
+        self.lkr = np.log(self.kr)
+        self._weights: tuple[np.ndarray, ...] | None = None
+        self._splines: dict[str, CubicSpline] = {}
 
-    def _on_grid(self, ray_values: np.ndarray, odd: bool) -> np.ndarray:
-        kv = self._kr * ray_values
-        # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
-        # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
-        m = min(self._rows + 2, kv.size)
-        spline = CubicSpline(self._lkr[:m], kv[:m], extrapolate=True)
-        y = spline(np.minimum(self._lk, self._lkr[m - 1])) / self._ak
-        # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
-        # xz is odd in k_x, which flips its sign on both half-lines.
-        y = np.where(self._pos, np.conj(y), y)
-        if odd:
-            y = -y
-        y[self._beyond] = 0.0
-        return y
-
-    def _get(self, name: str) -> np.ndarray:
-        if name not in self._cache:
-            t, (w_zz, w_rr, w_tt, w_rz) = self._table, self._weights
+    def spline(self, name: str) -> tuple[CubicSpline, float]:
+        """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
+        if name not in self._splines:
+            t = self.table
+            if self._weights is None:
+                self._weights = segment_weights(t.s, 1.0 / self.speed)
+            w_zz, w_rr, w_tt, w_rz = self._weights
             # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
             m, j = self._rows, self._col0
 
@@ -444,17 +424,70 @@ class _RayStrip:
                 return out
 
             if name == "zz":
-                vals, odd = self._pre * dot(t.zz, w_zz), False
+                vals = self._pre * dot(t.zz, w_zz)
             elif name == "xx":
-                vals, odd = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt)), False
+                vals = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt))
             else:
-                vals, odd = 1j * self._pre * dot(t.rz, w_rz), True
-            self._cache[name] = self._on_grid(vals, odd)
+                vals = 1j * self._pre * dot(t.rz, w_rz)
+            kv = self.kr * vals
+            # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
+            # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
+            n = min(self._rows + 2, kv.size)
+            self._splines[name] = CubicSpline(self.lkr[:n], kv[:n], extrapolate=True)
+        sp = self._splines[name]
+        return sp, float(sp.x[-1])
+
+    def strip(self, kx: ArrayLike, f_max: float | None = None) -> _RayStrip:
+        """The strip flexibility on ``kx`` (rad/m, any sign); ``f_max`` as in
+        :func:`strip_flexibility_on_ray`."""
+        return _RayStrip(self, np.asarray(kx, dtype=float), f_max)
+
+
+class _RayStrip:
+    """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
+    only ``zz``; the longitudinal terms cost three more table products)."""
+
+    def __init__(self, ray: RayValues, kx: np.ndarray, f_max: float | None) -> None:
+        self._ray = ray
+        ak = np.abs(kx)
+        self._ak = np.maximum(ak, ray.kr[0])
+        self._lk = np.log(self._ak)
+        # beyond the cut-off (weight < 1e-12), or — only for speeds above V_MAX_TABLE — beyond
+        # the table's top frequency: the soil is treated as rigid there
+        beyond = (ak > ray.table.k_max) | (ak > ray.kr[-1])
+        if f_max is not None:
+            beyond |= ak * ray.speed > 2 * np.pi * float(f_max)
+        self._beyond = beyond
+        self._pos = kx > 0
+        self.k_max = ray.table.k_max
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _get(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            spline, x_end = self._ray.spline(name)
+            y = spline(np.minimum(self._lk, x_end)) / self._ak
+            # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
+            # xz is odd in k_x, which flips its sign on both half-lines.
+            y = np.where(self._pos, np.conj(y), y)
+            if name == "xz":
+                y = -y
+            y[self._beyond] = 0.0
+            self._cache[name] = y
         return self._cache[name]
 
     zz = property(lambda self: self._get("zz"))
     xx = property(lambda self: self._get("xx"))
     xz = property(lambda self: self._get("xz"))
+
+
+def ray_values(profile: SoilProfile, speed: float, coupling: str = "bell", sigma: float = 1.5,
+               soil_table: str | TableResolution = "full") -> RayValues:
+    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`."""
+    speed = float(speed)
+    if not np.isfinite(speed) or speed <= 0:
+        raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    return RayValues(table, speed, coupling, float(sigma))
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
@@ -472,11 +505,7 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     soil, for comparisons with the finite solver's f_max). Returns an object with the attributes
     of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
-    speed = float(speed)
-    if not np.isfinite(speed) or speed <= 0:
-        raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
-    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
-    return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
+    return ray_values(profile, speed, coupling, sigma, soil_table).strip(kx, f_max)
 
 
 def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import warnings as _warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -61,6 +61,7 @@ from .grids import (
 COUPLINGS = ("bell", "width")
 SOIL_TABLES = ("full", "coarse")
 SINGULAR_TOL = 1e-3
+_RAYS_KEPT = 4
 """Undamped system: min|1/H| below this fraction of |1/H(k→0)| counts as the critical speed."""
 
 
@@ -102,6 +103,9 @@ class Receptance:
     coupling: str = "bell"
     f_max: float | None = None
     soil_table: str = "full"
+    _rays: dict = field(default_factory=dict, compare=False, repr=False)
+    """The last speeds' :class:`~rail_dyn.soil.green.RayValues` (a solve asks for several k grids
+    at one speed)."""
 
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
@@ -114,10 +118,14 @@ class Receptance:
             else:
                 from ..soil import green
 
-                flex = green.strip_flexibility_on_ray(self.soil, speed, k, coupling=self.coupling,
-                                                      sigma=self.track.bell_sigma,
-                                                      f_max=self.f_max,
-                                                      soil_table=self.soil_table)
+                ray = self._rays.get(speed)
+                if ray is None:
+                    if len(self._rays) >= _RAYS_KEPT:
+                        self._rays.pop(next(iter(self._rays)))
+                    ray = self._rays[speed] = green.ray_values(
+                        self.soil, speed, coupling=self.coupling, sigma=self.track.bell_sigma,
+                        soil_table=self.soil_table)
+                flex = ray.strip(k, self.f_max)
             H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
