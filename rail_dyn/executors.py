@@ -15,6 +15,8 @@ import pickle
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from .soil.kernel import use_one_kernel_thread
+
 __all__ = ["ThreadExecutor", "DaskExecutor", "SchedulerUnreachable", "connect", "resolve"]
 
 CONNECT_TIMEOUT_S = 3.0
@@ -40,7 +42,10 @@ class ThreadExecutor:
         if not items:
             return
         error: BaseException | None = None
-        with cf.ThreadPoolExecutor(max_workers=min(self.max_workers, len(items))) as pool:
+        n_workers = min(self.max_workers, len(items))
+        # the workers are the parallelism: each runs its soil kernel on its own thread
+        init = use_one_kernel_thread if n_workers > 1 else None
+        with cf.ThreadPoolExecutor(max_workers=n_workers, initializer=init) as pool:
             futures = {pool.submit(fn, it): it for it in items}
             for fut in cf.as_completed(futures):
                 if fut.cancelled():
@@ -58,7 +63,9 @@ class ThreadExecutor:
 
 
 def _call_pickled(fn_blob: bytes, item_blob: bytes) -> Any:
-    """Run ``fn(item)`` from their pickles (the Dask task)."""
+    """Run ``fn(item)`` from their pickles (the Dask task; the soil kernel on the task's own
+    thread: the cluster's workers are the parallelism)."""
+    use_one_kernel_thread()
     return pickle.loads(fn_blob)(pickle.loads(item_blob))
 
 

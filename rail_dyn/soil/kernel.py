@@ -50,7 +50,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import get_num_threads, njit, prange, set_num_threads
 from numpy.typing import ArrayLike
 
 from ..counters import Counter
@@ -496,6 +496,15 @@ def soil_displacement(profile: SoilProfile, k: ArrayLike, omega: ArrayLike,
                             **{n: v.reshape(full) for n, v in fields.items()})
 
 
+def use_one_kernel_thread() -> None:
+    """Run the kernel on the calling thread only, from now on in this thread (numba's thread
+    count is thread-local). For workers that already run in parallel — study cases on a thread
+    pool or Dask workers: a parallel kernel inside each would oversubscribe the cores, and its
+    threads wait at the region's barrier whenever one is descheduled (on a loaded 2-core machine
+    a table then took twice the CPU time of the serial loop)."""
+    set_num_threads(1)
+
+
 def warm_up() -> float:
     """Load (or, on a machine's first run, compile and cache) the kernel's one compiled entry
     point (:func:`_run`, one signature for every mode) by one tiny call; returns the seconds it
@@ -512,4 +521,4 @@ def warm_up() -> float:
 
 __all__ = ["KERNEL_COUNTER", "SoilDisplacement", "SurfaceFlexibility", "as_frequency",
            "positive_half", "soil_displacement", "surface_flexibility",
-           "surface_stiffness_determinant", "warm_up"]
+           "surface_stiffness_determinant", "use_one_kernel_thread", "warm_up"]
