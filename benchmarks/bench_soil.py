@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -59,22 +60,32 @@ def _serial(p: rd.SoilProfile, k: np.ndarray, w: np.ndarray) -> None:
     kernel._launch(kernel.FLEXIBILITY, p, k, w.astype(complex), kernel._NO_DEPTHS, 4, n_chunks=1)
 
 
-def fresh_process_first_call() -> float:
-    """Seconds for import + first kernel call in a new process (numba cache load)."""
-    code = ("import time; t=time.perf_counter(); import numpy as np, rail_dyn as rd; "
-            "from rail_dyn.soil.kernel import warm_up; warm_up(); "
-            "print(time.perf_counter()-t)")
+def fresh_process_first_call(cache_dir: str | None = None) -> tuple[float, float]:
+    """(wall s, CPU s) of import + warm_up in a new process: a numba disk-cache load, or with
+    ``cache_dir`` an empty cache directory, the first-ever JIT compile."""
+    code = ("import time; t=time.perf_counter(); c=time.process_time(); import numpy as np, "
+            "rail_dyn as rd; from rail_dyn.soil.kernel import warm_up; warm_up(); "
+            "print(time.perf_counter()-t, time.process_time()-c)")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
-    return float(out.stdout.strip().splitlines()[-1])
+                         env=env)
+    wall, cpu = out.stdout.strip().splitlines()[-1].split()
+    return float(wall), float(cpu)
 
 
 def main() -> None:
     print(f"machine: {os.cpu_count()} CPUs; {load()}")
     t = warm_up()
     print(f"warm_up in this process (cache load or first-ever compile): {t:.2f} s")
-    print(f"new process: import + warm_up from the disk cache: {fresh_process_first_call():.2f} s"
+    wall, cpu = fresh_process_first_call()
+    print(f"new process: import + warm_up from the disk cache: {wall:.2f} s ({cpu:.2f} CPU-s)"
           f"  [{load()}]")
+    with tempfile.TemporaryDirectory() as empty:
+        wall, cpu = fresh_process_first_call(empty)
+    print(f"new process, empty numba cache (first-ever JIT compile of the one driver): "
+          f"{wall:.1f} s ({cpu:.1f} CPU-s)  [{load()}]")
     rng = np.random.default_rng(0)
     n = 100_000
     k, w = rng.uniform(0, 4, n), rng.uniform(0, 300, n)

@@ -62,11 +62,13 @@ def main() -> None:
     tables = {}
     for table in ("full", "coarse"):
         s = study(args.cases, table)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tables[table] = st.run_study(s).table
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"in-process threads, soil_table={table!r}: {s.n_cases} soil cases in {dt:.1f} s → "
-              f"{s.n_cases / dt:.1f} cases/s (every case builds its own soil table)  [{load()}]")
+              f"{s.n_cases / dt:.1f} cases/s (every case builds its own soil table); "
+              f"{cpu / s.n_cases:.3f} CPU-s per case → {os.cpu_count() * s.n_cases / cpu:.1f} "
+              f"cases/s on {os.cpu_count()} idle cores  [{load()}]")
     f, c = (tables[t].groupby("case_id")["daf"].max() for t in ("full", "coarse"))
     print(f"  coarse vs full: max DAF of each case differs by ≤ {np.abs(c / f - 1).max():.2%}")
 
