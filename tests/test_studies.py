@@ -381,3 +381,18 @@ observation = [50.0, 60.0]
     again = tmp_path / "again.toml"
     st.save_study(study, again)
     assert st.load_study(again).digest() == study.digest()
+
+
+def test_parallel_study_workers_run_the_soil_kernel_on_their_own_thread():
+    """The thread pool's workers are the parallelism: each runs numba's kernel on one thread
+    (numba's thread count is thread-local), the calling thread keeps all of them."""
+    import numba
+
+    from rail_dyn.executors import ThreadExecutor
+
+    seen: dict[int, int] = {}
+    main_threads = numba.get_num_threads()
+    ThreadExecutor(2).run(lambda i: numba.get_num_threads(), [0, 1, 2, 3],
+                          lambda i, n: seen.__setitem__(i, n))
+    assert seen == {0: 1, 1: 1, 2: 1, 3: 1}
+    assert numba.get_num_threads() == main_threads
