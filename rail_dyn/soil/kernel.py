@@ -6,10 +6,14 @@ exact dynamic stiffness matrix (P-SV: 4×4, SH: 2×2) relating the displacements
 bottom interfaces to the external forces there; the half-space gets a 2×2 (P-SV) / 1×1 (SH)
 element. Assembly is done by static condensation from the bottom up (a Schur complement per
 interface), which is the same as solving the assembled banded system for a surface load but needs
-only explicit 2×2 algebra per (k, ω) point. The point loop is compiled with numba
-(``cache=True``: the machine code is written next to this file on the first call and reused by
-every later process; ``parallel=True``: the points are shared among the cores). The plain-NumPy
-version this replaced is kept in ``tests/soil/reference_kernel.py`` as the reference.
+only explicit 2×2 algebra per (k, ω) point. It is compiled with numba as one point function
+(:func:`_point`: surface flexibilities, the condensed stiffness with its pivots, or the fields at
+depth, by ``mode``) called from one driver (:func:`_run`, ``parallel=True``: contiguous chunks of
+points shared among numba's threads; one chunk for small calls or where the caller is already
+parallel, :func:`use_one_kernel_thread`). ``cache=True``: the machine code of its single
+signature is written next to this file on the first call (the one-time JIT, ~9 CPU-s) and loaded
+by every later process (~0.5 s). The plain-NumPy version this replaced is kept in
+``tests/soil/reference_kernel.py`` as the reference.
 
 Conventions
 -----------
@@ -58,7 +62,8 @@ from .layers import VISCOUS_REFERENCE_HZ, Layer, SoilProfile
 
 STATIC_RATIO = 1e-3
 PARALLEL_MIN_POINTS = 256
-"""Fewer points than this run on the calling thread (a parallel launch costs ~10–50 µs)."""
+"""Fewer points than this run as one chunk (the other threads get no work: a parallel launch costs
+~10–50 µs, more than such a call's arithmetic)."""
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _OMEGA_VISCOUS = 2 * math.pi * VISCOUS_REFERENCE_HZ
