@@ -61,9 +61,11 @@ from ..counters import Counter
 from .layers import VISCOUS_REFERENCE_HZ, Layer, SoilProfile
 
 STATIC_RATIO = 1e-3
-PARALLEL_MIN_POINTS = 256
-"""Fewer points than this run as one chunk (the other threads get no work: a parallel launch costs
-~10–50 µs, more than such a call's arithmetic)."""
+PARALLEL_MIN_POINTS = 16384
+"""Fewer points than this run as one chunk on the calling thread (≈ 5–15 ms of arithmetic). A
+parallel region costs ~20–50 µs on an idle machine but milliseconds on a loaded one, where it
+waits for a descheduled thread: the slowness-grid refinement's many small calls (~1–5k points)
+took 18 ms each with two threads at load 6–10, twice the time of the coarse table itself."""
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 _OMEGA_VISCOUS = 2 * math.pi * VISCOUS_REFERENCE_HZ

@@ -6,7 +6,7 @@ import pytest
 import reference_kernel as ref
 
 import rail_dyn as rd
-from rail_dyn.soil.kernel import KERNEL_COUNTER, surface_flexibility
+from rail_dyn.soil.kernel import KERNEL_COUNTER, PARALLEL_MIN_POINTS, surface_flexibility
 
 
 def _compare(profile, k, w):
@@ -57,9 +57,10 @@ def test_complex_frequency_and_negative_frequency_match_the_reference():
 def test_counter_counts_points_once_per_call():
     p = rd.presets.site("ledsgaard")
     before, calls = KERNEL_COUNTER.value, KERNEL_COUNTER.calls
-    surface_flexibility(p, np.linspace(0.1, 1, 1000), 20.0)        # parallel chunks
+    n = PARALLEL_MIN_POINTS + 1
+    surface_flexibility(p, np.linspace(0.1, 1, n), 20.0)           # parallel chunks
     surface_flexibility(p, np.linspace(0.1, 1, 10), 20.0)          # one chunk
-    assert KERNEL_COUNTER.value - before == 1010
+    assert KERNEL_COUNTER.value - before == n + 10
     assert KERNEL_COUNTER.calls - calls == 2
 
 
@@ -99,9 +100,9 @@ def test_one_chunk_and_many_chunks_agree_bitwise():
     from rail_dyn.soil import kernel
 
     p = rd.presets.site("ledsgaard")
-    k = np.linspace(0.01, 3.0, 3 * kernel.PARALLEL_MIN_POINTS)
+    k = np.linspace(0.01, 3.0, kernel.PARALLEL_MIN_POINTS + 1001)
     many = surface_flexibility(p, k, 40.0)
-    one = [surface_flexibility(p, k[i:i + 7], 40.0) for i in range(0, k.size, 7)]
+    one = [surface_flexibility(p, k[i:i + 997], 40.0) for i in range(0, k.size, 997)]
     for c in ("zz", "rr", "rz", "tt"):
         np.testing.assert_array_equal(np.concatenate([getattr(o, c) for o in one]),
                                       getattr(many, c))
