@@ -62,7 +62,8 @@ from .table_grids import (
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
-           "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE"]
+           "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE", "segment_weights",
+           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values"]
 
 V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
@@ -111,7 +112,7 @@ def _check(profile: object, coupling: str, sigma: float) -> float:
 
 
 # --------------------------------------------------------------------------- product weights
-def _segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
+def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
     """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
 
     Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
@@ -155,19 +156,21 @@ def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
     W = np.empty((4, sigmas.size, s.size))
     for i, sg in enumerate(sigmas):
-        for c, w in enumerate(_segment_weights(s, float(sg))):
+        for c, w in enumerate(segment_weights(s, float(sg))):
             W[c, i] = w
     return W
 
 
 # --------------------------------------------------------------------------- kernel tables
-def _weight(coupling: str, k: np.ndarray, sigma: float) -> np.ndarray:
+def coupling_weight(coupling: str, k: np.ndarray, sigma: float) -> np.ndarray:
+    """The coupling's load transform W at radial wavenumber ``k`` (rad/m): exp(−k²σ²/2) for
+    ``"bell"``, exp(−k²σ²) for ``"width"`` (its k_x part is :func:`coupling_post_factor`)."""
     if coupling == "bell":
         return np.exp(-0.5 * (k * sigma) ** 2)
     return np.exp(-((k * sigma) ** 2))
 
 
-def _post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarray:
+def coupling_post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarray:
     """The k_x part taken out of the `width` weight exp(−k_y²σ²) = exp(−k²σ²)·exp(+k_x²σ²)."""
     if coupling == "bell":
         return np.ones_like(np.asarray(kx, dtype=float))
@@ -199,7 +202,7 @@ def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupli
     w_at = omega if omega_eval is None else omega_eval
     ww = np.broadcast_to(w_at[:, None], K.shape)[live]
     f = surface_flexibility(profile, kk, ww)
-    wgt = _weight(coupling, kk, sigma)
+    wgt = coupling_weight(coupling, kk, sigma)
     comps = []
     for name in ("zz", "rr", "tt", "rz"):
         arr = np.zeros((n_w, n_s), dtype=complex)
@@ -219,20 +222,27 @@ def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray
     w_pos = w_pos[w_pos > 0]
     lo = min(max(w_pos.min(), 2 * np.pi * 0.05), w_pos.max())
     sample = np.unique(np.geomspace(lo, w_pos.max(), n_sample))
-    g = None
+    g = _sample_g(profile, sample, s, coupling, sigma, k_max)
+    # only intervals created by the last pass are checked again: one that passed keeps passing
+    # (the scale max|g| only grows as points are added), so this is the full re-check's grid
+    check = np.ones(s.size - 1, dtype=bool)
     for _ in range(max_passes):
-        mid = 0.5 * (s[1:] + s[:-1])
-        if g is None:
-            g = _sample_g(profile, sample, s, coupling, sigma, k_max)
+        idx = np.flatnonzero(check)
+        mid = 0.5 * (s[idx + 1] + s[idx])
         gm = _sample_g(profile, sample, mid, coupling, sigma, k_max)
         scale = np.abs(g).max(axis=1, keepdims=True)
         scale[scale == 0] = 1.0
-        err = (np.abs(gm - 0.5 * (g[:, 1:] + g[:, :-1])) / scale).max(axis=0)
-        bad = np.flatnonzero(err > tol)
+        err = (np.abs(gm - 0.5 * (g[:, idx + 1] + g[:, idx])) / scale).max(axis=0)
+        failed = err > tol
+        bad = idx[failed]
         if bad.size == 0:
             break
-        s = np.insert(s, bad + 1, mid[bad])
-        g = np.insert(g, bad + 1, gm[:, bad], axis=1)
+        s = np.insert(s, bad + 1, mid[failed])
+        g = np.insert(g, bad + 1, gm[:, failed], axis=1)
+        check = np.zeros(s.size - 1, dtype=bool)
+        new_left = bad + np.arange(bad.size)       # index of the left half after insertion
+        check[new_left] = True
+        check[new_left + 1] = True
     return s
 
 
@@ -242,7 +252,7 @@ def _sample_g(profile: SoilProfile, omegas: np.ndarray, s: np.ndarray, coupling:
     live = K <= k_max
     out = np.zeros(K.shape, complex)
     f = surface_flexibility(profile, K[live], np.broadcast_to(omegas[:, None], K.shape)[live])
-    out[live] = f.zz * _weight(coupling, K[live], sigma)
+    out[live] = f.zz * coupling_weight(coupling, K[live], sigma)
     return out
 
 
@@ -377,51 +387,31 @@ def _single_thread_blas():
     return _BLAS.limit(limits=1, user_api="blas")
 
 
-class _RayStrip:
-    """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
-    only ``zz``; the longitudinal terms cost three more table products)."""
+class RayValues:
+    """The per-speed part of the strip flexibility on the ray σ = 1/v: the table products with
+    the exact product-integration weights at σ and their cubic splines in log k_x, computed per
+    component on first use. :meth:`strip` evaluates them on any k_x — the moving solver asks
+    for several k grids at one speed (window doubling), which then cost spline evaluations only.
+    """
 
-    def __init__(self, table: KernelTable, speed: float, kx: np.ndarray, coupling: str,
-                 sigma: float, f_max: float | None) -> None:
-        self._table, self._speed, self._coupling, self._sigma = table, speed, coupling, sigma
-        self._kx = kx
-        self._weights = _segment_weights(table.s, 1.0 / speed)
+    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float) -> None:
+        self.table, self.speed = table, speed
         self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
         self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
-        self._pre = table.omega / np.pi * _post_factor(coupling, table.omega / speed, sigma)
-        ak = np.abs(kx)
-        kr = table.omega / speed
-        self._kr, self._lkr = kr, np.log(kr)
-        self._ak = np.maximum(ak, kr[0])
-        self._lk = np.log(self._ak)
-        # beyond the cut-off (weight < 1e-12), or — only for speeds above V_MAX_TABLE — beyond
-        # the table's top frequency: the soil is treated as rigid there
-        beyond = (ak > table.k_max) | (ak > kr[-1])
-        if f_max is not None:
-            beyond |= ak * speed > 2 * np.pi * float(f_max)
-        self._beyond = beyond
-        self._pos = kx > 0
-        self.k_max = table.k_max
-        self._cache: dict[str, np.ndarray] = {}
+        self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed,
+                                                               sigma)
+        self.kr = table.omega / speed
+        self.lkr = np.log(self.kr)
+        self._weights: tuple[np.ndarray, ...] | None = None
+        self._splines: dict[str, CubicSpline] = {}
 
-    def _on_grid(self, ray_values: np.ndarray, odd: bool) -> np.ndarray:
-        kv = self._kr * ray_values
-        # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
-        # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
-        m = min(self._rows + 2, kv.size)
-        spline = CubicSpline(self._lkr[:m], kv[:m], extrapolate=True)
-        y = spline(np.minimum(self._lk, self._lkr[m - 1])) / self._ak
-        # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
-        # xz is odd in k_x, which flips its sign on both half-lines.
-        y = np.where(self._pos, np.conj(y), y)
-        if odd:
-            y = -y
-        y[self._beyond] = 0.0
-        return y
-
-    def _get(self, name: str) -> np.ndarray:
-        if name not in self._cache:
-            t, (w_zz, w_rr, w_tt, w_rz) = self._table, self._weights
+    def spline(self, name: str) -> tuple[CubicSpline, float]:
+        """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
+        if name not in self._splines:
+            t = self.table
+            if self._weights is None:
+                self._weights = segment_weights(t.s, 1.0 / self.speed)
+            w_zz, w_rr, w_tt, w_rz = self._weights
             # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
             m, j = self._rows, self._col0
 
@@ -434,17 +424,70 @@ class _RayStrip:
                 return out
 
             if name == "zz":
-                vals, odd = self._pre * dot(t.zz, w_zz), False
+                vals = self._pre * dot(t.zz, w_zz)
             elif name == "xx":
-                vals, odd = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt)), False
+                vals = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt))
             else:
-                vals, odd = 1j * self._pre * dot(t.rz, w_rz), True
-            self._cache[name] = self._on_grid(vals, odd)
+                vals = 1j * self._pre * dot(t.rz, w_rz)
+            kv = self.kr * vals
+            # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
+            # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
+            n = min(self._rows + 2, kv.size)
+            self._splines[name] = CubicSpline(self.lkr[:n], kv[:n], extrapolate=True)
+        sp = self._splines[name]
+        return sp, float(sp.x[-1])
+
+    def strip(self, kx: ArrayLike, f_max: float | None = None) -> _RayStrip:
+        """The strip flexibility on ``kx`` (rad/m, any sign); ``f_max`` as in
+        :func:`strip_flexibility_on_ray`."""
+        return _RayStrip(self, np.asarray(kx, dtype=float), f_max)
+
+
+class _RayStrip:
+    """Strip flexibility on a ray, computed per component on first access (Model 1 and 2 need
+    only ``zz``; the longitudinal terms cost three more table products)."""
+
+    def __init__(self, ray: RayValues, kx: np.ndarray, f_max: float | None) -> None:
+        self._ray = ray
+        ak = np.abs(kx)
+        self._ak = np.maximum(ak, ray.kr[0])
+        self._lk = np.log(self._ak)
+        # beyond the cut-off (weight < 1e-12), or — only for speeds above V_MAX_TABLE — beyond
+        # the table's top frequency: the soil is treated as rigid there
+        beyond = (ak > ray.table.k_max) | (ak > ray.kr[-1])
+        if f_max is not None:
+            beyond |= ak * ray.speed > 2 * np.pi * float(f_max)
+        self._beyond = beyond
+        self._pos = kx > 0
+        self.k_max = ray.table.k_max
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _get(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            spline, x_end = self._ray.spline(name)
+            y = spline(np.minimum(self._lk, x_end)) / self._ak
+            # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
+            # xz is odd in k_x, which flips its sign on both half-lines.
+            y = np.where(self._pos, np.conj(y), y)
+            if name == "xz":
+                y = -y
+            y[self._beyond] = 0.0
+            self._cache[name] = y
         return self._cache[name]
 
     zz = property(lambda self: self._get("zz"))
     xx = property(lambda self: self._get("xx"))
     xz = property(lambda self: self._get("xz"))
+
+
+def ray_values(profile: SoilProfile, speed: float, coupling: str = "bell", sigma: float = 1.5,
+               soil_table: str | TableResolution = "full") -> RayValues:
+    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`."""
+    speed = float(speed)
+    if not np.isfinite(speed) or speed <= 0:
+        raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    return RayValues(table, speed, coupling, float(sigma))
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
@@ -462,11 +505,7 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     soil, for comparisons with the finite solver's f_max). Returns an object with the attributes
     of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
-    speed = float(speed)
-    if not np.isfinite(speed) or speed <= 0:
-        raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
-    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
-    return _RayStrip(table, speed, np.asarray(kx, dtype=float), coupling, float(sigma), f_max)
+    return ray_values(profile, speed, coupling, sigma, soil_table).strip(kx, f_max)
 
 
 def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
@@ -496,8 +535,8 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     wu = wu.real
     for i in range(kx.size):
         m = row[i]
-        a, b, c, d = _segment_weights(s, abs(kx[i]) / wu[m])
-        pre = wu[m] / np.pi * _post_factor(coupling, abs(kx[i]), sigma)
+        a, b, c, d = segment_weights(s, abs(kx[i]) / wu[m])
+        pre = wu[m] / np.pi * coupling_post_factor(coupling, abs(kx[i]), sigma)
         zz[i] = pre * (tab.zz[m] @ a)
         xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
         xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
@@ -601,7 +640,7 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
             kxn = w * s
             keep = kxn <= k_max * 1.0000001
             kxn = kxn[keep]
-            pre = w / np.pi * _post_factor(coupling, kxn, sigma)
+            pre = w / np.pi * coupling_post_factor(coupling, kxn, sigma)
             if coupling == "width":
                 pre = pre * np.sinc(kxn * dx / (2 * np.pi)) ** 2   # tributary length dx
             out[0, m] = _nodal_from_strip(kxn, pre * zz_s[m, keep], n_nodes, dx, odd=False)
@@ -658,8 +697,8 @@ def midpoint_error(profile: SoilProfile, omegas: ArrayLike, coupling: str = "bel
     for w in omegas:
         s = s_all[s_all * w <= k_max]
         mid = 0.5 * (s[1:] + s[:-1])
-        g = surface_flexibility(profile, w * s, w).zz * _weight(coupling, w * s, sigma)
-        gm = surface_flexibility(profile, w * mid, w).zz * _weight(coupling, w * mid, sigma)
+        g = surface_flexibility(profile, w * s, w).zz * coupling_weight(coupling, w * s, sigma)
+        gm = surface_flexibility(profile, w * mid, w).zz * coupling_weight(coupling, w * mid, sigma)
         err = np.abs(gm - 0.5 * (g[1:] + g[:-1])) / np.abs(g).max()
         worst = max(worst, float(err.max()))
     return worst
