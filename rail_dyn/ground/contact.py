@@ -5,11 +5,11 @@ unit length that the track puts on the soil is q̂(k_x) = T(k_x)·P̂(k_x), P̂ 
 spectrum (:func:`rail_dyn.solvers.moving.load_spectrum_on_grid`). The transfer T comes from the
 same wavenumber-domain track as the moving solver (docs/ARCHITECTURE.md, track seam):
 
-- Model 1 (one beam on the soil, only ``rail_receptance``): the soil under the beam moves with
-  the beam, û = H·P̂, so the soil reaction is q̂_z = û/F_zz: T_z = H/F_zz, T_x = 0.
-- Models 2 and 3 (``dynamic_stiffness(kx, omega, soil)``, the soil's 2×2 stiffness acting on the
-  last two DOFs (w_soil, u_soil)): solve S·u = e₀ (unit downward rail force) and
-  (q̂_z, q̂_x) = K_soil·(û_z, û_x)_soil, K_soil the inverse of [[zz, −xz], [xz, xx]].
+Every track model gives ``dynamic_stiffness(kx, omega, soil)`` with the soil's stiffness acting
+on its last ``track.soil_directions`` DOFs (2: (w_soil, u_soil); 1: w_soil alone, Model 1 with
+``EA=None``): solve S·u = e₀ (unit downward rail force) and q̂ = K_soil·û_soil, K_soil the inverse
+of [[zz, −xz], [xz, xx]] (or 1/zz vertically only); T_x = 0 without the longitudinal direction.
+For Model 1 the soil DOFs are the beam's own (w, u): T_z = H/F_zz in the vertical-only case.
 
 Where the table treats the soil as rigid (beyond the coupling cut-off or f_max: F = 0) the soil
 surface does not move and T is returned as 0 (the ground field gets no contribution there).
@@ -35,22 +35,17 @@ def contact_transfer(track: object, kx: np.ndarray, omega: np.ndarray,
     Tx = np.zeros(kx.shape, dtype=complex)
     if not live.any():
         return Tz, Tx
-    # Model 1 without its axial DOF (EA None) has no 2×2 form: the vertical route
-    if not hasattr(track, "dynamic_stiffness") or getattr(track, "EA", 0.0) is None:
-        # (F = 0 where the soil is rigid: 1/F overflows there, and those points are not used)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            H = np.asarray(track.rail_receptance(kx, omega, flex), dtype=complex)
-        Tz[live] = H[live] / zz[live]
-        return Tz, Tx
     sub = _Subset(flex, live)
     S = track.dynamic_stiffness(kx[live], omega[live], sub)
     rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
     rhs[..., 0, 0] = 1.0
     u = np.linalg.solve(S, rhs)[..., 0]
-    K = soil_stiffness_matrix(sub, (int(live.sum()),))
-    q = np.einsum("...ij,...j->...i", K, u[..., -2:])
+    n = track.soil_directions
+    K = soil_stiffness_matrix(sub, (int(live.sum()),), n)
+    q = np.einsum("...ij,...j->...i", K, u[..., -n:])
     Tz[live] = q[..., 0]
-    Tx[live] = q[..., 1]
+    if n == 2:
+        Tx[live] = q[..., 1]
     return Tz, Tx
 
 

@@ -91,18 +91,24 @@ def soil_vertical_stiffness(soil: object) -> np.ndarray | float:
     return 1.0 / np.asarray(soil.zz)
 
 
-def soil_stiffness_matrix(soil: object, shape: tuple[int, ...]) -> np.ndarray:
-    """The 2×2 soil dynamic stiffness on (u_z, u_x), shape ``shape + (2, 2)``, N/m² per metre.
+def soil_stiffness_matrix(soil: object, shape: tuple[int, ...],
+                          directions: int = 2) -> np.ndarray:
+    """The soil dynamic stiffness on (u_z, u_x), shape ``shape + (n, n)``, N/m² per metre,
+    n = ``directions``.
 
-    Strip flexibility: the inverse of [[zz, −xz], [xz, xx]] (module docstring); Winkler: k·I.
+    ``directions=2``: strip flexibility: the inverse of [[zz, −xz], [xz, xx]] (module
+    docstring); Winkler: k·I. ``directions=1`` (vertical only): [[1/zz]], or [[k]].
     """
-    out = np.zeros(shape + (2, 2), dtype=complex)
+    out = np.zeros(shape + (directions, directions), dtype=complex)
     if _is_winkler(soil):
         k = _winkler_k(soil)
-        out[..., 0, 0] = k
-        out[..., 1, 1] = k
+        for i in range(directions):
+            out[..., i, i] = k
         return out
     zz = np.broadcast_to(np.asarray(soil.zz, dtype=complex), shape)
+    if directions == 1:
+        out[..., 0, 0] = 1.0 / zz
+        return out
     xx = np.broadcast_to(np.asarray(soil.xx, dtype=complex), shape)
     xz = np.broadcast_to(np.asarray(soil.xz, dtype=complex), shape)
     det = zz * xx + xz * xz
@@ -155,6 +161,10 @@ class _RailOnSleepers(_SoilContact):
                                       loss_factor=True, softbounds=(0.0, 0.5),
                                       doc="Hysteretic loss factor of the sleeper supports.")
 
+    soil_directions = 2
+    """Models 2 and 3 are coupled to the soil vertically and longitudinally (the last two DOFs of
+    ``dynamic_stiffness``)."""
+
     @property
     def rail_mass(self) -> float:
         """Rail mass per unit length, kg/m."""
@@ -172,16 +182,13 @@ class EulerBernoulliTrack(_SoilContact):
     mass : mass per unit length, kg/m (default 18 270 = 1800 kg/m³ × 10.15 m²).
     width : bottom width in contact with the soil, m (default 9).
     loss : hysteretic loss factor α of the beam, – (K̃ = K(1 + iα) − ω²M; default 0.01).
-    EA : axial stiffness, N, or None (default: None, vertical only). ``EA=THESIS_EA`` = E·A =
-        100e6 Pa × 10.15 m² = 1.015e9 N (DATA.md Model 1) gives the thesis's Model 1 (Article
-        II), which moves vertically *and*
+    EA : axial stiffness, N, or None. Default THESIS_EA = E·A = 100e6 Pa × 10.15 m² = 1.015e9 N
+        (DATA.md Model 1): the thesis's Model 1 (Article II), which moves vertically *and*
         longitudinally, its axis coupled to the soil's longitudinal flexibility (xx, and xz
-        between the directions) at every coupling point. None: vertical only (w, θ), the soil
-        entering through zz alone. The longitudinal motion carries the same mass per length.
+        between the directions) at every coupling point. ``EA=None``: vertical only (w, θ), the
+        soil entering through zz alone. The longitudinal motion carries the same mass per length.
         On a soil with ν → 0.5 the coupling G_xz vanishes and EA changes nothing; on Article
         II's sand (ν = 0.4) and clay (ν = 0.3) it stiffens the track (tests/track/test_axial.py).
-        The default stays vertical-only until every result built on the track's contact force
-        (ground field, Article II checks, the dashboard's verdict) is re-validated with it.
     """
 
     EI: float = track_field(80e6, unit="N·m²", label="EI (N·m²)", **POSITIVE,
@@ -194,7 +201,7 @@ class EulerBernoulliTrack(_SoilContact):
                                doc="Bottom width in contact with the soil (bell σ = width/6).")
     loss: float = track_field(0.01, unit="–", label="loss factor α (–)", loss_factor=True,
                               softbounds=(0.0, 0.5), doc="Hysteretic loss factor of the beam.")
-    EA: float | None = track_field(None, unit="N", label="EA (N)", **POSITIVE, optional=True,
+    EA: float | None = track_field(THESIS_EA, unit="N", label="EA (N)", **POSITIVE, optional=True,
                                    softbounds=(1e6, 1e12),
                                    doc="Axial stiffness of the beam (None: vertical only).")
 
@@ -212,34 +219,40 @@ class EulerBernoulliTrack(_SoilContact):
         """v_cr = (4kEI/m²)^{1/4} (m/s) of this beam on a Winkler bed k (N/m²) (DATA.md)."""
         return (4.0 * k * self.EI / self.mass**2) ** 0.25
 
-    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
-        """H(k_x, ω) = 1 / (EI(1 + iα sign ω) k_x⁴ − m ω² + K_soil) (m/N per metre of track).
+    @property
+    def soil_directions(self) -> int:
+        """Directions in which the track is coupled to the soil: 2 (z, x) with EA, 1 (z) without.
+        The soil DOFs are the last ``soil_directions`` of :meth:`dynamic_stiffness`."""
+        return 1 if self.EA is None else 2
 
-        ``soil``: WinklerFoundation / float k (K_soil = k) or a strip flexibility (K_soil = 1/zz).
-        Downward displacement per unit downward force in the wavenumber domain.
+    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
+        """H(k_x, ω) = (S⁻¹)₀₀ of :meth:`dynamic_stiffness` (m/N per metre of track).
+
+        Vertical only (EA None): H = 1 / (EI(1 + iα sign ω) k_x⁴ − m ω² + K_soil), K_soil = 1/zz
+        (strip flexibility) or k (WinklerFoundation / float). With EA the 2×2 inverse, closed form
+        H = S₁₁ / (S₀₀S₁₁ − S₀₁S₁₀). Downward displacement per unit downward force.
         """
-        kx, omega = _bcast(kx, omega)
-        if self.EA is None or _is_winkler(soil):
-            # vertical only; a Winkler bed holds the axial motion with its own k, uncoupled
-            ks = soil_vertical_stiffness(soil)
-            return 1.0 / (self.EI * hysteretic_factor(self.loss, omega) * kx**4
-                          - self.mass * omega**2 + ks)
-        return _first_receptance(self.dynamic_stiffness(kx, omega, soil))
+        S = self.dynamic_stiffness(kx, omega, soil)
+        if S.shape[-1] == 1:
+            return 1.0 / S[..., 0, 0]
+        return S[..., 1, 1] / (S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0])
 
     def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,
                           soil: object | None = None) -> np.ndarray:
-        """Wavenumber-domain dynamic stiffness on (w, u) (..., 2, 2), N/m² per metre of track:
-        diag(EI k_x⁴, EA k_x²)(1 + iα sign ω) − m ω², plus the soil's 2×2 stiffness on
-        (u_z, u_x) (``soil``, module docstring). Requires ``EA`` (the axial DOF)."""
-        if self.EA is None:
-            raise TrackInputError("the axial DOF needs EA (N), got None", field="EA")
+        """Wavenumber-domain dynamic stiffness, N/m² per metre of track: with EA on (w, u),
+        shape (..., 2, 2), diag(EI k_x⁴, EA k_x²)(1 + iα sign ω) − m ω²; without EA on (w)
+        alone, shape (..., 1, 1). ``soil`` (optional) adds its stiffness in the
+        :attr:`soil_directions` (:func:`soil_stiffness_matrix`; a Winkler bed's k holds the axial
+        motion too, uncoupled from the vertical)."""
         kx, omega = _bcast(kx, omega)
         f = hysteretic_factor(self.loss, omega)
-        S = np.zeros(kx.shape + (2, 2), dtype=complex)
+        n = self.soil_directions
+        S = np.zeros(kx.shape + (n, n), dtype=complex)
         S[..., 0, 0] = self.EI * f * kx**4 - self.mass * omega**2
-        S[..., 1, 1] = self.EA * f * kx**2 - self.mass * omega**2
+        if n == 2:
+            S[..., 1, 1] = self.EA * f * kx**2 - self.mass * omega**2
         if soil is not None:
-            S += soil_stiffness_matrix(soil, kx.shape)
+            S += soil_stiffness_matrix(soil, kx.shape, n)
         return S
 
 

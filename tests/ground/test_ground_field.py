@@ -17,6 +17,7 @@ from rail_dyn.ground import GroundInputError, ground_response
 from rail_dyn.soil.kernel import KERNEL_COUNTER, surface_flexibility
 from rail_dyn.solvers import SolverInputError
 from rail_dyn.solvers.moving import MovingSolverWarning
+from rail_dyn.track.models import THESIS_EA
 
 CLAY = rd.presets.site("homogeneous_clay")
 C_R = CLAY.wave_speeds()[0].cr
@@ -112,14 +113,19 @@ def _panels(edges, n=6):
     return ((b - a) / 2 * xg + (a + b) / 2).ravel(), ((b - a) / 2 * wg).ravel()
 
 
-def test_field_matches_direct_two_dimensional_quadrature():
-    """Independent route: the definition u = −(1/4π²)∫∫ G_zz B q̂ e^{i(k_x x + k_y y)} evaluated
-    by composite Gauss–Legendre in k_x and k_y with the soil kernel called directly (no table,
-    no Filon rule, no FFT); the contact force q̂ = P/(D·F + 1) of Model 1 (D the beam's dynamic
-    stiffness) with F the same quadrature at y = 0. Subcritical (0.8 c_R: no pole on the ray),
+@pytest.mark.parametrize("EA", [THESIS_EA, None], ids=["axial", "vertical"])
+def test_field_matches_direct_two_dimensional_quadrature(EA):
+    """Independent route: the definition u = −(1/4π²)∫∫ (G_zz q̂_z − G_xz q̂_x) B e^{i(k_x x +
+    k_y y)} evaluated by composite Gauss–Legendre in k_x and k_y with the soil kernel called
+    directly (no table, no Filon rule, no FFT). Model 1's contact force from its own equations:
+    D u + q = P e_z and u = F q at y = 0, so q = (D F + I)⁻¹ P e_z, D = diag(EI(1+iα)k_x⁴ − mω²,
+    EA(1+iα)k_x² − mω²) on (w, u) (the vertical-only beam: D and F the zz entries alone), F the
+    same quadrature at y = 0 of G_zz, G_xx = rr k_x²/k² + tt k_y²/k², G_xz = i rz k_x/k (the
+    rotation of the kernel's P-SV/SH flexibilities). Subcritical (0.8 c_R: no pole on the ray),
     one point load; a long window (8 km) so that the anti-periodic images of the FFT route's
     1/|x| static tail are negligible. Three points within 1 %."""
-    v, P, sigma = 0.8 * C_R, 1e5, MODEL1.bell_sigma
+    track = rd.EulerBernoulliTrack(EA=EA)
+    v, P, sigma = 0.8 * C_R, 1e5, track.bell_sigma
     points = [(0.0, 5.0), (-10.0, 10.0), (-30.0, 20.0)]
     k_max = math.sqrt(2 * math.log(1e12)) / sigma
     kx, wx = _panels(np.concatenate([np.geomspace(1e-6, 0.05, 25), np.arange(0.07, k_max, 0.02)]))
@@ -135,21 +141,37 @@ def test_field_matches_direct_two_dimensional_quadrature():
         ROW.append(np.full(ky.size, i))
     KX, KY, WY, ROW = (np.concatenate(a) for a in (KX, KY, WY, ROW))
     K = np.hypot(KX, KY)
-    G = surface_flexibility(CLAY, K, -KX * v).zz * np.exp(-0.5 * (K * sigma) ** 2)
+    flex = surface_flexibility(CLAY, K, -KX * v)
+    bell = np.exp(-0.5 * (K * sigma) ** 2)
+    G = {"zz": flex.zz * bell, "xx": (flex.rr * KX**2 + flex.tt * KY**2) / K**2 * bell,
+         "xz": 1j * flex.rz * KX / K * bell}
 
-    def lateral(y):
-        c = G * WY * np.cos(KY * y)
+    def lateral(c, y):
+        c = G[c] * WY * np.cos(KY * y)
         return (np.bincount(ROW, c.real, kx.size) + 1j * np.bincount(ROW, c.imag, kx.size)) / np.pi
 
     om = -kx * v
-    D = MODEL1.EI * (1 + 1j * MODEL1.loss * np.sign(om)) * kx**4 - MODEL1.mass * om**2
-    q = P / (D * lateral(0.0) + 1.0)
+    f = 1 + 1j * track.loss * np.sign(om)
+    Dw = track.EI * f * kx**4 - track.mass * om**2
+    if EA is None:
+        q_z, q_x = P / (Dw * lateral("zz", 0.0) + 1.0), 0.0
+    else:
+        Du = track.EA * f * kx**2 - track.mass * om**2
+        zz, xx, xz = lateral("zz", 0.0), lateral("xx", 0.0), lateral("xz", 0.0)
+        A = np.empty(kx.shape + (2, 2), dtype=complex)   # D F + I, F = [[zz, −xz], [xz, xx]]
+        A[:, 0, 0], A[:, 0, 1] = Dw * zz + 1.0, -Dw * xz
+        A[:, 1, 0], A[:, 1, 1] = Du * xz, Du * xx + 1.0
+        rhs = np.zeros(kx.shape + (2, 1), dtype=complex)
+        rhs[:, 0, 0] = P
+        q = np.linalg.solve(A, rhs)[..., 0]
+        q_z, q_x = q[:, 0], q[:, 1]
     ys = sorted({p[1] for p in points})
     xs = [p[0] for p in points]
-    g = _quiet(ground_response, CLAY, MODEL1, rd.Train([0.0], [P]), v, x=xs, y=ys,
+    g = _quiet(ground_response, CLAY, track, rd.Train([0.0], [P]), v, x=xs, y=ys,
                window=8000.0)
     for x, y in points:
-        direct = -np.real(np.sum(wx * np.exp(1j * kx * x) * q * lateral(y))) / np.pi
+        uz = q_z * lateral("zz", y) - q_x * lateral("xz", y)
+        direct = -np.real(np.sum(wx * np.exp(1j * kx * x) * uz)) / np.pi
         ours = g.values[ys.index(y), xs.index(x)]
         assert ours == pytest.approx(direct, rel=0.01), (x, y)
 

@@ -36,7 +36,8 @@ def _change(soil, ratio):
 
 def test_model1_preset_is_the_thesis_model_with_axial_stiffness():
     assert THESIS_EA == pytest.approx(100e6 * 10.15)
-    assert rd.presets.track("model1").EA is None       # vertical-only default (models.py)
+    assert rd.presets.track("model1").EA == THESIS_EA   # the thesis's Model 1 is the default
+    assert EulerBernoulliTrack().EA == THESIS_EA
     assert EulerBernoulliTrack(EA=None).EA is None
     from rail_dyn.track.assembly import assemble
 
