@@ -255,12 +255,16 @@ def _daf(tab, site):
 def test_homogeneous_daf_rises_late(reference_table, site):
     """Article II Fig. 7c: on a half-space the DAF stays near 1 up to ~0.7 c_R and rises
     strongly after. Inequalities: the rise over [0.7, 1.0] c_R is more than three times the rise
-    over [0.1, 0.7] c_R, and the DAF at 0.7 c_R is still below 1.3."""
+    over [0.1, 0.7] c_R, the DAF at 0.7 c_R is still below 1.3, and it rises monotonically up to
+    its maximum, which lies at ≥ 0.9 c_R (the refinement searches the last interval too: with the
+    thesis's axial DOF the sand maximum is at ≈ 0.97 c_R, inside [0.9, 1.0])."""
     r, d = _daf(reference_table, site)
     at = dict(zip(np.round(r, 2), d, strict=True))
     assert at[0.7] < 1.3
     assert at[1.0] - at[0.7] > 3 * (at[0.7] - at[0.1])
-    assert np.all(np.diff(d) > 0)
+    top = int(np.argmax(d))
+    assert r[top] >= 0.9
+    assert np.all(np.diff(d[: top + 1]) > 0)
 
 
 def test_peat_over_sand_peaks_early_and_twice_as_high(reference_table):

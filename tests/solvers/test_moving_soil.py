@@ -28,10 +28,11 @@ def _daf_at(site, ratios, track=MODEL1, train=X2000):
 
 
 def test_halfspace_stiff_light_beam_critical_speed_at_rayleigh_speed():
-    # Dieterman & Metrikine: a light beam on a half-space has one critical speed, at c_R.
+    # Dieterman & Metrikine: a light beam on a half-space has one critical speed, at c_R. Their
+    # beam is coupled to the surface vertically only (smooth contact): EA=None.
     soil = rd.presets.site("homogeneous_clay")
     cr = soil.layers[0].cr
-    beam = EulerBernoulliTrack(EI=1e9, mass=1000.0)
+    beam = EulerBernoulliTrack(EI=1e9, mass=1000.0, EA=None)
     ratios = np.r_[0.1, np.linspace(0.6, 1.3, 36)]
     frame = speed_sweep(soil, beam, UNIT, ratios * cr)
     v_crit = frame.speed[frame.daf.idxmax()]
@@ -45,9 +46,12 @@ def test_article2_homogeneous_daf_rises_strongly_between_0_7_and_0_9(site):
     f = _daf_at(site, [0.1, 0.3, 0.5, 0.7, 0.9])
     d = f.daf.to_numpy()
     assert np.all(np.diff(d) > 0)
-    # gentle below 0.7 c_R, strong between 0.7 and 0.9 (Article II §3)
-    assert d[3] - d[2] < 0.5 * (d[4] - d[3])
-    assert d[4] > 1.25 * d[3]
+    # gentle below 0.7 c_R, strong between 0.7 and 0.9 (Article II §3, stated in shape only):
+    # the rise 0.7 → 0.9 is > 2.5 × the rise 0.5 → 0.7 (thesis Model 1 with EA: sand 4.2 ×,
+    # clay 2.9 ×) and > 20 % (sand +42 %, clay +23 %; vertical-only: +48 %, +27 %: the axial DOF
+    # stiffens the track on ν = 0.4 and 0.3 soils, tests/track/test_axial.py)
+    assert d[3] - d[2] < (d[4] - d[3]) / 2.5
+    assert d[4] > 1.2 * d[3]
 
 
 ARTICLE2_RATIOS = np.linspace(0.1, 1.0, 7)  # Article II: seven speeds 0.1 … 1.0 c_R(bottom)
