@@ -162,9 +162,11 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     curve_max = float(res.sweep["speed"].iloc[int(res.sweep["daf"].idxmax())])
     assert abs(curve_max - ref.sweep) * 3.6 <= 2.0
     assert res.sweep["daf"].max() == pytest.approx(ref.sweep_daf, rel=1e-6)
-    # the issue's own figure: at ≤ 2 km/h resolution the maximum is at 176 km/h, DAF 6.9
-    assert v.critical_speed * 3.6 == pytest.approx(176.0, abs=2.0)
-    assert v.critical_daf == pytest.approx(6.9, abs=0.05)
+    # an independent figure: a 0.25 km/h brute-force scan (165–195 km/h, moving solver) of the
+    # default Model 1 (the thesis's, with EA = 1.015e9 N) peaks at 180.0 km/h, DAF 6.81 (the
+    # vertical-only beam: 176.25 km/h, 6.88; the axial DOF stiffens the track)
+    assert v.critical_speed * 3.6 == pytest.approx(180.0, abs=1.0)
+    assert v.critical_daf == pytest.approx(6.81, abs=0.03)
     # rd.critical_speed's default 60-speed grid refines the lower of two close peaks: it may
     # only find a DAF at most the fine grid's
     default = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0)
@@ -174,7 +176,7 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     assert lo <= v.critical_speed <= hi
     assert v.ratio == pytest.approx(st.speed / ref.sweep)
     assert v.allowed_speed(0.7) == pytest.approx(0.7 * ref.sweep)
-    assert not v.respects(0.7)  # 185 km/h on a ≈ 176 km/h site
+    assert not v.respects(0.7)  # 185 km/h on a ≈ 180 km/h site
 
 
 def test_new_soil_shows_a_coarse_result_first_then_the_full_one():
