@@ -137,8 +137,9 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` and
     narrow it to ``refine_tol`` (m/s, default 1 km/h) by Brent's bounded search;
     ``frame.attrs["maxima"]`` lists the refined maxima as (speed m/s, daf), highest first (empty
-    without ``refine``). A grid maximum at the first or last speed is searched for inside its end
-    interval too; if it stays at that speed it cannot be bracketed: it is not in ``maxima`` and
+    without ``refine``). A grid maximum at the first or last speed is probed at the middle of its
+    end interval (one solve); if the probe is higher it brackets a peak, which is refined. Else
+    the maximum stays at the end speed and cannot be bracketed: it is not in ``maxima`` and
     ``attrs["warnings"]`` says so.
 
     ``progress(done, total)`` is called after each solve (``total`` grows by the refinement's
@@ -176,12 +177,13 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
                                               float(v[i + 1]), tol=refine_tol))
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
             if g in (0, v.size - 1):
-                # the grid maximum at an end may hide a peak inside the end interval (a rise to
-                # the last speed says nothing about the interval itself): search it too
+                # a grid maximum at an end may hide a peak inside the end interval (a rise to
+                # the last speed says nothing about the interval itself): one probe at its
+                # midpoint; if that is higher than the end, it brackets the peak
                 a, c = (float(v[0]), float(v[1])) if g == 0 else (float(v[-2]), float(v[-1]))
-                best = _refine_bracket(run, a, float(v[g]), c, tol=refine_tol)
-                if abs(best[0] - float(v[g])) > 0.5 * refine_tol:
-                    maxima.append(best)
+                mid = 0.5 * (a + c)
+                if run(mid) > p2p[g]:
+                    maxima.append(_refine_bracket(run, a, mid, c, tol=refine_tol))
                     g = -1
             if g in (0, v.size - 1):
                 end = "first" if g == 0 else "last"

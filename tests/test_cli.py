@@ -139,7 +139,11 @@ def test_study_runs_resumes_and_refuses_other_study(tmp_path):
     proc = rail_dyn("study", spec, "--out", out, "--threads", "2", "--no-progress")
     assert proc.returncode == 0, proc.stderr
     tab = pd.read_csv(out / "results.csv")
-    assert len(tab) == 2 * 3 and set(tab["track EI"]) == {40e6, 160e6}
+    # 3 grid speeds per case, plus at most the one probe of an end interval (a rise to the last
+    # speed: rd.speed_sweep's refinement)
+    grid = tab[~tab["refined"]]
+    assert len(grid) == 2 * 3 and set(tab["track EI"]) == {40e6, 160e6}
+    assert (tab.groupby("case_id")["refined"].sum() <= 1).all()
     assert "2 computed, 0 resumed" in proc.stdout
     assert cli.main(["study", str(spec), "--out", str(out), "--no-progress"]) == 0
     spec.write_text(STUDY.replace("160e6", "320e6"))

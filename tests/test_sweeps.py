@@ -103,23 +103,23 @@ def test_refinement_finds_a_narrow_peak_the_coarse_grid_steps_over():
 
 def test_edge_maximum_is_reported_not_refined():
     frame = speed_sweep(SOIL, TRACK, LOAD, [10.0, 20.0, 30.0, 40.0], refine=True)
-    # the last interval is searched (only there), the rise goes on to 40 m/s: no maximum
+    # one probe in the middle of the last interval; the rise goes on to 40 m/s: no maximum
     assert frame.attrs["maxima"] == []
-    assert frame.speed[frame.refined].between(30.0, 40.0).all()
+    assert frame.speed[frame.refined].tolist() == [35.0]
     assert frame.peak_to_peak.idxmax() == frame.speed.idxmax()
     assert any("last speed" in w for w in frame.attrs["warnings"])
 
 
 def test_peak_inside_the_last_interval_is_found():
     """The grid's largest value at its last speed, the true peak inside the last interval: the
-    damped beam's DAF maximum near v_cr (79.5 m/s) between 60 and 90 m/s is found within
-    1 km/h of a 0.1 m/s scan."""
+    damped beam's DAF maximum near v_cr (79.5 m/s) between 76 and 84 m/s, on a grid that rises
+    convexly to 84 m/s, is found within 1 km/h of a 0.1 m/s scan."""
     beam = EulerBernoulliTrack(EI=EI, mass=M, width=3.0, loss=0.2)
-    grid = [10.0, 30.0, 60.0, 90.0]
+    grid = [10.0, 40.0, 76.0, 84.0]
     frame = speed_sweep(SOIL, beam, LOAD, grid, refine=True)
     p = frame.set_index("speed").peak_to_peak
-    assert p[90.0] > p[60.0]                       # the grid alone puts the maximum at the end
-    scan = speed_sweep(SOIL, beam, LOAD, np.arange(60.0, 90.0, 0.1))
+    assert p[84.0] > p[76.0]                       # the grid alone puts the maximum at the end
+    scan = speed_sweep(SOIL, beam, LOAD, np.arange(76.0, 84.0, 0.1))
     v_scan = scan.speed[scan.peak_to_peak.idxmax()]
     v_max, _ = frame.attrs["maxima"][0]
     assert abs(v_max - v_scan) < kmh_to_ms(1.0)
