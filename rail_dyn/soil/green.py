@@ -41,6 +41,7 @@ Time/space convention of the project: fields ∝ exp(+i(ωt + k_x x)); X(−ω) 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -551,7 +552,8 @@ def _nodal_from_strip(kx_nodes: np.ndarray, F: np.ndarray, n_nodes: int, dx: flo
 
 def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f_max: float,
                       coupling: str = "bell", sigma: float = 1.5,
-                      rel: float | None = None, decay: float = 0.0) -> NodalFlexibility:
+                      rel: float | None = None, decay: float = 0.0,
+                      progress: Callable[[int, int], None] | None = None) -> NodalFlexibility:
     """Flexibility between coupling points of the finite solver, cached (see module docstring).
 
     Frequencies ω_m = 2π m/T for m = 0..floor(f_max·T) (T from :func:`ladder_window`); the
@@ -564,7 +566,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
     hysteretic sign of ω_m and the analytically continued viscous term (see
     :func:`rail_dyn.soil.kernel.surface_flexibility`). The slowness grid is the real-frequency
     one (a decay only widens the poles it resolves). Cached per decay; ``decay=0`` is today's
-    real-frequency table.
+    real-frequency table. ``progress(done, total)``: called while a table is built (kernel
+    evaluation = 1 step, then one per frequency; not called when the table is cached).
     """
     sigma = _check(profile, coupling, sigma)
     n_nodes, dx, T, f_max = int(n_nodes), float(dx), float(T), float(f_max)
@@ -588,10 +591,15 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
         omega = 2 * np.pi * np.arange(m_max + 1) / T
         w_eval = omega.copy()
         w_eval[0] = STATIC_OMEGA_FRACTION * 2 * np.pi / T
+        n_steps = omega.size + 1
+        if progress is not None:
+            progress(0, n_steps)
         k_max = cutoff_wavenumber(coupling, sigma)
         s = _grid(profile, w_eval, coupling, sigma, k_max, rel)
         tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max,
                             omega_eval=w_eval - 1j * decay if decay > 0 else None)
+        if progress is not None:
+            progress(1, n_steps)
         Wm = CACHE.get_or_compute(("weights", s.tobytes()), lambda: _weights_matrix(s, s))
         zz_s = tab.zz @ Wm[0].T
         xx_s = tab.rr @ Wm[1].T + tab.tt @ Wm[2].T
@@ -607,6 +615,8 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
             out[0, m] = _nodal_from_strip(kxn, pre * zz_s[m, keep], n_nodes, dx, odd=False)
             out[1, m] = _nodal_from_strip(kxn, pre * xx_s[m, keep], n_nodes, dx, odd=False)
             out[2, m] = _nodal_from_strip(kxn, 1j * pre * xz_s[m, keep], n_nodes, dx, odd=True)
+            if progress is not None and (m % 8 == 7 or m + 2 == n_steps):
+                progress(m + 2, n_steps)
         return NodalFlexibility(omega, out[0], out[1], out[2], dx, T)
 
     return CACHE.get_or_compute(base + (T,), build)

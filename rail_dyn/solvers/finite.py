@@ -257,12 +257,13 @@ def load_spectrum(train: Train, speed: float, *, n_nodes: int, dx: float, n_fft:
     P = P * np.exp(-decay * t[n_t])
     e = np.minimum((x / dx).astype(int), n_nodes - 2)
     N = hermite_shape_functions(x / dx - e, dx) * P[:, None]
-    Fw = np.zeros((n_fft, n_nodes))
-    Fm = np.zeros((n_fft, n_nodes))
-    np.add.at(Fw, (n_t, e), N[:, 0])
-    np.add.at(Fm, (n_t, e), N[:, 1])
-    np.add.at(Fw, (n_t, e + 1), N[:, 2])
-    np.add.at(Fm, (n_t, e + 1), N[:, 3])
+    # scatter-add by bincount on the flat (time, node) index (np.add.at is ~10× slower)
+    size = n_fft * n_nodes
+    left, right = n_t * n_nodes + e, n_t * n_nodes + e + 1
+    Fw = (np.bincount(left, N[:, 0], size) + np.bincount(right, N[:, 2], size)).reshape(
+        n_fft, n_nodes)
+    Fm = (np.bincount(left, N[:, 1], size) + np.bincount(right, N[:, 3], size)).reshape(
+        n_fft, n_nodes)
     Sw = dt * np.fft.rfft(Fw, axis=0)[: m_max + 1]
     Sm = dt * np.fft.rfft(Fm, axis=0)[: m_max + 1]
     return Sw, Sm
@@ -475,8 +476,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
 
     plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay, start=start)
     n_w = plan.omega.size
-    if progress is not None:
-        progress(0, n_w)
+    report = _Progress(progress, n_w)
+    report.solve(0, n_w)
     structure = assemble(track, n_el, dx)
     n_nodes = structure.n_nodes
     Sw, Sm = load_spectrum(train, v, n_nodes=n_nodes, dx=dx, n_fft=plan.n_fft, dt=plan.dt,
@@ -487,15 +488,16 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
 
         kw: dict[str, object] = {} if rel is None else {"rel": rel}
         nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
-                                  sigma=track.bell_sigma, decay=plan.decay, **kw)
+                                  sigma=track.bell_sigma, decay=plan.decay,
+                                  progress=report.table if progress else None, **kw)
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
     stats: dict = {}
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=progress, block=block, workers=workers, solver=solver,
-                            stats=stats)
+                            progress=report.solve if progress else None, block=block,
+                            workers=workers, solver=solver, stats=stats)
     res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
                   winkler, track, start)
     res.meta.update(ramp=ramp, solver=solver if stats else "direct", **stats)
@@ -506,6 +508,26 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
     res.diagnostics = diag
     return res
+
+
+class _Progress:
+    """One progress count over a cold soil table's build (its kernel step and one step per
+    frequency, :func:`rail_dyn.soil.green.nodal_flexibility`) followed by the frequency loop
+    (one step per solved frequency); with the table cached only the loop is counted."""
+
+    def __init__(self, progress: Callable[[int, int], None] | None, n_solve: int) -> None:
+        self.progress = progress
+        self.n_solve = n_solve
+        self.n_table = 0
+
+    def table(self, done: int, total: int) -> None:
+        self.n_table = total
+        if self.progress is not None:
+            self.progress(done, total + self.n_solve)
+
+    def solve(self, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(self.n_table + done, self.n_table + total)
 
 
 def _blas_threads(threads: int | None) -> contextlib.AbstractContextManager:
@@ -620,18 +642,19 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
         U[m] = u[structure.rail_w]
 
     done = 0
+    every = max(1, block // 4)   # a report every few frequencies, from the first ones on
     if workers > 1:
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=workers) as pool:
             for _ in pool.map(one, range(n_w)):
                 done += 1
-                if progress is not None and (done % block == 0 or done == n_w):
+                if progress is not None and (done % every == 0 or done == n_w):
                     progress(done, n_w)
     else:
         for m in range(n_w):
             one(m)
-            if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
+            if progress is not None and ((m + 1) % every == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
     stats["gmres_iterations_median"] = float(np.median(iterations))
     stats["gmres_iterations_max"] = int(iterations.max())

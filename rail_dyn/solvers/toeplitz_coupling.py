@@ -32,14 +32,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 import scipy.linalg as sla
 from scipy.linalg import lapack
 from scipy.sparse.linalg import LinearOperator, gmres
 
 __all__ = ["CouplingSystem", "circulant_symbols", "GMRES_RTOL", "GMRES_RESTART"]
 
-GMRES_RTOL = 1e-9
-"""Relative residual at which GMRES stops (the histories need ~1e-4)."""
+GMRES_RTOL = 1e-7
+"""Relative residual at which GMRES stops (the histories need ~1e-4; on Ledsgaard at 200 km/h
+the peak-to-peak of Models 1 and 2 differs from that at 1e-9 by < 2e-6 relative, with 15 instead
+of 18 median iterations)."""
 
 GMRES_RESTART = 80
 """Krylov vectors kept before a restart; MAX_CYCLES restarts at most."""
@@ -97,6 +100,9 @@ class CouplingSystem:
         self.N = self.c_dof.size // self.c
         self.M = self.G_hat.shape[0]
         self._P_inv = self._preconditioner_symbol()
+        # (c, c, M) copies: the matrix–vector products run along contiguous frequency rows
+        self._G_sym = np.ascontiguousarray(np.moveaxis(self.G_hat, 0, -1))
+        self._P_sym = np.ascontiguousarray(np.moveaxis(self._P_inv, 0, -1))
         self.iterations = 0
 
     def solve_structure(self, rhs: np.ndarray) -> np.ndarray:
@@ -106,12 +112,23 @@ class CouplingSystem:
             raise np.linalg.LinAlgError(f"banded solve failed (info {info})")
         return x
 
+    def _circulant(self, symbol: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The block circulant of ``symbol`` (c, c, M) applied to q (N·c,), node-major: FFTs along
+        the contiguous last axis of (c, M) arrays (one per direction)."""
+        Q = np.zeros((self.c, self.M), dtype=complex)
+        Q[:, : self.N] = q.reshape(self.N, self.c).T
+        Qh = scipy.fft.fft(Q, axis=-1, overwrite_x=True)
+        if self.c == 1:
+            Y = symbol[0, 0] * Qh[0]
+            return scipy.fft.ifft(Y, overwrite_x=True)[: self.N]
+        Y = np.empty_like(Qh)
+        Y[0] = symbol[0, 0] * Qh[0] + symbol[0, 1] * Qh[1]
+        Y[1] = symbol[1, 0] * Qh[0] + symbol[1, 1] * Qh[1]
+        return scipy.fft.ifft(Y, axis=-1, overwrite_x=True)[:, : self.N].T.ravel()
+
     def _soil(self, q: np.ndarray) -> np.ndarray:
         """(G + S_s) q by FFT."""
-        Q = np.zeros((self.M, self.c), dtype=complex)
-        Q[: self.N] = q.reshape(self.N, self.c)
-        Qh = np.fft.fft(Q, axis=0)
-        out = np.fft.ifft(np.einsum("kab,kb->ka", self.G_hat, Qh), axis=0)[: self.N].ravel()
+        out = self._circulant(self._G_sym, q)
         if self.series is not None:
             out = out + self.series * q
         return out
@@ -151,10 +168,7 @@ class CouplingSystem:
 
     def precondition(self, r: np.ndarray) -> np.ndarray:
         """The infinite-track approximation of the inverse applied to r."""
-        R = np.zeros((self.M, self.c), dtype=complex)
-        R[: self.N] = r.reshape(self.N, self.c)
-        Rh = np.fft.fft(R, axis=0)
-        return np.fft.ifft(np.einsum("kab,kb->ka", self._P_inv, Rh), axis=0)[: self.N].ravel()
+        return self._circulant(self._P_sym, r)
 
     def solve(self, f: np.ndarray,
               G_dense: Callable[[], np.ndarray] | None = None) -> tuple[np.ndarray, bool]:

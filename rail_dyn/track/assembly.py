@@ -83,8 +83,9 @@ class _Builder:
 
     def add(self, which: str, dofs: ArrayLike, mat: ArrayLike) -> None:
         dofs = np.asarray(dofs)
-        r, c = np.meshgrid(dofs, dofs, indexing="ij")
-        self.rows[which].append((r.ravel(), c.ravel(), np.asarray(mat, dtype=float).ravel()))
+        n = dofs.size   # row-major (i, j) pairs without meshgrid (called once per element)
+        self.rows[which].append((np.repeat(dofs, n), np.tile(dofs, n),
+                                 np.asarray(mat, dtype=float).ravel()))
 
     def add_kl(self, dofs: ArrayLike, K: ArrayLike, alpha: float) -> None:
         self.add("K", dofs, K)

@@ -173,6 +173,31 @@ def test_progress_hook_reports_every_block():
     assert all(b[0] > a[0] for a, b in zip(calls, calls[1:], strict=False))
 
 
+def test_progress_counts_a_cold_soil_table_build_then_every_few_frequencies():
+    """A soil whose nodal table is not cached: progress moves during the table's build (its
+    kernel step and one step per table frequency, reported every 8) and then every few solved
+    frequencies, never backwards, ending at (total, total) with total = table steps + solved
+    frequencies."""
+    soil = rd.SoilProfile([rd.Layer(None, 15.37e6, 0.3, 2000.0, 0.045)])   # not cached elsewhere
+    calls = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fin.TrackLengthWarning)
+        res = fin.simulate_finite(soil, EulerBernoulliTrack(), ONE, 30.0, n_elements=100,
+                                  dx=1.0, f_max=10.0, observation=(45.0, 55.0),
+                                  steady_state_check=False,
+                                  progress=lambda d, t: calls.append((d, t)))
+    n = res.meta["n_frequencies"]
+    total = calls[-1][1]
+    assert calls[0] == (0, n) and calls[-1] == (total, total)
+    assert total == (n + 1) + n                  # table: kernel step + n frequencies; then n
+    table_phase = [d for d, t in calls if t == total and d <= n + 1]
+    assert len(table_phase) >= n // 8            # the bar moves during the cold build
+    done = [d for d, _ in calls]
+    assert all(b >= a for a, b in zip(done, done[1:], strict=False))
+    solve_phase = [d for d in done if d > n + 1]
+    assert len(solve_phase) >= n // 4            # and every few frequencies after it
+
+
 @pytest.mark.slow
 def test_convergence_halving_dx_and_doubling_f_max():
     # Winkler beam at 0.5 v_cr with the X2000-like pair of loads; damping 0.1 as above.
