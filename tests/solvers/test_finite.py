@@ -199,17 +199,27 @@ def test_progress_counts_a_cold_soil_table_build_then_every_few_frequencies():
 
 
 @pytest.mark.slow
-def test_convergence_halving_dx_and_doubling_f_max():
-    # Winkler beam at 0.5 v_cr with the X2000-like pair of loads; damping 0.1 as above.
+def test_error_against_the_steady_state_falls_with_refinement():
+    """Winkler beam at 0.5 v_cr with the X2000-like pair of loads, beam loss 0.1. Reference: the
+    moving solver's steady state on a 4 km window with Δx = 2 cm (an independent route: the
+    infinite track's receptance, no time window). Halving dx and doubling f_max together
+    (125 × 2.68 m / 5 Hz → 250 × 1.34 m / 10 Hz → 500 × 0.67 m / 20 Hz) the peak-to-peak error
+    falls every step (measured 1.5 %, 0.86 %, 0.07 %; 1000 × 0.335 m / 40 Hz: 2e-6), and the
+    finest is below 0.2 %."""
     beam = EulerBernoulliTrack(EI=EI, mass=MASS, width=3.0, loss=0.1)
     train = rd.Train([0.0, 2.9], [P, P])
     v = 0.5 * V_CR
-    coarse = fin.simulate_finite(WinklerFoundation(K), beam, train, v, n_elements=250, dx=1.34,
-                                 f_max=10.0, observation=OBS)
-    fine = fin.simulate_finite(WinklerFoundation(K), beam, train, v, n_elements=500, dx=0.67,
-                               f_max=20.0, observation=OBS)
-    assert fine.peak_down == pytest.approx(coarse.peak_down, rel=0.02)
-    assert fine.peak_to_peak == pytest.approx(coarse.peak_to_peak, rel=0.02)
+    ref = rd.simulate(WinklerFoundation(K), beam, train, v, window=4000.0, dx=0.02)
+    errors = []
+    for n, dx, f_max in ((125, 2.68, 5.0), (250, 1.34, 10.0), (500, 0.67, 20.0)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", fin.MeshResolutionWarning)
+            res = fin.simulate_finite(WinklerFoundation(K), beam, train, v, n_elements=n,
+                                      dx=dx, f_max=f_max, observation=OBS)
+        errors.append(abs(res.peak_to_peak / ref.peak_to_peak - 1))
+    assert errors[0] > errors[1] > errors[2], errors
+    assert errors[2] < 0.002, errors
+    assert errors[0] > 5 * errors[2], errors      # the refinement, not luck, brings it down
 
 
 def _wavenumber_deflection(track, v, k=1e7):
@@ -268,8 +278,20 @@ def test_ledsgaard_x2000_quasi_static_at_70_and_waves_at_200_kmh(ledsgaard):
     train = rd.trains.x2000("axle")
     slow = fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **LEDS)
     fast = fin.simulate_finite(ledsgaard, m1, train, 200 / 3.6, **LEDS)
+    # The moving solver at the same inputs (coupling, f_max = 12 Hz): the steady state. At
+    # 70 km/h (quasi-static) only the mesh and the sampling of the peak separate them (a few
+    # 0.1 %; measured +0.35 % p2p, +0.5 % trough): 1 %. At 200 km/h the reduced model's 125 m
+    # run-in leaves part of the start-up transient at the observation nodes (measured +3.0 %
+    # p2p, +1.4 % trough; the default 335 m model: −1.7 % p2p): 4 % and 2 %.
+    slow_ss = rd.simulate(ledsgaard, m1, train, 70 / 3.6, f_max=12.0)
+    fast_ss = rd.simulate(ledsgaard, m1, train, 200 / 3.6, f_max=12.0)
+    assert slow.peak_to_peak == pytest.approx(slow_ss.peak_to_peak, rel=0.01)
+    assert slow.peak_down == pytest.approx(slow_ss.peak_down, rel=0.01)
+    assert fast.peak_to_peak == pytest.approx(fast_ss.peak_to_peak, rel=0.04)
+    assert fast.peak_down == pytest.approx(fast_ss.peak_down, rel=0.02)
+    assert slow.diagnostics.steady_state_difference == pytest.approx(
+        slow.peak_to_peak / slow_ss.peak_to_peak - 1, abs=1e-9)
     # measured (DATA.md): 70 km/h 0 … −6 mm; 200 km/h +6 … −15 mm, peak-to-peak ×3.5
-    assert -12e-3 < slow.peak_down < -3e-3
     assert slow.peak_up < 0.1 * -slow.peak_down          # a trough, hardly any uplift
     assert fast.peak_up > 0.3 * -fast.peak_down          # upward motion at 200 km/h
     assert _tail(fast) > 0.2 * fast.peak_to_peak         # free oscillation behind the train
