@@ -12,7 +12,8 @@ and 3 ≤ 10 s per speed and ≤ 1 GiB.
     .venv/bin/python benchmarks/bench_finite.py [--baseline DIR] [--only model2]
 
 Prints the machine load (``os.getloadavg``) before and after: on a shared machine compare the
-ratios, not the absolute seconds.
+ratios, not the absolute seconds. "CPU s" is the warm run's process CPU time (all threads): on a
+loaded machine the wall time is that divided by the share of the cores the run gets.
 
 Measured 2026-12-16 on the shared 2-core machine at load average 15–20 (7 helpers), warm s per
 speed, baseline = e57aca2 in the same run: Model 1 (with EA) 10.2 s vs 72.4 s (7.1×), Model 1
@@ -54,12 +55,12 @@ v = 200 / 3.6
 t0 = time.perf_counter()
 simulate_finite(soil, track, train, v)
 cold = time.perf_counter() - t0
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 res = simulate_finite(soil, track, train, v)
-warm = time.perf_counter() - t0
+warm, cpu = time.perf_counter() - t0, time.process_time() - c0
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 diag = getattr(res, 'diagnostics', None)
-print(json.dumps({{'cold': cold, 'warm': warm, 'rss': rss, 'p2p': res.peak_to_peak,
+print(json.dumps({{'cold': cold, 'warm': warm, 'cpu': cpu, 'rss': rss, 'p2p': res.peak_to_peak,
                   'n': res.meta['n_frequencies'],
                   'ss': None if diag is None else diag.steady_state_difference}}))
 """
@@ -79,8 +80,8 @@ def main() -> None:
     only = args[args.index("--only") + 1].split(",") if "--only" in args else list(CASES)
     print(f"load average before: {os.getloadavg()}")
     print(f"{'case':<16s} {'today':>7s} {'baseline':>9s} {'now':>7s} {'ratio':>6s} "
-          f"{'cold':>7s} {'peak RSS':>9s} {'freqs':>6s} {'p2p mm':>7s} {'vs moving':>9s}",
-          flush=True)
+          f"{'CPU s':>6s} {'cold':>7s} {'peak RSS':>9s} {'freqs':>6s} {'p2p mm':>7s} "
+          f"{'vs moving':>9s}", flush=True)
     for key in only:
         base = run_case(baseline, key) if baseline is not None else None
         new = run_case(ROOT, key)
@@ -88,7 +89,7 @@ def main() -> None:
         ratio = f"{base['warm'] / new['warm']:5.1f}×" if base else f"{'–':>6s}"
         ss = "–" if new["ss"] is None else f"{100 * new['ss']:+.2f} %"
         print(f"{key:<16s} {TODAY[key]:6.1f}s {b} {new['warm']:6.2f}s {ratio} "
-              f"{new['cold']:6.1f}s {new['rss']:7.0f} MiB {new['n']:6d} "
+              f"{new['cpu']:6.2f} {new['cold']:6.1f}s {new['rss']:7.0f} MiB {new['n']:6d} "
               f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
     print(f"load average after: {os.getloadavg()}")
 
