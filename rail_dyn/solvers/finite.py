@@ -87,6 +87,7 @@ from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
            "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
+           "WindowGrowthWarning",
            "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
            "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
            "START_CONDITIONS"]
@@ -144,6 +145,23 @@ class WrapAroundWarning(FiniteTrackWarning):
 
 class SteadyStateWarning(FiniteTrackWarning):
     """The observed peak-to-peak differs from the moving solver's steady state by > 2 %."""
+
+
+class WindowGrowthWarning(FiniteTrackWarning):
+    """The exponentially windowed response grows after the train has passed (> 2 % of the peak
+    and more than GROWTH_FACTOR × its late minimum): an error amplified by e^{εt}."""
+
+
+GROWTH_FACTOR = 2.0
+"""WindowGrowthWarning when the last 1/16 of the window holds more than this multiple of the
+smallest 1/16-segment maximum after the train has passed the observed nodes. A physical response
+decays there (the soil radiates, the track is damped; an undamped free oscillation keeps its
+amplitude, which the exponential window reproduces exactly); growth like e^{εt} is the signature
+of a spectrum the exponential window does not undo exactly. Measured: Article II clay, Model 1,
+0.3 c_R, ``tail=8`` (T = 64 s): the late segments grow 0.011 → 0.21 of the peak and the uplift is
++1.2 mm instead of ≈ 0 (the plain FFT, ``decay=0``, gives the moving solver's value). The soil's
+hysteretic loss (1 + iη·sign Re ω) has no causal continuation to ω − iε, so the long-wavelength
+quasi-static part of a soft soil's response is the one the window amplifies."""
 
 
 # ----------------------------------------------------------------------------- planning
@@ -782,6 +800,26 @@ def _diag_sparse(v: np.ndarray) -> sp.spmatrix:
 
 
 # ----------------------------------------------------------------------------- self-check
+def _late_growth(res: Result, u: np.ndarray, plan: FrequencyPlan, train: Train, v: float,
+                 obs: tuple[float, float], peak: float) -> tuple[float, float] | None:
+    """(growth, last): the largest |u| of the observed nodes ``u`` (n_t, n_obs) in the last
+    1/16 of the window relative to the smallest such 1/16-segment maximum after the last axle
+    has passed obs[1], and that last maximum relative to ``peak``. None without the exponential
+    window or with fewer than three segments after the passage."""
+    if not plan.decay:
+        return None
+    n = u.shape[0]
+    seg = n // 16
+    passed = (obs[1] - plan.front0 + float(train.positions[-1])) / v
+    first = int(math.ceil(passed / (seg * plan.dt))) if seg else 16
+    if seg == 0 or 16 - first < 3:
+        return None
+    late = np.array([np.abs(u[i * seg:(i + 1) * seg]).max() for i in range(first, 16)])
+    last = late[-1]
+    low = late[:-1].min()
+    return (float(last / low) if low > 0 else math.inf, float(last / peak))
+
+
 def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
                  track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
                  v: float, obs: tuple[float, float], L: float, coupling: str, f_max: float,
@@ -824,6 +862,8 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
             mov_p2p = mov.peak_to_peak
             diff = res.peak_to_peak / mov_p2p - 1.0
             note = "moving solver, same coupling and f_max"
+    growth = _late_growth(res, u, plan, train, v, obs, peak)
+    res.meta["late_growth"] = growth
     diag = FiniteDiagnostics(window_residual=residual, window_remainder=left, decay=plan.decay,
                              window=plan.T, steady_state_difference=diff,
                              steady_state_peak_to_peak=mov_p2p, steady_state_note=note)
@@ -833,6 +873,13 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
                       f"Wrap-around: the response left at the end of the {plan.T:g} s time "
                       f"window re-enters the histories at {100 * residual:.1f} % of the peak "
                       f"(increase tail, or leave decay at its default)."))
+    if growth is not None and growth[0] > GROWTH_FACTOR and growth[1] > WINDOW_TOL:
+        found.append((WindowGrowthWarning,
+                      f"Window growth: after the train has passed, the response at "
+                      f"{obs[0]:g}–{obs[1]:g} m grows to {100 * growth[1]:.1f} % of the peak "
+                      f"(×{growth[0]:.1f} over its late minimum) at the end of the {plan.T:g} s "
+                      f"window: the exponential window amplifies an error of the spectrum "
+                      f"(use decay=0 with a tail, or no tail)."))
     if diff is not None and abs(diff) > STEADY_TOL:
         found.append((SteadyStateWarning,
                       f"Not steady: the peak-to-peak at {obs[0]:g}–{obs[1]:g} m differs by "

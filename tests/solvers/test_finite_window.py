@@ -148,3 +148,31 @@ def test_no_warning_fires_on_ledsgaard_at_200_kmh():
     assert d.steady_state_difference is not None
     assert abs(d.steady_state_difference) < fin.STEADY_TOL
     assert not res.warnings
+    growth, _ = res.meta["late_growth"]
+    assert growth < fin.GROWTH_FACTOR
+
+
+@pytest.mark.slow
+def test_late_growth_of_the_exponential_window_is_caught():
+    """Article II clay (soft, η = 0.045), vertical-only Model 1, 0.3 c_R with an 8 s tail
+    (T = 64 s): after the train has passed, the windowed response grows like e^{εt} (measured
+    from 1 % to 21 % of the peak over the late segments; uplift +1.2 mm against the moving
+    solver's ≈ 0). The window residual divides that by e^{εT} and misses it; the growth check
+    names it. The plain FFT (decay 0) on the same window has no such growth and agrees with the
+    moving solver within 1 % (measured −0.13 % trough)."""
+    soil = rd.presets.site("homogeneous_clay")
+    track = EulerBernoulliTrack(EA=None)
+    train = rd.trains.x2000("axle")
+    v = 0.3 * soil.wave_speeds()[-1].cr
+    with pytest.warns(fin.WindowGrowthWarning, match="Window growth"):
+        res = fin.simulate_finite(soil, track, train, v, tail=8.0, steady_state_check=False)
+    growth, last = res.meta["late_growth"]
+    assert growth > fin.GROWTH_FACTOR and last > fin.WINDOW_TOL
+    assert res.diagnostics.window_residual < fin.WINDOW_TOL       # the residual alone misses it
+    steady = rd.simulate(soil, track, train, v, f_max=30.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.WindowGrowthWarning)
+        plain = fin.simulate_finite(soil, track, train, v, decay=0.0, tail=8.0,
+                                    steady_state_check=False)
+    assert plain.peak_down == pytest.approx(steady.peak_down, rel=0.01)
+    assert plain.meta["late_growth"] is None
