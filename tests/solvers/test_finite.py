@@ -376,3 +376,25 @@ def test_model1_and_model2_same_pattern_on_ledsgaard(ledsgaard):
     # the two histories at the observation node are strongly correlated
     corr = np.corrcoef(r1.history, r2.history)[0, 1]
     assert corr > 0.95
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ratio", [0.3, 0.6, 0.8])
+def test_model2_finite_equals_its_wavenumber_form_within_1_percent(ratio):
+    """Model 2 (rail — discrete sleepers — Timoshenko embankment — discrete ground springs) at
+    default mesh and settings against its wavenumber form (smeared springs, the moving solver) on
+    a Winkler bed, the X2000 at 0.3, 0.6 and 0.8 of the equivalent Model 1's v_cr. A Winkler bed
+    has no start-up memory of its own, so the 335 m model reaches its steady state at 201–235 m
+    once the track is damped (embankment and ground-spring loss 0.1): what is left is the
+    discretisation (measured +0.23, −0.02, −0.52 % p2p). On soft soil the finite model's run-in
+    and window add their own differences (tests/solvers/test_moving_vs_finite.py)."""
+    import dataclasses
+
+    bed = WinklerFoundation(2e7)
+    track = dataclasses.replace(Model2Track(), emb_loss=0.1, spring_loss=0.1)
+    v = ratio * EulerBernoulliTrack(loss=0.1).critical_speed_winkler(bed.k)
+    train = rd.trains.x2000("axle")
+    res = fin.simulate_finite(bed, track, train, v, steady_state_check=False)
+    steady = rd.simulate(bed, track, train, v, f_max=30.0)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
+    assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
