@@ -398,3 +398,23 @@ def test_model2_finite_equals_its_wavenumber_form_within_1_percent(ratio):
     steady = rd.simulate(bed, track, train, v, f_max=30.0)
     assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
     assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("EA", [None, THESIS_EA], ids=["vertical", "axial"])
+def test_finite_reaches_the_moving_steady_state_on_clay_at_0_8_cr_given_the_run_in(EA):
+    """Article II clay (ν = 0.3: G_xz active), 0.8 c_R. On the default 335 m model the finite
+    peak-to-peak is 2.1 % (vertical) / 2.8 % (axial) below the moving solver's: neither the mesh
+    (dx/2: < 1e-4 change), nor f_max (60 Hz: < 1e-4), nor the window (plain FFT: within 0.1 %)
+    is the cause, but the start-up: a Rayleigh wave launched at the entry runs ahead of the
+    train at only c_R − v = 0.2 c_R, so 200 m of run-in are not enough to forget it (a longer
+    entry ramp makes it worse, the trough being built over the load's past). With 670 m and the
+    observation range 436–470 m the two solvers agree within 2 % (measured −0.4 % vertical)."""
+    soil = rd.presets.site("homogeneous_clay")
+    track = EulerBernoulliTrack(EA=EA)
+    train = rd.trains.x2000("axle")
+    v = 0.8 * soil.wave_speeds()[-1].cr
+    res = fin.simulate_finite(soil, track, train, v, n_elements=1000,
+                              observation=(436.0, 470.0), steady_state_check=False)
+    steady = rd.simulate(soil, track, train, v, f_max=30.0)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.02)
