@@ -55,7 +55,14 @@ last axle has left the model. Procedure:
 5. **Self-check** (``res.diagnostics``, :class:`rail_dyn.results.FiniteDiagnostics`): the window
    residual (the periodic image of what is left at the window's end) and the difference of the
    observed peak-to-peak from the moving solver's steady state; a :class:`FiniteTrackWarning`
-   subclass naming the cause when either exceeds 2 %.
+   subclass naming the cause when either exceeds 2 %; and (:class:`WindowGrowthWarning`,
+   ``meta["late_growth"]``) growth of the response after the train has passed. Known limit of
+   the exponential window on soil: the hysteretic loss (1 + iη sign Re ω) has no causal
+   continuation to ω − iε, and the error of the long-wavelength, quasi-static part of a soft
+   soil's response is amplified by e^{εt} late in the window (Article II clay, 0.3 c_R: the
+   trough +1.0 % against the moving solver's converged steady state, where the plain FFT gives
+   −0.13 %; with an 8 s tail, T = 64 s, a spurious late uplift of 18 % of the peak, which the
+   growth check flags).
 
 Signs: inside, z and loads point down (the soil's convention); the :class:`Result` reports the
 rail displacement **upward positive** (one sign flip here). Peaks (Article II): the average over
