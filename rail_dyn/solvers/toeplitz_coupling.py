@@ -39,10 +39,11 @@ from scipy.sparse.linalg import LinearOperator, gmres
 
 __all__ = ["CouplingSystem", "circulant_symbols", "GMRES_RTOL", "GMRES_RESTART"]
 
-GMRES_RTOL = 1e-7
-"""Relative residual at which GMRES stops (the histories need ~1e-4; on Ledsgaard at 200 km/h
-the peak-to-peak of Models 1 and 2 differs from that at 1e-9 by < 2e-6 relative, with 15 instead
-of 18 median iterations)."""
+GMRES_RTOL = 1e-9
+"""Relative residual at which GMRES stops. The histories need ~1e-4, but the coupled system can
+have a condition number of ~1e4 at single frequencies: at 1e-7 the interface forces of the tests'
+stand-in soil differ from the dense solve by up to 2.5e-3 of their maximum (the peak-to-peak on
+Ledsgaard by < 2e-6), so the tolerance stays at 1e-9 (18 instead of 15 median iterations)."""
 
 GMRES_RESTART = 80
 """Krylov vectors kept before a restart; MAX_CYCLES restarts at most."""
