@@ -20,6 +20,10 @@ speed, baseline = e57aca2 in the same run: Model 1 (with EA) 10.2 s vs 72.4 s (7
 vertical-only 7.7 s vs 67.4 s (8.8×), Model 2 12.4 s vs 820 s (66×; the old dense route with two
 worker threads degrades worst under load), Model 3 158 s (baseline not finished); peak RSS
 306–369 MiB; 241 frequencies (T = 8 s) instead of 481 (T = 16 s).
+
+Measured 2026-12-16 11:02 UTC (session 9) at load average 6.6–8.6, warm wall s / CPU s: Model 1
+(EA default) 2.92 / 1.96, vertical-only 4.25 / 1.47, Model 2 6.60 / 2.87, Model 3 28.1 / 9.97;
+cold 7.4–33.5 s; peak RSS 309–346 MiB.
 """
 
 from __future__ import annotations
