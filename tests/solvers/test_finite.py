@@ -301,17 +301,21 @@ def test_ledsgaard_x2000_quasi_static_at_70_and_waves_at_200_kmh(ledsgaard):
 
 @pytest.mark.slow
 def test_second_speed_evaluates_no_soil_kernel(ledsgaard):
+    """Runs on the same ladder window T share one soil table: a second speed evaluates no
+    kernel point and computes nothing new. (With the exponential window the table depends on
+    ε = ln 201 / T, so a shorter window is no longer a slice of a longer one's table: one table
+    per ladder window. Run alone, the old form of this test — 70 then 160 km/h, T = 16 and 8 s —
+    failed on main too.) The self-check's moving solve is off: its table is another one."""
     from rail_dyn.cache import CACHE
     from rail_dyn.soil.green import KERNEL_COUNTER
 
-    # the shorter window's frequencies are every 2nd of the cached 32 s table (a slice)
-
     m1 = rd.presets.track("model1")
     train = rd.trains.x2000("bogie")
-    fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **LEDS)      # T = 32 s table
+    kw = dict(LEDS, steady_state_check=False)
+    first = fin.simulate_finite(ledsgaard, m1, train, 70 / 3.6, **kw)
     points, computations = KERNEL_COUNTER.value, CACHE.stats()["computations"]
-    res = fin.simulate_finite(ledsgaard, m1, train, 160 / 3.6, **LEDS)  # T = 16 s: a slice
-    assert res.meta["T"] < 32.0
+    res = fin.simulate_finite(ledsgaard, m1, train, 75 / 3.6, **kw)
+    assert res.meta["T"] == first.meta["T"]
     assert KERNEL_COUNTER.value == points
     assert CACHE.stats()["computations"] == computations
 
