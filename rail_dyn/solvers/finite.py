@@ -55,7 +55,14 @@ last axle has left the model. Procedure:
 5. **Self-check** (``res.diagnostics``, :class:`rail_dyn.results.FiniteDiagnostics`): the window
    residual (the periodic image of what is left at the window's end) and the difference of the
    observed peak-to-peak from the moving solver's steady state; a :class:`FiniteTrackWarning`
-   subclass naming the cause when either exceeds 2 %.
+   subclass naming the cause when either exceeds 2 %; and (:class:`WindowGrowthWarning`,
+   ``meta["late_growth"]``) growth of the response after the train has passed. Known limit of
+   the exponential window on soil: the hysteretic loss (1 + iη sign Re ω) has no causal
+   continuation to ω − iε, and the error of the long-wavelength, quasi-static part of a soft
+   soil's response is amplified by e^{εt} late in the window (Article II clay, 0.3 c_R: the
+   trough +1.0 % against the moving solver's converged steady state, where the plain FFT gives
+   −0.13 %; with an 8 s tail, T = 64 s, a spurious late uplift of 18 % of the peak, which the
+   growth check flags).
 
 Signs: inside, z and loads point down (the soil's convention); the :class:`Result` reports the
 rail displacement **upward positive** (one sign flip here). Peaks (Article II): the average over
@@ -87,6 +94,7 @@ from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
            "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
+           "WindowGrowthWarning",
            "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
            "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
            "START_CONDITIONS"]
@@ -144,6 +152,23 @@ class WrapAroundWarning(FiniteTrackWarning):
 
 class SteadyStateWarning(FiniteTrackWarning):
     """The observed peak-to-peak differs from the moving solver's steady state by > 2 %."""
+
+
+class WindowGrowthWarning(FiniteTrackWarning):
+    """The exponentially windowed response grows after the train has passed (> 2 % of the peak
+    and more than GROWTH_FACTOR × its late minimum): an error amplified by e^{εt}."""
+
+
+GROWTH_FACTOR = 2.0
+"""WindowGrowthWarning when the last 1/16 of the window holds more than this multiple of the
+smallest 1/16-segment maximum after the train has passed the observed nodes. A physical response
+decays there (the soil radiates, the track is damped; an undamped free oscillation keeps its
+amplitude, which the exponential window reproduces exactly); growth like e^{εt} is the signature
+of a spectrum the exponential window does not undo exactly. Measured: Article II clay, Model 1,
+0.3 c_R, ``tail=8`` (T = 64 s): the late segments grow 0.011 → 0.21 of the peak and the uplift is
++1.2 mm instead of ≈ 0 (the plain FFT, ``decay=0``, gives the moving solver's value). The soil's
+hysteretic loss (1 + iη·sign Re ω) has no causal continuation to ω − iε, so the long-wavelength
+quasi-static part of a soft soil's response is the one the window amplifies."""
 
 
 # ----------------------------------------------------------------------------- planning
@@ -257,12 +282,13 @@ def load_spectrum(train: Train, speed: float, *, n_nodes: int, dx: float, n_fft:
     P = P * np.exp(-decay * t[n_t])
     e = np.minimum((x / dx).astype(int), n_nodes - 2)
     N = hermite_shape_functions(x / dx - e, dx) * P[:, None]
-    Fw = np.zeros((n_fft, n_nodes))
-    Fm = np.zeros((n_fft, n_nodes))
-    np.add.at(Fw, (n_t, e), N[:, 0])
-    np.add.at(Fm, (n_t, e), N[:, 1])
-    np.add.at(Fw, (n_t, e + 1), N[:, 2])
-    np.add.at(Fm, (n_t, e + 1), N[:, 3])
+    # scatter-add by bincount on the flat (time, node) index (np.add.at is ~10× slower)
+    size = n_fft * n_nodes
+    left, right = n_t * n_nodes + e, n_t * n_nodes + e + 1
+    Fw = (np.bincount(left, N[:, 0], size) + np.bincount(right, N[:, 2], size)).reshape(
+        n_fft, n_nodes)
+    Fm = (np.bincount(left, N[:, 1], size) + np.bincount(right, N[:, 3], size)).reshape(
+        n_fft, n_nodes)
     Sw = dt * np.fft.rfft(Fw, axis=0)[: m_max + 1]
     Sm = dt * np.fft.rfft(Fm, axis=0)[: m_max + 1]
     return Sw, Sm
@@ -475,8 +501,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
 
     plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay, start=start)
     n_w = plan.omega.size
-    if progress is not None:
-        progress(0, n_w)
+    report = _Progress(progress, n_w)
+    report.solve(0, n_w)
     structure = assemble(track, n_el, dx)
     n_nodes = structure.n_nodes
     Sw, Sm = load_spectrum(train, v, n_nodes=n_nodes, dx=dx, n_fft=plan.n_fft, dt=plan.dt,
@@ -487,15 +513,16 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
 
         kw: dict[str, object] = {} if rel is None else {"rel": rel}
         nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
-                                  sigma=track.bell_sigma, decay=plan.decay, **kw)
+                                  sigma=track.bell_sigma, decay=plan.decay,
+                                  progress=report.table if progress else None, **kw)
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
     stats: dict = {}
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=progress, block=block, workers=workers, solver=solver,
-                            stats=stats)
+                            progress=report.solve if progress else None, block=block,
+                            workers=workers, solver=solver, stats=stats)
     res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
                   winkler, track, start)
     res.meta.update(ramp=ramp, solver=solver if stats else "direct", **stats)
@@ -506,6 +533,26 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
     res.diagnostics = diag
     return res
+
+
+class _Progress:
+    """One progress count over a cold soil table's build (its kernel step and one step per
+    frequency, :func:`rail_dyn.soil.green.nodal_flexibility`) followed by the frequency loop
+    (one step per solved frequency); with the table cached only the loop is counted."""
+
+    def __init__(self, progress: Callable[[int, int], None] | None, n_solve: int) -> None:
+        self.progress = progress
+        self.n_solve = n_solve
+        self.n_table = 0
+
+    def table(self, done: int, total: int) -> None:
+        self.n_table = total
+        if self.progress is not None:
+            self.progress(done, total + self.n_solve)
+
+    def solve(self, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(self.n_table + done, self.n_table + total)
 
 
 def _blas_threads(threads: int | None) -> contextlib.AbstractContextManager:
@@ -620,18 +667,19 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
         U[m] = u[structure.rail_w]
 
     done = 0
+    every = max(1, block // 4)   # a report every few frequencies, from the first ones on
     if workers > 1:
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=workers) as pool:
             for _ in pool.map(one, range(n_w)):
                 done += 1
-                if progress is not None and (done % block == 0 or done == n_w):
+                if progress is not None and (done % every == 0 or done == n_w):
                     progress(done, n_w)
     else:
         for m in range(n_w):
             one(m)
-            if progress is not None and ((m + 1) % block == 0 or m + 1 == n_w):
+            if progress is not None and ((m + 1) % every == 0 or m + 1 == n_w):
                 progress(m + 1, n_w)
     stats["gmres_iterations_median"] = float(np.median(iterations))
     stats["gmres_iterations_max"] = int(iterations.max())
@@ -759,6 +807,26 @@ def _diag_sparse(v: np.ndarray) -> sp.spmatrix:
 
 
 # ----------------------------------------------------------------------------- self-check
+def _late_growth(res: Result, u: np.ndarray, plan: FrequencyPlan, train: Train, v: float,
+                 obs: tuple[float, float], peak: float) -> tuple[float, float] | None:
+    """(growth, last): the largest |u| of the observed nodes ``u`` (n_t, n_obs) in the last
+    1/16 of the window relative to the smallest such 1/16-segment maximum after the last axle
+    has passed obs[1], and that last maximum relative to ``peak``. None without the exponential
+    window or with fewer than three segments after the passage."""
+    if not plan.decay:
+        return None
+    n = u.shape[0]
+    seg = n // 16
+    passed = (obs[1] - plan.front0 + float(train.positions[-1])) / v
+    first = int(math.ceil(passed / (seg * plan.dt))) if seg else 16
+    if seg == 0 or 16 - first < 3:
+        return None
+    late = np.array([np.abs(u[i * seg:(i + 1) * seg]).max() for i in range(first, 16)])
+    last = late[-1]
+    low = late[:-1].min()
+    return (float(last / low) if low > 0 else math.inf, float(last / peak))
+
+
 def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
                  track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
                  v: float, obs: tuple[float, float], L: float, coupling: str, f_max: float,
@@ -801,6 +869,8 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
             mov_p2p = mov.peak_to_peak
             diff = res.peak_to_peak / mov_p2p - 1.0
             note = "moving solver, same coupling and f_max"
+    growth = _late_growth(res, u, plan, train, v, obs, peak)
+    res.meta["late_growth"] = growth
     diag = FiniteDiagnostics(window_residual=residual, window_remainder=left, decay=plan.decay,
                              window=plan.T, steady_state_difference=diff,
                              steady_state_peak_to_peak=mov_p2p, steady_state_note=note)
@@ -810,6 +880,13 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
                       f"Wrap-around: the response left at the end of the {plan.T:g} s time "
                       f"window re-enters the histories at {100 * residual:.1f} % of the peak "
                       f"(increase tail, or leave decay at its default)."))
+    if growth is not None and growth[0] > GROWTH_FACTOR and growth[1] > WINDOW_TOL:
+        found.append((WindowGrowthWarning,
+                      f"Window growth: after the train has passed, the response at "
+                      f"{obs[0]:g}–{obs[1]:g} m grows to {100 * growth[1]:.1f} % of the peak "
+                      f"(×{growth[0]:.1f} over its late minimum) at the end of the {plan.T:g} s "
+                      f"window: the exponential window amplifies an error of the spectrum "
+                      f"(use decay=0 with a tail, or no tail)."))
     if diff is not None and abs(diff) > STEADY_TOL:
         found.append((SteadyStateWarning,
                       f"Not steady: the peak-to-peak at {obs[0]:g}–{obs[1]:g} m differs by "
