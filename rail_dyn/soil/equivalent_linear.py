@@ -44,8 +44,20 @@ the strain integrals on every third of those rows (:data:`STRAIN_ROW_STRIDE`).
 
 Contact force and strains at depth
 ----------------------------------
-For Model 1 (the beam lies on the soil) the contact force per unit length is q̂ = ŵ/F_zz, F_zz the
-strip flexibility. The strain components at depth z on y = 0 are strip integrals of the kernels of
+For Model 1 (the beam lies on the soil) the contact forces per unit length follow from the rail
+deflection ŵ by the moving solver's coupling (:func:`contact_forces`): vertical only (EA None)
+q̂_z = ŵ/F_zz, F_zz the strip flexibility; with the thesis's axial DOF (EA set, the preset's
+default) the beam also moves along x, coupled through the soil's F_xx and F_xz, and both a
+vertical q̂_z and a longitudinal q̂_x act on the soil. The strains are those of the **vertical**
+contact force, ŝ = S·q̂_z = (S/F_zz)·ŵ_z with ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`;
+ŵ_z = ŵ without EA): :func:`rail_dyn.soil.kernel.soil_displacement` gives the field of a
+vertical surface traction only, so **the longitudinal contact force's own strains are
+neglected**. It is not small near the critical speed: on Ledsgaard (X2000, Model 1 with
+THESIS_EA, linear soil) max|q_x|/max|q_z| along the train is 0.05 at 70 km/h, 0.33 at 185 and
+0.34 at 200 km/h (measured this session; ``--check`` of benchmarks/bench_equivalent_linear.py
+prints it for the strain-compatible soil); taking q̂_z instead of ŵ/F_zz (which would ignore
+the F_xz·q̂_x part of the surface deflection) changes the peak strains by 1.4 % at 70 and 16 % at
+185–200 km/h. The strain components at depth z on y = 0 are strip integrals of the kernels of
 :func:`rail_dyn.soil.kernel.soil_displacement` (per unit vertical traction, downward z, wave
 vector (k_x, k_y), k = |k|, W the coupling weight):
 
@@ -336,61 +348,60 @@ benchmarks/bench_equivalent_linear.py (``--check``)."""
 
 class RayReceptance:
     """Model 1 rail receptance H(k; v) on the speed line ω = −k·v of one speed, from the strip
-    flexibility F evaluated on that speed's ray only (no site table).
+    flexibility evaluated on that speed's ray only (no site table).
 
     The moving solver's table (:func:`rail_dyn.soil.green.moving_table`) tabulates the kernel on
     (ω_m, s_j) for every speed up to 400 m/s: right for a linear soil that many speeds reuse, but
-    each strain-compatible iteration is a new soil used at one speed. Here the rows are the
-    table's own frequencies ω_m = k_x·v up to the coupling cut-off (``soil_table`` "full" or
-    "coarse": the steps of :data:`rail_dyn.soil.green.TABLE_RESOLUTIONS`), the slownesses
-    s ≥ 1/v of the same steps without the midpoint refinement, the same product-integration
-    weights and the same cubic spline of k_x·F in log k_x as
-    :func:`rail_dyn.soil.green.strip_flexibility_on_ray`. Vertical coupling only (EA = None).
+    each strain-compatible iteration is a new soil used at one speed. Here the table holds only
+    the rows ω_m = k_x·v up to the coupling cut-off (``soil_table`` "full" or "coarse": the
+    steps of :data:`rail_dyn.soil.green.TABLE_RESOLUTIONS`) and the slownesses s ≥ 1/v of the
+    same steps without the midpoint refinement; the strip flexibility on it is the moving
+    solver's own :class:`rail_dyn.soil.green.RayValues` (the same product-integration weights,
+    the same cubic spline of k_x·F in log k_x, the same signs), so that ``zz`` and — for Model 1
+    with the axial DOF (EA set) — ``xx`` and ``xz`` are those the moving solver uses, and the
+    coupled receptance is the track's own ``rail_receptance`` (the 2×2 inverse with EA).
     """
 
     def __init__(self, profile: SoilProfile, track: Any, speed: float, coupling: str = "bell",
                  f_max: float | None = None, soil_table: str = "coarse") -> None:
-        from scipy.interpolate import CubicSpline
-
         from . import green
 
         self.soil, self.track, self.coupling, self.f_max = profile, track, coupling, f_max
         self.speed = float(speed)
-        self.resolution = green.table_resolution(soil_table)
+        self.resolution = res = green.table_resolution(soil_table)
         sigma = float(track.bell_sigma)
         self.k_max = green.cutoff_wavenumber(coupling, sigma)
-        res = self.resolution
         omega = green.moving_frequency_grid(profile, self.k_max, self.speed, res.omega_rel,
                                             res.omega_tail_rel)
         kr = omega / self.speed
         m = min(int(np.searchsorted(kr, self.k_max, side="right")) + 2, kr.size)
         self.rows = kr[:m]
-        self.F = _ray_strips(profile, self.speed, self.rows, np.empty(0), coupling, sigma,
-                             res)["F"]
-        self._spline = CubicSpline(np.log(self.rows), self.rows * self.F, extrapolate=True)
+        rel = green.default_rel(profile) if res.s_rel is None else res.s_rel
+        s = green.slowness_grid(profile, float(omega[0]), self.k_max, rel, res.body_rel,
+                                res.tail_rel, res.far_rel)
+        s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
+        # the ray's own kernel table (one kernel call for all four components) and the moving
+        # solver's ray machinery on it
+        table = green._kernel_table(profile, omega[:m], s, coupling, sigma, self.k_max)
+        self.ray = green.RayValues(table, self.speed, coupling, sigma)
+
+    def strip(self, k: np.ndarray) -> Any:
+        """The strip flexibility (``zz``, ``xx``, ``xz``, ``k_max``; m²/N, each computed on first
+        use) on signed ``k`` (rad/m), ω = −k·v: :meth:`rail_dyn.soil.green.RayValues.strip`."""
+        return self.ray.strip(np.asarray(k, dtype=float), self.f_max)
 
     def flexibility(self, k: np.ndarray) -> np.ndarray:
-        """F(k_x, ω = −k_x·v) (m²/N) on signed ``k`` (the conventions of
-        :func:`rail_dyn.soil.green.strip_flexibility_on_ray`)."""
-        ak = np.maximum(np.abs(k), self.rows[0])
-        y = self._spline(np.log(np.minimum(ak, self.rows[-1]))) / ak
-        y = np.where(k > 0, np.conj(y), y)
-        beyond = np.abs(k) > self.k_max
-        if self.f_max is not None:
-            beyond |= np.abs(k) * self.speed > 2 * np.pi * float(self.f_max)
-        y[beyond] = 0.0
-        return y
+        """F_zz(k_x, ω = −k_x·v) (m²/N) on signed ``k``."""
+        return self.strip(k).zz
 
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) as :class:`rail_dyn.solvers.moving.Receptance` (only at this speed)."""
-        from types import SimpleNamespace
-
         if float(speed) != self.speed:
             raise ValueError(f"this receptance is for {self.speed} m/s, asked for {speed}")
+        k = np.asarray(k, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            flex = SimpleNamespace(zz=self.flexibility(np.asarray(k, dtype=float)),
-                                   k_max=self.k_max)
-            H = np.asarray(self.track.rail_receptance(k, -k * self.speed, flex), dtype=complex)
+            H = np.asarray(self.track.rail_receptance(k, -k * self.speed, self.strip(k)),
+                           dtype=complex)
         return np.where(np.isfinite(H), H, 0.0)
 
     @property
@@ -401,14 +412,60 @@ class RayReceptance:
 
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
                 stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
-        """Centre-line strains at ``depths`` for the soil-surface ``deflection`` ŵ on
-        ``grid.k``: the strain strips on every ``stride``-th row, as ratios S/F."""
+        """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
+        ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
+        every ``stride``-th row, as ratios S/F."""
         n = int(np.searchsorted(self.rows, self.k_max, side="right"))   # F ≠ 0 on these
         idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
         rows = self.rows[idx]
         strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
                              float(self.track.bell_sigma), self.resolution)
         return _strains_on_grid(grid, rows, strips, deflection, True, self.k_max, depths)
+
+
+def contact_forces(track: Any, k: np.ndarray, speed: float, flex: Any,
+                   deflection: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Contact forces (q̂_z, q̂_x) per unit length (N, downward z / forward x, on ``k`` rad/m,
+    ω = −k·v) between a Model 1 beam and the soil, for the rail deflection ``deflection`` ŵ
+    (downward, = H·P̂) and the strip flexibility ``flex`` (``zz``, ``xx``, ``xz``).
+
+    With the axial DOF (EA set) the beam's axial motion û follows from its second equation,
+    û = −(S₁₀/S₁₁)·ŵ, S the track's
+    :meth:`~rail_dyn.track.models.EulerBernoulliTrack.dynamic_stiffness` with the soil (no load acts axially), and the forces on the soil are the soil stiffness
+    (:func:`rail_dyn.track.models.soil_stiffness_matrix`, the inverse of [[zz, −xz], [xz, xx]])
+    times (ŵ, û) — the moving solver's coupling, not a second formula. Without EA:
+    q̂_z = ŵ/F_zz, q̂_x = 0. Zero beyond the coupling cut-off (F = 0, the rail held there)."""
+    from ..track.models import soil_stiffness_matrix
+
+    k = np.asarray(k, dtype=float)
+    w = np.asarray(deflection, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if getattr(track, "EA", None) is None:
+            qz, qx = w / np.asarray(flex.zz), np.zeros_like(w)
+        else:
+            S = track.dynamic_stiffness(k, -k * float(speed), flex)
+            u = -S[..., 1, 0] / S[..., 1, 1] * w
+            K = soil_stiffness_matrix(flex, k.shape, 2)
+            qz = K[..., 0, 0] * w + K[..., 0, 1] * u
+            qx = K[..., 1, 0] * w + K[..., 1, 1] * u
+    ok = np.isfinite(qz) & np.isfinite(qx)
+    return np.where(ok, qz, 0.0), np.where(ok, qx, 0.0)
+
+
+def vertical_contact_deflection(track: Any, k: np.ndarray, speed: float, flex: Any,
+                                deflection: np.ndarray) -> np.ndarray:
+    """ŵ_z = F_zz·q̂_z (m², downward, on ``k``): the part of the soil-surface deflection that the
+    vertical contact force q̂_z of :func:`contact_forces` causes — the input of the strain
+    integrals, which are per unit *vertical* load (:func:`rail_dyn.soil.kernel.soil_displacement`
+    gives the field of a vertical surface traction only). Without EA it is the rail deflection
+    ŵ itself; with EA it is ŵ + F_xz·q̂_x (ŵ = F_zz q̂_z − F_xz q̂_x). The longitudinal contact
+    force's own strains are neglected: on Ledsgaard (X2000, Model 1 with THESIS_EA) max |q_x| is
+    0.05 of max |q_z| along the train at 70 km/h and 0.33–0.34 at 185–200 km/h (module
+    docstring; benchmarks/bench_equivalent_linear.py ``--check``)."""
+    if getattr(track, "EA", None) is None:
+        return np.asarray(deflection, dtype=complex)
+    qz, _ = contact_forces(track, k, speed, flex, deflection)
+    return np.asarray(flex.zz) * qz
 
 
 def _check_model1(track: Any) -> None:
@@ -428,8 +485,9 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
     """The moving solution (:class:`rail_dyn.solvers.moving.MovingSolution`, the grid rule of
     :mod:`rail_dyn.solvers.grids`) of ``train`` at ``speed`` on ``profile`` through a
     :class:`RayReceptance`, and the centre-line strains at ``depths`` (None if no depths).
-    Model 1 with vertical coupling (EA = None): the soil surface moves with the beam,
-    ŵ_soil = ŵ_rail."""
+    Model 1, vertical only (EA None) or with the axial DOF (EA set, the soil's xx/xz on the
+    ray): the soil surface moves with the beam; the strains are those of the vertical contact
+    force (:func:`vertical_contact_deflection`)."""
     from ..solvers.moving import load_spectrum_on_grid, solve_moving
 
     _check_model1(track)
@@ -440,33 +498,47 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
     depths = np.atleast_1d(np.asarray(depths, dtype=float))
     if depths.size == 0:
         return sol, None
-    deflection = sol.H * load_spectrum_on_grid(train, sol.grid)
-    return sol, rec.strains(deflection, sol.grid, depths)
+    k = sol.grid.k
+    w_z = vertical_contact_deflection(track, k, speed, rec.strip(k),
+                                      sol.H * load_spectrum_on_grid(train, sol.grid))
+    return sol, rec.strains(w_z, sol.grid, depths)
 
 
 def moving_centreline_strains(profile: SoilProfile, track: Any, train: Any, speed: float,
                               depths: ArrayLike, *, coupling: str = "bell",
                               f_max: float | None = None,
                               soil_table: str = "full") -> CentrelineStrains:
-    """Strains on the track centre line at ``depths`` (m) under ``train`` at ``speed`` (m/s).
+    """Strains on the track centre line at ``depths`` (m) under ``train`` at ``speed`` (m/s):
+    :func:`ray_moving_solution` (the soil on this speed's ray at the steps of ``soil_table``;
+    Model 1 with or without EA)."""
+    return ray_moving_solution(profile, track, train, speed, depths, coupling=coupling,
+                               f_max=f_max, soil_table=soil_table)[1]
 
-    Vertical coupling (EA = None): :func:`ray_moving_solution` (the soil on this speed's ray at
-    the steps of ``soil_table``). With the axial DOF (EA set): the moving solution from the
-    cached site table, then :func:`centreline_strains` with the rail deflection (the
-    horizontal contact force does not enter the strains). Model 1 only: there the soil surface
-    moves with the beam, so ŵ_soil = ŵ_rail."""
+
+def site_table_centreline_strains(profile: SoilProfile, track: Any, train: Any, speed: float,
+                                  depths: ArrayLike, *, coupling: str = "bell",
+                                  f_max: float | None = None,
+                                  soil_table: str = "full") -> CentrelineStrains:
+    """The same strains as :func:`moving_centreline_strains` by the independent route: the
+    moving solution from the cached site table (:class:`rail_dyn.solvers.moving.Receptance`),
+    the flexibility from :func:`rail_dyn.soil.green.strip_flexibility_on_ray`, then
+    :func:`centreline_strains` on log-spaced rows (``ROW_STEP``) with the vertical contact
+    force's deflection. Several times slower for a new soil (the table for all speeds); the
+    tests' reference for the ray path (``strain_function=`` of :class:`EquivalentLinear`)."""
     from ..solvers.moving import Receptance, load_spectrum_on_grid, solve_moving
+    from . import green
 
     _check_model1(track)
-    if getattr(track, "EA", None) is None:
-        return ray_moving_solution(profile, track, train, speed, depths, coupling=coupling,
-                                   f_max=f_max, soil_table=soil_table)[1]
     rec = Receptance(profile, track, coupling, f_max, soil_table)
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore")
         sol = solve_moving(rec, train, speed)
-    deflection = sol.H * load_spectrum_on_grid(train, sol.grid)
-    return centreline_strains(profile, speed, sol.grid, depths, deflection=deflection,
+    k = sol.grid.k
+    flex = green.strip_flexibility_on_ray(profile, speed, k, coupling, track.bell_sigma, f_max,
+                                          soil_table)
+    w_z = vertical_contact_deflection(track, k, speed, flex,
+                                      sol.H * load_spectrum_on_grid(train, sol.grid))
+    return centreline_strains(profile, speed, sol.grid, depths, deflection=w_z,
                               coupling=coupling, sigma=track.bell_sigma)
 
 
@@ -915,9 +987,9 @@ class EquivalentLinear:
 
         ``method="moving"``: the moving solution for the converged profile — on the speed's
         own ray (:func:`ray_moving_solution`, the ``soil_table`` option's steps, default
-        "full") for Model 1 with vertical coupling and the automatic grid; otherwise (EA set,
-        grid overrides) by :func:`rail_dyn.solvers.moving.simulate_moving` with its cached
-        site table. ``"finite"``: the moduli from the moving iteration at this speed, then one
+        "full") for Model 1 (with or without EA) and the automatic grid; otherwise (grid
+        overrides, a progress callback) by :func:`rail_dyn.solvers.moving.simulate_moving`
+        with its cached site table. ``"finite"``: the moduli from the moving iteration at this speed, then one
         finite-track run on them."""
         from ..solvers import solver_for
 
@@ -935,11 +1007,11 @@ class EquivalentLinear:
 
 
 def _ray_applies(track: Any, options: Mapping[str, Any]) -> bool:
-    """The final moving solution can come from the speed's ray (Model 1, EA None, no grid
-    overrides or progress callback)."""
+    """The final moving solution can come from the speed's ray (Model 1 with or without EA, no
+    grid overrides or progress callback)."""
     from ..track.models import EulerBernoulliTrack
 
-    return (isinstance(track, EulerBernoulliTrack) and getattr(track, "EA", None) is None
+    return (isinstance(track, EulerBernoulliTrack)
             and set(options) <= {"coupling", "f_max", "soil_table"})
 
 
@@ -1072,5 +1144,6 @@ def ledsgaard_model(track: Any = None, **settings: Any) -> EquivalentLinear:
 
 __all__ = ["LEDSGAARD_CURVES", "LEDSGAARD_WATER_TABLE", "CentrelineStrains", "EquivalentLinear",
            "EquivalentLinearError", "EquivalentLinearSolution", "Iteration", "Sublayer",
-           "RayReceptance", "centreline_strains", "ledsgaard_model", "moving_centreline_strains",
-           "ray_moving_solution", "strain_compatible_sweep"]
+           "RayReceptance", "centreline_strains", "contact_forces", "ledsgaard_model",
+           "moving_centreline_strains", "ray_moving_solution", "site_table_centreline_strains",
+           "strain_compatible_sweep", "vertical_contact_deflection"]
