@@ -431,7 +431,8 @@ def contact_forces(track: Any, k: np.ndarray, speed: float, flex: Any,
 
     With the axial DOF (EA set) the beam's axial motion û follows from its second equation,
     û = −(S₁₀/S₁₁)·ŵ, S the track's
-    :meth:`~rail_dyn.track.models.EulerBernoulliTrack.dynamic_stiffness` with the soil (no load acts axially), and the forces on the soil are the soil stiffness
+    :meth:`~rail_dyn.track.models.EulerBernoulliTrack.dynamic_stiffness` with the soil (no
+    load acts axially), and the forces on the soil are the soil stiffness
     (:func:`rail_dyn.track.models.soil_stiffness_matrix`, the inverse of [[zz, −xz], [xz, xx]])
     times (ŵ, û) — the moving solver's coupling, not a second formula. Without EA:
     q̂_z = ŵ/F_zz, q̂_x = 0. Zero beyond the coupling cut-off (F = 0, the rail held there)."""
@@ -989,8 +990,8 @@ class EquivalentLinear:
         own ray (:func:`ray_moving_solution`, the ``soil_table`` option's steps, default
         "full") for Model 1 (with or without EA) and the automatic grid; otherwise (grid
         overrides, a progress callback) by :func:`rail_dyn.solvers.moving.simulate_moving`
-        with its cached site table. ``"finite"``: the moduli from the moving iteration at this speed, then one
-        finite-track run on them."""
+        with its cached site table. ``"finite"``: the moduli from the moving iteration at this
+        speed, then one finite-track run on them."""
         from ..solvers import solver_for
 
         coupling = options.get("coupling", "bell")
