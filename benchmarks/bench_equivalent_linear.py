@@ -10,7 +10,10 @@ steps inside the iteration), the strains on every third row of it; the final sol
 on the ray at the sweep's ``soil_table`` ("full" by default; ``--final coarse`` for the coarse
 steps). Prints the sweep, its wall and CPU time, the kernel points and the machine load.
 
-``--check``: also the effect of the iteration's shortcuts at 70, 185 and 200 km/h — the
+``--check``: also the Ledsgaard figures at 70, 185 and 200 km/h (peaks, ratio 200/70, strain and
+G/G_max in the organic clay, the longitudinal contact force) with the default (EA-set) Model 1 and
+vertical-only, the time of one speed's iteration through the ray against the site table, and the
+effect of the iteration's shortcuts at 70, 185 and 200 km/h — the
 strain-compatible peak-to-peak with the coarse steps and the strain rows at every third row
 (the defaults) against the full steps with strains on every row.
 
@@ -28,11 +31,75 @@ import warnings
 import numpy as np
 
 
+def ledsgaard_figures(soil, track, train, label: str) -> None:
+    """The strain-compatible peaks at 70, 185 and 200 km/h (the Article I report's speeds), the
+    ratio 200/70 of peak-to-peak, the largest effective strain and smallest G/G_max in the
+    organic clay (layer 2, the softest), and max|q_x|/max|q_z| of the contact forces."""
+    from rail_dyn.soil.equivalent_linear import (
+        RayReceptance,
+        contact_forces,
+        ledsgaard_model,
+    )
+    from rail_dyn.solvers.grids import transform_profile
+    from rail_dyn.solvers.moving import load_spectrum_on_grid
+    from rail_dyn.units import kmh_to_ms
+
+    print(f"Ledsgaard strain-compatible, {label} (load {os.getloadavg()[0]:.2f}):")
+    p2p = {}
+    for v in (70.0, 185.0, 200.0):
+        t0 = time.perf_counter()
+        res = ledsgaard_model(track).simulate(soil, track, train, kmh_to_ms(v))
+        dt = time.perf_counter() - t0
+        sol = res.meta["equivalent_linear"]
+        clay = np.array([s.layer == 1 for s in sol.sublayers])
+        ratio = "q_x not modelled (EA None)"
+        if track.EA is not None:
+            from rail_dyn.soil.equivalent_linear import ray_moving_solution
+
+            speed = float(kmh_to_ms(v))
+            rec = RayReceptance(sol.profile, track, speed, soil_table="full")
+            ms, _ = ray_moving_solution(sol.profile, track, train, speed, [], soil_table="full")
+            qz, qx = contact_forces(track, ms.grid.k, speed, rec.strip(ms.grid.k),
+                                    ms.H * load_spectrum_on_grid(train, ms.grid))
+            Qz, Qx = transform_profile(ms.grid, qz), transform_profile(ms.grid, qx)
+            ratio = f"max|q_x|/max|q_z| {np.abs(Qx).max() / np.abs(Qz).max():.3f}"
+        p2p[v] = res.peak_to_peak
+        print(f"  {v:5.0f} km/h: up {res.peak_up * 1e3:+.2f} mm, down {res.peak_down * 1e3:+.2f} "
+              f"mm, p2p {res.peak_to_peak * 1e3:.2f} mm; organic clay: max γ_eff "
+              f"{sol.effective_strain[clay].max():.2%}, min G/G_max "
+              f"{sol.modulus_ratio[clay].min():.3f}; {len(sol.iterations)} iterations, "
+              f"{dt:.1f} s; {ratio}")
+    print(f"  ratio 200/70 of p2p: ×{p2p[200.0] / p2p[70.0]:.2f} (measured ×3.5)")
+
+
+def time_routes(soil, track, train) -> None:
+    """One speed's iteration through the ray (the default) against the site-table strains."""
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model, site_table_centreline_strains
+    from rail_dyn.units import kmh_to_ms
+
+    v = kmh_to_ms(185.0)
+    t0 = time.perf_counter()
+    a = ledsgaard_model(track).solve(soil, track, train, v)
+    t1 = time.perf_counter()
+    b = ledsgaard_model(track, strain_function=site_table_centreline_strains).solve(
+        soil, track, train, v)
+    t2 = time.perf_counter()
+    print(f"185 km/h iteration, EA={track.EA}: ray {t1 - t0:.1f} s ({len(a.iterations)} "
+          f"iterations), site table {t2 - t1:.1f} s ({len(b.iterations)}); max |ΔG/G| "
+          f"{np.max(np.abs(a.modulus_ratio / b.modulus_ratio - 1)):.2%} "
+          f"(load {os.getloadavg()[0]:.2f})")
+
+
 def check(soil, track, train) -> None:
+    import rail_dyn as rd
     import rail_dyn.soil.equivalent_linear as el
     from rail_dyn.soil.equivalent_linear import ledsgaard_model
     from rail_dyn.units import kmh_to_ms
 
+    ledsgaard_figures(soil, track, train, f"default Model 1 (EA = {track.EA:.4g} N)")
+    ledsgaard_figures(soil, rd.EulerBernoulliTrack(EA=None), train, "Model 1 vertical only "
+                      "(EA None)")
+    time_routes(soil, track, train)
     for v in (70.0, 185.0, 200.0):
         fast = ledsgaard_model(track).simulate(soil, track, train, kmh_to_ms(v))
         stride = el.STRAIN_ROW_STRIDE
@@ -65,7 +132,7 @@ def main(argv: list[str]) -> None:
     train = rd.trains.x2000("axle")
     model = ledsgaard_model(track)
     speeds = kmh_to_ms(np.linspace(20.0, 300.0, n))
-    print(f"load before: {os.getloadavg()}")
+    print(f"track: Model 1 preset, EA = {track.EA} N; load before: {os.getloadavg()}")
     points0 = KERNEL_COUNTER.value
     t0, c0 = time.perf_counter(), time.process_time()
     table = rd.speed_sweep(soil, track, train, speeds, soil_model=model, soil_table=final,
