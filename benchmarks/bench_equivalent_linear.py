@@ -17,8 +17,11 @@ effect of the iteration's shortcuts at 70, 185 and 200 km/h — the
 strain-compatible peak-to-peak with the coarse steps and the strain rows at every third row
 (the defaults) against the full steps with strains on every row.
 
+``--vertical``: the sweep with Model 1 vertical only (EA None) instead of the preset's default
+(EA = THESIS_EA).
+
 Run: ``.venv/bin/python benchmarks/bench_equivalent_linear.py [n_speeds] [--final coarse]
-[--no-refine] [--check]`` (default 50 speeds, final "full", refined).
+[--no-refine] [--check] [--vertical]`` (default 50 speeds, final "full", refined).
 """
 
 from __future__ import annotations
@@ -129,6 +132,8 @@ def main(argv: list[str]) -> None:
     refine = "--no-refine" not in argv
     soil = rd.presets.site("ledsgaard")
     track = rd.presets.track("model1")
+    if "--vertical" in argv:
+        track = rd.EulerBernoulliTrack(EA=None)
     train = rd.trains.x2000("axle")
     model = ledsgaard_model(track)
     speeds = kmh_to_ms(np.linspace(20.0, 300.0, n))
