@@ -52,12 +52,14 @@ vertical q̂_z and a longitudinal q̂_x act on the soil. The strains are those o
 contact force, ŝ = S·q̂_z = (S/F_zz)·ŵ_z with ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`;
 ŵ_z = ŵ without EA): :func:`rail_dyn.soil.kernel.soil_displacement` gives the field of a
 vertical surface traction only, so **the longitudinal contact force's own strains are
-neglected**. It is not small near the critical speed: on Ledsgaard (X2000, Model 1 with
-THESIS_EA, linear soil) max|q_x|/max|q_z| along the train is 0.05 at 70 km/h, 0.33 at 185 and
-0.34 at 200 km/h (measured this session; ``--check`` of benchmarks/bench_equivalent_linear.py
-prints it for the strain-compatible soil); taking q̂_z instead of ŵ/F_zz (which would ignore
-the F_xz·q̂_x part of the surface deflection) changes the peak strains by 1.4 % at 70 and 16 % at
-185–200 km/h. The strain components at depth z on y = 0 are strip integrals of the kernels of
+neglected**. It is not negligible: on Ledsgaard (X2000, Model 1 with THESIS_EA) max|q_x|/max|q_z|
+along the train is 0.05 at 70 km/h, 0.33 at 185 and 0.34 at 200 km/h on the linear soil, and
+0.09 / 0.18 / 0.17 on the converged strain-compatible soil (whose critical speed is far lower;
+``--check`` of benchmarks/bench_equivalent_linear.py). On the linear soil taking q̂_z instead
+of ŵ/F_zz (which would ignore the F_xz·q̂_x part of the surface deflection) changes the peak
+strains by 1.4 % at 70 and 16 % at 185–200 km/h. The strain-compatible figures with EA differ
+from the vertical-only ones by ≤ 0.4 % in peak-to-peak (:data:`LEDSGAARD_CURVES`). The strain
+components at depth z on y = 0 are strip integrals of the kernels of
 :func:`rail_dyn.soil.kernel.soil_displacement` (per unit vertical traction, downward z, wave
 vector (k_x, k_y), k = |k|, W the coupling weight):
 
@@ -461,8 +463,8 @@ def vertical_contact_deflection(track: Any, k: np.ndarray, speed: float, flex: A
     gives the field of a vertical surface traction only). Without EA it is the rail deflection
     ŵ itself; with EA it is ŵ + F_xz·q̂_x (ŵ = F_zz q̂_z − F_xz q̂_x). The longitudinal contact
     force's own strains are neglected: on Ledsgaard (X2000, Model 1 with THESIS_EA) max |q_x| is
-    0.05 of max |q_z| along the train at 70 km/h and 0.33–0.34 at 185–200 km/h (module
-    docstring; benchmarks/bench_equivalent_linear.py ``--check``)."""
+    0.05 of max |q_z| along the train at 70 km/h and 0.33–0.34 at 185–200 km/h on the linear
+    soil, 0.09–0.18 on the strain-compatible one (module docstring)."""
     if getattr(track, "EA", None) is None:
         return np.asarray(deflection, dtype=complex)
     qz, _ = contact_forces(track, k, speed, flex, deflection)
@@ -1110,10 +1112,17 @@ available here gives no index properties, so PI and OCR are *assumed* from typic
 values: PI 60 % for the organic clay, 30 % for the clays and the crust; OCR 4 for the desiccated
 crust, 1.5 for the organic clay and 1.2 below. Not fitted to the measurements.
 
-With them (X2000 axles, Model 1; measured in this session) the organic clay softens to
-G/G_max = 0.25 already at 70 km/h (strain amplitude 0.33 %) and 0.13 at 200 km/h (0.81 %); the
-strain-compatible peak-to-peak is 13.0 / 32.1 / 29.6 mm at 70 / 185 / 200 km/h (measured 6.45 /
-17.4 / 21 mm; linear 4.83 / 21.2 / 21.35 mm), the ratio 200/70 ×2.27 (measured ×3.5).
+With them (X2000 axles, Model 1 vertical only, EA None; measured in session 8) the organic clay
+softens to G/G_max = 0.25 already at 70 km/h (strain amplitude 0.33 %) and 0.13 at 200 km/h
+(0.81 %); the strain-compatible peak-to-peak is 13.0 / 32.1 / 29.6 mm at 70 / 185 / 200 km/h
+(measured 6.45 / 17.4 / 21 mm; linear 4.83 / 21.2 / 21.35 mm), the ratio 200/70 ×2.27 (measured
+×3.5). With the preset's default Model 1 (EA = THESIS_EA, session 9): up/down/p2p +2.14/−10.84/
+12.99, +9.81/−22.23/32.04, +8.14/−21.48/29.62 mm, ratio ×2.28; organic clay G/G_max 0.245 /
+0.110 / 0.123 at γ_eff = 0.22 / 0.62 / 0.54 % (γ_eff = 0.65 × the half-range amplitude) — the
+axial DOF changes the strain-compatible result by ≤ 0.4 % (vertical only, same run: 13.03 /
+32.08 / 29.64 mm). Both sweeps show a jump of the strain-compatible state just above 84 km/h:
+the softened soil's critical speed, p2p ≈ 103 mm (EA) / 108 mm (EA None) at 85 km/h
+(benchmarks/bench_equivalent_linear.py).
 Sensitivities, one change at a time (ratio 200/70, p2p at 200 km/h): the maximum-shear "peak"
 amplitude ×1.17, 46 mm; octahedral strain ×2.50, 26.8 mm; crust kept linear ×2.62, 22.1 mm;
 η = 2ξ(γ) ×2.22, 29.0 mm; strain ratio 0.5 ×2.84, 25.8 mm; no surcharge ×1.20, 35.7 mm; organic
