@@ -384,7 +384,7 @@ class RayReceptance:
         s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
         # the ray's own kernel table (one kernel call for all four components) and the moving
         # solver's ray machinery on it
-        table = green._kernel_table(profile, omega[:m], s, coupling, sigma, self.k_max)
+        table = green.kernel_table(profile, omega[:m], s, coupling, sigma, self.k_max)
         self.ray = green.RayValues(table, self.speed, coupling, sigma)
 
     def strip(self, k: np.ndarray) -> Any:

@@ -191,9 +191,9 @@ class KernelTable:
     k_max: float
 
 
-def _kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
-                  sigma: float, k_max: float,
-                  omega_eval: np.ndarray | None = None) -> KernelTable:
+def kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
+                 sigma: float, k_max: float,
+                 omega_eval: np.ndarray | None = None) -> KernelTable:
     """The table on k = ω_m·s_j (ω_m real, > 0); the kernel is evaluated at ``omega_eval``
     (default ω_m; complex ω_m − iε for the finite solver's exponential window)."""
     n_w, n_s = omega.size, s.size
@@ -361,7 +361,7 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
         s = _grid(profile, omega, coupling, sigma, k_max, rel, res, s_min=1.0 / V_MAX_TABLE)
         omega = halve_steps(omega, res.halve, geometric=True)
         s = halve_steps(s, res.halve)
-        return _kernel_table(profile, omega, s, coupling, sigma, k_max)
+        return kernel_table(profile, omega, s, coupling, sigma, k_max)
 
     return CACHE.get_or_compute(key, build)
 
@@ -531,7 +531,7 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     w_eff = np.maximum(w_pos.real, 1e-6) + 1j * w_pos.imag
     wu, row = np.unique(w_eff, return_inverse=True)
     s = _grid(profile, wu.real, coupling, sigma, k_max, rel)
-    tab = _kernel_table(profile, wu.real, s, coupling, sigma, k_max,
+    tab = kernel_table(profile, wu.real, s, coupling, sigma, k_max,
                         omega_eval=wu if np.iscomplexobj(omega) else None)
     wu = wu.real
     for i in range(kx.size):
@@ -635,7 +635,7 @@ def nodal_flexibility(profile: SoilProfile, n_nodes: int, dx: float, T: float, f
             progress(0, n_steps)
         k_max = cutoff_wavenumber(coupling, sigma)
         s = _grid(profile, w_eval, coupling, sigma, k_max, rel)
-        tab = _kernel_table(profile, w_eval, s, coupling, sigma, k_max,
+        tab = kernel_table(profile, w_eval, s, coupling, sigma, k_max,
                             omega_eval=w_eval - 1j * decay if decay > 0 else None)
         if progress is not None:
             progress(1, n_steps)
