@@ -193,7 +193,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
                 a, c = (float(v[0]), float(v[1])) if g == 0 else (float(v[-2]), float(v[-1]))
                 mid = 0.5 * (a + c)
                 if run(mid) > p2p[g]:
-                    maxima.append(_refine_bracket(run, a, mid, c, tol=refine_tol))
+                    maxima.extend(_refine_bracket(run, a, mid, c, tol=refine_tol))
                     g = -1
             if g in (0, v.size - 1):
                 end = "first" if g == 0 else "last"
