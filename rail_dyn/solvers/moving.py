@@ -26,6 +26,7 @@ relies on soil damping); a user-forced grid too coarse for the speed (points per
 from __future__ import annotations
 
 import math
+import threading
 import warnings as _warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -91,6 +92,15 @@ def track_is_undamped(track: object) -> bool:
     return bool(losses) and all(float(v) == 0.0 for v in losses)
 
 
+class _RigidStrip:
+    """The strip flexibility beyond the coupling cut-off: zz = xx = xz = 0 (what
+    :meth:`rail_dyn.soil.green.RayValues.strip` returns there), without evaluating splines."""
+
+    def __init__(self, kx: np.ndarray, k_max: float) -> None:
+        self.zz = self.xx = self.xz = np.zeros(kx.shape, dtype=complex)
+        self.k_max = k_max
+
+
 @dataclass(frozen=True)
 class Receptance:
     """H(k; v) = rail receptance on the speed line ω = −k v for one soil/track/coupling.
@@ -125,6 +135,18 @@ class Receptance:
                     ray = self._rays[speed] = green.ray_values(
                         self.soil, speed, coupling=self.coupling, sigma=self.track.bell_sigma,
                         soil_table=self.soil_table)
+                inside = np.abs(k) <= ray.table.k_max
+                if not inside.all():
+                    # beyond the coupling cut-off the strip flexibility is exactly 0 (rigid
+                    # soil): evaluate the track there on zeros, without the soil splines (the
+                    # first window's probe reaches π/DX_MIN, ~6× the bell's cut-off)
+                    H = np.empty(k.shape, dtype=complex)
+                    k_in, k_out = k[inside], k[~inside]
+                    H[inside] = self.track.rail_receptance(k_in, -k_in * speed,
+                                                           ray.strip(k_in, self.f_max))
+                    H[~inside] = self.track.rail_receptance(k_out, -k_out * speed,
+                                                            _RigidStrip(k_out, ray.table.k_max))
+                    return np.where(np.isfinite(H), H, 0.0)
                 flex = ray.strip(k, self.f_max)
             H = np.asarray(self.track.rail_receptance(k, omega, flex), dtype=complex)
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
@@ -147,18 +169,36 @@ def load_spectrum(train: Train, k: np.ndarray) -> np.ndarray:
     return (np.cos(phase) * P).sum(axis=-1) + 1j * (np.sin(phase) * P).sum(axis=-1)
 
 
+_SPECTRA: dict[tuple, np.ndarray] = {}
+_SPECTRA_KEPT = 16
+_SPECTRA_LOCK = threading.Lock()
+
+
 def load_spectrum_on_grid(train: Train, grid: MovingGrid) -> np.ndarray:
     """:func:`load_spectrum` on ``grid.k`` = (n+½)Δk by the recurrence e^{ik_{n+1}d} =
     e^{ik_n d}·e^{iΔk d} (cumulative product; relative round-off ≈ n·1e-16)."""
     d = np.asarray(train.positions, dtype=float)
     P = np.asarray(train.loads, dtype=float)
     n = grid.n // 2
+    # P̂ depends on the train and Δk only, not on the speed: the speeds of a sweep share
+    # windows (Δk), and a grid of N points on a window uses the first N/2 values of any longer
+    # grid's — keep the longest per (train, Δk) and hand out prefixes (bit-identical)
+    key = (d.tobytes(), P.tobytes(), float(grid.dk))
+    cached = _SPECTRA.get(key)
+    if cached is not None and cached.size >= n:
+        return cached[:n]
     step = np.exp(1j * grid.dk * d)
     z = np.empty((n, d.size), dtype=complex)
     z[0] = np.exp(0.5j * grid.dk * d)
     z[1:] = step
     np.cumprod(z, axis=0, out=z)
-    return (z * P).sum(axis=-1)
+    out = (z * P).sum(axis=-1)
+    out.setflags(write=False)
+    with _SPECTRA_LOCK:  # study workers are threads
+        if len(_SPECTRA) >= _SPECTRA_KEPT:
+            _SPECTRA.pop(next(iter(_SPECTRA)), None)
+        _SPECTRA[key] = out
+    return out
 
 
 @dataclass(frozen=True)
