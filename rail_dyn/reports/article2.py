@@ -254,7 +254,7 @@ def _family(report: HtmlReport, out: Path, fig_no: int, title: str, param: str,
         lines.append(f"{s}, {col} = " + ", ".join(f"{v:g}" for v in vals) + ": "
                      + _describe(metrics))
         lines.append(f"   → {_judge(fig_no, s, metrics)}")
-    fig = hv.Layout(panels).cols(2).opts(title=f"Fig. {fig_no}: {title}")
+    fig = hv.Layout(panels, label=f"Fig. {fig_no}: {title}").cols(2)
     png = save_png(fig, out / f"article2_fig{fig_no:02d}.png").name
     report.add(Section(f"Fig. {fig_no} — {title}", fig, thesis=thesis, measured=lines, png=png))
 

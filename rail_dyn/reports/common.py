@@ -27,9 +27,9 @@ V_RATIO = None  # created lazily (needs holoviews)
 
 
 def _hv() -> Any:
-    from .render import ensure_backends
+    from .render import holoviews
 
-    return ensure_backends()
+    return holoviews()
 
 
 def mm(v: float) -> str:
@@ -64,8 +64,8 @@ def profile_overlay(results: Mapping[str, Result], title: str, *, ahead: float =
     if first is not None:
         ax = -np.asarray(first.train.positions, float)
         items.append(hv.Scatter((ax, np.zeros_like(ax)), plots.X_PRIME, plots.U_SNAP,
-                                label="axles").opts(color="black"))
-    return hv.Overlay(items).opts(title=title)
+                                label="axles"))  # drawn black by the renderers
+    return hv.Overlay(items, label=title)
 
 
 def history_overlay(results: Mapping[str, Result], title: str, *, ahead: float = 60.0,
@@ -78,7 +78,7 @@ def history_overlay(results: Mapping[str, Result], title: str, *, ahead: float =
         t = -x / res.speed
         order = np.argsort(t)
         items.append(hv.Curve((t[order], m_to_mm(u[order])), plots.T, plots.U_HIST, label=label))
-    return hv.Overlay(items).opts(title=title)
+    return hv.Overlay(items, label=title)
 
 
 def spectrum_overlay(results: Mapping[str, Result], title: str,
@@ -91,7 +91,7 @@ def spectrum_overlay(results: Mapping[str, Result], title: str,
         keep = f <= f_max
         fs, as_ = plots.decimate(f[keep], a[keep])
         items.append(hv.Curve((fs, m_to_mm(as_)), plots.F, plots.AMP, label=label))
-    return hv.Overlay(items).opts(title=title)
+    return hv.Overlay(items, label=title)
 
 
 def curves(groups: Mapping[str, tuple[Sequence[float], Sequence[float]]], xdim: hv.Dimension,
@@ -105,7 +105,7 @@ def curves(groups: Mapping[str, tuple[Sequence[float], Sequence[float]]], xdim: 
         if points:
             items.append(hv.Scatter((np.asarray(x, float), np.asarray(y, float)), xdim, ydim,
                                     label=str(label)))
-    return hv.Overlay(items).opts(title=title)
+    return hv.Overlay(items, label=title)
 
 
 def onset(ratio: Sequence[float], daf: Sequence[float], level: float = 1.3) -> float:

@@ -16,13 +16,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ensure_backends", "save_png", "to_bokeh", "Section", "HtmlReport"]
+__all__ = ["ensure_backends", "holoviews", "save_png", "to_bokeh", "Section", "HtmlReport"]
 
 _LOADED = False
 
 
+def holoviews() -> Any:
+    """The ``holoviews`` module without a plotting backend: enough to build and read the
+    elements this module converts (loading HoloViews' backends imports Panel, seconds)."""
+    import holoviews as hv
+
+    return hv
+
+
 def ensure_backends() -> Any:
-    """Load HoloViews' Bokeh and matplotlib plotting backends (Bokeh current); returns ``hv``."""
+    """Load HoloViews' Bokeh and matplotlib plotting backends (Bokeh current); returns ``hv``.
+    Only figures that set HoloViews options (``.opts``) need them; this module does not."""
     global _LOADED
     import holoviews as hv
 
@@ -40,22 +49,27 @@ def ensure_backends() -> Any:
 
 def _panels(obj: Any) -> tuple[list[Any], int]:
     """Panels of a Layout (or the object itself) and the number of columns."""
-    hv = ensure_backends()
+    hv = holoviews()
     if isinstance(obj, hv.Layout):
         return list(obj), int(getattr(obj, "_max_cols", 1) or 1)
     return [obj], 1
 
 
 def _elements(panel: Any) -> list[Any]:
-    hv = ensure_backends()
+    hv = holoviews()
     return list(panel) if isinstance(panel, hv.Overlay) else [panel]
 
 
 def _title(obj: Any) -> str:
-    try:
-        return str(obj.opts.get("plot").kwargs.get("title", "") or "")
-    except Exception:  # noqa: BLE001 - options lookup is best effort
-        return ""
+    """The title set by ``.opts(title=…)`` (when a backend is loaded), else the label."""
+    if _LOADED:
+        try:
+            title = str(obj.opts.get("plot").kwargs.get("title", "") or "")
+        except Exception:  # noqa: BLE001 - options lookup is best effort
+            title = ""
+        if title:
+            return title
+    return str(getattr(obj, "label", "") or "")
 
 
 def _image(el: Any) -> tuple[np.ndarray, tuple[float, ...], tuple[float, float]]:
@@ -67,18 +81,37 @@ def _image(el: Any) -> tuple[np.ndarray, tuple[float, ...], tuple[float, float]]
     return np.clip(data, hi * 1e-3, None), (left, bottom, right, top), (hi * 1e-3, hi)
 
 
+_MARGIN_LEFT, _MARGIN_RIGHT, _MARGIN_BOTTOM, _MARGIN_TOP = 0.85, 0.2, 0.6, 0.35
+_SUPTITLE, _GAP_X, _GAP_Y = 0.35, 1.0, 0.9
+"""Margins and gaps of :func:`save_png`'s panels, inches (axis labels, tick labels, titles)."""
+
+
 def save_png(obj: Any, path: str | Path) -> Path:
     """Write a HoloViews object (Curve/Scatter/VLine/Image/Table, Overlays, Layouts) as a PNG,
-    drawn directly with matplotlib (HoloViews' own matplotlib backend costs ~1 s a figure)."""
-    hv = ensure_backends()
-    import matplotlib.pyplot as plt
+    drawn directly with matplotlib (HoloViews' own matplotlib backend costs ~1 s a figure).
+    A bare :class:`matplotlib.figure.Figure` on the Agg canvas (no pyplot state) with fixed
+    margins in inches: ``tight_layout``/constrained layout measure every text by an extra
+    draw (×1.6 the drawing cost of a 4-panel figure)."""
+    hv = holoviews()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     panels, ncols = _panels(obj)
     nrows = -(-len(panels) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(6.4 * ncols, 3.4 * nrows), squeeze=False)
+    width, height = 6.4 * ncols, 3.4 * nrows
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    title = _title(obj) if len(panels) > 1 else ""
+    has_image = any(isinstance(el, hv.Image) for panel in panels for el in _elements(panel))
+    top = _MARGIN_TOP + (_SUPTITLE if title else 0.0)
+    fig.subplots_adjust(left=_MARGIN_LEFT / width, right=1 - _MARGIN_RIGHT / width,
+                        bottom=_MARGIN_BOTTOM / height, top=1 - top / height,
+                        wspace=(_GAP_X + (0.9 if has_image else 0.0)) / (6.4 - _MARGIN_LEFT),
+                        hspace=_GAP_Y / (3.4 - _MARGIN_BOTTOM - _MARGIN_TOP))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
     for ax in axes.flat[len(panels):]:
         ax.set_visible(False)
     for ax, panel in zip(axes.flat, panels, strict=False):
@@ -113,30 +146,34 @@ def save_png(obj: Any, path: str | Path) -> Path:
         if limits is not None:  # an image fixes the frame; lines drawn over it are clipped
             ax.set_xlim(*limits[0])
             ax.set_ylim(*limits[1])
-        ax.set_title(_title(panel) or panel.label or "", fontsize=10)
+        ax.set_title(_title(panel) or "", fontsize=10)
         if labelled:
             ax.legend(fontsize=7, loc="best")
         ax.grid(alpha=0.3)
-    title = _title(obj) if len(panels) > 1 else ""
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=80)
-    plt.close(fig)
     return path
 
 
 def to_bokeh(obj: Any) -> Any:
     """Bokeh model of a HoloViews object (same element set as :func:`save_png`), built
-    directly (a fraction of the cost of HoloViews' renderer)."""
-    hv = ensure_backends()
+    directly (a fraction of the cost of HoloViews' renderer). Glyphs are added with
+    ``add_glyph`` (no per-glyph non-selection/muted copies; the legend hides, it does not
+    mute) and a Scatter that marks the points of the Curve before it shares that Curve's data
+    source and legend entry: serialisation cost grows with the number of models."""
+    hv = holoviews()
     from bokeh.layouts import gridplot
     from bokeh.models import (
         ColorBar,
         ColumnDataSource,
         DataTable,
+        Legend,
+        LegendItem,
+        Line,
         LogColorMapper,
         Range1d,
+        Scatter,
         Span,
         TableColumn,
     )
@@ -158,11 +195,13 @@ def to_bokeh(obj: Any) -> Any:
             continue
         first = next(e for e in els if not isinstance(e, hv.VLine))
         ylab = first.vdims[0].pprint_label if first.vdims else first.kdims[1].pprint_label
-        p = figure(width=1000 // ncols, height=320, title=_title(panel) or panel.label or "",
+        p = figure(width=1000 // ncols, height=320, title=_title(panel),
                    x_axis_label=first.kdims[0].pprint_label, y_axis_label=ylab,
                    tools="pan,wheel_zoom,box_zoom,reset,save,hover")
         n_curves = 0
         image_frame = None
+        items: list[Any] = []
+        last: tuple[Any, Any, Any] | None = None  # (curve element, its source, legend item)
         for el in els:
             if isinstance(el, hv.VLine):
                 p.add_layout(Span(location=float(el.data), dimension="height",
@@ -176,19 +215,31 @@ def to_bokeh(obj: Any) -> Any:
                 image_frame = (l, r, b, t)
             elif isinstance(el, hv.Scatter):
                 color = "black" if el.label == "axles" else Category10_10[(n_curves - 1) % 10]
-                p.scatter(el.dimension_values(0), el.dimension_values(1), size=5, color=color)
+                x, y = el.dimension_values(0), el.dimension_values(1)
+                shared = (last is not None and last[0].label == el.label
+                          and np.array_equal(last[0].dimension_values(0), x)
+                          and np.array_equal(last[0].dimension_values(1), y))
+                src = last[1] if shared else ColumnDataSource({"x": x, "y": y})
+                r = p.add_glyph(src, Scatter(x="x", y="y", size=5, fill_color=color,
+                                             line_color=color))
+                if shared and last[2] is not None:
+                    last[2].renderers.append(r)
             elif isinstance(el, hv.Curve):
-                kw = {"legend_label": el.label} if el.label else {}
-                p.line(el.dimension_values(0), el.dimension_values(1), line_width=2,
-                       color=Category10_10[n_curves % 10], **kw)
+                src = ColumnDataSource({"x": el.dimension_values(0),
+                                        "y": el.dimension_values(1)})
+                r = p.add_glyph(src, Line(x="x", y="y", line_width=2,
+                                          line_color=Category10_10[n_curves % 10]))
+                item = LegendItem(label=el.label, renderers=[r]) if el.label else None
+                if item is not None:
+                    items.append(item)
+                last = (el, src, item)
                 n_curves += 1
         if image_frame is not None:
             p.x_range = Range1d(image_frame[0], image_frame[1])
             p.y_range = Range1d(image_frame[2], image_frame[3])
-        if p.legend:
-            p.legend.location = "top_left"
-            p.legend.click_policy = "hide"
-            p.legend.label_text_font_size = "8pt"
+        if items:
+            p.add_layout(Legend(items=items, location="top_left", click_policy="hide",
+                                label_text_font_size="8pt"))
         models.append(p)
     return models[0] if len(models) == 1 else gridplot(models, ncols=ncols)
 
@@ -236,7 +287,6 @@ class HtmlReport:
         return section
 
     def write(self, path: str | Path) -> Path:
-        ensure_backends()
         from bokeh.embed import components
         from bokeh.resources import INLINE
 
