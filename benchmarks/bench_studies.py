@@ -92,15 +92,21 @@ def main() -> None:
             pd.testing.assert_frame_equal(tables["full"], remote)
 
     if not args.skip_report:
+        import resource
+
         with tempfile.TemporaryDirectory() as tmp:
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             proc = subprocess.run([sys.executable, "-W", "ignore", "-m", "rail_dyn.cli",
                                    "reproduce", "article2", "--out", tmp], cwd=ROOT,
                                   capture_output=True, text=True,
                                   env={**os.environ, "PYTHONPATH": str(ROOT)})
             dt = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         status = "ok" if proc.returncode == 0 else f"FAILED: {proc.stderr.strip()[-300:]}"
-        print(f"rail-dyn reproduce article2 (full): {dt:.1f} s wall (target ≤ 15 s) — {status}"
+        print(f"rail-dyn reproduce article2 (full): {dt:.1f} s wall (target ≤ 15 s), {cpu:.1f} "
+              f"CPU-s — {status}"
               f"  [{load()}]")
 
 
