@@ -4,7 +4,9 @@ page through Bokeh with inline resources (no CDN: it must render offline).
 The figures are HoloViews elements (from :mod:`rail_dyn.plots` and the report modules); they are
 converted here element by element (Curve, Scatter, VLine, Image, Table; Overlays; Layouts)
 straight to matplotlib and Bokeh — HoloViews' own renderers cost about a second per figure,
-which dominated the reports' run time."""
+which dominated the reports' run time. Neither conversion needs a HoloViews plotting backend
+(:func:`holoviews`; titles are the elements' labels): loading one imports Panel (~2 CPU-s),
+which only figures styled with ``.opts`` need (:func:`ensure_backends`)."""
 
 from __future__ import annotations
 
