@@ -162,7 +162,7 @@ def to_bokeh(obj: Any) -> Any:
     """Bokeh model of a HoloViews object (same element set as :func:`save_png`), built
     directly (a fraction of the cost of HoloViews' renderer). Glyphs are added with
     ``add_glyph`` (no per-glyph non-selection/muted copies; the legend hides, it does not
-    mute); a panel's glyphs share one data source and the figure's glyphs one view, and a
+    mute); a panel's glyphs share one data source and one view, and a
     Scatter that marks the points of the Curve before it shares that Curve's columns and
     legend entry: serialisation cost grows with the number of models (418 → 190 for a
     4-panel figure of 3 curves with points)."""
@@ -187,7 +187,6 @@ def to_bokeh(obj: Any) -> Any:
 
     panels, ncols = _panels(obj)
     models = []
-    view = CDSView()
     for panel in panels:
         els = _elements(panel)
         if len(els) == 1 and isinstance(els[0], hv.Table):
@@ -208,7 +207,7 @@ def to_bokeh(obj: Any) -> Any:
         image_frame = None
         items: list[Any] = []
         # one data source per panel (columns x<i>/y<i>, NaN-padded to one length: a line
-        # breaks at NaN, a marker is not drawn) and one view for every glyph of the figure
+        # breaks at NaN, a marker is not drawn) and one view for its glyphs
         columns: dict[str, np.ndarray] = {}
         glyphs: list[tuple[Any, Any]] = []  # (glyph, legend label or None / legend item)
         last: tuple[Any, str, Any] | None = None  # (curve element, its column, legend item)
@@ -254,6 +253,7 @@ def to_bokeh(obj: Any) -> Any:
                 v = np.asarray(v, dtype=float)
                 padded[name] = np.concatenate([v, np.full(size - v.size, np.nan)])
             src = ColumnDataSource(padded)
+            view = CDSView()    # a view belongs to one source: panels differ in length
             for glyph, item in glyphs:
                 r = p.add_glyph(src, glyph, view=view)
                 if item is not None:
