@@ -21,7 +21,7 @@ chromium:
 	fi
 
 serve: $(STAMP)
-	$(BIN)/panel serve app.py --port $(PORT) --num-threads 4 --setup rail_dyn/dashboard/warm_cache.py
+	$(BIN)/panel serve app.py --port $(PORT) --setup rail_dyn/dashboard/warm_cache.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check rail_dyn tests benchmarks app.py

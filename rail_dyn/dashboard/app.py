@@ -27,7 +27,7 @@ from . import compute
 from .state import DashboardState
 from .store import DataStore
 from .views.animation import AnimationView
-from .views.base import StoreView
+from .views.base import StoreView, session_dispatcher
 from .views.exports import ExportsCard
 from .views.ground import GroundView
 from .views.headline import HeadlineView
@@ -83,8 +83,12 @@ def _ensure_extension() -> None:
 
 
 class Notices(StoreView):
-    """Main-area notices: "plots not updated: invalid input" (naming the field) and a failed
-    computation (the detail goes to the server log)."""
+    """Main-area notices: "plots not updated: invalid input" (naming the field), a failed
+    computation and a failed user action (the details go to the server log).
+
+    :meth:`callback_failed` is the session's ``pn.config.exception_handler``: whatever a
+    widget callback raises is shown here with its message (a ``param`` bounds error names the
+    parameter), never only in the server log."""
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -92,9 +96,26 @@ class Notices(StoreView):
                                      css_classes=["rd-invalid"])
         self.failed = pn.pane.Alert(" ", alert_type="warning", visible=False,
                                     css_classes=["rd-compute-error"])
+        self.action = pn.pane.Alert(" ", alert_type="danger", visible=False,
+                                    css_classes=["rd-action-error"])
         self.store.param.watch(self._refresh, "error")
-        self._layout = pn.Column(self.invalid, self.failed, sizing_mode="stretch_width")
+        self.store.param.watch(self._clear_action, "inputs")
+        self._layout = pn.Column(self.invalid, self.failed, self.action,
+                                 sizing_mode="stretch_width")
         self._refresh()
+
+    def callback_failed(self, err: BaseException) -> None:
+        """Show a failed action (Panel's exception handler of this session)."""
+        log.error("dashboard action failed: %s: %s", type(err).__name__, err,
+                  exc_info=(type(err), err, err.__traceback__))
+        text = str(err).strip() or type(err).__name__
+        self.action.param.update(
+            object=f"That change was not applied — {text} (the last valid inputs and result "
+                   "stay on screen).", visible=True)
+
+    def _clear_action(self, *_: Any) -> None:
+        if self.action.visible:
+            self.action.visible = False
 
     def _refresh(self, *_: Any) -> None:
         errors = self.store.state.errors
@@ -118,7 +139,8 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         first, _WARMED = not _WARMED, True
     if first:  # fill the shared cache for the default site as soon as the server starts
         compute.EXECUTOR.submit(warm)
-    store = DataStore(state or DashboardState(), autostart=False)
+    store = DataStore(state or DashboardState(), autostart=False,
+                      dispatch=session_dispatcher())
     with SESSIONS_LOCK:
         SESSIONS[id(store)] = store
     sidebar = [cls(store=store) for cls in SIDEBAR]
@@ -139,6 +161,8 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
 
     if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
         pn.state.on_session_destroyed(destroy)
+        # this session's handler (Panel keeps non-global config per session)
+        pn.config.exception_handler = notices.callback_failed
 
     def start() -> None:  # compute after the page is served: no worker touches a plot mid-render
         if store.state.inputs is not None:

@@ -278,6 +278,11 @@ class Computation:
                           seconds=time.perf_counter() - t0, notes=notes)
 
 
+def run_now(fn: Callable[[], None]) -> None:
+    """The dispatcher without a server: run ``fn`` at once, on the calling thread."""
+    fn()
+
+
 class DataStore(param.Parameterized):
     """The session's data: input model → snapshots → the latest complete result.
 
@@ -285,7 +290,17 @@ class DataStore(param.Parameterized):
     valid snapshot of it is submitted. ``inputs`` is the latest submitted snapshot, ``result``
     the latest complete :class:`CaseResult`; while ``result.fingerprint != inputs.fingerprint``
     the views mark their panes "updating…". ``design_margin`` is the user's fraction of the
-    critical speed for the verdict (a view setting: changing it recomputes nothing)."""
+    critical speed for the verdict (a view setting: changing it recomputes nothing).
+
+    **One session thread.** ``param`` objects are not thread-safe (a ``param.update`` racing
+    another on the same object can lose its events or leave the object's watcher batching
+    switched on, so its watchers never fire again). So the store changes its public parameters
+    — and with them every view — only through ``dispatch(fn)``, which runs ``fn`` on the
+    session's thread: served, the Bokeh document's event loop (``create_app`` passes
+    :func:`rail_dyn.dashboard.views.base.session_dispatcher`); without a server, at once
+    (:func:`run_now`). The worker thread only computes; what it publishes is checked against
+    the latest submission again on the session thread, so a result queued for publication is
+    dropped if a newer snapshot arrived meanwhile."""
 
     state = param.Parameter(default=None, doc="The input model (DashboardState).")
     inputs = param.ClassSelector(class_=Inputs, default=None, allow_None=True,
@@ -305,15 +320,19 @@ class DataStore(param.Parameterized):
     updates = param.Integer(default=0, doc="Complete results published so far.")
 
     def __init__(self, state: Any = None, *, executor: Any = None, autostart: bool = True,
+                 dispatch: Callable[[Callable[[], None]], None] | None = None,
                  **params: Any) -> None:
         from .compute import EXECUTOR
         from .state import DashboardState
 
         super().__init__(state=state or DashboardState(), **params)
         self._executor = executor or EXECUTOR
+        self.dispatch = dispatch or run_now
+        """``dispatch(fn)``: run ``fn`` on the session thread (views publishing from workers)."""
         self._lock = threading.RLock()
         self._token = 0
         self._job: tuple[Inputs, bool] | None = None
+        self._pending: CaseResult | None = None   # complete, queued for publication
         self._running = False
         self._closed = False
         self.last_seconds = math.nan
@@ -322,6 +341,45 @@ class DataStore(param.Parameterized):
         self.state.param.watch(self._on_state_inputs, "inputs")
         if autostart and self.state.inputs is not None:
             self.submit(self.state.inputs)
+
+    # ------------------------------------------------------------------ session thread
+    def _update(self, token: int | None = None, **values: Any) -> None:
+        """Set public parameters on the session thread (``dispatch``); with ``token``, only
+        if no newer submission has arrived by the time it runs there."""
+        def apply() -> None:
+            with self._lock:
+                if token is not None and not self._current(token):
+                    return
+                self.param.update(**values)
+
+        self.dispatch(apply)
+
+    def _publish(self, res: CaseResult, token: int, *, final: bool) -> None:
+        """Show ``res`` (on the session thread) unless a newer snapshot superseded it between
+        the end of its computation and now; ``final``: the store is idle afterwards."""
+        def apply() -> None:
+            with self._lock:
+                if final and self._pending is res:
+                    self._pending = None
+                if not self._current(token):
+                    return  # superseded while queued: the newer snapshot's result follows
+                self.published_at = time.perf_counter()
+                if final:
+                    self.last_seconds = res.seconds
+                try:
+                    # the views render in the result's watchers; only then is the store idle
+                    self.param.update(result=res, error="", updates=self.updates + 1,
+                                      **({"progress": 1.0 if res.finite is not None else 0.0}
+                                         if final else {}))
+                    if final:
+                        self.param.update(busy=False, finite_running=False)
+                except Exception:  # a view failed to render: say so on the page
+                    log.exception("rendering the result %s failed", res.fingerprint)
+                    self.param.update(busy=False, finite_running=False,
+                                      error="Showing the new result failed; the "
+                                            "server log has the details.")
+
+        self.dispatch(apply)
 
     # ------------------------------------------------------------------ submission
     def _on_state_inputs(self, event: param.parameterized.Event) -> None:
@@ -337,21 +395,26 @@ class DataStore(param.Parameterized):
         with self._lock:
             if self._closed:
                 return False
-            if self._job is not None and not finite and \
-                    self._job[0].fingerprint == inputs.fingerprint:
-                return False
-            if (not finite and self._job is None and self.result is not None
-                    and self.result.fingerprint == inputs.fingerprint):
-                if self.inputs is None or self.inputs.fingerprint != inputs.fingerprint:
-                    self.param.update(inputs=inputs, error="")
-                return False
+            fp = inputs.fingerprint
+            if not finite and self._job is not None and self._job[0].fingerprint == fp:
+                return False  # being computed
+            if not finite and self._job is None:
+                if self._pending is not None and self._pending.fingerprint == fp:
+                    return False  # computed, its publication is queued
+                if (self._pending is None and self.result is not None
+                        and self.result.fingerprint == fp):
+                    # on screen already (e.g. back to it after a failed computation)
+                    if self.inputs is None or self.inputs.fingerprint != fp:
+                        self._update(inputs=inputs, error="")
+                    return False
             self._token += 1
+            self._pending = None  # a queued publication is now superseded
             self._job = (inputs, finite)
             start = not self._running
             self._running = True
             self.submitted_at = time.perf_counter()
-            self.param.update(inputs=inputs, busy=True, finite_running=finite,
-                              progress=0.0, progress_text="")
+            self._update(inputs=inputs, busy=True, finite_running=finite, progress=0.0,
+                         progress_text="")
         if start:
             self._executor.submit(self._loop)
         return True
@@ -370,7 +433,7 @@ class DataStore(param.Parameterized):
             inputs = self._job[0]
             self._token += 1
             self._job = (inputs, False)
-            self.param.update(finite_running=False, progress=0.0, progress_text="cancelled")
+            self._update(finite_running=False, progress=0.0, progress_text="cancelled")
 
     def close(self) -> None:
         """Stop accepting work (session closed); a running computation is discarded."""
@@ -378,6 +441,7 @@ class DataStore(param.Parameterized):
             self._closed = True
             self._token += 1
             self._job = None
+            self._pending = None
 
     # ------------------------------------------------------------------ worker
     def _current(self, token: int) -> bool:
@@ -386,13 +450,12 @@ class DataStore(param.Parameterized):
 
     def _loop(self) -> None:
         """Worker: compute the wanted snapshot; if a newer one arrived meanwhile, discard the
-        result and start again; otherwise publish it (under the lock, so a result can never
-        overtake a newer one)."""
+        result and start again; otherwise queue it for publication on the session thread
+        (:meth:`_publish` checks once more that nothing newer arrived)."""
         while True:
             with self._lock:
                 if self._job is None or self._closed:
                     self._running = False
-                    self.busy = False
                     return
                 inputs, finite = self._job
                 token = self._token
@@ -401,13 +464,14 @@ class DataStore(param.Parameterized):
             def cancelled(token: int = token) -> bool:
                 return not self._current(token)
 
-            def progress(done: int, total: int, t_start: float = t_start) -> None:
+            def progress(done: int, total: int, t_start: float = t_start,
+                         token: int = token) -> None:
                 frac = done / max(total, 1)
                 spent = time.perf_counter() - t_start
                 left = spent / frac - spent if frac > 0 else math.nan
                 text = f"{100 * frac:.0f} %" + (f", about {left:.0f} s left"
                                                 if math.isfinite(left) else "")
-                self.param.update(progress=min(frac, 1.0), progress_text=text)
+                self._update(token, progress=min(frac, 1.0), progress_text=text)
 
             try:
                 if not finite:
@@ -423,8 +487,8 @@ class DataStore(param.Parameterized):
                         continue
                     self._job = None
                     self._running = False
-                    self.param.update(
-                        busy=False, finite_running=False,
+                    self._update(
+                        token, busy=False, finite_running=False,
                         error=f"The computation failed ({type(err).__name__}); the last "
                               "valid result stays on screen. Details are in the server log.")
                 return
@@ -433,18 +497,8 @@ class DataStore(param.Parameterized):
                     continue  # superseded while computing: discard the whole result
                 self._job = None
                 self._running = False
-                self.last_seconds = res.seconds
-                self.published_at = time.perf_counter()
-                try:
-                    # the views render in the result's watchers; only then is the store idle
-                    self.param.update(result=res, error="", progress=1.0 if finite else 0.0,
-                                      updates=self.updates + 1)
-                    self.param.update(busy=False, finite_running=False)
-                except Exception:  # a view failed to render: say so on the page
-                    log.exception("rendering the result %s failed", res.fingerprint)
-                    self.param.update(busy=False, finite_running=False,
-                                      error="Showing the new result failed; the "
-                                                        "server log has the details.")
+                self._pending = res
+                self._publish(res, token, final=True)
                 return
 
     def _maybe_coarse_first(self, inputs: Inputs, token: int,
@@ -462,10 +516,9 @@ class DataStore(param.Parameterized):
         except Exception:
             log.exception("coarse first result failed; computing the full one")
             return
-        with self._lock:
-            if token == self._token:
-                self.param.update(result=res)
+        if not cancelled():
+            self._publish(res, token, final=False)
 
 
 __all__ = ["CRITICAL_NAMES", "DEFAULT_DESIGN_MARGIN", "CaseResult", "Computation", "DataStore",
-           "Inputs", "Superseded", "Verdict"]
+           "Inputs", "Superseded", "Verdict", "run_now"]

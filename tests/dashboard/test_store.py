@@ -195,3 +195,84 @@ def test_new_soil_shows_a_coarse_result_first_then_the_full_one():
     coarse, full = published
     assert coarse.moving.peak_to_peak == pytest.approx(full.moving.peak_to_peak, rel=0.02)
     assert store.result is full
+
+
+class SessionQueue:
+    """A stand-in for the session's event loop: ``dispatch`` queues, ``run`` executes in
+    order on the calling (the "session") thread — as ``Document.add_next_tick_callback``."""
+
+    def __init__(self) -> None:
+        self.queue: list = []
+        self.lock = threading.Lock()
+
+    def dispatch(self, fn) -> None:
+        with self.lock:
+            self.queue.append(fn)
+
+    def run(self) -> int:
+        with self.lock:
+            todo, self.queue = self.queue, []
+        for fn in todo:
+            fn()
+        return len(todo)
+
+    def run_until(self, cond, timeout=120.0) -> None:
+        t_end = time.monotonic() + timeout
+        while True:
+            self.run()
+            if cond():
+                return
+            if time.monotonic() > t_end:
+                raise TimeoutError
+            time.sleep(0.01)
+
+
+def test_views_see_every_change_on_the_session_thread():
+    """Served, the store's workers must never change the store's public parameters
+    themselves: param objects are not thread-safe, and the views' watchers (which set Panel
+    models and HoloViews streams) would run on a worker thread. Every watcher of the store
+    runs on the session thread, in the order of the changes."""
+    st = winkler_state()
+    session = SessionQueue()
+    store = DataStore(st, autostart=False, dispatch=session.dispatch)
+    threads, seen = set(), []
+
+    def watcher(*events) -> None:
+        threads.add(threading.get_ident())
+        seen.extend(e.name for e in events)
+
+    store.param.watch(watcher, ["inputs", "result", "busy"])
+    assert store.submit(st.inputs)
+    assert seen == []          # queued for the session thread, not set from here directly
+    session.run_until(lambda: store.result is not None and not store.busy)
+    assert threads == {threading.get_ident()}
+    assert seen[0] == "inputs" and seen[-1] == "busy" and "result" in seen
+    assert store.result.fingerprint == store.inputs.fingerprint == st.inputs.fingerprint
+
+
+def test_result_queued_for_publication_is_dropped_when_newer_inputs_arrive():
+    """The browser failure of issue 9 in process: a result completes on the worker and waits
+    for the session thread; meanwhile the user goes back to the snapshot on screen. The
+    queued result must not be published over it (panes stuck "updating…" with busy off),
+    and the store must end idle with the on-screen snapshot's result."""
+    st = winkler_state()
+    session = SessionQueue()
+    store = DataStore(st, autostart=False, dispatch=session.dispatch)
+    published = []
+    store.param.watch(lambda e: published.append(e.new.fingerprint), "result")
+    first = st.inputs
+    store.submit(first)
+    session.run_until(lambda: store.result is not None and not store.busy)
+    second = first.with_speed(first.speed + 5.0)
+    store.submit(second)
+    wait(lambda: store._pending is not None)      # computed, publication queued
+    assert store.submit(first)                    # back to the one on screen, before that
+    session.run_until(lambda: not store.busy and store.inputs.fingerprint == first.fingerprint)
+    assert second.fingerprint not in published
+    assert store.result.fingerprint == store.inputs.fingerprint == first.fingerprint
+    # and once more, with the queued result being the wanted one: it is published
+    store.submit(second)
+    wait(lambda: store._pending is not None)
+    assert not store.submit(second)               # same snapshot: no second computation
+    session.run_until(lambda: not store.busy and store.result.fingerprint == second.fingerprint)
+    assert published.count(second.fingerprint) == 1

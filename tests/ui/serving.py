@@ -40,12 +40,15 @@ JS_SOURCE_DATA = """(cols) => {
 
 
 class Server:
-    """``python -m panel serve app.py --port 0 …`` as a subprocess; ``url`` once it runs."""
+    """``python -m panel serve app.py --port 0 …`` as a subprocess; ``url`` once it runs.
+
+    No ``--num-threads``: as ``make serve``, one session's widget events are processed in order
+    on the event loop (the heavy work runs on the dashboard's own worker threads)."""
 
     def __init__(self, *extra: str, app: Path | None = None, timeout: float = 90.0):
         app = app or ROOT / "app.py"
         cmd = [sys.executable, "-m", "panel", "serve", str(app), "--port", "0",
-               "--num-threads", "4", "--unused-session-lifetime", "2000",
+               "--unused-session-lifetime", "2000",
                "--check-unused-sessions", "500", *extra]
         env = dict(os.environ, PYTHONUNBUFFERED="1", BOKEH_LOG_LEVEL="info")
         self.proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,

@@ -10,12 +10,14 @@ quick progressive result.
 from __future__ import annotations
 
 import html
+from collections.abc import Callable
 from typing import Any
 
 import panel as pn
 import param
+from panel.io.state import set_curdoc
 
-from ..store import CaseResult, DataStore
+from ..store import CaseResult, DataStore, run_now
 
 STALE_OPACITY = "0.45"
 """Opacity of a pane whose data belong to an older snapshot."""
@@ -26,6 +28,27 @@ STATE_TEXT = {"current": "inputs {fp}", "updating": "updating… (shows inputs {
               "empty": "computing…"}
 STATE_COLOR = {"current": "#888", "updating": "#b35900", "invalid": "#b00020",
                "coarse": "#b35900", "empty": "#b35900"}
+
+
+def session_dispatcher() -> Callable[[Callable[[], None]], None]:
+    """``dispatch(fn)`` that runs ``fn`` on the current session's thread, in call order.
+
+    Served, that is the Bokeh document's event loop, where Panel processes this session's
+    widget events (when served without ``--num-threads``) and may change the page's models
+    directly: from the event loop ``fn`` runs at once, from any other thread (the workers of
+    :data:`~rail_dyn.dashboard.compute.EXECUTOR`) it is queued with
+    ``Document.add_next_tick_callback`` (Bokeh's one thread-safe document method) through
+    ``pn.state.execute``. ``param`` objects are not thread-safe, so the input model, the
+    store and the views are only ever changed there. Without a session: ``fn`` runs at once."""
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return run_now
+
+    def dispatch(fn: Callable[[], None]) -> None:
+        with set_curdoc(doc):
+            pn.state.execute(fn, schedule="auto")
+
+    return dispatch
 
 
 def freshness(store: DataStore, shown: CaseResult | None) -> str:

@@ -12,6 +12,7 @@ from each plot's toolbar. A newer request supersedes an older one (its result is
 
 from __future__ import annotations
 
+import html
 import io
 import logging
 import threading
@@ -175,15 +176,26 @@ class GroundView(StoreView):
             table = receiver_table(g, distances)
         except Exception as err:  # engine failure: message on the page, detail in the log
             log.exception("ground computation failed for inputs %s", result.fingerprint)
-            if self._current(token):
-                self.status.object = f"<b>ground field failed:</b> {err}"
+
+            def failed(err: Exception = err) -> None:
+                if self._current(token):
+                    self.status.object = f"<b>ground field failed:</b> {html.escape(str(err))}"
+
+            self.store.dispatch(failed)
             return
-        if not self._current(token):
-            return
-        try:
-            self._publish(result, g, histories, table)
-        except Exception:  # a failed page update must not vanish inside the executor
-            log.exception("ground view update failed for inputs %s", result.fingerprint)
+
+        def publish() -> None:  # on the session thread (the page's models live there)
+            if not self._current(token):
+                return
+            try:
+                self._publish(result, g, histories, table)
+            except Exception:  # a failed page update must not vanish inside the executor
+                log.exception("ground view update failed for inputs %s", result.fingerprint)
+                self.status.object = "<b>Showing the ground field failed</b>; the server log " \
+                                     "has the details."
+
+        if self._current(token):
+            self.store.dispatch(publish)
 
     def _publish(self, result: CaseResult, g: Any, histories: list, table: pd.DataFrame) -> None:
         with pn.io.hold():

@@ -132,12 +132,16 @@ class MeasurementsView(StoreView):
             except Exception:  # shown as a stale pane; the detail goes to the log
                 log.exception("computed Ledsgaard traces failed")
                 return
-            with self._lock:
-                if self._key != key:
-                    return
-                self.ledsgaard_pipe.send(data)
-                self.frame_ledsgaard.shown = result
-                self.frame_ledsgaard.mark(self.store)
+
+            def show() -> None:  # on the session thread (the page's models live there)
+                with self._lock:
+                    if self._key != key:
+                        return
+                    self.ledsgaard_pipe.send(data)
+                    self.frame_ledsgaard.shown = result
+                    self.frame_ledsgaard.mark(self.store)
+
+            self.store.dispatch(show)
 
         compute.EXECUTOR.submit(work)
 

@@ -76,19 +76,29 @@ class StudyView(StoreView):
         speeds = compute.study_speeds(inputs)
         self.progress.param.update(value=0, visible=True)
 
+        dispatch = self.store.dispatch  # the page is changed on the session thread only
+
         def progress(done: int, total: int) -> None:
-            self.progress.value = int(np.clip(100 * done / max(total, 1), 0, 100))
+            value = int(np.clip(100 * done / max(total, 1), 0, 100))
+            dispatch(lambda: setattr(self.progress, "value", value))
+
+        def show(fam: dict[str, pd.DataFrame]) -> None:
+            self.study = fam
+            self.pipe.send(fam)
+            self.progress.visible = False
+
+        def failed(err: Exception) -> None:
+            self.msg.param.update(object=f"The study failed ({type(err).__name__}: {err}).",
+                                  visible=True)
+            self.progress.visible = False
 
         def work() -> None:
             try:
                 fam = compute.run_study(base, label, values, speeds, progress)
-                self.study = fam
-                self.pipe.send(fam)
             except Exception as err:  # the message on the page, the detail in the log
                 log.exception("study failed")
-                self.msg.param.update(object=f"The study failed ({type(err).__name__}: "
-                                             f"{err}).", visible=True)
-            finally:
-                self.progress.visible = False
+                dispatch(lambda err=err: failed(err))
+                return
+            dispatch(lambda: show(fam))
 
         compute.EXECUTOR.submit(work)
