@@ -5,6 +5,7 @@ Uses a Winkler bed (no soil table to build) so each test takes about a second.""
 
 from __future__ import annotations
 
+import html
 import re
 import time
 import tomllib
@@ -132,6 +133,14 @@ def test_finite_run_with_progress_and_slider_after_run(app):
     # default observation point 218 m → Article II's averaging window 201–235 m
     assert res.finite.observation == pytest.approx((201.0, 235.0))
     assert not speed.run.disabled
+    # the finite solver's self-check is on the page, with its numbers and any warning
+    diag = res.finite.diagnostics
+    head = app.views["headline"].html.object
+    assert f"{100 * diag.window_residual:.2f} % of the peak" in head
+    if diag.steady_state_difference is not None:
+        assert f"{100 * diag.steady_state_difference:+.2f} % peak-to-peak" in head
+    for text in res.finite.warnings:  # rd.FiniteTrackWarning messages among them
+        assert html.escape(text) in head
     # a new speed after Run: a new snapshot without a finite result — never the old peaks
     store.state.speed_kmh = 160.0
     settle(app)

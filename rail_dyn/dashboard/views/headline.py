@@ -26,6 +26,22 @@ def _kmh(v: float) -> str:
     return f"{ms_to_kmh(v):.0f} km/h" if math.isfinite(v) else "–"
 
 
+def finite_check_rows(res: Any) -> list[tuple[str, str]]:
+    """The finite solver's self-check (``res.diagnostics``) as (label, value) rows: the
+    window's periodic image and the difference from the moving solver's steady state
+    (``rd.FiniteTrackWarning`` fires above 2 %; its message is listed under the numbers)."""
+    diag = getattr(res, "diagnostics", None)
+    if diag is None:
+        return []
+    rows = [("finite: window image", f"{100 * diag.window_residual:.2f} % of the peak")]
+    if diag.steady_state_difference is not None:
+        rows.append(("finite vs moving steady state",
+                     f"{100 * diag.steady_state_difference:+.2f} % peak-to-peak"))
+    elif diag.steady_state_note:
+        rows.append(("finite vs moving steady state", diag.steady_state_note))
+    return rows
+
+
 def verdict_html(result: CaseResult, margin: float) -> str:
     """HTML of the verdict of ``result`` with design margin ``margin`` (fraction of v_cr)."""
     v = result.verdict
@@ -65,6 +81,7 @@ def verdict_html(result: CaseResult, margin: float) -> str:
             ("DAF at this speed", f"{result.daf:.2f}" if math.isfinite(result.daf) else "–")]
     if inputs.method == "finite" and result.finite is None:
         rows.append(("finite solver", "not run for these inputs: press Run"))
+    rows += finite_check_rows(res)
     cells = "".join(f"<div class='rd-num'><div style='font-size:0.75em;color:#555'>"
                     f"{html.escape(k)}</div><div style='font-size:1.1em;font-weight:600'>"
                     f"{html.escape(val)}</div></div>" for k, val in rows)
