@@ -195,3 +195,23 @@ def test_lessons_set_valid_inputs_in_one_snapshot(key):
     assert len(seen) <= 1
     assert a.store.state.inputs.speed == pytest.approx(LESSONS[key].step(0).scenario.speeds[0])
     a.views["destroy"](None)
+
+
+def test_a_failed_action_is_shown_on_the_page_and_cleared_by_the_next_inputs(app, caplog):
+    """Served, ``create_app`` makes :meth:`Notices.callback_failed` the session's Panel
+    exception handler: whatever a widget callback raises (e.g. a param bounds error, which
+    names the parameter) is shown in the main area, not only in the server log."""
+    notices = app.views["notices"]
+    assert not notices.action.visible
+    try:
+        app.store.state.speed_kmh = 9999.0  # beyond the parameter's bounds: param raises
+    except ValueError as err:
+        with caplog.at_level("ERROR", logger="rail_dyn.dashboard"):
+            notices.callback_failed(err)
+    else:
+        pytest.fail("param accepted a speed beyond its bounds")
+    assert notices.action.visible and "speed_kmh" in notices.action.object
+    assert any("speed_kmh" in r.getMessage() for r in caplog.records)
+    app.store.state.speed_kmh = 120.0  # the next valid change clears it
+    settle(app)
+    assert not notices.action.visible
