@@ -13,6 +13,7 @@ here, in one place.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import math
 from collections.abc import Iterator
@@ -200,6 +201,13 @@ class SiteState(param.Parameterized):
         except SoilInputError as err:
             self.error = soil_error_message(err)
             return
+        edited = (not self._loading_preset and self.preset != CUSTOM
+                  and not _same_profile(profile, presets.site(self.preset)))
+        if edited:
+            # an edit away from the preset: the profile is named "custom" by this very
+            # validation (not only by the next one), so one edit gives one snapshot whether the
+            # table reports it in one event or two (Tabulator: the edit and the new value)
+            profile = dataclasses.replace(profile, name=CUSTOM)
         old = self._profile
         if old is not None and old.name == profile.name and _same_profile(profile, old):
             # the E–ν ↔ c_S–c_P conversion only rounds (12 digits): keep the exact profile, so
@@ -207,9 +215,8 @@ class SiteState(param.Parameterized):
             profile = old
         self._profile = profile
         self.error = ""
-        if not self._loading_preset and self.preset != CUSTOM:
-            if not _same_profile(profile, presets.site(self.preset)):
-                self.preset = CUSTOM
+        if edited:
+            self.preset = CUSTOM
 
     def mark_edited(self) -> None:
         """Call after editing ``layers`` in place (Tabulator edits mutate the frame)."""

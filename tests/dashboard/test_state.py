@@ -215,3 +215,21 @@ def test_track_forms_come_from_the_registry_metadata(model):
     setattr(st.track.params, field, -1.0)
     assert st.errors["track"].startswith(info[field].label)
     assert st.inputs is good
+
+
+def test_one_table_edit_is_one_snapshot_however_many_events_report_it():
+    """Served, Tabulator reports one cell edit twice (the edit event and the new value). The
+    first validation already names the edited profile "custom": a second report of the same
+    table makes no second snapshot (before, the first was named after the preset and the
+    second "custom" — two computations, and the page's inputs differed from a single
+    application of the same edit)."""
+    st = DashboardState()
+    assert st.site.preset == "ledsgaard"
+    seen = []
+    st.param.watch(lambda e: seen.append(e.new.fingerprint), "inputs")
+    df = st.site.layers.copy()
+    df.loc[3, "cs"] = 36.0
+    st.site.layers = df
+    assert st.site.preset == "custom" and st.inputs.soil.name == "custom"
+    st.site.layers = df.copy()  # the second report of the same edit
+    assert len(seen) == 1 and st.inputs.fingerprint == seen[0]

@@ -76,6 +76,30 @@ def wave_table_html(frame: pd.DataFrame) -> str:
             f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
 
 
+TABLE_CSS = """
+:host .tabulator {font-size: 0.85em}
+:host .tabulator .tabulator-col .tabulator-col-title {white-space: normal; text-overflow: clip;
+                                                      overflow-wrap: anywhere}
+"""
+"""The layer table's headers wrap instead of being cut to "c_S …" in the 420 px sidebar."""
+
+HALF_SPACE_TEXT = "∞ half-space"
+"""What the half-space row's thickness cell shows (the value itself stays NaN: no thickness)."""
+
+
+def layer_formatters() -> dict[str, Any]:
+    """Cell formatters of the layer table (new Bokeh models per session): values rounded for
+    display only (editing shows and keeps the exact value); the half-space thickness reads
+    :data:`HALF_SPACE_TEXT` instead of "NaN"."""
+    from bokeh.models.widgets.tables import NumberFormatter
+
+    fmt = {c: NumberFormatter(format="0.[000]", text_align="right")
+           for c in CS_CP_COLUMNS | E_NU_COLUMNS}
+    fmt["thickness"] = NumberFormatter(format="0.[000]", nan_format=HALF_SPACE_TEXT,
+                                       null_format=HALF_SPACE_TEXT, text_align="right")
+    return fmt
+
+
 def _alert(css: str) -> pn.pane.Alert:
     return pn.pane.Alert(" ", alert_type="danger", visible=False, css_classes=[css])
 
@@ -104,8 +128,9 @@ class SiteCard(StoreView):
             site.layers.copy(), show_index=False, layout="fit_columns",
             titles=ENTRY_MODES[site.entry_mode], editors=EDITORS[site.entry_mode],
             selectable="checkbox", sizing_mode="stretch_width", css_classes=["rd-layers"],
-            stylesheets=[":host .tabulator {font-size: 0.85em}"],
-            formatters={c: {"type": "plaintext"} for c in CS_CP_COLUMNS | E_NU_COLUMNS})
+            sortable=False,  # the row order is the layer order: no sort arrows, no reordering
+            header_tooltips=dict(ENTRY_MODES[site.entry_mode]),
+            stylesheets=[TABLE_CSS], formatters=layer_formatters())
         self.table.on_edit(self._on_table_edit)
         # Panel may process the table-edit event before the edited data (served with threads,
         # the two messages can race): the value event fires once the data has arrived.
@@ -158,6 +183,7 @@ class SiteCard(StoreView):
             try:
                 with pn.io.hold():
                     self.table.param.update(titles=ENTRY_MODES[mode], editors=EDITORS[mode],
+                                            header_tooltips=dict(ENTRY_MODES[mode]),
                                             value=site.layers.copy())
             finally:
                 self._pushing_table = False
