@@ -1,0 +1,329 @@
+"""Consistency of the served dashboard: after any sequence of user actions, every pane shows the
+result of the inputs on screen, and that result is the public API's.
+
+A seeded random driver runs :data:`N_SEQUENCES` sequences of 1–3 actions on the real ``app.py``
+in headless Chromium (layer edits, add/remove layer, presets, track-model switches, EI changes,
+Winkler on/off, lessons, a custom train, speed moves, scenario uploads). The actions of a
+sequence are fired back to back, faster than a computation takes. The same actions are replayed
+on an offline :class:`~rail_dyn.dashboard.state.DashboardState` (the expected inputs). After each
+sequence settles, the test asserts
+
+1. the inputs on screen are the replayed ones (``.rd-inputs-fp`` = offline fingerprint);
+2. every result pane's tag (``.rd-fp``) carries that fingerprint and is "current";
+3. the verdict's critical speed equals ``rd.critical_speed(...).sweep`` of the replayed inputs
+   and the plotted DAF curve equals ``rd.speed_sweep`` at the plotted speeds (public API).
+
+The core checks (:func:`check_daf_curve`, :func:`check_verdict`) need no fingerprint, so they
+also run against the old dashboard (see the issue-9 report: they fail there).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from serving import JS_SOURCE_DATA
+
+import rail_dyn as rd
+from rail_dyn import scenario
+from rail_dyn.dashboard.lessons import LESSONS
+from rail_dyn.dashboard.state import TRACK_MODELS, DashboardState
+from rail_dyn.solvers import SolverInputError
+from rail_dyn.units import kmh_to_ms
+
+pytestmark = [pytest.mark.ui, pytest.mark.timeout(3600)]  # a hang guard (a loaded machine)
+
+N_SEQUENCES = int(os.environ.get("RD_CONSISTENCY_SEQUENCES", "30"))
+"""Random action sequences (≥ 30 in CI; the variable only shortens local debugging runs)."""
+SEED = 20261216
+PRESETS = ("ledsgaard", "homogeneous_clay", "peat_over_sand")
+CS_CHOICES = (36.0, 41.0, 47.0)      # few values: repeated soils hit the shared cache
+H_CHOICES = (2.0, 3.0)
+SPEEDS_KMH = (70.0, 120.0, 160.0, 185.0, 230.0)
+EI_CHOICES = (40e6, 80e6, 160e6)
+DAF_RTOL = 2e-3
+"""Relative tolerance of the plotted DAF (float32 on the wire, speeds read back in km/h)."""
+
+
+# ------------------------------------------------------------------------------- page access
+def status(page) -> dict:
+    return json.loads(page.locator(".rd-status-data").get_attribute("data-status"))
+
+
+def settle(page, expected: str | None = None, timeout_s: float = 420.0) -> dict:
+    """Wait until the page is idle and shows the latest inputs' result (and, with
+    ``expected``, until its inputs have that fingerprint: the actions have all arrived)."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        s = status(page)
+        if not s["busy"] and s["result"] == s["inputs"] and expected in (None, s["inputs"]):
+            tags = pane_tags(page)
+            if tags and all(t["state"] == "current" and t["fp"] == s["inputs"] for t in tags):
+                return s
+        page.wait_for_timeout(150)
+    raise TimeoutError(f"the dashboard did not settle: {status(page)} {pane_tags(page)}")
+
+
+def pane_tags(page) -> list[dict]:
+    """The freshness tag of every rendered result pane."""
+    return page.evaluate("""() => {
+        const out = [];
+        const walk = (root) => root.querySelectorAll('*').forEach(el => {
+            if (el.classList && el.classList.contains('rd-fp')) out.push(el);
+            if (el.shadowRoot) walk(el.shadowRoot);
+        });
+        walk(document);
+        return out.map(e => ({pane: e.dataset.pane, fp: e.dataset.fp, state: e.dataset.state}));
+    }""")
+
+
+def daf_curve(page) -> tuple[np.ndarray, np.ndarray]:
+    """The plotted DAF curve: speeds (km/h) and DAF, read from the page's Bokeh data."""
+    data = [d for d in page.evaluate(JS_SOURCE_DATA, ["v", "daf"]) if len(d["v"]) > 5]
+    assert data, "no DAF curve on the page"
+    return np.asarray(data[0]["v"], float), np.asarray(data[0]["daf"], float)
+
+
+def verdict(page) -> dict:
+    return json.loads(page.locator(".rd-verdict").get_attribute("data-verdict"))
+
+
+# ------------------------------------------------------------------------------- core checks
+def offline_critical(inputs):
+    """``rd.critical_speed`` of ``inputs`` (None when it finds no resonance)."""
+    from rail_dyn.dashboard.compute import critical_n_speeds  # the dashboard's grid size
+
+    try:
+        return rd.critical_speed(inputs.soil, inputs.track, inputs.train,
+                                 coupling=inputs.coupling, f_max=inputs.f_max,
+                                 n_speeds=critical_n_speeds(inputs))
+    except SolverInputError:
+        return None
+
+
+def check_daf_curve(page, inputs) -> float:
+    """The plotted DAF curve equals ``rd.speed_sweep`` of ``inputs`` at the plotted speeds;
+    returns the worst relative difference."""
+    v_kmh, daf = daf_curve(page)
+    ref = rd.speed_sweep(inputs.soil, inputs.track, inputs.train, kmh_to_ms(v_kmh),
+                         coupling=inputs.coupling, f_max=inputs.f_max)
+    expected = ref["daf"].to_numpy()
+    rel = float(np.max(np.abs(daf - expected) / np.abs(expected)))
+    assert rel <= DAF_RTOL, f"DAF curve differs from the API's by {rel:.2e} (relative)"
+    return rel
+
+
+def check_verdict(page, inputs, crit) -> None:
+    """The verdict's critical speed is the API's refined sweep maximum; the line speed ratio
+    is the line speed over it."""
+    v = verdict(page)
+    assert v["critical_speed"] == pytest.approx(crit.sweep, rel=1e-9)
+    assert v["ratio"] == pytest.approx(inputs.speed / crit.sweep, rel=1e-9)
+    v_kmh, daf = daf_curve(page)
+    assert abs(v_kmh[int(np.argmax(daf))] - crit.sweep * 3.6) <= 2.0
+
+
+# ------------------------------------------------------------------------------- actions
+class Driver:
+    """Performs one action on the page and replays it on the offline input model."""
+
+    def __init__(self, page, tmp: Path, rng: random.Random) -> None:
+        self.page, self.tmp, self.rng = page, tmp, rng
+        self.st = DashboardState()
+        self.n_files = 0
+        self.log: list[str] = []
+
+    # helpers
+    def _select(self, css: str, label: str) -> None:
+        self.page.locator(f"{css} select").select_option(label=label)
+
+    def _live_tab(self) -> None:
+        self.page.get_by_role("tab", name="Live").click()
+
+    def _edit_cell(self, row: int, field: str, value: float) -> None:
+        text = f"{value:g}"
+        for _ in range(3):  # a click that lands while the table re-renders is lost: retry
+            cell = self.page.locator(f".rd-layers .tabulator-row >> nth={row}").locator(
+                f'.tabulator-cell[tabulator-field="{field}"]')
+            cell.click()
+            editor = cell.locator("input")
+            try:
+                editor.fill(text, timeout=2000)
+                editor.press("Enter")
+            except Exception:
+                continue
+            if cell.text_content().strip() == text:
+                return
+        raise AssertionError(f"could not edit row {row} {field}")
+
+    # actions: each returns a description
+    def edit_layer(self) -> str:
+        site = self.st.site
+        n = len(site.layers)
+        row = self.rng.randrange(n)
+        if self.rng.random() < 0.7 or n == 1 or row == n - 1:
+            field, value = "cs", self.rng.choice(CS_CHOICES)
+            if value * 1.8 > site.layers.loc[row, "cp"]:
+                value = min(CS_CHOICES)
+        else:
+            field, value = "thickness", self.rng.choice(H_CHOICES)
+        self._edit_cell(row, field, value)
+        df = site.layers.copy()
+        df.loc[row, field] = value
+        site.layers = df
+        return f"layer {row + 1} {field}={value:g}"
+
+    def add_layer(self) -> str:
+        self.page.locator(".rd-add-layer button").click()
+        self.st.site.add_layer()
+        return "add layer"
+
+    def remove_layer(self) -> str:
+        self.page.locator(".rd-remove-layer button").click()
+        self.st.site.remove_layer()
+        return "remove layer"
+
+    def preset(self) -> str:
+        name = self.rng.choice([p for p in PRESETS if p != self.st.site.preset])
+        self._select(".rd-preset", name)
+        self.st.site.preset = name
+        return f"preset {name}"
+
+    def track_model(self) -> str:
+        # Models 1 and 2: Model 3's sweep costs tens of seconds per new soil on a loaded
+        # machine (its receptance is a finite-element solve per wavenumber)
+        label = self.rng.choice([m for m, key in TRACK_MODELS.items()
+                                 if key in ("model1", "model2") and m != self.st.track.model])
+        self._select(".rd-track-model", label)
+        self.st.track.model = label
+        return f"track {TRACK_MODELS[label]}"
+
+    def ei(self) -> str:
+        value = self.rng.choice([e for e in EI_CHOICES if e != self.st.track.params.EI])
+        box = self.page.locator(".rd-track-fields input").first
+        box.fill(f"{value:.0f}")
+        box.press("Enter")
+        self.st.track.params.EI = value
+        return f"EI={value:g}"
+
+    def winkler(self) -> str:
+        new = "layered" if self.st.site.foundation == "winkler" else "winkler"
+        self.page.locator(".rd-foundation").get_by_role("button", name=new).click()
+        self.st.site.foundation = new
+        return f"ground {new}"
+
+    def lesson(self) -> str:
+        key = self.rng.choice(list(LESSONS))
+        self.page.get_by_role("tab", name="Lessons").click()
+        self.page.locator(".rd-lesson select").select_option(label=LESSONS[key].title)
+        self.st.apply_scenario(LESSONS[key].step(0).scenario)
+        self._live_tab()
+        return f"lesson {key}"
+
+    def custom_train(self) -> str:
+        n = self.rng.choice((2, 4, 6))
+        rows = "\n".join(f"{3.0 * i:g},{self.rng.choice((100, 150, 180))}" for i in range(n))
+        data = f"x,load\n{rows}\n".encode()
+        self.n_files += 1
+        path = self.tmp / f"train{self.n_files}.csv"
+        path.write_bytes(data)
+        self.page.locator(".rd-train-upload input[type=file]").set_input_files(str(path))
+        self.st.train.set_custom_csv(data)
+        return f"custom train {n} axles"
+
+    def speed_keys(self) -> str:
+        handle = self.page.locator(".rd-speed .noUi-handle").first
+        handle.focus()
+        key = self.rng.choice(("ArrowRight", "ArrowLeft"))
+        for _ in range(self.rng.randrange(1, 6)):
+            self.page.keyboard.press(key)
+        self.page.wait_for_timeout(300)  # the last throttled release reaches the server
+        shown = float(handle.get_attribute("aria-valuenow"))
+        self.st.speed_kmh = shown
+        return f"slider {shown:g}"
+
+    def speed_typed(self) -> str:
+        value = self.rng.choice([v for v in SPEEDS_KMH if v != self.st.speed_kmh])
+        box = self.page.locator(".rd-speed-typed input")
+        box.fill(f"{value:g}")
+        box.press("Enter")
+        self.st.speed_kmh = value
+        return f"typed {value:g}"
+
+    def upload(self) -> str:
+        other = DashboardState(speed_kmh=self.rng.choice(SPEEDS_KMH))
+        other.site.preset = self.rng.choice(PRESETS)
+        other.train.kind = self.rng.choice(("X2000 axles", "X2000 bogies"))
+        text = scenario.dumps(other.to_scenario())
+        self.n_files += 1
+        path = self.tmp / f"scenario{self.n_files}.toml"
+        path.write_text(text)
+        self.page.locator(".rd-up-toml input[type=file]").set_input_files(str(path))
+        self.st.apply_scenario(scenario.loads(text))
+        return f"upload {other.site.preset} {other.speed_kmh:g} km/h"
+
+    def choices(self) -> list:
+        layered = self.st.site.foundation == "layered"
+        acts = [self.track_model, self.winkler, self.speed_keys, self.speed_typed,
+                self.lesson, self.custom_train, self.upload]
+        if layered:  # the site inputs are disabled on a Winkler bed
+            acts += [self.preset, self.edit_layer, self.edit_layer, self.add_layer]
+            if len(self.st.site.layers) > 2:
+                acts.append(self.remove_layer)
+        if self.st.track.model_key == "model1":
+            acts.append(self.ei)
+        return acts
+
+    def sequence(self) -> list[str]:
+        done = []
+        for _ in range(self.rng.randrange(1, 4)):
+            done.append(self.rng.choice(self.choices())())
+        return done
+
+
+def test_every_pane_shows_the_inputs_on_screen(page, server, tmp_path):
+    rng = random.Random(SEED)
+    page.goto(server.url, timeout=180_000)
+    page.locator(".rd-verdict").wait_for(timeout=240_000)
+    driver = Driver(page, tmp_path, rng)
+    settle(page, driver.st.inputs.fingerprint)
+    worst = 0.0
+    crit_cache: dict[str, object] = {}
+    t0 = time.monotonic()
+    for i in range(N_SEQUENCES):
+        t_seq = time.monotonic()
+        actions = driver.sequence()
+        expected = driver.st.inputs
+        where = f"sequence {i} {actions}"
+        assert driver.st.errors == {}, where
+        try:
+            settle(page, expected.fingerprint)
+        except TimeoutError as err:
+            raise AssertionError(f"{where}: the inputs on screen never became the replayed "
+                                 f"ones ({expected.fingerprint}): {err}\nserver log (end):\n"
+                                 f"{server.log[-4000:]}") from None
+        tags = pane_tags(page)
+        names = {t["pane"] for t in tags}
+        assert {"snapshot", "history", "spectrum", "daf", "peaks", "dispersion", "headline",
+                "speed_info"} <= names, where
+        assert all(t["fp"] == expected.fingerprint and t["state"] == "current" for t in tags), \
+            f"{where}: {tags}"
+        key = expected.fingerprint
+        if key not in crit_cache:
+            crit_cache[key] = offline_critical(expected)
+        crit = crit_cache[key]
+        if crit is not None:
+            check_verdict(page, expected, crit)
+        worst = max(worst, check_daf_curve(page, expected))
+        driver.log.append(f"{i}: {actions} → {expected.fingerprint} "
+                          f"(settled after {time.monotonic() - t_seq:.1f} s)")
+        print(driver.log[-1], flush=True)
+    print(f"\n{N_SEQUENCES} sequences in {time.monotonic() - t0:.0f} s; worst DAF difference "
+          f"{worst:.1e}\n" + "\n".join(driver.log))
+    assert math.isfinite(worst)
