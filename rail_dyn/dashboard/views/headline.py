@@ -102,7 +102,9 @@ class HeadlineView(StoreView):
         self.html = pn.pane.HTML("", css_classes=["rd-headline"], sizing_mode="stretch_width")
         self.margin = pn.widgets.FloatInput.from_param(
             self.store.param.design_margin, width=230, css_classes=["rd-margin"],
-            name="Design margin (× v_cr; 0.7 is a common rule of thumb)")
+            name="Design margin (× v_cr)",
+            description="Highest allowed line speed as a fraction of the critical speed; 0.7 "
+                        "is a common rule of thumb.")
         self.frame = PaneFrame("headline", self.html, sizing_mode="stretch_width")
         self.frames = [self.frame]
         self._layout = pn.Row(self.frame.layout, self.margin, sizing_mode="stretch_width")

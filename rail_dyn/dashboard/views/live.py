@@ -140,7 +140,11 @@ class LiveView(StoreView):
             * mk(line, streams=[self.speed_stream]),
         }
         # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
-        return {k: dm.opts(*live_opts()) for k, dm in dms.items()}
+        out = {k: dm.opts(*live_opts()) for k, dm in dms.items()}
+        # the modal curves' legend below the map, not over it
+        out["dispersion"] = out["dispersion"].opts(hv.opts.Overlay(legend_position="bottom",
+                                                                   legend_cols=1))
+        return out
 
     def render(self, result: CaseResult) -> None:
         """Send every plot the data of ``result`` (one snapshot), then tag the panes."""

@@ -138,7 +138,7 @@ class TeachingLiveView(LiveView):
         self.pin_pipe = hv.streams.Pipe(data=None)
         self.pinned: PinnedCase | None = None
         super().__init__(**params)
-        self.pin_button = pn.widgets.Button(label="📌 Pin this case", width=150,
+        self.pin_button = pn.widgets.Button(label="Pin this case", width=150,
                                             css_classes=["rd-pin"])
         self.unpin_button = pn.widgets.Button(label="Unpin", width=90, disabled=True,
                                               css_classes=["rd-unpin"])
@@ -175,10 +175,13 @@ class TeachingLiveView(LiveView):
         # empty entries hidden (an unpinned curve lists nothing); no legend on the snapshot
         # and history (the bar names the pinned case).
         legend = {"snapshot": False, "history": False, "daf": True, "peaks": True}
+        # Below the plot, not beside it: at the half-page width a legend on the right (the
+        # peaks plot's four long entries) left the plot itself about 100 px wide.
         for name, fn in extra.items():
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
             dms[name] = (dms[name] * pinned).opts(
-                *live_opts(), hv.opts.Overlay(show_legend=legend[name], legend_position="right",
+                *live_opts(), hv.opts.Overlay(show_legend=legend[name], legend_position="bottom",
+                                              legend_cols=2,
                                               hooks=[plots.hide_empty_legend_items]))
         return dms
 
