@@ -135,6 +135,11 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     """Compose one session's page (call once per session; ``panel serve app.py``)."""
     global _WARMED
     _ensure_extension()
+    if pn.config.nthreads:
+        log.warning("served with --num-threads %s: Panel then handles one session's events "
+                    "concurrently, and the dashboard's input model (param) is not thread-safe; "
+                    "serve without it (the computations have their own worker threads)",
+                    pn.config.nthreads)
     with SESSIONS_LOCK:
         first, _WARMED = not _WARMED, True
     if first:  # fill the shared cache for the default site as soon as the server starts
