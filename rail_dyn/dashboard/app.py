@@ -180,9 +180,17 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         favicon=str(LOGO) if LOGO.exists() else None,
         sidebar_width=420, header_background="#1f4e79")
     template.sidebar.extend([*sidebar, downloads, status])
+    tab_bar = pn.Tabs(*tabs.items(), dynamic=True, sizing_mode="stretch_width")
+
+    def follow_tabs(*_: Any) -> None:  # views with costly off-screen work wait until shown
+        for i, view in enumerate(tabs.values()):
+            if "shown" in view.param:
+                view.shown = i == tab_bar.active
+
+    tab_bar.param.watch(follow_tabs, "active")
+    follow_tabs()
     template.main.extend([
-        pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), notices, headline,
-        pn.Tabs(*tabs.items(), dynamic=True, sizing_mode="stretch_width")])
+        pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), notices, headline, tab_bar])
     template.store = store  # for tests and benchmarks
     template.views = {"tabs": tabs, "sidebar": sidebar, "downloads": downloads,
                       "status": status, "headline": headline, "notices": notices,

@@ -22,6 +22,7 @@ import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
+import param
 
 from ...ground import ground_response
 from ...ground import plots as gplots
@@ -51,10 +52,17 @@ def ground_opts() -> tuple:
 
 
 class GroundView(StoreView):
-    """Surface field, receiver histories and PPV versus distance of the current inputs."""
+    """Surface field, receiver histories and PPV versus distance of the current inputs.
+
+    ``shown`` is False while the tab is not on screen (``create_app`` follows the tabs): the
+    field (tenths of a second of CPU per result) is then not computed for every slider move; it
+    is computed for the latest result when the tab is opened."""
+
+    shown = param.Boolean(default=True, doc="The tab is on screen (compute the field).")
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
+        self.param.watch(self._on_shown, "shown")
         self._lock = threading.Lock()
         self._token = 0
         self._request: tuple | None = None
@@ -118,8 +126,14 @@ class GroundView(StoreView):
         if self.store.result is not None:
             self.render(self.store.result)
 
+    def _on_shown(self, event: Any) -> None:
+        if event.new and self.store.result is not None:
+            self.render(self.store.result)
+
     def render(self, result: CaseResult) -> None:
         """Queue the ground computation of ``result``'s inputs (returns at once)."""
+        if not self.shown:
+            return  # computed when the tab is opened (its panes say "updating…" meanwhile)
         try:
             distances = parse_distances(self.distances.value)
         except GroundInputError as err:
