@@ -75,13 +75,21 @@ def settle(page) -> dict:  # noqa: ANN001
 
 
 def edit_cell(page, row: int, field: str, value: str) -> None:  # noqa: ANN001
-    """Type ``value`` into a cell of the layer table."""
-    cell = page.locator(f".rd-layers .tabulator-row >> nth={row}").locator(
-        f'.tabulator-cell[tabulator-field="{field}"]')
-    cell.click()
-    editor = cell.locator("input")
-    editor.fill(value)
-    editor.press("Enter")
+    """Type ``value`` into a cell of the layer table (a click that lands while the table
+    re-renders opens no editor: retried, as in the consistency test)."""
+    for _ in range(5):
+        cell = page.locator(f".rd-layers .tabulator-row >> nth={row}").locator(
+            f'.tabulator-cell[tabulator-field="{field}"]')
+        cell.click()
+        editor = cell.locator("input")
+        try:
+            editor.fill(value, timeout=3000)
+            editor.press("Enter")
+        except Exception:  # noqa: BLE001 - Playwright's timeout: click again
+            continue
+        if cell.text_content().strip() == value:
+            return
+    raise RuntimeError(f"could not edit row {row} {field}")
 
 
 def main() -> None:
