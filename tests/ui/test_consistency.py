@@ -144,7 +144,7 @@ class Driver:
         self.page.locator(f"{css} select").select_option(label=label)
 
     def _live_tab(self) -> None:
-        self.page.get_by_role("tab", name="Live").click()
+        self.page.locator(".bk-tab", has_text="Live").first.click()
 
     def _edit_cell(self, row: int, field: str, value: float) -> None:
         text = f"{value:g}"
@@ -220,7 +220,7 @@ class Driver:
 
     def lesson(self) -> str:
         key = self.rng.choice(list(LESSONS))
-        self.page.get_by_role("tab", name="Lessons").click()
+        self.page.locator(".bk-tab", has_text="Lessons").first.click()
         self.page.locator(".rd-lesson select").select_option(label=LESSONS[key].title)
         self.st.apply_scenario(LESSONS[key].step(0).scenario)
         self._live_tab()
