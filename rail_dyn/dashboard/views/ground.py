@@ -132,8 +132,6 @@ class GroundView(StoreView):
 
     def render(self, result: CaseResult) -> None:
         """Queue the ground computation of ``result``'s inputs (returns at once)."""
-        if not self.shown:
-            return  # computed when the tab is opened (its panes say "updating…" meanwhile)
         try:
             distances = parse_distances(self.distances.value)
         except GroundInputError as err:
@@ -157,6 +155,8 @@ class GroundView(StoreView):
             self.mark()
             return
         self.note.visible = False
+        if not self.shown:
+            return  # computed when the tab is opened (its panes say "updating…" meanwhile)
         # the coarse first result and the refined one share a fingerprint: both are shown
         request = (result.fingerprint, result.coarse, tuple(distances), self.quantity.value)
         with self._lock:

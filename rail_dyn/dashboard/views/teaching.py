@@ -182,7 +182,8 @@ class TeachingLiveView(LiveView):
             dms[name] = (dms[name] * pinned).opts(
                 *live_opts(), hv.opts.Overlay(show_legend=legend[name], legend_position="bottom",
                                               legend_cols=2,
-                                              hooks=[plots.hide_empty_legend_items]))
+                                              hooks=[plots.hide_empty_legend_items,
+                                                     *self.marker_hooks(name)]))
         return dms
 
     # ------------------------------------------------------------------ pin
