@@ -180,8 +180,9 @@ class TeachingLiveView(LiveView):
         for name, fn in extra.items():
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
             dms[name] = (dms[name] * pinned).opts(
-                *live_opts(), hv.opts.Overlay(show_legend=legend[name], legend_position="bottom",
-                                              legend_cols=2,
+                *live_opts(), hv.opts.Overlay(show_legend=legend[name],
+                                              legend_position="bottom" if legend[name]
+                                              else "right",
                                               hooks=[plots.hide_empty_legend_items,
                                                      *self.marker_hooks(name)]))
         return dms
