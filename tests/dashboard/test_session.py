@@ -84,11 +84,13 @@ def test_every_pane_shows_the_fingerprint_of_the_inputs(app):
 
 def test_winkler_bed_replaces_dispersion_plot_and_disables_layer_table(app):
     live = app.views["tabs"]["Live"]
-    assert not live.panes["dispersion"].visible and live.winkler_note.visible
+    assert not live.disp_box.visible and live.winkler_note.visible
     site = app.views["sidebar"][0]
     assert site.table.disabled and site.add.disabled
     app.store.state.site.foundation = "layered"
     assert not site.table.disabled
+    settle(app)
+    assert live.disp_box.visible and not live.winkler_note.visible
 
 
 def test_invalid_input_shows_message_marks_plots_and_keeps_the_result(app):
@@ -215,3 +217,37 @@ def test_a_failed_action_is_shown_on_the_page_and_cleared_by_the_next_inputs(app
     app.store.state.speed_kmh = 120.0  # the next valid change clears it
     settle(app)
     assert not notices.action.visible
+
+
+def test_one_view_failing_to_render_does_not_freeze_the_others(app, monkeypatch):
+    """The browser failure of issue 9 (every Live pane and the headline stuck "updating…" after
+    a Winkler switch) in process: a view's render raised inside the result's watchers and
+    param stopped calling the views after it. Now every other view shows the new result, the
+    failed one keeps saying "updating…", and the page names the failure."""
+    live = app.views["tabs"]["Live"]
+
+    def broken(result):
+        raise TypeError("a render that fails")
+
+    monkeypatch.setattr(live, "render", broken)
+    app.store.state.speed_kmh = 171.0
+    settle(app)
+    fp = app.store.inputs.fingerprint
+    tags = fingerprints(app)
+    assert tags["headline"] == (fp, "current") and tags["speed_info"] == (fp, "current")
+    assert tags["animation"] == (fp, "current")
+    assert tags["snapshot"][1] == "updating" and tags["snapshot"][0] != fp
+    assert "failed" in app.store.error and app.views["notices"].failed.visible
+
+
+def test_winkler_switch_hides_the_map_box_not_the_plot_pane(app):
+    """Served, toggling the HoloViews pane's own ``visible`` raised in Panel 1.9 (its Bokeh
+    stylesheets copied into a str list): the map is hidden through its box."""
+    live = app.views["tabs"]["Live"]
+    app.store.state.site.foundation = "layered"
+    settle(app)
+    app.store.state.site.foundation = "winkler"
+    settle(app)
+    assert live.panes["dispersion"].visible  # never toggled
+    assert not live.disp_box.visible and live.winkler_note.visible
+    assert all(state == "current" for _, state in fingerprints(app).values())

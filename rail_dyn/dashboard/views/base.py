@@ -10,6 +10,7 @@ quick progressive result.
 from __future__ import annotations
 
 import html
+import logging
 from collections.abc import Callable
 from typing import Any
 
@@ -18,6 +19,8 @@ import param
 from panel.io.state import set_curdoc
 
 from ..store import CaseResult, DataStore, run_now
+
+log = logging.getLogger("rail_dyn.dashboard")
 
 STALE_OPACITY = "0.45"
 """Opacity of a pane whose data belong to an older snapshot."""
@@ -103,8 +106,19 @@ class StoreView(pn.viewable.Viewer):
         self.store.state.param.watch(self._on_inputs, "errors")
 
     def _on_result(self, event: param.parameterized.Event) -> None:
-        if event.new is not None:
-            self.render(event.new)
+        # One view failing to show a result must not stop the others: param calls the
+        # result's watchers one after another and an exception ends the chain, which left
+        # every later pane on the older result. The failed view's panes keep saying
+        # "updating…" (they do show older data) and the page says what failed.
+        try:
+            if event.new is not None:
+                self.render(event.new)
+        except Exception:
+            log.exception("%s failed to show the result %s", type(self).__name__,
+                          event.new.fingerprint if event.new is not None else "")
+            self.store.error = (f"Showing the new result failed in the "
+                                f"{type(self).__name__.removesuffix('View')} view; its panes "
+                                "keep the older result (details in the server log).")
         self.mark()
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:

@@ -118,8 +118,14 @@ class LiveView(StoreView):
         self.winkler_note = pn.pane.Markdown(WINKLER_DISPERSION_TEXT, visible=False,
                                              css_classes=["rd-winkler-note"],
                                              sizing_mode="stretch_width")
+        # The Winkler bed hides the dispersion map through this box, never through the
+        # HoloViews pane itself: served, setting that pane's ``visible`` made Panel 1.9 copy its
+        # Bokeh stylesheets (ImportedStyleSheet objects) into a list-of-str parameter, which
+        # raised inside the result's watchers, and every later view kept the older result.
+        self.disp_box = pn.Column(self.panes["dispersion"], sizing_mode="stretch_width")
+        contents = {**self.panes, "dispersion": self.disp_box}
         self.frame = {name: PaneFrame(name, pane, sizing_mode="stretch_width")
-                      for name, pane in self.panes.items()}
+                      for name, pane in contents.items()}
         self.frame["dispersion"].layout.append(self.winkler_note)
         self.frames = list(self.frame.values())
         f = self.frame
@@ -220,7 +226,7 @@ class LiveView(StoreView):
                 self._disp_fmax = float(d.f[-1])
                 self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
-            self.panes["dispersion"].visible = layered
+            self.disp_box.visible = layered
             self.winkler_note.visible = not layered
             self.markers.move(inputs.speed)
             for frame in self.frames:
