@@ -195,10 +195,11 @@ class LiveView(StoreView):
         out = {k: dm.opts(*live_opts()) for k, dm in dms.items()}
         out["daf"] = out["daf"].opts(hv.opts.Overlay(hooks=self.marker_hooks("daf")))
         out["peaks"] = out["peaks"].opts(hv.opts.Overlay(hooks=self.marker_hooks("peaks")))
-        # the modal curves' legend below the map, not over it
+        # the modal curves' legend bottom right, where no mode propagates (below the slowest
+        # wave speed), not over the modes
         out["dispersion"] = out["dispersion"].opts(
             hv.opts.Image(hooks=self.marker_hooks("dispersion")),
-            hv.opts.Overlay(legend_position="bottom", legend_cols=1,
+            hv.opts.Overlay(legend_position="bottom_right",
                             hooks=self.marker_hooks("dispersion")))
         return out
 

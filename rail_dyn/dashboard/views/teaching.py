@@ -175,14 +175,15 @@ class TeachingLiveView(LiveView):
         # empty entries hidden (an unpinned curve lists nothing); no legend on the snapshot
         # and history (the bar names the pinned case).
         legend = {"snapshot": False, "history": False, "daf": True, "peaks": True}
-        # Below the plot, not beside it: at the half-page width a legend on the right (the
-        # peaks plot's four long entries) left the plot itself about 100 px wide.
+        # Inside the plot, top left (low speeds: nothing drawn there), not beside it: at the
+        # half-page width a legend on the right (the peaks plot's four long entries) left the
+        # plot itself about 100 px wide; one below it gave Bokeh "cannot find a view for
+        # Legend" console errors on updates.
         for name, fn in extra.items():
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
             dms[name] = (dms[name] * pinned).opts(
                 *live_opts(), hv.opts.Overlay(show_legend=legend[name],
-                                              legend_position="bottom" if legend[name]
-                                              else "right",
+                                              legend_position="top_left",
                                               hooks=[plots.hide_empty_legend_items,
                                                      *self.marker_hooks(name)]))
         return dms
