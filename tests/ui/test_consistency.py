@@ -144,7 +144,16 @@ class Driver:
         self.page.locator(f"{css} select").select_option(label=label)
 
     def _live_tab(self) -> None:
-        self.page.locator(".bk-tab", has_text="Live").first.click()
+        # a click that lands while the page re-renders (a lesson sets every input) can be
+        # lost: click until the Live tab's panes are on the page
+        for _ in range(5):
+            self.page.locator(".bk-tab", has_text="Live").first.click()
+            try:
+                self.page.locator('.rd-fp[data-pane="snapshot"]').wait_for(timeout=15_000)
+                return
+            except Exception:  # noqa: BLE001 - Playwright's timeout: click again
+                continue
+        raise AssertionError("the Live tab did not open")
 
     def _edit_cell(self, row: int, field: str, value: float) -> None:
         text = f"{value:g}"
