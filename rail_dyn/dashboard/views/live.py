@@ -2,9 +2,8 @@
 dispersion diagram — every pane from one complete result, each with its freshness tag.
 
 Data go through ``hv.streams.Pipe`` s into ``hv.DynamicMap`` s, so the plots update in place
-(zoom kept, framewise ranges). A speed change re-sends the case and moves the speed marks
-(Bokeh annotations, :class:`SpeedMarkers`); the sweep and dispersion data are re-sent only when
-they are other objects (another site).
+(zoom kept, framewise ranges). A speed change re-sends the case and the speed markers; the
+sweep and dispersion data are re-sent only when they are other objects (another site).
 """
 
 from __future__ import annotations
@@ -44,60 +43,6 @@ def _empty_snapshot() -> hv.Overlay:
     return plots.deflection_snapshot([0.0, 1.0], [0.0, 0.0], [], moving_frame=True)
 
 
-class SpeedMarkers:
-    """The current-speed marks of the versus-speed plots (a dashed vertical line at v km/h) and
-    of the dispersion map (the line f = v·k/2π), as Bokeh annotations moved in place.
-
-    A speed change then sends two numbers to the page instead of re-rendering the DAF, peaks
-    and dispersion overlays (their curves and image unchanged): HoloViews took about half a
-    second of server time per slider move for that. :meth:`hook` is a HoloViews plot hook that
-    adds the annotation to each figure once (a figure is re-created when its tab is shown
-    again); :meth:`move` sets the speed (m/s)."""
-
-    TAG = "rd-speed-marker"
-
-    def __init__(self) -> None:
-        self.speed = float("nan")
-        self._items: list[tuple[str, Any]] = []
-
-    def hook(self, kind: str) -> Any:
-        """A plot hook adding the mark: ``kind`` 'v' (vertical line, km/h) or 'fk' (line
-        through the origin of the f–k map)."""
-        def add(plot: Any, element: Any) -> None:
-            from bokeh.models import Slope, Span
-
-            fig = plot.state
-            if any(self.TAG in (getattr(a, "tags", None) or []) for a in fig.center):
-                return
-            if kind == "v":
-                ann = Span(dimension="height", line_color="black", line_dash="dashed",
-                           line_width=1, tags=[self.TAG])
-            else:
-                ann = Slope(y_intercept=0.0, line_color="white", line_dash="dashed",
-                            line_width=2, tags=[self.TAG])
-            self._place(kind, ann)
-            fig.add_layout(ann)
-            self._items.append((kind, ann))
-
-        return add
-
-    def _place(self, kind: str, ann: Any) -> None:
-        v = self.speed
-        ok = bool(np.isfinite(v) and v > 0)
-        if kind == "v":
-            ann.update(location=float(ms_to_kmh(v)) if ok else 0.0, visible=ok)
-        else:
-            ann.update(gradient=v / (2 * np.pi) if ok else 0.0, visible=ok)
-
-    def move(self, speed: float) -> None:
-        """Put every mark at ``speed`` (m/s); marks of figures no longer shown are dropped."""
-        self.speed = float(speed)
-        if any(a.document is not None for _, a in self._items):  # served: drop closed figures
-            self._items = [(k, a) for k, a in self._items if a.document is not None]
-        for kind, ann in self._items:
-            self._place(kind, ann)
-
-
 class LiveView(StoreView):
     """The live plots of the current case (moving solver, or the finite run when asked)."""
 
@@ -107,7 +52,7 @@ class LiveView(StoreView):
         self.case_pipe = hv.streams.Pipe(data=None)
         self.sweep_pipe = hv.streams.Pipe(data=None)
         self.disp_pipe = hv.streams.Pipe(data=None)
-        self.markers = SpeedMarkers()
+        self.speed_stream = hv.streams.Stream.define("Speed", speed=float("nan"))()
         self._sent_sweep: Any = None
         self._sent_disp: Any = None
         self._disp_k = (0.1, 1.0)
@@ -182,34 +127,27 @@ class LiveView(StoreView):
             return plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
                                             wave_speeds=d.guides)
 
+        def marker(speed: float) -> hv.VLine:
+            return plots.speed_marker(speed)
+
+        def line(speed: float) -> hv.Curve:
+            return plots.speed_line(speed if np.isfinite(speed) else None, self._disp_k,
+                                    self._disp_fmax)
+
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(snap, streams=[self.case_pipe]),
             "history": mk(hist, streams=[self.case_pipe]),
             "spectrum": mk(spec, streams=[self.case_pipe]),
-            "daf": mk(daf, streams=[self.sweep_pipe]),
-            "peaks": mk(peaks, streams=[self.sweep_pipe]),
-            "dispersion": mk(disp, streams=[self.disp_pipe]),
+            "daf": mk(daf, streams=[self.sweep_pipe]) * mk(marker, streams=[self.speed_stream]),
+            "peaks": mk(peaks, streams=[self.sweep_pipe])
+            * mk(marker, streams=[self.speed_stream]),
+            "dispersion": mk(disp, streams=[self.disp_pipe])
+            * mk(line, streams=[self.speed_stream]),
         }
         # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
         out = {k: dm.opts(*live_opts()) for k, dm in dms.items()}
-        out["daf"] = out["daf"].opts(hv.opts.Overlay(hooks=self.marker_hooks("daf")))
-        out["peaks"] = out["peaks"].opts(hv.opts.Overlay(hooks=self.marker_hooks("peaks")))
-        # the modal curves' legend bottom right, where no mode propagates (below the slowest
-        # wave speed), not over the modes
-        out["dispersion"] = out["dispersion"].opts(
-            hv.opts.Image(hooks=self.marker_hooks("dispersion")),
-            hv.opts.Overlay(legend_position="bottom_right",
-                            hooks=self.marker_hooks("dispersion")))
         return out
-
-    def marker_hooks(self, name: str) -> list:
-        """Plot hooks of pane ``name`` that draw its current-speed mark (:class:`SpeedMarkers`)."""
-        if name in ("daf", "peaks"):
-            return [self.markers.hook("v")]
-        if name == "dispersion":
-            return [self.markers.hook("fk")]
-        return []
 
     def render(self, result: CaseResult) -> None:
         """Send every plot the data of ``result`` (one snapshot), then tag the panes."""
@@ -229,7 +167,7 @@ class LiveView(StoreView):
                 self._sent_disp = d
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
-            self.markers.move(inputs.speed)
+            self.speed_stream.event(speed=inputs.speed)
             for frame in self.frames:
                 frame.shown = result
 
@@ -237,5 +175,5 @@ class LiveView(StoreView):
         """Drop cached frames and stream subscribers (the page closed)."""
         for dm in self.dm.values():
             dm.data.clear()
-        for stream in (self.case_pipe, self.sweep_pipe, self.disp_pipe):
+        for stream in (self.case_pipe, self.sweep_pipe, self.disp_pipe, self.speed_stream):
             stream.clear()
