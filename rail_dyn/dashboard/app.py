@@ -27,7 +27,7 @@ from . import compute
 from .state import DashboardState
 from .store import DataStore
 from .views.animation import AnimationView
-from .views.base import StoreView
+from .views.base import StoreView, session_dispatcher
 from .views.exports import ExportsCard
 from .views.ground import GroundView
 from .views.headline import HeadlineView
@@ -85,8 +85,12 @@ def _ensure_extension() -> None:
 
 
 class Notices(StoreView):
-    """Main-area notices: "plots not updated: invalid input" (naming the field) and a failed
-    computation (the detail goes to the server log)."""
+    """Main-area notices: "plots not updated: invalid input" (naming the field), a failed
+    computation and a failed user action (the details go to the server log).
+
+    :meth:`callback_failed` is the session's ``pn.config.exception_handler``: whatever a
+    widget callback raises is shown here with its message (a ``param`` bounds error names the
+    parameter), never only in the server log."""
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -94,9 +98,26 @@ class Notices(StoreView):
                                      css_classes=["rd-invalid"])
         self.failed = pn.pane.Alert(" ", alert_type="warning", visible=False,
                                     css_classes=["rd-compute-error"])
+        self.action = pn.pane.Alert(" ", alert_type="danger", visible=False,
+                                    css_classes=["rd-action-error"])
         self.store.param.watch(self._refresh, "error")
-        self._layout = pn.Column(self.invalid, self.failed, sizing_mode="stretch_width")
+        self.store.param.watch(self._clear_action, "inputs")
+        self._layout = pn.Column(self.invalid, self.failed, self.action,
+                                 sizing_mode="stretch_width")
         self._refresh()
+
+    def callback_failed(self, err: BaseException) -> None:
+        """Show a failed action (Panel's exception handler of this session)."""
+        log.error("dashboard action failed: %s: %s", type(err).__name__, err,
+                  exc_info=(type(err), err, err.__traceback__))
+        text = str(err).strip() or type(err).__name__
+        self.action.param.update(
+            object=f"That change was not applied — {text} (the last valid inputs and result "
+                   "stay on screen).", visible=True)
+
+    def _clear_action(self, *_: Any) -> None:
+        if self.action.visible:
+            self.action.visible = False
 
     def _refresh(self, *_: Any) -> None:
         errors = self.store.state.errors
@@ -116,11 +137,17 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     """Compose one session's page (call once per session; ``panel serve app.py``)."""
     global _WARMED
     _ensure_extension()
+    if pn.config.nthreads:
+        log.warning("served with --num-threads %s: Panel then handles one session's events "
+                    "concurrently, and the dashboard's input model (param) is not thread-safe; "
+                    "serve without it (the computations have their own worker threads)",
+                    pn.config.nthreads)
     with SESSIONS_LOCK:
         first, _WARMED = not _WARMED, True
     if first:  # fill the shared cache for the default site as soon as the server starts
         compute.EXECUTOR.submit(warm)
-    store = DataStore(state or DashboardState(), autostart=False)
+    store = DataStore(state or DashboardState(), autostart=False,
+                      dispatch=session_dispatcher())
     with SESSIONS_LOCK:
         SESSIONS[id(store)] = store
     sidebar = [cls(store=store) for cls in SIDEBAR]
@@ -141,6 +168,8 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
 
     if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
         pn.state.on_session_destroyed(destroy)
+        # this session's handler (Panel keeps non-global config per session)
+        pn.config.exception_handler = notices.callback_failed
 
     def start() -> None:  # compute after the page is served: no worker touches a plot mid-render
         if store.state.inputs is not None:
@@ -153,9 +182,17 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         favicon=str(LOGO) if LOGO.exists() else None,
         sidebar_width=420, header_background="#1f4e79")
     template.sidebar.extend([*sidebar, downloads, status])
+    tab_bar = pn.Tabs(*tabs.items(), dynamic=True, sizing_mode="stretch_width")
+
+    def follow_tabs(*_: Any) -> None:  # views with costly off-screen work wait until shown
+        for i, view in enumerate(tabs.values()):
+            if "shown" in view.param:
+                view.shown = i == tab_bar.active
+
+    tab_bar.param.watch(follow_tabs, "active")
+    follow_tabs()
     template.main.extend([
-        pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), notices, headline,
-        pn.Tabs(*tabs.items(), dynamic=True, sizing_mode="stretch_width")])
+        pn.pane.Markdown(INTRO, sizing_mode="stretch_width"), notices, headline, tab_bar])
     template.store = store  # for tests and benchmarks
     template.views = {"tabs": tabs, "sidebar": sidebar, "downloads": downloads,
                       "status": status, "headline": headline, "notices": notices,

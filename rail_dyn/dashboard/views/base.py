@@ -10,12 +10,17 @@ quick progressive result.
 from __future__ import annotations
 
 import html
+import logging
+from collections.abc import Callable
 from typing import Any
 
 import panel as pn
 import param
+from panel.io.state import set_curdoc
 
-from ..store import CaseResult, DataStore
+from ..store import CaseResult, DataStore, run_now
+
+log = logging.getLogger("rail_dyn.dashboard")
 
 STALE_OPACITY = "0.45"
 """Opacity of a pane whose data belong to an older snapshot."""
@@ -26,6 +31,27 @@ STATE_TEXT = {"current": "inputs {fp}", "updating": "updating… (shows inputs {
               "empty": "computing…"}
 STATE_COLOR = {"current": "#888", "updating": "#b35900", "invalid": "#b00020",
                "coarse": "#b35900", "empty": "#b35900"}
+
+
+def session_dispatcher() -> Callable[[Callable[[], None]], None]:
+    """``dispatch(fn)`` that runs ``fn`` on the current session's thread, in call order.
+
+    Served, that is the Bokeh document's event loop, where Panel processes this session's
+    widget events (when served without ``--num-threads``) and may change the page's models
+    directly: from the event loop ``fn`` runs at once, from any other thread (the workers of
+    :data:`~rail_dyn.dashboard.compute.EXECUTOR`) it is queued with
+    ``Document.add_next_tick_callback`` (Bokeh's one thread-safe document method) through
+    ``pn.state.execute``. ``param`` objects are not thread-safe, so the input model, the
+    store and the views are only ever changed there. Without a session: ``fn`` runs at once."""
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return run_now
+
+    def dispatch(fn: Callable[[], None]) -> None:
+        with set_curdoc(doc):
+            pn.state.execute(fn, schedule="auto")
+
+    return dispatch
 
 
 def freshness(store: DataStore, shown: CaseResult | None) -> str:
@@ -80,8 +106,19 @@ class StoreView(pn.viewable.Viewer):
         self.store.state.param.watch(self._on_inputs, "errors")
 
     def _on_result(self, event: param.parameterized.Event) -> None:
-        if event.new is not None:
-            self.render(event.new)
+        # One view failing to show a result must not stop the others: param calls the
+        # result's watchers one after another and an exception ends the chain, which left
+        # every later pane on the older result. The failed view's panes keep saying
+        # "updating…" (they do show older data) and the page says what failed.
+        try:
+            if event.new is not None:
+                self.render(event.new)
+        except Exception:
+            log.exception("%s failed to show the result %s", type(self).__name__,
+                          event.new.fingerprint if event.new is not None else "")
+            self.store.error = (f"Showing the new result failed in the "
+                                f"{type(self).__name__.removesuffix('View')} view; its panes "
+                                "keep the older result (details in the server log).")
         self.mark()
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:

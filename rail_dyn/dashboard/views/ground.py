@@ -12,6 +12,7 @@ from each plot's toolbar. A newer request supersedes an older one (its result is
 
 from __future__ import annotations
 
+import html
 import io
 import logging
 import threading
@@ -21,6 +22,7 @@ import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
+import param
 
 from ...ground import ground_response
 from ...ground import plots as gplots
@@ -50,10 +52,17 @@ def ground_opts() -> tuple:
 
 
 class GroundView(StoreView):
-    """Surface field, receiver histories and PPV versus distance of the current inputs."""
+    """Surface field, receiver histories and PPV versus distance of the current inputs.
+
+    ``shown`` is False while the tab is not on screen (``create_app`` follows the tabs): the
+    field (tenths of a second of CPU per result) is then not computed for every slider move; it
+    is computed for the latest result when the tab is opened."""
+
+    shown = param.Boolean(default=True, doc="The tab is on screen (compute the field).")
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
+        self.param.watch(self._on_shown, "shown")
         self._lock = threading.Lock()
         self._token = 0
         self._request: tuple | None = None
@@ -117,6 +126,10 @@ class GroundView(StoreView):
         if self.store.result is not None:
             self.render(self.store.result)
 
+    def _on_shown(self, event: Any) -> None:
+        if event.new and self.store.result is not None:
+            self.render(self.store.result)
+
     def render(self, result: CaseResult) -> None:
         """Queue the ground computation of ``result``'s inputs (returns at once)."""
         try:
@@ -142,6 +155,8 @@ class GroundView(StoreView):
             self.mark()
             return
         self.note.visible = False
+        if not self.shown:
+            return  # computed when the tab is opened (its panes say "updating…" meanwhile)
         # the coarse first result and the refined one share a fingerprint: both are shown
         request = (result.fingerprint, result.coarse, tuple(distances), self.quantity.value)
         with self._lock:
@@ -175,15 +190,26 @@ class GroundView(StoreView):
             table = receiver_table(g, distances)
         except Exception as err:  # engine failure: message on the page, detail in the log
             log.exception("ground computation failed for inputs %s", result.fingerprint)
-            if self._current(token):
-                self.status.object = f"<b>ground field failed:</b> {err}"
+
+            def failed(err: Exception = err) -> None:
+                if self._current(token):
+                    self.status.object = f"<b>ground field failed:</b> {html.escape(str(err))}"
+
+            self.store.dispatch(failed)
             return
-        if not self._current(token):
-            return
-        try:
-            self._publish(result, g, histories, table)
-        except Exception:  # a failed page update must not vanish inside the executor
-            log.exception("ground view update failed for inputs %s", result.fingerprint)
+
+        def publish() -> None:  # on the session thread (the page's models live there)
+            if not self._current(token):
+                return
+            try:
+                self._publish(result, g, histories, table)
+            except Exception:  # a failed page update must not vanish inside the executor
+                log.exception("ground view update failed for inputs %s", result.fingerprint)
+                self.status.object = "<b>Showing the ground field failed</b>; the server log " \
+                                     "has the details."
+
+        if self._current(token):
+            self.store.dispatch(publish)
 
     def _publish(self, result: CaseResult, g: Any, histories: list, table: pd.DataFrame) -> None:
         with pn.io.hold():
