@@ -94,7 +94,7 @@ from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
            "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
-           "WindowGrowthWarning",
+           "WindowGrowthWarning", "SOIL_WINDOW_GAIN", "IMAGE_TOL",
            "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
            "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
            "START_CONDITIONS"]
@@ -116,8 +116,17 @@ IMAGE_TOL = 0.005
 """Bound on the periodic image of the response relative to its peak that fixes the default
 exponential-window decay (:func:`window_decay`)."""
 
+SOIL_WINDOW_GAIN = 3.0
+"""e^{εT} of the default exponential window on a layered soil (ε = ln 3/T; on a Winkler bed and
+with an explicit ``decay`` the strong window of :func:`window_decay`, e^{εT} = 201). Together
+with the DEFAULT_TAIL and the image check (:func:`_window_image`; one second pass on the
+doubled window if it fails) this keeps the periodic image < IMAGE_TOL while the non-causal
+error of the soil's hysteretic loss at ω − iε is amplified at most ×3 (module docstring,
+step 2, for the measured figures)."""
+
 DEFAULT_TAIL = 2.0
-"""s of zero padding after the passage when the exponential window is off (``decay=0``)."""
+"""s of padding after the passage on a layered soil at default settings (the mild window,
+SOIL_WINDOW_GAIN) and when the exponential window is off (``decay=0``)."""
 
 WINDOW_TOL = 0.02
 """FiniteTrackWarning when the window residual (the periodic image) exceeds this fraction."""
@@ -233,12 +242,13 @@ def window_decay(T: float) -> float:
 
 def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_max: float,
                    tail: float, decay: float | None = None,
-                   start: str = "entering") -> FrequencyPlan:
+                   start: str = "entering", gain: float | None = None) -> FrequencyPlan:
     """Time window and grids for a ``length`` m track, ``train`` at ``speed`` m/s.
 
     ``start="entering"``: the leading axle at x = 0 at t = 0; ``"on_track"``: the whole train on
     the first max(ON_TRACK_LENGTH, train length) m at t = 0 (Article II). ``tail`` s of padding
-    after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window).
+    after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window,
+    or with ``gain`` given ε = ln(gain)/T, e.g. SOIL_WINDOW_GAIN).
     The sampling dt ≤ dx/(4v) (four steps per element) and 2·f_max below Nyquist."""
     from ..soil.green import ladder_window
 
@@ -247,7 +257,10 @@ def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_ma
     T = ladder_window(max(duration + tail, 1e-9))
     m_max = int(math.floor(f_max * T + 1e-9))
     n_fft = 2 ** max(1, math.ceil(math.log2(max(T / (dx / (4 * speed)), 2 * (m_max + 1)))))
-    eps = window_decay(T) if decay is None else float(decay)
+    if decay is not None:
+        eps = float(decay)
+    else:
+        eps = window_decay(T) if gain is None else math.log(gain) / T
     return FrequencyPlan(duration=duration, T=T, n_fft=n_fft, dt=T / n_fft, m_max=m_max,
                          omega=2 * math.pi * np.arange(m_max + 1) / T, decay=eps, front0=front0)
 
@@ -471,8 +484,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     if not winkler and not isinstance(soil, SoilProfile):
         raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
                                f"{type(soil).__name__}", field="soil")
-    if tail is None:
-        tail = 0.0 if decay is None or decay > 0 else DEFAULT_TAIL
+    if tail is None:   # the soil's mild window (decay None) and the plain FFT take a tail
+        tail = DEFAULT_TAIL if (decay is None and not winkler) or decay == 0 else 0.0
     if ramp is None:   # never into the observation range
         ramp = (min(DEVELOPMENT_LENGTH, obs[0], n_el * dx - obs[1]) if start == "entering"
                 else 0.0)
@@ -499,7 +512,38 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
               f"{lam / dx + 1:.1f} nodes of dx = {dx:g} m (< {MIN_NODES_PER_WAVELENGTH}); "
               f"lower f_max or refine dx")
 
-    plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay, start=start)
+    # Window policy (module docstring, step 2): on a soil the mild window with a tail and, if its
+    # image check fails, one second pass on the doubled window; elsewhere the strong window.
+    soil_window = decay is None and not winkler
+    passes = 0
+    while True:
+        plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
+                              start=start, gain=SOIL_WINDOW_GAIN if soil_window else None)
+        res = _solve_window(plan, soil, track, train, v, n_el, dx, f_max, coupling, obs, msgs,
+                            winkler, start, ramp, rel, progress, block, threads, workers, solver)
+        passes += 1
+        image = _window_image(res, plan, obs)
+        if not soil_window or passes == 2 or image <= IMAGE_TOL:
+            break
+        tail = 2 * plan.T - plan.duration          # the next window on the ladder: 2T
+    res.meta.update(window_passes=passes, window_image=image)
+    diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
+                               steady_state_check)
+    for cls, text in found:
+        warnings.warn(text, cls, stacklevel=2)
+    res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
+    res.diagnostics = diag
+    return res
+
+
+def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
+                  track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
+                  v: float, n_el: int, dx: float, f_max: float, coupling: str,
+                  obs: tuple[float, float], msgs: list[str], winkler: bool, start: str,
+                  ramp: float, rel: float | None, progress: Callable[[int, int], None] | None,
+                  block: int, threads: int | None, workers: int, solver: str) -> Result:
+    """One finite run on the window ``plan`` (module docstring, steps 1–4), before the
+    self-check."""
     n_w = plan.omega.size
     report = _Progress(progress, n_w)
     report.solve(0, n_w)
@@ -523,16 +567,31 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
                             progress=report.solve if progress else None, block=block,
                             workers=workers, solver=solver, stats=stats)
-    res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
+    res = _result(U, plan, structure, v, train, obs, list(msgs), f_max, dx, n_el, coupling,
                   winkler, track, start)
     res.meta.update(ramp=ramp, solver=solver if stats else "direct", **stats)
-    diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
-                               steady_state_check)
-    for cls, text in found:
-        warnings.warn(text, cls, stacklevel=2)
-    res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
-    res.diagnostics = diag
     return res
+
+
+def _observed(res: Result, obs: tuple[float, float]) -> np.ndarray:
+    """Histories (n_t, n_obs) of the nodes inside ``obs`` (or the node nearest its middle)."""
+    x = res.x
+    inside = (x >= obs[0]) & (x <= obs[1])
+    if not inside.any():
+        inside = np.abs(x - 0.5 * (obs[0] + obs[1])) == np.abs(x - 0.5 * (obs[0] + obs[1])).min()
+    return res.displacement[:, inside]
+
+
+def _window_image(res: Result, plan: FrequencyPlan, obs: tuple[float, float]) -> float:
+    """Bound on the periodic images relative to the peak at the observed nodes: what is left
+    over the last TAIL_FRACTION of the window (relative to the peak) times Σ_n e^{−nεT} =
+    1/(e^{εT} − 1) (all images of a remainder that did not decay further); ∞ for the plain
+    FFT (decay 0), whose tail is chosen by the user."""
+    u = _observed(res, obs)
+    peak = float(np.abs(u).max()) or 1.0
+    n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
+    left = float(np.abs(u[-n_tail:]).max()) / peak
+    return left / math.expm1(plan.decay * plan.T) if plan.decay > 0 else math.inf
 
 
 class _Progress:
@@ -840,11 +899,7 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
     at the observation range, the moving solver run with the same coupling and f_max; None where
     it does not apply (train longer than the track, observation range within DEVELOPMENT_LENGTH
     of an end, start/finish transients by design, or the moving solver refuses the case)."""
-    x = res.x
-    inside = (x >= obs[0]) & (x <= obs[1])
-    if not inside.any():
-        inside = np.abs(x - 0.5 * (obs[0] + obs[1])) == np.abs(x - 0.5 * (obs[0] + obs[1])).min()
-    u = res.displacement[:, inside]
+    u = _observed(res, obs)
     peak = float(np.abs(u).max()) or 1.0
     n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
     left = float(np.abs(u[-n_tail:]).max()) / peak
