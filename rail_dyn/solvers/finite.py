@@ -583,15 +583,16 @@ def _observed(res: Result, obs: tuple[float, float]) -> np.ndarray:
 
 
 def _window_image(res: Result, plan: FrequencyPlan, obs: tuple[float, float]) -> float:
-    """Bound on the periodic images relative to the peak at the observed nodes: what is left
-    over the last TAIL_FRACTION of the window (relative to the peak) times Σ_n e^{−nεT} =
-    1/(e^{εT} − 1) (all images of a remainder that did not decay further); ∞ for the plain
-    FFT (decay 0), whose tail is chosen by the user."""
+    """The periodic image relative to the peak at the observed nodes: what is left over the last
+    TAIL_FRACTION of the window (relative to the peak) times e^{−εT} (the window residual of
+    :func:`_diagnostics`). At the time of the peak the first image is u(t_peak + T)·e^{−εT},
+    below this bound because a soil's free response decays after the window's end (it radiates);
+    the further images are smaller by e^{−εT} = 1/3 each and by that decay."""
     u = _observed(res, obs)
     peak = float(np.abs(u).max()) or 1.0
     n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
     left = float(np.abs(u[-n_tail:]).max()) / peak
-    return left / math.expm1(plan.decay * plan.T) if plan.decay > 0 else math.inf
+    return left * math.exp(-plan.decay * plan.T)
 
 
 class _Progress:
