@@ -22,11 +22,42 @@ last axle has left the model. Procedure:
    died out by T wraps around into the start of the window. The system is therefore solved at
    the complex frequencies ω_m − iε — the transform of the histories multiplied by e^{−εt} —
    and the inverse transform is multiplied by e^{+εt}; the n-th periodic image is then scaled
-   by e^{−nεT}. ε = ln(201)/T (:func:`window_decay`) keeps the images below 0.5 % of the peak
-   even for an undamped free oscillation, so no tail is needed (``tail`` default 0). ``decay=0``
-   gives the plain FFT with a DEFAULT_TAIL s tail. A layered soil's nodal flexibility is
-   evaluated at ω − iε too (:func:`rail_dyn.soil.green.nodal_flexibility` ``decay``; the
-   hysteretic sign from Re ω). Runs with the same window T share one soil table.
+   by e^{−nεT}. **Default policy** (``decay=None``): on a Winkler bed ε = ln(201)/T
+   (:func:`window_decay`), which keeps the images below 0.5 % of the peak even for an undamped
+   free oscillation, so no tail is needed (``tail`` default 0; the closed-form beam tests need
+   it: beam loss 0.001 at 0.3/0.5/0.8 v_cr within 2 %). On a layered soil the mild window
+   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T with a DEFAULT_TAIL = 2 s tail, and the image check: if
+   the window residual (what is left over the last 1/16 of the window × e^{−εT}) exceeds
+   IMAGE_TOL = 0.5 %, the run is repeated once on the doubled window. Why: the soil's hysteretic
+   loss (1 + iη sign Re ω) has no causal continuation to ω − iε, and the window's e^{εt}
+   amplifies that non-causal error late in the window — up to ×201 with the strong window,
+   ×3 with the mild one; a soil radiates, so its free response decays and a tail (not a
+   strong ε) removes the wrap-around. Measured (X2000, Model 1 preset, default 335 m mesh,
+   f_max 30 Hz; finite p2p / moving p2p − 1; load ≈ 6 on 2 cores):
+
+   ========================  ======================  ======================  ================
+   case                      strong, tail 0           e^{εT} = 11, tail 0      mild (default)
+   ========================  ======================  ======================  ================
+   Ledsgaard 70 km/h         +3.6 % (uplift 0.15 mm,  +0.72 %                 +0.36 % (0.0125
+                             moving 0.011; growth                             mm), T = 32 s
+                             warning), T = 32 s
+   Ledsgaard 200 km/h        −1.7 %, residual 0.15 %  residual 2.8 %:         −1.6 %, residual
+                             T = 8 s                  WrapAroundWarning       0.24 %, T = 16 s
+   clay 0.3 c_R              trough +1.0 %            trough +1.2 % (2 s      +0.87 %, trough
+                                                      tail)                   +0.92 %, T = 32 s
+   ========================  ======================  ======================  ================
+
+   (200 km/h: −1.6 % is the 335 m model's run-in, the same for every window.) e^{εT} = 3 with
+   a tail to T = 64 s on the clay is worse (+1.16 %: the amplified error grows ×7.6 over the
+   late segments), so the second pass is kept for a window that ends while the track still
+   rings (200 km/h with ``tail=0``: residual 10 % → T = 16 s), not made the default. Cost:
+   the 2 s tail doubles T where the passage fills its power-of-two window (200 km/h: 8 → 16 s,
+   twice the frequencies); elsewhere it is free (70 km/h: 22.8 + 2 s → 32 s either way).
+   ``decay=0`` gives the plain FFT with a DEFAULT_TAIL s tail (the direct coupling solver:
+   the clay run above was not done after 150 s, against 27 s with the mild window). A layered
+   soil's nodal flexibility is evaluated at ω − iε too
+   (:func:`rail_dyn.soil.green.nodal_flexibility` ``decay``; the hysteretic sign from Re ω).
+   Runs with the same window T share one soil table.
 3. **Per frequency.** The structure's dynamic stiffness K_b = K + i·sign(Re ω)·K_loss − ω²M
    (hysteretic loss K(1 + iα), banded, :mod:`rail_dyn.track.assembly`) is coupled to the soil
    flexibility G between the coupling points (Toeplitz, G_ij = zz[|i−j|], and for Models 2/3 the
@@ -56,13 +87,10 @@ last axle has left the model. Procedure:
    residual (the periodic image of what is left at the window's end) and the difference of the
    observed peak-to-peak from the moving solver's steady state; a :class:`FiniteTrackWarning`
    subclass naming the cause when either exceeds 2 %; and (:class:`WindowGrowthWarning`,
-   ``meta["late_growth"]``) growth of the response after the train has passed. Known limit of
-   the exponential window on soil: the hysteretic loss (1 + iη sign Re ω) has no causal
-   continuation to ω − iε, and the error of the long-wavelength, quasi-static part of a soft
-   soil's response is amplified by e^{εt} late in the window (Article II clay, 0.3 c_R: the
-   trough +1.0 % against the moving solver's converged steady state, where the plain FFT gives
-   −0.13 %; with an 8 s tail, T = 64 s, a spurious late uplift of 18 % of the peak, which the
-   growth check flags).
+   ``meta["late_growth"]``) growth of the response after the train has passed (the known
+   limit of the exponential window on soil, step 2: with the strong window and an 8 s tail on
+   the Article II clay at 0.3 c_R, T = 64 s, a spurious late uplift of 18 % of the peak).
+   ``meta["window_passes"]`` (1 or 2) and ``meta["window_image"]`` record the window policy.
 
 Signs: inside, z and loads point down (the soil's convention); the :class:`Result` reports the
 rail displacement **upward positive** (one sign flip here). Peaks (Article II): the average over
@@ -439,10 +467,12 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     coupling : "bell" (default) or "width" (DESIGN §2.2); σ = track.bell_sigma.
     observation : x-range (m) whose nodes' peaks are averaged (default 201–235 m, Article II).
     tail : s of padding after the last axle has left, before the window is rounded up to the
-        ladder. None (default): 0 s with the exponential window (it removes the wrap-around),
-        DEFAULT_TAIL s without it (``decay=0``).
-    decay : ε (1/s) of the exponential window (module docstring); None (default):
-        :func:`window_decay` (periodic image ≤ 0.5 % of the peak); 0: off (plain FFT).
+        ladder. None (default): DEFAULT_TAIL s on a layered soil at the default decay and with
+        the plain FFT (``decay=0``); 0 s on a Winkler bed or with an explicit decay > 0.
+    decay : ε (1/s) of the exponential window (module docstring, step 2); None (default): on a
+        Winkler bed :func:`window_decay` (periodic image ≤ 0.5 % of the peak), on a layered
+        soil ln(SOIL_WINDOW_GAIN)/T with one second pass on the doubled window if the window
+        residual exceeds IMAGE_TOL; 0: off (plain FFT).
     start : "entering" (default: the leading axle enters at x = 0 at t = 0) or "on_track"
         (Article II: the whole train stands on the first 109 m at t = 0).
     ramp : m over which each axle load rises smoothly (sin²) after entering and falls before

@@ -137,7 +137,9 @@ def test_on_track_start_places_the_train_on_the_first_109_m():
 @pytest.mark.slow
 def test_no_warning_fires_on_ledsgaard_at_200_kmh():
     # The thesis's case at default settings: the self-check passes (window residual and the
-    # steady-state difference both < 2 %; measured 0.8 % and −0.5 %).
+    # steady-state difference both < 2 %; measured with the soil's mild window, T = 16 s:
+    # 0.24 % and −1.6 %, the 335 m model's run-in, not the window: the strong window on
+    # T = 8 s gives −1.7 %).
     soil = rd.presets.site("ledsgaard")
     with warnings.catch_warnings():
         warnings.simplefilter("error", fin.FiniteTrackWarning)
@@ -164,8 +166,9 @@ def test_late_growth_of_the_exponential_window_is_caught():
     track = EulerBernoulliTrack(EA=None)
     train = rd.trains.x2000("axle")
     v = 0.3 * soil.wave_speeds()[-1].cr
-    with pytest.warns(fin.WindowGrowthWarning, match="Window growth"):
-        res = fin.simulate_finite(soil, track, train, v, tail=8.0, steady_state_check=False)
+    with pytest.warns(fin.WindowGrowthWarning, match="Window growth"):   # the strong window
+        res = fin.simulate_finite(soil, track, train, v, tail=8.0, steady_state_check=False,
+                                  decay=fin.window_decay(64.0))
     growth, last = res.meta["late_growth"]
     assert growth > fin.GROWTH_FACTOR and last > fin.WINDOW_TOL
     assert res.diagnostics.window_residual < fin.WINDOW_TOL       # the residual alone misses it
@@ -176,3 +179,69 @@ def test_late_growth_of_the_exponential_window_is_caught():
                                     steady_state_check=False)
     assert plain.peak_down == pytest.approx(steady.peak_down, rel=0.01)
     assert plain.meta["late_growth"] is None
+
+
+def test_soil_window_gain_sets_the_decay():
+    plan = fin.frequency_plan(335.0, ONE, 30.0, dx=0.67, f_max=30.0, tail=2.0,
+                              gain=fin.SOIL_WINDOW_GAIN)
+    assert plan.decay * plan.T == pytest.approx(math.log(3.0))
+    assert fin.frequency_plan(335.0, ONE, 30.0, dx=0.67, f_max=30.0, tail=2.0,
+                              gain=3.0, decay=0.1).decay == 0.1      # an explicit decay wins
+
+
+@pytest.mark.slow
+def test_default_settings_on_ledsgaard_at_70_kmh_match_the_moving_solver_without_warning():
+    """X2000 at 70 km/h (quasi-static) on Ledsgaard, Model 1 preset, every setting at its
+    default. The strong window (e^{εT} = 201) gave +3.6 % peak-to-peak and a late uplift of
+    0.15 mm instead of the moving solver's 0.011 mm, with a WindowGrowthWarning; the soil's mild
+    window (e^{εT} = 3, 2 s tail, T = 32 s) measured +0.36 % and 0.0125 mm."""
+    soil = rd.presets.site("ledsgaard")
+    track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
+    v = rd.units.kmh_to_ms(70.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)
+        res = fin.simulate_finite(soil, track, train, v)
+    assert res.meta["decay"] * res.meta["T"] == pytest.approx(math.log(fin.SOIL_WINDOW_GAIN))
+    assert res.meta["window_passes"] == 1
+    steady = rd.simulate(soil, track, train, v, f_max=30.0)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
+    assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
+    assert res.diagnostics.steady_state_difference == pytest.approx(
+        res.peak_to_peak / steady.peak_to_peak - 1, abs=1e-9)
+    assert res.peak_up < 0.05 * -res.peak_down               # no spurious late uplift
+    assert not res.warnings
+
+
+@pytest.mark.slow
+def test_a_window_that_ends_with_the_passage_gets_a_second_pass():
+    """200 km/h on Ledsgaard with ``tail=0``: T = 8 s ends right after the passage and 30 % of
+    the peak is still ringing there (residual ≈ 10 % with e^{εT} = 3), so the solver repeats
+    the run on the doubled window, where the residual is below IMAGE_TOL and no warning fires;
+    the result is the default run's (2 s tail, T = 16 s)."""
+    soil = rd.presets.site("ledsgaard")
+    track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
+    v = rd.units.kmh_to_ms(200.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)
+        res = fin.simulate_finite(soil, track, train, v, tail=0.0, steady_state_check=False)
+    assert res.meta["window_passes"] == 2 and res.meta["T"] == 16.0
+    assert res.meta["window_image"] < fin.IMAGE_TOL
+    assert res.diagnostics.window_residual == pytest.approx(res.meta["window_image"])
+    steady = rd.simulate(soil, track, train, v, f_max=30.0)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=fin.STEADY_TOL)
+
+
+@pytest.mark.slow
+def test_default_settings_on_clay_at_0_3_cr_match_the_moving_solver():
+    """Article II clay (ν = 0.3, η = 0.045), Model 1 preset, 0.3 c_R, default settings. The
+    strong window gave the trough +1.0 % off (its e^{εt} amplifies the error of the hysteretic
+    loss continued to ω − iε); the mild window measured +0.87 % p2p, +0.92 % trough."""
+    soil = rd.presets.site("homogeneous_clay")
+    track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
+    v = 0.3 * soil.wave_speeds()[-1].cr
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)
+        res = fin.simulate_finite(soil, track, train, v, steady_state_check=False)
+    steady = rd.simulate(soil, track, train, v, f_max=30.0)
+    assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
+    assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
