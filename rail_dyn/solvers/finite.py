@@ -50,9 +50,11 @@ last axle has left the model. Procedure:
    (200 km/h: −1.6 % is the 335 m model's run-in, the same for every window.) e^{εT} = 3 with
    a tail to T = 64 s on the clay is worse (+1.16 %: the amplified error grows ×7.6 over the
    late segments), so the second pass is kept for a window that ends while the track still
-   rings (200 km/h with ``tail=0``: residual 10 % → T = 16 s), not made the default. Cost:
-   the 2 s tail doubles T where the passage fills its power-of-two window (200 km/h: 8 → 16 s,
-   twice the frequencies); elsewhere it is free (70 km/h: 22.8 + 2 s → 32 s either way).
+   rings (200 km/h with ``tail=0``: residual 10 % → T = 16 s), not made the default. Cost
+   (warm soil table, same run, load ≈ 3–6 on 2 cores): the 2 s tail doubles T where the
+   passage fills its power-of-two window — 200 km/h: T 8 → 16 s, 241 → 481 frequencies,
+   3.8 → 10.6 s wall (2.0 → 5.6 s CPU); elsewhere it is free — 70 km/h: 22.8 + 2 s → 32 s
+   either way, 13.6 s vs 13.4 s. A second pass adds the doubled window's run to the first.
    ``decay=0`` gives the plain FFT with a DEFAULT_TAIL s tail (the direct coupling solver:
    the clay run above was not done after 150 s, against 27 s with the mild window). A layered
    soil's nodal flexibility is evaluated at ω − iε too
