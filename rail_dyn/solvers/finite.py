@@ -484,7 +484,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     steady_state_check : compare the peak-to-peak at the observation range with the moving
         solver's steady state (``res.diagnostics.steady_state_difference``), default True.
     progress : callable(done, total), called with (0, total) before the first frequency and after
-        every block of frequencies, or None.
+        every block of frequencies, or None. A second window pass (``decay`` below) counts
+        again from (0, total) with its own total.
     options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
