@@ -22,11 +22,44 @@ last axle has left the model. Procedure:
    died out by T wraps around into the start of the window. The system is therefore solved at
    the complex frequencies ω_m − iε — the transform of the histories multiplied by e^{−εt} —
    and the inverse transform is multiplied by e^{+εt}; the n-th periodic image is then scaled
-   by e^{−nεT}. ε = ln(201)/T (:func:`window_decay`) keeps the images below 0.5 % of the peak
-   even for an undamped free oscillation, so no tail is needed (``tail`` default 0). ``decay=0``
-   gives the plain FFT with a DEFAULT_TAIL s tail. A layered soil's nodal flexibility is
-   evaluated at ω − iε too (:func:`rail_dyn.soil.green.nodal_flexibility` ``decay``; the
-   hysteretic sign from Re ω). Runs with the same window T share one soil table.
+   by e^{−nεT}. **Default policy** (``decay=None``): on a Winkler bed ε = ln(201)/T
+   (:func:`window_decay`), which keeps the images below 0.5 % of the peak even for an undamped
+   free oscillation, so no tail is needed (``tail`` default 0; the closed-form beam tests need
+   it: beam loss 0.001 at 0.3/0.5/0.8 v_cr within 2 %). On a layered soil the mild window
+   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T with a DEFAULT_TAIL = 2 s tail, and the image check: if
+   the window residual (what is left over the last 1/16 of the window × e^{−εT}) exceeds
+   IMAGE_TOL = 0.5 %, the run is repeated once on the doubled window. Why: the soil's hysteretic
+   loss (1 + iη sign Re ω) has no causal continuation to ω − iε, and the window's e^{εt}
+   amplifies that non-causal error late in the window — up to ×201 with the strong window,
+   ×3 with the mild one; a soil radiates, so its free response decays and a tail (not a
+   strong ε) removes the wrap-around. Measured (X2000, Model 1 preset, default 335 m mesh,
+   f_max 30 Hz; finite p2p / moving p2p − 1; load ≈ 6 on 2 cores):
+
+   ========================  ======================  ======================  ================
+   case                      strong, tail 0           e^{εT} = 11, tail 0      mild (default)
+   ========================  ======================  ======================  ================
+   Ledsgaard 70 km/h         +3.6 % (uplift 0.15 mm,  +0.72 %                 +0.36 % (0.0125
+                             moving 0.011; growth                             mm), T = 32 s
+                             warning), T = 32 s
+   Ledsgaard 200 km/h        −1.7 %, residual 0.15 %  residual 2.8 %:         −1.6 %, residual
+                             T = 8 s                  WrapAroundWarning       0.24 %, T = 16 s
+   clay 0.3 c_R              trough +1.0 %            trough +1.2 % (2 s      +0.87 %, trough
+                                                      tail)                   +0.92 %, T = 32 s
+   ========================  ======================  ======================  ================
+
+   (200 km/h: −1.6 % is the 335 m model's run-in, the same for every window.) e^{εT} = 3 with
+   a tail to T = 64 s on the clay is worse (+1.16 %: the amplified error grows ×7.6 over the
+   late segments), so the second pass is kept for a window that ends while the track still
+   rings (200 km/h with ``tail=0``: residual 10 % → T = 16 s), not made the default. Cost
+   (warm soil table, same run, load ≈ 3–6 on 2 cores): the 2 s tail doubles T where the
+   passage fills its power-of-two window — 200 km/h: T 8 → 16 s, 241 → 481 frequencies,
+   3.8 → 10.6 s wall (2.0 → 5.6 s CPU); elsewhere it is free — 70 km/h: 22.8 + 2 s → 32 s
+   either way, 13.6 s vs 13.4 s. A second pass adds the doubled window's run to the first.
+   ``decay=0`` gives the plain FFT with a DEFAULT_TAIL s tail (the direct coupling solver:
+   the clay run above was not done after 150 s, against 27 s with the mild window). A layered
+   soil's nodal flexibility is evaluated at ω − iε too
+   (:func:`rail_dyn.soil.green.nodal_flexibility` ``decay``; the hysteretic sign from Re ω).
+   Runs with the same window T share one soil table.
 3. **Per frequency.** The structure's dynamic stiffness K_b = K + i·sign(Re ω)·K_loss − ω²M
    (hysteretic loss K(1 + iα), banded, :mod:`rail_dyn.track.assembly`) is coupled to the soil
    flexibility G between the coupling points (Toeplitz, G_ij = zz[|i−j|], and for Models 2/3 the
@@ -56,13 +89,10 @@ last axle has left the model. Procedure:
    residual (the periodic image of what is left at the window's end) and the difference of the
    observed peak-to-peak from the moving solver's steady state; a :class:`FiniteTrackWarning`
    subclass naming the cause when either exceeds 2 %; and (:class:`WindowGrowthWarning`,
-   ``meta["late_growth"]``) growth of the response after the train has passed. Known limit of
-   the exponential window on soil: the hysteretic loss (1 + iη sign Re ω) has no causal
-   continuation to ω − iε, and the error of the long-wavelength, quasi-static part of a soft
-   soil's response is amplified by e^{εt} late in the window (Article II clay, 0.3 c_R: the
-   trough +1.0 % against the moving solver's converged steady state, where the plain FFT gives
-   −0.13 %; with an 8 s tail, T = 64 s, a spurious late uplift of 18 % of the peak, which the
-   growth check flags).
+   ``meta["late_growth"]``) growth of the response after the train has passed (the known
+   limit of the exponential window on soil, step 2: with the strong window and an 8 s tail on
+   the Article II clay at 0.3 c_R, T = 64 s, a spurious late uplift of 18 % of the peak).
+   ``meta["window_passes"]`` (1 or 2) and ``meta["window_image"]`` record the window policy.
 
 Signs: inside, z and loads point down (the soil's convention); the :class:`Result` reports the
 rail displacement **upward positive** (one sign flip here). Peaks (Article II): the average over
@@ -94,7 +124,7 @@ from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
            "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
-           "WindowGrowthWarning",
+           "WindowGrowthWarning", "SOIL_WINDOW_GAIN", "IMAGE_TOL",
            "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
            "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
            "START_CONDITIONS"]
@@ -116,8 +146,17 @@ IMAGE_TOL = 0.005
 """Bound on the periodic image of the response relative to its peak that fixes the default
 exponential-window decay (:func:`window_decay`)."""
 
+SOIL_WINDOW_GAIN = 3.0
+"""e^{εT} of the default exponential window on a layered soil (ε = ln 3/T; on a Winkler bed and
+with an explicit ``decay`` the strong window of :func:`window_decay`, e^{εT} = 201). Together
+with the DEFAULT_TAIL and the image check (:func:`_window_image`; one second pass on the
+doubled window if it fails) this keeps the periodic image < IMAGE_TOL while the non-causal
+error of the soil's hysteretic loss at ω − iε is amplified at most ×3 (module docstring,
+step 2, for the measured figures)."""
+
 DEFAULT_TAIL = 2.0
-"""s of zero padding after the passage when the exponential window is off (``decay=0``)."""
+"""s of padding after the passage on a layered soil at default settings (the mild window,
+SOIL_WINDOW_GAIN) and when the exponential window is off (``decay=0``)."""
 
 WINDOW_TOL = 0.02
 """FiniteTrackWarning when the window residual (the periodic image) exceeds this fraction."""
@@ -233,12 +272,13 @@ def window_decay(T: float) -> float:
 
 def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_max: float,
                    tail: float, decay: float | None = None,
-                   start: str = "entering") -> FrequencyPlan:
+                   start: str = "entering", gain: float | None = None) -> FrequencyPlan:
     """Time window and grids for a ``length`` m track, ``train`` at ``speed`` m/s.
 
     ``start="entering"``: the leading axle at x = 0 at t = 0; ``"on_track"``: the whole train on
     the first max(ON_TRACK_LENGTH, train length) m at t = 0 (Article II). ``tail`` s of padding
-    after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window).
+    after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window,
+    or with ``gain`` given ε = ln(gain)/T, e.g. SOIL_WINDOW_GAIN).
     The sampling dt ≤ dx/(4v) (four steps per element) and 2·f_max below Nyquist."""
     from ..soil.green import ladder_window
 
@@ -247,7 +287,10 @@ def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_ma
     T = ladder_window(max(duration + tail, 1e-9))
     m_max = int(math.floor(f_max * T + 1e-9))
     n_fft = 2 ** max(1, math.ceil(math.log2(max(T / (dx / (4 * speed)), 2 * (m_max + 1)))))
-    eps = window_decay(T) if decay is None else float(decay)
+    if decay is not None:
+        eps = float(decay)
+    else:
+        eps = window_decay(T) if gain is None else math.log(gain) / T
     return FrequencyPlan(duration=duration, T=T, n_fft=n_fft, dt=T / n_fft, m_max=m_max,
                          omega=2 * math.pi * np.arange(m_max + 1) / T, decay=eps, front0=front0)
 
@@ -426,10 +469,12 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     coupling : "bell" (default) or "width" (DESIGN §2.2); σ = track.bell_sigma.
     observation : x-range (m) whose nodes' peaks are averaged (default 201–235 m, Article II).
     tail : s of padding after the last axle has left, before the window is rounded up to the
-        ladder. None (default): 0 s with the exponential window (it removes the wrap-around),
-        DEFAULT_TAIL s without it (``decay=0``).
-    decay : ε (1/s) of the exponential window (module docstring); None (default):
-        :func:`window_decay` (periodic image ≤ 0.5 % of the peak); 0: off (plain FFT).
+        ladder. None (default): DEFAULT_TAIL s on a layered soil at the default decay and with
+        the plain FFT (``decay=0``); 0 s on a Winkler bed or with an explicit decay > 0.
+    decay : ε (1/s) of the exponential window (module docstring, step 2); None (default): on a
+        Winkler bed :func:`window_decay` (periodic image ≤ 0.5 % of the peak), on a layered
+        soil ln(SOIL_WINDOW_GAIN)/T with one second pass on the doubled window if the window
+        residual exceeds IMAGE_TOL; 0: off (plain FFT).
     start : "entering" (default: the leading axle enters at x = 0 at t = 0) or "on_track"
         (Article II: the whole train stands on the first 109 m at t = 0).
     ramp : m over which each axle load rises smoothly (sin²) after entering and falls before
@@ -439,7 +484,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     steady_state_check : compare the peak-to-peak at the observation range with the moving
         solver's steady state (``res.diagnostics.steady_state_difference``), default True.
     progress : callable(done, total), called with (0, total) before the first frequency and after
-        every block of frequencies, or None.
+        every block of frequencies, or None. A second window pass (``decay`` below) counts
+        again from (0, total) with its own total.
     options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
@@ -471,8 +517,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     if not winkler and not isinstance(soil, SoilProfile):
         raise SolverInputError(f"must be a SoilProfile or a WinklerFoundation, got "
                                f"{type(soil).__name__}", field="soil")
-    if tail is None:
-        tail = 0.0 if decay is None or decay > 0 else DEFAULT_TAIL
+    if tail is None:   # the soil's mild window (decay None) and the plain FFT take a tail
+        tail = DEFAULT_TAIL if (decay is None and not winkler) or decay == 0 else 0.0
     if ramp is None:   # never into the observation range
         ramp = (min(DEVELOPMENT_LENGTH, obs[0], n_el * dx - obs[1]) if start == "entering"
                 else 0.0)
@@ -499,7 +545,38 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
               f"{lam / dx + 1:.1f} nodes of dx = {dx:g} m (< {MIN_NODES_PER_WAVELENGTH}); "
               f"lower f_max or refine dx")
 
-    plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay, start=start)
+    # Window policy (module docstring, step 2): on a soil the mild window with a tail and, if its
+    # image check fails, one second pass on the doubled window; elsewhere the strong window.
+    soil_window = decay is None and not winkler
+    passes = 0
+    while True:
+        plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
+                              start=start, gain=SOIL_WINDOW_GAIN if soil_window else None)
+        res = _solve_window(plan, soil, track, train, v, n_el, dx, f_max, coupling, obs, msgs,
+                            winkler, start, ramp, rel, progress, block, threads, workers, solver)
+        passes += 1
+        image = _window_image(res, plan, obs)
+        if not soil_window or passes == 2 or image <= IMAGE_TOL:
+            break
+        tail = 2 * plan.T - plan.duration          # the next window on the ladder: 2T
+    res.meta.update(window_passes=passes, window_image=image)
+    diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
+                               steady_state_check)
+    for cls, text in found:
+        warnings.warn(text, cls, stacklevel=2)
+    res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
+    res.diagnostics = diag
+    return res
+
+
+def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
+                  track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
+                  v: float, n_el: int, dx: float, f_max: float, coupling: str,
+                  obs: tuple[float, float], msgs: list[str], winkler: bool, start: str,
+                  ramp: float, rel: float | None, progress: Callable[[int, int], None] | None,
+                  block: int, threads: int | None, workers: int, solver: str) -> Result:
+    """One finite run on the window ``plan`` (module docstring, steps 1–4), before the
+    self-check."""
     n_w = plan.omega.size
     report = _Progress(progress, n_w)
     report.solve(0, n_w)
@@ -523,16 +600,32 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
                             progress=report.solve if progress else None, block=block,
                             workers=workers, solver=solver, stats=stats)
-    res = _result(U, plan, structure, v, train, obs, msgs, f_max, dx, n_el, coupling,
+    res = _result(U, plan, structure, v, train, obs, list(msgs), f_max, dx, n_el, coupling,
                   winkler, track, start)
     res.meta.update(ramp=ramp, solver=solver if stats else "direct", **stats)
-    diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
-                               steady_state_check)
-    for cls, text in found:
-        warnings.warn(text, cls, stacklevel=2)
-    res.warnings = tuple(res.warnings) + tuple(text for _, text in found)
-    res.diagnostics = diag
     return res
+
+
+def _observed(res: Result, obs: tuple[float, float]) -> np.ndarray:
+    """Histories (n_t, n_obs) of the nodes inside ``obs`` (or the node nearest its middle)."""
+    x = res.x
+    inside = (x >= obs[0]) & (x <= obs[1])
+    if not inside.any():
+        inside = np.abs(x - 0.5 * (obs[0] + obs[1])) == np.abs(x - 0.5 * (obs[0] + obs[1])).min()
+    return res.displacement[:, inside]
+
+
+def _window_image(res: Result, plan: FrequencyPlan, obs: tuple[float, float]) -> float:
+    """The periodic image relative to the peak at the observed nodes: what is left over the last
+    TAIL_FRACTION of the window (relative to the peak) times e^{−εT} (the window residual of
+    :func:`_diagnostics`). At the time of the peak the first image is u(t_peak + T)·e^{−εT},
+    below this bound because a soil's free response decays after the window's end (it radiates);
+    the further images are smaller by e^{−εT} = 1/3 each and by that decay."""
+    u = _observed(res, obs)
+    peak = float(np.abs(u).max()) or 1.0
+    n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
+    left = float(np.abs(u[-n_tail:]).max()) / peak
+    return left * math.exp(-plan.decay * plan.T)
 
 
 class _Progress:
@@ -840,11 +933,7 @@ def _diagnostics(res: Result, plan: FrequencyPlan, soil: SoilProfile | WinklerFo
     at the observation range, the moving solver run with the same coupling and f_max; None where
     it does not apply (train longer than the track, observation range within DEVELOPMENT_LENGTH
     of an end, start/finish transients by design, or the moving solver refuses the case)."""
-    x = res.x
-    inside = (x >= obs[0]) & (x <= obs[1])
-    if not inside.any():
-        inside = np.abs(x - 0.5 * (obs[0] + obs[1])) == np.abs(x - 0.5 * (obs[0] + obs[1])).min()
-    u = res.displacement[:, inside]
+    u = _observed(res, obs)
     peak = float(np.abs(u).max()) or 1.0
     n_tail = max(1, int(round(plan.n_fft * TAIL_FRACTION)))
     left = float(np.abs(u[-n_tail:]).max()) / peak
