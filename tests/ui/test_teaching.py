@@ -153,7 +153,9 @@ def test_lesson_steps_change_the_inputs_on_screen(page, server):
     page.locator(".rd-lesson-counter").get_by_text(f"Step 1 of {len(clay.steps)}").wait_for(
         timeout=30_000)
     poll(page, lambda: typed_speed_is(page, clay.steps[0].speed_kmh), 60, "step 1 speed")
-    assert "homogeneous_clay" in page.locator(".rd-lesson-inputs div").first.inner_text()
+    # the step's input summary is its own pane: it may render a moment after the speed
+    poll(page, lambda: "homogeneous_clay" in page.locator(".rd-lesson-inputs div").first
+         .inner_text(), 60, "step 1 inputs shown")
     page.locator(".bk-tab", has_text="Live").first.click()
     fp1 = settled(page)
     assert fp1 != fp0
