@@ -13,6 +13,7 @@ import json
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -39,6 +40,10 @@ EDITORS = {"E–ν": _EDITORS_E, "c_S–c_P": _EDITORS_C}
 
 SLIDER_RANGE_KMH = (20.0, 400.0)
 """Speed slider range, km/h (step 1 km/h; the typed speed accepts the model's full range)."""
+
+SLIDER_RESYNC_S = 3.0
+"""For this long after the server moved the speed handle, every value the handle reports is
+sent back to it (the report may predate the move; see :meth:`SpeedCard._on_slider`), s."""
 
 SESSIONS: dict[int, Any] = {}
 """Live sessions' stores by id (the status pane reports their number)."""
@@ -271,6 +276,8 @@ class SpeedCard(StoreView):
                                              css_classes=["rd-speed"],
                                              sizing_mode="stretch_width")
         self.slider.param.watch(self._on_slider, "value_throttled")
+        self._from_slider = False
+        self._pushed_at = -math.inf  # time.monotonic() of the last speed pushed to the handle
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
                                                       css_classes=["rd-speed-typed"])
@@ -305,15 +312,39 @@ class SpeedCard(StoreView):
         self.mark()
 
     def _on_slider(self, event: Any) -> None:
-        self.store.state.speed_kmh = float(event.new)
+        self._from_slider = True
+        try:
+            self.store.state.speed_kmh = float(event.new)
+        finally:
+            self._from_slider = False
+        if time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
+            # The server moved the handle (upload, lesson, typed speed) a moment ago, and the
+            # browser may have sent this value before that move reached it: it would then show
+            # the pushed speed while this one is computed. Send the handle this value again, so
+            # the last word the browser hears is the speed in use.
+            self._resend(float(event.new))
+
+    def _resend(self, value: float) -> None:
+        """Send ``value`` to the browser's handle even though the server's model already holds
+        it (Bokeh sends only changes: a nudge of 1e-6 km/h and back, the browser ends on
+        ``value``)."""
+        lo, hi = SLIDER_RANGE_KMH
+        self.slider.value = value - 1e-6 if value > lo else value + 1e-6
+        self.slider.value = value
 
     def _on_speed_param(self, event: Any) -> None:
-        # Only echo changes that did not come from the slider (typed speed, lessons, uploads):
-        # echoing the slider's own throttled value would reset a handle already moved on.
+        # Echo every change that did not come from the slider (typed speed, lessons, uploads);
+        # echoing the slider's own value would reset a handle already moved on. Compared with
+        # the handle's value only: ``value_throttled`` keeps the last *user* release and is
+        # stale after a push (an upload to 120 km/h after a release at 185, then 185 typed,
+        # left the handle at 120 while 185 was computed).
+        if self._from_slider:
+            return
         lo, hi = SLIDER_RANGE_KMH
         new = float(np.clip(event.new, lo, hi))
-        if new not in (self.slider.value, self.slider.value_throttled):
+        if new != self.slider.value:
             self.slider.value = new
+            self._pushed_at = time.monotonic()
 
     def _on_run_state(self, *_: Any) -> None:
         running = self.store.finite_running
