@@ -253,9 +253,25 @@ class Driver:
         for _ in range(self.rng.randrange(1, 6)):
             self.page.keyboard.press(key)
         self.page.wait_for_timeout(300)  # the last throttled release reaches the server
-        shown = float(handle.get_attribute("aria-valuenow"))
+        shown = self._consistent_speed(handle)
         self.st.speed_kmh = shown
         return f"slider {shown:g}"
+
+    def _consistent_speed(self, handle, timeout_s: float = 30.0) -> float:
+        """The speed on screen once the slider's handle and the typed line speed agree (twice
+        in a row): a handle that shows one speed while another is computed is a failure."""
+        box = self.page.locator(".rd-speed-typed input")
+        t_end = time.monotonic() + timeout_s
+        last = None
+        while True:
+            pair = (float(handle.get_attribute("aria-valuenow")), float(box.input_value()))
+            if pair[0] == pair[1] and pair == last:
+                return pair[0]
+            if time.monotonic() > t_end:
+                raise AssertionError(f"the speed handle shows {pair[0]:g} km/h but the typed "
+                                     f"line speed is {pair[1]:g} km/h")
+            last = pair
+            self.page.wait_for_timeout(150)
 
     def speed_typed(self) -> str:
         value = self.rng.choice([v for v in SPEEDS_KMH if v != self.st.speed_kmh])

@@ -263,6 +263,57 @@ class TrainCard(StoreView):
         self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
 
 
+class SpeedHandle:
+    """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
+
+    The handle's releases (``value_throttled``) set the speed; every speed that did not come
+    from this handle (typed, lesson, upload, the other slider) is pushed to it. Bokeh sends only
+    changes and never echoes the browser's own change back, so two cases need care:
+
+    - the push compares with the handle's ``value`` only: ``value_throttled`` keeps the last
+      *user* release and is stale after a push (released at 185 km/h, an upload pushed 120,
+      then 185 typed: no push, the handle showed 120 while 185 was computed);
+    - a value the browser sent before a push reached it is computed, while the browser then
+      shows the pushed speed (an arrow key 120 → 121 during an upload to 160: 121 computed,
+      160 shown). For :data:`SLIDER_RESYNC_S` after a push every reported value is sent back,
+      so the last word the browser hears is the speed in use. Not always: an echo of the
+      handle's own value pulls back a handle the user has moved on since.
+    """
+
+    def __init__(self, slider: pn.widgets.FloatSlider, state: Any) -> None:
+        self.slider, self.state = slider, state
+        self._from_handle = False
+        self._pushed_at = -math.inf  # time.monotonic() of the last push to the handle
+        slider.param.watch(self._on_release, "value_throttled")
+        state.param.watch(self._on_speed, "speed_kmh")
+
+    def _on_release(self, event: Any) -> None:
+        if event.new is None:
+            return
+        self._from_handle = True
+        try:
+            self.state.speed_kmh = float(event.new)
+        finally:
+            self._from_handle = False
+        if time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
+            self._resend(float(event.new))
+
+    def _resend(self, value: float) -> None:
+        """Send ``value`` to the browser's handle although the server's model holds it already
+        (Bokeh sends only changes: a nudge of 1e-6 km/h and back; the browser ends on
+        ``value``)."""
+        self.slider.value = value - 1e-6 if value > self.slider.start else value + 1e-6
+        self.slider.value = value
+
+    def _on_speed(self, event: Any) -> None:
+        if self._from_handle:
+            return
+        new = float(np.clip(event.new, self.slider.start, self.slider.end))
+        if new != self.slider.value:
+            self.slider.value = new
+            self._pushed_at = time.monotonic()
+
+
 class SpeedCard(StoreView):
     """Speed (slider and typed), v/c_min, solver choice and the finite run (Run, Cancel,
     percentage with a time estimate)."""
@@ -275,13 +326,10 @@ class SpeedCard(StoreView):
                                              value=float(np.clip(st.speed_kmh, lo, hi)),
                                              css_classes=["rd-speed"],
                                              sizing_mode="stretch_width")
-        self.slider.param.watch(self._on_slider, "value_throttled")
-        self._from_slider = False
-        self._pushed_at = -math.inf  # time.monotonic() of the last speed pushed to the handle
+        self.handle = SpeedHandle(self.slider, st)
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
                                                       css_classes=["rd-speed-typed"])
-        st.param.watch(self._on_speed_param, "speed_kmh")
         self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
         self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
         self.frames = [self.frame]
@@ -310,41 +358,6 @@ class SpeedCard(StoreView):
         if self.store.result is not None:
             self.render(self.store.result)
         self.mark()
-
-    def _on_slider(self, event: Any) -> None:
-        self._from_slider = True
-        try:
-            self.store.state.speed_kmh = float(event.new)
-        finally:
-            self._from_slider = False
-        if time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
-            # The server moved the handle (upload, lesson, typed speed) a moment ago, and the
-            # browser may have sent this value before that move reached it: it would then show
-            # the pushed speed while this one is computed. Send the handle this value again, so
-            # the last word the browser hears is the speed in use.
-            self._resend(float(event.new))
-
-    def _resend(self, value: float) -> None:
-        """Send ``value`` to the browser's handle even though the server's model already holds
-        it (Bokeh sends only changes: a nudge of 1e-6 km/h and back, the browser ends on
-        ``value``)."""
-        lo, hi = SLIDER_RANGE_KMH
-        self.slider.value = value - 1e-6 if value > lo else value + 1e-6
-        self.slider.value = value
-
-    def _on_speed_param(self, event: Any) -> None:
-        # Echo every change that did not come from the slider (typed speed, lessons, uploads);
-        # echoing the slider's own value would reset a handle already moved on. Compared with
-        # the handle's value only: ``value_throttled`` keeps the last *user* release and is
-        # stale after a push (an upload to 120 km/h after a release at 185, then 185 typed,
-        # left the handle at 120 while 185 was computed).
-        if self._from_slider:
-            return
-        lo, hi = SLIDER_RANGE_KMH
-        new = float(np.clip(event.new, lo, hi))
-        if new != self.slider.value:
-            self.slider.value = new
-            self._pushed_at = time.monotonic()
 
     def _on_run_state(self, *_: Any) -> None:
         running = self.store.finite_running

@@ -28,6 +28,7 @@ from ... import plots
 from ...units import ms_to_kmh, pa_to_mpa
 from ..store import CaseResult, Inputs
 from .live import LiveView, live_opts
+from .sidebar import SpeedHandle
 
 PRESENTER_ZOOM = 1.3
 PRESENTER_CSS = f"""
@@ -156,8 +157,7 @@ class TeachingLiveView(LiveView):
                                                 css_classes=["rd-presenter-speed"],
                                                 sizing_mode="stretch_width",
                                                 stylesheets=[":host {font-size: 1.3em;}"])
-        self.big_speed.param.watch(self._on_big_speed, "value_throttled")
-        state.param.watch(self._on_state_speed, "speed_kmh")
+        self.big_speed_handle = SpeedHandle(self.big_speed, state)
         self.param.watch(self._on_presenter, "presenter")
         self.pin_button.on_click(lambda e: self.pin())
         self.unpin_button.on_click(lambda e: self.unpin())
@@ -219,14 +219,6 @@ class TeachingLiveView(LiveView):
     # ------------------------------------------------------------------ presenter
     def _on_presenter(self, event: param.parameterized.Event) -> None:
         self.big_speed.visible = bool(event.new)
-
-    def _on_big_speed(self, event: param.parameterized.Event) -> None:
-        if event.new is not None:
-            self.store.state.speed_kmh = float(event.new)
-
-    def _on_state_speed(self, event: param.parameterized.Event) -> None:
-        lo, hi = self.big_speed.start, self.big_speed.end
-        self.big_speed.value = float(min(max(event.new, lo), hi))
 
     def destroy(self) -> None:
         """Drop the pinned stream's subscribers too."""
