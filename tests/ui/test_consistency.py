@@ -259,14 +259,16 @@ class Driver:
 
     def _consistent_speed(self, handle, timeout_s: float = 30.0) -> float:
         """The speed on screen once the slider's handle and the typed line speed agree (twice
-        in a row): a handle that shows one speed while another is computed is a failure."""
+        in a row): a handle that shows one speed while another is computed is a failure.
+        Agreeing means within 1e-6 km/h (the handle snaps to its 1 km/h steps, an uploaded
+        speed converted from m/s can be 120.00000000000001); the typed box has every digit."""
         box = self.page.locator(".rd-speed-typed input")
         t_end = time.monotonic() + timeout_s
         last = None
         while True:
             pair = (float(handle.get_attribute("aria-valuenow")), float(box.input_value()))
-            if pair[0] == pair[1] and pair == last:
-                return pair[0]
+            if abs(pair[0] - pair[1]) <= 1e-6 and pair == last:
+                return pair[1]
             if time.monotonic() > t_end:
                 raise AssertionError(f"the speed handle shows {pair[0]:g} km/h but the typed "
                                      f"line speed is {pair[1]:g} km/h")
