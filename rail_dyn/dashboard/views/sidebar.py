@@ -301,9 +301,10 @@ class SpeedHandle:
     def _resend(self, value: float) -> None:
         """Send ``value`` to the browser's handle although the server's model holds it already
         (Bokeh sends only changes: a nudge of 1e-6 km/h and back; the browser ends on
-        ``value``)."""
+        ``value``). A new float object: Panel drops an update whose value *is* the object
+        the browser sent (its guard against echoing a change still in flight)."""
         self.slider.value = value - 1e-6 if value > self.slider.start else value + 1e-6
-        self.slider.value = value
+        self.slider.value = float(np.float64(value))
 
     def _on_speed(self, event: Any) -> None:
         if self._from_handle:
