@@ -92,8 +92,16 @@ def critical_n_speeds(inputs: Inputs) -> int:
     soil = inputs.soil
     if isinstance(soil, SoilProfile):
         top = 1.3 * max(lay.cr for lay in soil.layers)
-    else:
+    elif hasattr(inputs.track, "critical_speed_winkler"):  # Model 1: the closed form
         top = 1.5 * float(inputs.track.critical_speed_winkler(soil.k))
+    else:
+        # Models 2 and 3 have no closed form: the track–soil dispersion minimum, from which
+        # rd.critical_speed takes its range on a Winkler bed (1.5 c_disp)
+        _, c = rd.dispersion.track_soil_dispersion_curve(soil, inputs.track,
+                                                         coupling=inputs.coupling)
+        if not np.any(np.isfinite(c)):
+            return 60  # no resonance: rd.critical_speed says so (no verdict)
+        top = 1.5 * float(np.nanmin(c))
     return int(np.clip(math.ceil(top / SWEEP_STEP), 60, 400))
 
 
