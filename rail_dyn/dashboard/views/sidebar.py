@@ -13,6 +13,7 @@ import json
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -39,6 +40,10 @@ EDITORS = {"E–ν": _EDITORS_E, "c_S–c_P": _EDITORS_C}
 
 SLIDER_RANGE_KMH = (20.0, 400.0)
 """Speed slider range, km/h (step 1 km/h; the typed speed accepts the model's full range)."""
+
+SLIDER_RESYNC_S = 3.0
+"""For this long after the server moved the speed handle, every value the handle reports is
+sent back to it (the report may predate the move; see :meth:`SpeedCard._on_slider`), s."""
 
 SESSIONS: dict[int, Any] = {}
 """Live sessions' stores by id (the status pane reports their number)."""
@@ -258,6 +263,58 @@ class TrainCard(StoreView):
         self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
 
 
+class SpeedHandle:
+    """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
+
+    The handle's releases (``value_throttled``) set the speed; every speed that did not come
+    from this handle (typed, lesson, upload, the other slider) is pushed to it. Bokeh sends only
+    changes and never echoes the browser's own change back, so two cases need care:
+
+    - the push compares with the handle's ``value`` only: ``value_throttled`` keeps the last
+      *user* release and is stale after a push (released at 185 km/h, an upload pushed 120,
+      then 185 typed: no push, the handle showed 120 while 185 was computed);
+    - a value the browser sent before a push reached it is computed, while the browser then
+      shows the pushed speed (an arrow key 120 → 121 during an upload to 160: 121 computed,
+      160 shown). For :data:`SLIDER_RESYNC_S` after a push every reported value is sent back,
+      so the last word the browser hears is the speed in use. Not always: an echo of the
+      handle's own value pulls back a handle the user has moved on since.
+    """
+
+    def __init__(self, slider: pn.widgets.FloatSlider, state: Any) -> None:
+        self.slider, self.state = slider, state
+        self._from_handle = False
+        self._pushed_at = -math.inf  # time.monotonic() of the last push to the handle
+        slider.param.watch(self._on_release, "value_throttled")
+        state.param.watch(self._on_speed, "speed_kmh")
+
+    def _on_release(self, event: Any) -> None:
+        if event.new is None:
+            return
+        self._from_handle = True
+        try:
+            self.state.speed_kmh = float(event.new)
+        finally:
+            self._from_handle = False
+        if time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
+            self._resend(float(event.new))
+
+    def _resend(self, value: float) -> None:
+        """Send ``value`` to the browser's handle although the server's model holds it already
+        (Bokeh sends only changes: a nudge of 1e-6 km/h and back; the browser ends on
+        ``value``). A new float object: Panel drops an update whose value *is* the object
+        the browser sent (its guard against echoing a change still in flight)."""
+        self.slider.value = value - 1e-6 if value > self.slider.start else value + 1e-6
+        self.slider.value = float(np.float64(value))
+
+    def _on_speed(self, event: Any) -> None:
+        if self._from_handle:
+            return
+        new = float(np.clip(event.new, self.slider.start, self.slider.end))
+        if new != self.slider.value:
+            self.slider.value = new
+            self._pushed_at = time.monotonic()
+
+
 class SpeedCard(StoreView):
     """Speed (slider and typed), v/c_min, solver choice and the finite run (Run, Cancel,
     percentage with a time estimate)."""
@@ -270,11 +327,10 @@ class SpeedCard(StoreView):
                                              value=float(np.clip(st.speed_kmh, lo, hi)),
                                              css_classes=["rd-speed"],
                                              sizing_mode="stretch_width")
-        self.slider.param.watch(self._on_slider, "value_throttled")
+        self.handle = SpeedHandle(self.slider, st)
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
                                                       css_classes=["rd-speed-typed"])
-        st.param.watch(self._on_speed_param, "speed_kmh")
         self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
         self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
         self.frames = [self.frame]
@@ -303,17 +359,6 @@ class SpeedCard(StoreView):
         if self.store.result is not None:
             self.render(self.store.result)
         self.mark()
-
-    def _on_slider(self, event: Any) -> None:
-        self.store.state.speed_kmh = float(event.new)
-
-    def _on_speed_param(self, event: Any) -> None:
-        # Only echo changes that did not come from the slider (typed speed, lessons, uploads):
-        # echoing the slider's own throttled value would reset a handle already moved on.
-        lo, hi = SLIDER_RANGE_KMH
-        new = float(np.clip(event.new, lo, hi))
-        if new not in (self.slider.value, self.slider.value_throttled):
-            self.slider.value = new
 
     def _on_run_state(self, *_: Any) -> None:
         running = self.store.finite_running
