@@ -8,22 +8,12 @@ last result stays."""
 from __future__ import annotations
 
 import pytest
-from serving import CHROMIUM, CHROMIUM_ARGS, JS_SOURCE_DATA, WARM_SETUP, Server
+from serving import JS_SOURCE_DATA, WARM_SETUP, Server
 
 pytestmark = [pytest.mark.ui, pytest.mark.timeout(1800)]
 
 
-# launch setup as in tests/ui/conftest.py
-@pytest.fixture(scope="session")
-def browser_type_launch_args(browser_type_launch_args):
-    return {**browser_type_launch_args, "executable_path": CHROMIUM, "args": CHROMIUM_ARGS}
-
-
-@pytest.fixture(scope="session")
-def browser_context_args(browser_context_args):
-    return {**browser_context_args, "viewport": {"width": 1500, "height": 1150}}
-
-
+# the browser launch (Debian chromium) comes from tests/ui/conftest.py; a server of its own
 @pytest.fixture(scope="module")
 def soil_server():
     srv = Server("--setup", str(WARM_SETUP), timeout=400)  # warm-up can take minutes
