@@ -22,6 +22,7 @@ from typing import Any
 import holoviews as hv
 import panel as pn
 import param
+from panel.io.state import set_curdoc
 
 from . import compute
 from .state import DashboardState
@@ -156,7 +157,14 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     headline = HeadlineView(store=store)
     notices = Notices(store=store)
 
+    doc = pn.state.curdoc
+
     def destroy(session_context: Any) -> None:
+        # Panel keeps this session's exception handler (a method of ``notices``, which holds
+        # the store) in a WeakKeyDictionary keyed by the document: a value that leads back to
+        # the key is never released, so the handler goes with the session.
+        with set_curdoc(doc):
+            pn.config.exception_handler = None
         store.close()
         with SESSIONS_LOCK:
             SESSIONS.pop(id(store), None)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import logging
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -42,13 +43,23 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
     :data:`~rail_dyn.dashboard.compute.EXECUTOR`) it is queued with
     ``Document.add_next_tick_callback`` (Bokeh's one thread-safe document method) through
     ``pn.state.execute``. ``param`` objects are not thread-safe, so the input model, the
-    store and the views are only ever changed there. Without a session: ``fn`` runs at once."""
+    store and the views are only ever changed there. Without a session: ``fn`` runs at once.
+
+    The dispatcher holds the document weakly, and once the session is destroyed it drops
+    ``fn``: the store must not keep its document alive. Panel keeps per-session config (this
+    session's exception handler, a method of a view of the store) in a ``WeakKeyDictionary``
+    keyed by the document, so a strong reference from the store back to the document kept
+    every closed session's page, store and results in memory (+130 MB after 20 sessions)."""
     doc = pn.state.curdoc
     if doc is None or doc.session_context is None:
         return run_now
+    doc_ref = weakref.ref(doc)
 
     def dispatch(fn: Callable[[], None]) -> None:
-        with set_curdoc(doc):
+        session_doc = doc_ref()
+        if session_doc is None or session_doc.session_context is None:
+            return  # the session is gone: nobody to show the change to
+        with set_curdoc(session_doc):
             pn.state.execute(fn, schedule="auto")
 
     return dispatch
