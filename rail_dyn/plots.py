@@ -238,8 +238,9 @@ def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) 
         ks = np.empty(0)
     else:
         ks = np.linspace(k_range[0], min(k_range[1], 2 * np.pi * f_max / speed), 50)
-    label = f"train speed {ms_to_kmh(speed):.0f} km/h" if ks.size else "train speed"
-    return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label=label).opts(
+    # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
+    # legend entry) to a live map at each new speed
+    return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label="train speed").opts(
         color="white", line_width=2, line_dash="dashed")
 
 

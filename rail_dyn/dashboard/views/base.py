@@ -59,8 +59,16 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
         session_doc = doc_ref()
         if session_doc is None or session_doc.session_context is None:
             return  # the session is gone: nobody to show the change to
+        def held() -> None:
+            # One publication changes many views; HoloViews freezes the document's model graph
+            # around each plot update, and each unfreeze walks every model of the page (about
+            # 100 ms apiece here). One outer freeze leaves one walk per publication, and one
+            # hold sends the page one batch of events.
+            with pn.io.hold(session_doc, freeze=True):
+                fn()
+
         with set_curdoc(session_doc):
-            pn.state.execute(fn, schedule="auto")
+            pn.state.execute(held, schedule="auto")
 
     return dispatch
 

@@ -2,8 +2,10 @@
 dispersion diagram — every pane from one complete result, each with its freshness tag.
 
 Data go through ``hv.streams.Pipe`` s into ``hv.DynamicMap`` s, so the plots update in place
-(zoom kept, framewise ranges). A speed change re-sends the case and the speed markers; the
-sweep and dispersion data are re-sent only when they are other objects (another site).
+(zoom kept, framewise ranges). A speed change re-sends the case (snapshot, history, spectrum)
+and moves the speed marks in place (:meth:`LiveView.move_speed_marks`: only the marks' own
+subplots are updated, two numbers or one 50-point line to the page); the DAF, peaks and
+dispersion overlays are re-rendered only when their data are other objects (another site).
 """
 
 from __future__ import annotations
@@ -153,11 +155,16 @@ class LiveView(StoreView):
         """Send every plot the data of ``result`` (one snapshot), then tag the panes."""
         inputs = result.inputs
         with self._render_lock, pn.io.hold():
+            # The marks' stream takes the speed silently first: an overlay re-rendered below
+            # (new sweep or map) draws its mark at this speed, and the others move in place.
+            self.speed_stream.update(speed=inputs.speed)
+            self._rerendered: set[str] = set()
             self.case_pipe.send({"result": result.shown, "f_max": inputs.f_max})
             if result.sweep is not self._sent_sweep:
                 ledsgaard = getattr(inputs.soil, "name", "") in LEDSGAARD_NAMES
                 self.sweep_pipe.send({"table": result.sweep, "ledsgaard": ledsgaard})
                 self._sent_sweep = result.sweep
+                self._rerendered |= {"daf", "peaks"}
             layered = isinstance(inputs.soil, SoilProfile)
             d = result.dispersion
             if d is not None and d is not self._sent_disp:
@@ -165,11 +172,68 @@ class LiveView(StoreView):
                 self._disp_fmax = float(d.f[-1])
                 self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
+                self._rerendered.add("dispersion")
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
-            self.speed_stream.event(speed=inputs.speed)
+            self.move_speed_marks(inputs.speed)
             for frame in self.frames:
                 frame.shown = result
+
+    def _mark_element(self, name: str, speed: float) -> Any:
+        """The speed mark of pane ``name`` at ``speed`` (m/s): what its DynamicMap returns."""
+        if name == "dispersion":
+            return plots.speed_line(speed if np.isfinite(speed) else None, self._disp_k,
+                                    self._disp_fmax)
+        return plots.speed_marker(speed)
+
+    def move_speed_marks(self, speed: float) -> None:
+        """Put the current-speed marks of the DAF, peaks and dispersion plots at ``speed``.
+
+        A speed-stream event would re-render each whole overlay (its curves, ranges, legend
+        items, hooks: 200–300 ms of server time per slider move, and a document-wide model
+        walk for each legend change). Instead only the subplots fed by the speed stream get the
+        new mark (``update_frame`` with the element, as HoloViews does for a subplot whose
+        stream triggered). A mark outside the plot's current x range (the marks set the soft
+        range, framewise) and a plot not drawn yet take the full event, so the axis follows."""
+        full = False
+        for name in ("daf", "peaks", "dispersion"):
+            if name in self._rerendered:
+                continue  # drawn with this speed already
+            subplots = self._mark_subplots(name)
+            if not subplots:
+                full = full or bool(self.panes[name]._plots)
+                continue
+            el = self._mark_element(name, speed)
+            x = float(ms_to_kmh(speed)) if name != "dispersion" else None
+            for sub in subplots:
+                xr = sub.handles.get("x_range")
+                if x is not None and (not np.isfinite(x) or xr is None
+                                      or not (xr.start <= x <= xr.end)):
+                    full = True
+                    continue
+                sub.update_frame(sub.current_key, sub.current_ranges, element=el)
+        if full:
+            self.speed_stream.event(speed=speed)
+
+    def _mark_subplots(self, name: str) -> list:
+        """HoloViews subplots of pane ``name`` (every rendered copy) fed by the speed stream."""
+        out: list = []
+
+        def walk(plot: Any) -> None:
+            for sub in (getattr(plot, "subplots", None) or {}).values():
+                if sub is None:
+                    continue
+                if self.speed_stream in getattr(sub, "streams", ()) and "plot" in sub.handles:
+                    out.append(sub)
+                else:
+                    walk(sub)
+
+        seen = set()
+        for plot, _ in list(self.panes[name]._plots.values()):
+            if id(plot) not in seen:
+                seen.add(id(plot))
+                walk(plot)
+        return out
 
     def destroy(self) -> None:
         """Drop cached frames and stream subscribers (the page closed)."""
