@@ -1,18 +1,22 @@
-"""Dashboard latency in the browser (a benchmark, not a test): prints median and p95.
+"""Dashboard latency in the browser (a benchmark, not a test): prints issue 9's figures with
+their targets.
 
-Serves the real app.py (``panel serve``, 4 threads, the default site's cache filled by the
-browser tests' setup script) and drives it with Debian's headless Chromium:
+Serves the real app.py (``panel serve``, the default site's cache filled by the browser tests'
+setup script) and drives it with Debian's headless Chromium:
 
-- slider → plots: one key press on the speed slider (one throttled release) → every result pane
-  of the page carries the new inputs' fingerprint and is "current" (``.rd-fp`` tags);
-- layer edit → first pane / every pane: a new c_S of layer 2 (a soil never seen, so its soil
-  table is built) → the first pane showing the new inputs (possibly the coarse first result) /
-  every pane current with the full result. The server's own computation time of the edit (from
-  the status pane) is printed beside it: "every pane − server time" is what the page adds after
-  the soil work is done (target ≤ 0.5 s).
+- slider → every pane: one key press on the speed slider (one throttled release) → every
+  result pane of the page carries the new inputs' fingerprint and is "current" (``.rd-fp``
+  tags). Target: p95 ≤ 150 ms.
+- layer edit: a new c_S of layer 2 (a soil never seen, so its soil table is built) →
+  the soil table ready (server: from the submission of the edit until the moving result, which
+  builds the table, is computed; status pane ``table_ready_s``), → the first pane showing the
+  new inputs (the quick first result: moving result and refined sweep), → every pane current
+  with the complete result (critical-speed estimates and dispersion map too). Target: every pane
+  within 0.5 s of the soil table being ready ("every pane − table ready"; measured from the
+  key press, so it includes the edit's trip to the server: conservative).
 
-Targets (issue 9): slider p95 ≤ 150 ms; layer edit → every pane within 0.5 s of the soil table
-being ready. Report ``uptime`` with the figures. Run:
+Beside each figure: the CPU seconds the server process spent per action (``/proc``) and the
+load average, since the machine is shared. Run:
 ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_dashboard.py [--moves 20] [--edits 5]``.
 """
 
@@ -58,6 +62,23 @@ def p95(xs: list[float]) -> float:
     return xs[min(len(xs) - 1, int(round(0.95 * (len(xs) - 1))))]
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` and its threads (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def load() -> str:
+    """The 1-minute load average, for the figures."""
+    return f"load {os.getloadavg()[0]:.1f}"
+
+
+def stats(xs: list[float], unit: str = "s", scale: float = 1.0, digits: int = 2) -> str:
+    """'median X, p95 Y' of ``xs``."""
+    return (f"median {statistics.median(xs) * scale:.{digits}f} {unit}, "
+            f"p95 {p95(xs) * scale:.{digits}f} {unit}")
+
+
 def status(page) -> dict:  # noqa: ANN001 - a Playwright page
     """The status pane's numbers."""
     return json.loads(page.locator(".rd-status-data").get_attribute("data-status"))
@@ -89,7 +110,8 @@ def edit_cell(page, row: int, field: str, value: str) -> None:  # noqa: ANN001
             continue
         if cell.text_content().strip() == value:
             return
-    raise RuntimeError(f"could not edit row {row} {field}")
+    raise RuntimeError(f"could not edit row {row} {field}: the cell shows "
+                       f"{cell.text_content()!r}, wanted {value!r}")
 
 
 def main() -> None:
@@ -98,7 +120,7 @@ def main() -> None:
     ap.add_argument("--moves", type=int, default=20)
     ap.add_argument("--edits", type=int, default=5)
     args = ap.parse_args()
-    print("load:", os.getloadavg())
+    print("load:", os.getloadavg(), "cores:", os.cpu_count())
     srv = Server("--setup", str(WARM_SETUP), timeout=600.0)
     try:
         with sync_playwright() as pw:
@@ -110,24 +132,29 @@ def main() -> None:
             settle(page)
             print(f"first page with every pane: {time.perf_counter() - t0:.1f} s")
             handle = page.locator(".rd-speed .noUi-handle").first
-            slider_ms = []
+            pid = srv.proc.pid
+            slider_s, slider_cpu, slider_srv, loads = [], [], [], []
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
+                c = cpu_seconds(pid)
                 t = time.perf_counter()
                 page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
                 page.wait_for_function(JS_WAIT, arg=[old, "all"], timeout=60_000,
                                        polling="raf")
-                slider_ms.append((time.perf_counter() - t) * 1e3)
+                slider_s.append(time.perf_counter() - t)
                 settle(page)
+                slider_cpu.append(cpu_seconds(pid) - c)
+                slider_srv.append(status(page)["served_s"] or float("nan"))
+                loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(150)
-            print(f"slider → every pane: median {statistics.median(slider_ms):.0f} ms, "
-                  f"p95 {p95(slider_ms):.0f} ms (n = {len(slider_ms)}; target p95 ≤ 150 ms)")
-            first_s, every_s, server_s = [], [], []
+            first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
             for i in range(args.edits):
                 old = status(page)["inputs"]
+                c = cpu_seconds(pid)
                 t = time.perf_counter()
-                edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i:g}")  # a new soil each time
+                # a new soil each time (the offset: one never built by an earlier run)
+                edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
                 page.wait_for_function(JS_WAIT, arg=[old, "first"], timeout=600_000,
                                        polling=50)
                 first_s.append(time.perf_counter() - t)
@@ -135,15 +162,28 @@ def main() -> None:
                                        polling=50)
                 every_s.append(time.perf_counter() - t)
                 s = settle(page)
-                server_s.append(s["last_compute_s"] or float("nan"))
-            print(f"layer edit → first pane: median {statistics.median(first_s):.2f} s, "
-                  f"p95 {p95(first_s):.2f} s")
-            print(f"layer edit → every pane: median {statistics.median(every_s):.2f} s, "
-                  f"p95 {p95(every_s):.2f} s (n = {len(every_s)})")
-            gaps = [e - c for e, c in zip(every_s, server_s, strict=True)]
-            print(f"  of which after the server's last computation: median "
-                  f"{statistics.median(gaps):.2f} s, p95 {p95(gaps):.2f} s "
-                  "(target ≤ 0.5 s after the soil table is ready)")
+                edit_cpu.append(cpu_seconds(pid) - c)
+                loads.append(os.getloadavg()[0])
+                table_s.append(s["table_ready_s"] if s["table_ready_s"] is not None
+                               else float("nan"))
+                crit_s.append(s["products_s"].get("critical", float("nan")))
+                map_s.append(s["products_s"].get("dispersion", float("nan")))
+            gaps = [e - r for e, r in zip(every_s, table_s, strict=True)]
+            print(f"\nissue 9 figures ({len(slider_s)} slider moves, {len(every_s)} layer edits; "
+                  f"load {min(loads):.1f}–{max(loads):.1f} during the runs)")
+            print(f"slider → every pane:      {stats(slider_s, 'ms', 1e3, 0)}   "
+                  f"(target p95 ≤ 150 ms); server {statistics.median(slider_cpu):.2f} CPU-s "
+                  "per move")
+            print(f"  of which on the server (submission → every view rendered): "
+                  f"{stats(slider_srv, 'ms', 1e3, 0)}; the rest is the page (events, Bokeh "
+                  "rendering in Chromium) and the release's trip to the server")
+            print(f"layer edit → soil table ready (server): {stats(table_s)}")
+            print(f"layer edit → first pane:  {stats(first_s)}")
+            print(f"layer edit → every pane:  {stats(every_s)}; server "
+                  f"{statistics.median(edit_cpu):.1f} CPU-s per edit")
+            print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
+            print(f"  of which (server wall): critical-speed estimates {stats(crit_s)}; "
+                  f"dispersion map {stats(map_s)} (computed beside them)")
             browser.close()
     finally:
         srv.stop()

@@ -123,6 +123,12 @@ def critical(inputs: Inputs, **options: Any) -> CriticalSpeed | None:
                   work)
 
 
+def critical_known(inputs: Inputs) -> bool:
+    """True when :func:`critical` of this case is in the shared cache: a speed change, or a
+    case seen before."""
+    return ("dashboard.critical", inputs.case_key(), ()) in CACHE
+
+
 def sweep_range(inputs: Inputs, crit: CriticalSpeed | None) -> tuple[float, float]:
     """Speed range (m/s) of the DAF curve: from ``rd.critical_speed``'s reference (lowest)
     speed, so both DAFs share one quasi-static reference, to 1.3 × the highest layer Rayleigh

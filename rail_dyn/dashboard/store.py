@@ -16,6 +16,7 @@ No Panel import: the store is unit-tested without a server (tests/dashboard/test
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import logging
 import math
@@ -29,6 +30,7 @@ import numpy as np
 import pandas as pd
 import param
 
+from ..soil.layers import SoilProfile
 from ..units import ms_to_kmh
 
 if TYPE_CHECKING:  # annotations only: compute imports this module
@@ -82,9 +84,10 @@ class Inputs:
     coupling: str = "bell"
     soil_model: Any = None
 
-    @property
+    @functools.cached_property
     def fingerprint(self) -> str:
-        """Short hex digest of the whole content (10 hex digits, blake2b)."""
+        """Short hex digest of the whole content (10 hex digits, blake2b; computed once per
+        snapshot: every pane's freshness check asks for it)."""
         text = _canonical(self)
         return hashlib.blake2b(text.encode(), digest_size=8).hexdigest()[:FINGERPRINT_LENGTH]
 
@@ -184,6 +187,14 @@ class CaseResult:
     seconds: float = math.nan
     notes: tuple[str, ...] = ()
     fingerprint: str = field(default="", compare=False)
+    pending: tuple[str, ...] = ()
+    """Products of the snapshot not computed yet (:data:`PENDING_PRODUCTS`): the quick first
+    result of a new case has the moving result and a refined sweep, while its critical-speed
+    estimates and dispersion map are still being computed; views whose pane needs a pending
+    product leave that pane "updating…" (with its older data) until the complete result."""
+    timings: dict = field(default_factory=dict, compare=False)
+    """Wall seconds of the products (``table``: the moving result, which builds the soil table
+    when it is new; ``sweep``, ``critical``, ``dispersion``)."""
     soil_model_sweep: pd.DataFrame | None = None
     """With ``inputs.soil_model``: its strain-compatible sweep beside the linear ``sweep``
     (``rail_dyn.soil.equivalent_linear.strain_compatible_sweep``, :data:`SOIL_MODEL_SPEEDS`
@@ -225,6 +236,9 @@ class CaseResult:
         return float(self.critical.soil_rayleigh_min)
 
 
+PENDING_PRODUCTS = ("critical", "dispersion")
+"""What the quick first result of a new case lacks (see :attr:`CaseResult.pending`)."""
+
 SOIL_MODEL_SPEEDS = 16
 """Speeds of the strain-compatible sweep (each one an iteration of a few linear solutions)."""
 
@@ -250,6 +264,32 @@ class Computation:
         self.cancelled = cancelled or (lambda: False)
         self.progress = progress
         self.soil_table = soil_table
+        self.timings: dict[str, float] = {}
+
+    def _timed(self, name: str, fn: Callable[[], Any]) -> Any:
+        t0 = time.perf_counter()
+        out = fn()
+        self.timings[name] = time.perf_counter() - t0
+        return out
+
+    def first(self) -> CaseResult:
+        """The quick first result of a new case: the moving result (it builds the soil table)
+        and the DAF sweep refined around its maxima, with the critical-speed estimates and the
+        dispersion map pending (:attr:`CaseResult.pending`). Once the soil table is built the
+        sweep costs milliseconds per speed, while the estimates' dispersion curves and the map
+        take seconds of soil-kernel work."""
+        from . import compute
+
+        t0 = time.perf_counter()
+        inputs = self.inputs
+        self._check()
+        moving = self._timed("table", lambda: compute.run_case(inputs, method="moving"))
+        self._check()
+        sweep = self._timed("sweep", lambda: compute.sweep(inputs, None))
+        self._check()
+        notes = tuple(dict.fromkeys((*moving.warnings, *sweep.attrs.get("warnings", ()))))
+        return CaseResult(inputs, moving, sweep, None, None, seconds=time.perf_counter() - t0,
+                          notes=notes, pending=PENDING_PRODUCTS, timings=dict(self.timings))
 
     def _check(self) -> None:
         if self.cancelled():
@@ -263,13 +303,18 @@ class Computation:
         inputs = self.inputs
         extra = {} if self.soil_table is None else {"soil_table": self.soil_table}
         self._check()
-        moving = compute.run_case(inputs, method="moving", **extra)
+        moving = self._timed("table", lambda: compute.run_case(inputs, method="moving",
+                                                               **extra))
         self._check()
-        critical = compute.critical(inputs, **extra)
+        # the dispersion map needs no moving solution: computed on another worker while the
+        # critical speed is (both are soil-kernel work; cached, so a superseded map is kept)
+        disp_future = compute.EXECUTOR.submit(self._timed, "dispersion",
+                                              lambda: compute.dispersion(inputs))
+        critical = self._timed("critical", lambda: compute.critical(inputs, **extra))
         self._check()
         sweep = compute.sweep(inputs, critical, **extra)
         self._check()
-        disp = compute.dispersion(inputs)
+        disp = disp_future.result()
         soil_model_sweep = None
         if inputs.soil_model is not None and self.soil_table != "coarse":
             from ..soil.equivalent_linear import strain_compatible_sweep
@@ -295,7 +340,7 @@ class Computation:
         return CaseResult(inputs, moving, sweep, critical, disp, finite,
                           coarse=self.soil_table == "coarse",
                           seconds=time.perf_counter() - t0, notes=notes,
-                          soil_model_sweep=soil_model_sweep)
+                          soil_model_sweep=soil_model_sweep, timings=dict(self.timings))
 
 
 def run_now(fn: Callable[[], None]) -> None:
@@ -356,6 +401,13 @@ class DataStore(param.Parameterized):
         self._running = False
         self._closed = False
         self.last_seconds = math.nan
+        self.first_seconds = math.nan
+        """Seconds from the submission to the quick first result (NaN: none was needed)."""
+        self.served_seconds = math.nan
+        """Seconds from the submission until the views had rendered the complete result."""
+        self.table_ready_seconds = math.nan
+        """Seconds from the submission until the moving result (which builds the soil table of
+        a new soil) was computed: "the soil table is ready" (the benchmark's reference)."""
         self.submitted_at = math.nan
         self.published_at = math.nan
         self.state.param.watch(self._on_state_inputs, "inputs")
@@ -392,6 +444,9 @@ class DataStore(param.Parameterized):
                                       **({"progress": 1.0 if res.finite is not None else 0.0}
                                          if final else {}))
                     if final:
+                        # submission → every view rendered on the server (the page's share
+                        # is what the browser benchmark measures beyond this)
+                        self.served_seconds = time.perf_counter() - self.submitted_at
                         self.param.update(busy=False, finite_running=False)
                 except Exception:  # a view failed to render: say so on the page
                     log.exception("rendering the result %s failed", res.fingerprint)
@@ -430,6 +485,7 @@ class DataStore(param.Parameterized):
             self._token += 1
             self._pending = None  # a queued publication is now superseded
             self._job = (inputs, finite)
+            self.first_seconds = self.table_ready_seconds = math.nan
             start = not self._running
             self._running = True
             self.submitted_at = time.perf_counter()
@@ -495,9 +551,14 @@ class DataStore(param.Parameterized):
 
             try:
                 if not finite:
-                    self._maybe_coarse_first(inputs, token, cancelled)
+                    self._maybe_first(inputs, token, cancelled)
+                t_full = time.perf_counter()
                 res = Computation(inputs, finite=finite, cancelled=cancelled,
                                   progress=progress).run()
+                with self._lock:
+                    if not math.isfinite(self.table_ready_seconds):
+                        self.table_ready_seconds = (t_full - self.submitted_at
+                                                    + res.timings.get("table", 0.0))
             except Superseded:
                 continue
             except Exception as err:  # any engine failure: message on the page, detail logged
@@ -521,24 +582,28 @@ class DataStore(param.Parameterized):
                 self._publish(res, token, final=True)
                 return
 
-    def _maybe_coarse_first(self, inputs: Inputs, token: int,
-                            cancelled: Callable[[], bool]) -> None:
-        """Progressive soil: while a new soil's full table is not built, publish a complete
-        result from the coarse table first (marked coarse), then compute the full one."""
+    def _maybe_first(self, inputs: Inputs, token: int, cancelled: Callable[[], bool]) -> None:
+        """A new case (its critical speed not computed yet): publish the quick first result
+        (:meth:`Computation.first`: moving result and refined sweep, the critical-speed
+        estimates and dispersion map pending) before the complete one."""
         from . import compute
 
-        if not compute.coarse_table_helps(inputs):
-            return
+        if not isinstance(inputs.soil, SoilProfile) or compute.critical_known(inputs):
+            return  # a Winkler bed, a speed change or a case seen before: quick anyway
+        t_start = time.perf_counter()
         try:
-            res = Computation(inputs, cancelled=cancelled, soil_table="coarse").run()
+            res = Computation(inputs, cancelled=cancelled).first()
         except Superseded:
             raise
         except Exception:
-            log.exception("coarse first result failed; computing the full one")
+            log.exception("first result failed; computing the complete one")
             return
         if not cancelled():
+            with self._lock:
+                self.first_seconds = time.perf_counter() - self.submitted_at
+                self.table_ready_seconds = t_start - self.submitted_at + res.timings["table"]
             self._publish(res, token, final=False)
 
 
-__all__ = ["CRITICAL_NAMES", "DEFAULT_DESIGN_MARGIN", "CaseResult", "Computation", "DataStore",
-           "Inputs", "Superseded", "Verdict", "run_now"]
+__all__ = ["CRITICAL_NAMES", "DEFAULT_DESIGN_MARGIN", "PENDING_PRODUCTS", "CaseResult",
+           "Computation", "DataStore", "Inputs", "Superseded", "Verdict", "run_now"]

@@ -59,6 +59,8 @@ def fingerprints(app):
     out = {}
     views = [*app.views["tabs"].values(), app.views["headline"], *app.views["sidebar"]]
     for v in views:
+        if not getattr(v, "shown", True):
+            continue  # a hidden tab that draws when opened (its tags say "pending")
         for f in v.frames:
             m = re.search(r'data-fp="(\w*)" data-state="(\w+)"', f.tag.object)
             out[f.name] = m.groups()
@@ -80,6 +82,23 @@ def test_every_pane_shows_the_fingerprint_of_the_inputs(app):
     fp2 = app.store.inputs.fingerprint
     assert fp2 != fp
     assert all(t == (fp2, "current") for t in fingerprints(app).values())
+
+
+def test_hidden_soil_model_tab_is_pending_until_opened(app):
+    """The Soil model tab draws only while open: its panes say "pending" (with the older
+    inputs' fingerprint) after a change, and are current once the tab is shown."""
+    view = app.views["tabs"]["Soil model"]
+    assert not view.shown
+    app.store.state.speed_kmh = 140.0
+    settle(app)
+    fp = app.store.inputs.fingerprint
+    tags = {f.name: re.search(r'data-fp="(\w*)" data-state="(\w+)"', f.tag.object).groups()
+            for f in view.frames}
+    assert all(state == "pending" and tag_fp != fp for tag_fp, state in tags.values()), tags
+    view.shown = True
+    tags = {f.name: re.search(r'data-fp="(\w*)" data-state="(\w+)"', f.tag.object).groups()
+            for f in view.frames}
+    assert all(t == (fp, "current") for t in tags.values()), tags
 
 
 def test_winkler_bed_replaces_dispersion_plot_and_disables_layer_table(app):

@@ -3,15 +3,18 @@ supersede older work as a whole."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
+import numpy as np
 import pytest
 
 import rail_dyn as rd
 from rail_dyn.dashboard import compute
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation, DataStore, Inputs
+from rail_dyn.units import kmh_to_ms
 
 
 def wait(cond, timeout=120.0):
@@ -179,10 +182,12 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     assert not v.respects(0.7)  # 185 km/h on a ≈ 180 km/h site
 
 
-def test_new_soil_shows_a_coarse_result_first_then_the_full_one():
-    """Progressive soil (issue 10's soil_table="coarse"): for a soil whose full table is not
-    built, the store publishes a complete coarse result (marked coarse) and then the full one,
-    both for the same snapshot; the peaks agree within the coarse table's 2 %."""
+def test_new_case_shows_a_first_result_then_the_complete_one():
+    """A new soil: the store first publishes the moving result and a refined sweep with the
+    critical-speed estimates and the dispersion map pending, then the complete result, both for
+    the same snapshot. The first result's moving solution is the complete one's (same soil
+    table) and its sweep maximum is the governing critical speed within 2 km/h (both sweeps are
+    refined to 1 km/h); a speed change afterwards publishes only the complete result."""
     st = DashboardState()
     df = st.site.layers.copy()
     df.loc[1, "cs"] = 43.7  # a soil no other test builds
@@ -192,11 +197,21 @@ def test_new_soil_shows_a_coarse_result_first_then_the_full_one():
     store.param.watch(lambda e: published.append(e.new), "result")
     store.submit(st.inputs)
     wait(lambda: not store.busy, timeout=600)
-    assert [r.coarse for r in published] == [True, False]
+    assert [r.pending for r in published] == [("critical", "dispersion"), ()]
     assert {r.fingerprint for r in published} == {st.inputs.fingerprint}
-    coarse, full = published
-    assert coarse.moving.peak_to_peak == pytest.approx(full.moving.peak_to_peak, rel=0.02)
+    first, full = published
+    assert first.critical is None and first.dispersion is None
+    assert full.critical is not None and full.dispersion is not None
+    assert first.moving.peak_to_peak == full.moving.peak_to_peak
+    i = int(np.argmax(first.sweep["daf"]))
+    assert float(first.sweep["speed"].iloc[i]) == pytest.approx(full.critical.sweep,
+                                                                abs=kmh_to_ms(2.0))
     assert store.result is full
+    assert math.isfinite(store.table_ready_seconds) and store.table_ready_seconds > 0
+    published.clear()
+    st.speed_kmh = 150.0
+    wait(lambda: not store.busy and store.result.fingerprint == st.inputs.fingerprint)
+    assert [r.pending for r in published] == [()]
 
 
 class SessionQueue:

@@ -3,8 +3,8 @@
 A pane shows data of exactly one snapshot. Its tag holds that snapshot's fingerprint in the DOM
 (``<div class="rd-fp" data-pane=… data-fp=… data-state=…>``) and says, visibly, when the
 inputs on screen have moved on: "updating…" (dimmed) while the new result is computed, "not
-updated: invalid input" while an input is invalid, "first result (coarse soil table)" for the
-quick progressive result.
+updated: invalid input" while an input is invalid, "first result, refining…" for the
+quick first result of a new case (:attr:`~rail_dyn.dashboard.store.CaseResult.pending`).
 """
 
 from __future__ import annotations
@@ -28,10 +28,12 @@ STALE_OPACITY = "0.45"
 
 STATE_TEXT = {"current": "inputs {fp}", "updating": "updating… (shows inputs {fp})",
               "invalid": "not updated: invalid input (shows inputs {fp})",
-              "coarse": "first result (coarse soil table), refining… ({fp})",
-              "empty": "computing…"}
+              "coarse": "first result, refining… ({fp})",
+              "empty": "computing…",
+              "pending": "drawn when this tab is opened (shows inputs {fp})"}
 STATE_COLOR = {"current": "#888", "updating": "#b35900", "invalid": "#b00020",
-               "coarse": "#b35900", "empty": "#b35900"}
+               "coarse": "#b35900", "empty": "#b35900",
+               "pending": "#b35900"}
 
 
 def session_dispatcher() -> Callable[[Callable[[], None]], None]:
@@ -81,8 +83,8 @@ def freshness(store: DataStore, shown: CaseResult | None) -> str:
         return "invalid"
     if store.inputs is None or shown.fingerprint != store.inputs.fingerprint:
         return "updating"
-    if shown.coarse:
-        return "coarse"
+    if shown.coarse or shown.pending:
+        return "coarse"  # the quick first result: the complete one follows
     return "current"
 
 
@@ -103,11 +105,19 @@ class PaneFrame:
                 f'data-state="{state}" style="font-size:0.7em;color:{STATE_COLOR[state]}">'
                 f"{html.escape(text)}</div>")
 
-    def mark(self, store: DataStore) -> None:
-        """Refresh the tag and the dimming for the store's current inputs."""
+    def mark(self, store: DataStore, *, on_screen: bool = True) -> None:
+        """Refresh the tag and the dimming for the store's current inputs (``on_screen``
+        False: the pane's tab is hidden and draws only when opened, so a pane behind the inputs
+        says "pending" rather than "updating…")."""
         state = freshness(store, self.shown)
-        self.tag.object = self._tag_html(state)
-        self.layout.styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
+        if not on_screen and state in ("updating", "empty", "coarse"):
+            state = "pending"
+        text = self._tag_html(state)
+        if self.tag.object != text:  # unchanged tags send nothing to the page
+            self.tag.object = text
+        styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
+        if self.layout.styles != styles:
+            self.layout.styles = styles
 
 
 class StoreView(pn.viewable.Viewer):
@@ -147,9 +157,11 @@ class StoreView(pn.viewable.Viewer):
         """Show ``result`` (every pane of this view: one snapshot)."""
 
     def mark(self) -> None:
-        """Refresh the freshness tags of this view's panes."""
+        """Refresh the freshness tags of this view's panes (a view with a ``shown`` parameter
+        draws only while its tab is open: its older panes are "pending" meanwhile)."""
+        on_screen = bool(getattr(self, "shown", True))
         for frame in self.frames:
-            frame.mark(self.store)
+            frame.mark(self.store, on_screen=on_screen)
 
     def __panel__(self) -> Any:
         return self._layout

@@ -118,6 +118,9 @@ class HeadlineView(StoreView):
             self.html.object = verdict_html(self.frame.shown, self.store.design_margin)
 
     def render(self, result: CaseResult) -> None:
-        """Show the verdict of ``result``."""
+        """Show the verdict of ``result`` (a first result without the critical-speed estimates
+        leaves the older verdict on screen, marked "updating…")."""
+        if "critical" in result.pending:
+            return
         self.frame.shown = result
         self._redraw()

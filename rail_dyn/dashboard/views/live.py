@@ -176,7 +176,9 @@ class LiveView(StoreView):
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
             self.move_speed_marks(inputs.speed)
-            for frame in self.frames:
+            for name, frame in self.frame.items():
+                if name == "dispersion" and layered and "dispersion" in result.pending:
+                    continue  # the older map stays, marked "updating…"
                 frame.shown = result
 
     def _mark_element(self, name: str, speed: float) -> Any:

@@ -263,6 +263,10 @@ class TrainCard(StoreView):
         self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
 
 
+TYPED_SPEED_FORMAT = "0.[000000]"
+"""Display format of the typed line speed (numbro: up to 6 decimals, trailing zeros dropped)."""
+
+
 class SpeedHandle:
     """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
 
@@ -328,8 +332,11 @@ class SpeedCard(StoreView):
                                              css_classes=["rd-speed"],
                                              sizing_mode="stretch_width")
         self.handle = SpeedHandle(self.slider, st)
+        # shown to 6 decimals at most (numbro format; the value itself stays exact): a speed
+        # uploaded in m/s is e.g. 120.00000000000001 km/h, which the box showed in full
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
+                                                      format=TYPED_SPEED_FORMAT,
                                                       css_classes=["rd-speed-typed"])
         self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
         self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
@@ -369,7 +376,10 @@ class SpeedCard(StoreView):
             running or self.store.progress_text == "cancelled") else ""
 
     def render(self, result: CaseResult) -> None:
-        """v/c_min of ``result``: the governing ratio of the speed to the soil's slowest wave."""
+        """v/c_min of ``result``: the governing ratio of the speed to the soil's slowest wave
+        (c_min comes with the critical-speed estimates: not from a first result)."""
+        if "critical" in result.pending:
+            return
         v = result.inputs.speed
         cmin = result.c_min
         soil = result.inputs.soil
@@ -382,6 +392,10 @@ class SpeedCard(StoreView):
             txt = f"v = {ms_to_kmh(v):.0f} km/h (spring bed: no waves, no c_min)"
         self.info.object = txt
         self.frame.shown = result
+
+
+def _rounded(seconds: float) -> float | None:
+    return round(seconds, 4) if math.isfinite(seconds) else None
 
 
 class StatusCard(StoreView):
@@ -406,6 +420,12 @@ class StatusCard(StoreView):
                 "result": st.result.fingerprint if st.result is not None else "",
                 "last_compute_s": round(st.last_seconds, 4)
                 if math.isfinite(st.last_seconds) else None,
+                # seconds from the submission of the latest inputs (benchmark, tests)
+                "table_ready_s": _rounded(st.table_ready_seconds),
+                "served_s": _rounded(st.served_seconds),
+                "first_result_s": _rounded(st.first_seconds),
+                "products_s": {k: round(v, 3) for k, v in st.result.timings.items()}
+                if st.result is not None else {},
                 **compute.cache_stats()}
 
     def refresh(self) -> None:

@@ -19,6 +19,7 @@ import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
+import param
 
 from ...soil.equivalent_linear import (
     LEDSGAARD_CURVES,
@@ -152,10 +153,18 @@ class LayerCurveRow:
 
 
 class SoilModelView(StoreView):
-    """Toggle, curves per layer, and the strain, G/G_max, DAF and peaks panes."""
+    """Toggle, curves per layer, and the strain, G/G_max, DAF and peaks panes.
+
+    ``shown`` is False while the tab is not on screen (``create_app`` follows the tabs): the
+    plots are then not rebuilt for each result (a slider move cost ~60 ms here for a hidden
+    tab); the panes keep saying "updating…" and are drawn when the tab is opened."""
+
+    shown = param.Boolean(default=True, doc="The tab is on screen (draw the plots).")
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
+        self._drawn: tuple = ()
+        self.param.watch(self._on_shown, "shown")
         self.toggle = pn.widgets.Checkbox(name="strain-compatible soil", value=False,
                                           css_classes=["rd-soil-model-toggle"])
         self.strain_ratio = pn.widgets.FloatInput(name="strain ratio γ_eff/γ", value=0.65,
@@ -275,14 +284,27 @@ class SoilModelView(StoreView):
         super()._on_inputs(event)
 
     # ------------------------------------------------------------------ results
+    def _on_shown(self, event: Any) -> None:
+        if event.new and self.store.result is not None:
+            self.render(self.store.result)
+            self.mark()
+
     def render(self, result: CaseResult) -> None:
+        if not self.shown:
+            return  # drawn when the tab is opened; the panes say "updating…" meanwhile
         sol = result.moving.meta.get("equivalent_linear")
         try:
-            self.strain_pane.object = strain_profile_plot(sol)
+            # each plot is rebuilt only when its data are other objects (a speed change on a
+            # linear soil redraws only the DAF plot's speed mark)
+            drawn = self._drawn or (object(), object(), object())
+            if sol is not None or drawn[0] is not None:
+                self.strain_pane.object = strain_profile_plot(sol)
             self.daf_pane.object = daf_comparison_plot(result.sweep, result.soil_model_sweep,
                                                        result.inputs.speed)
-            self.peaks_pane.object = peaks_comparison_plot(result.sweep,
-                                                           result.soil_model_sweep)
+            if drawn[1] is not result.sweep or drawn[2] is not result.soil_model_sweep:
+                self.peaks_pane.object = peaks_comparison_plot(result.sweep,
+                                                               result.soil_model_sweep)
+            self._drawn = (sol, result.sweep, result.soil_model_sweep)  # (kept: `is` checks)
         except Exception:  # the message in the log; the frames keep the last plots
             log.exception("soil-model view failed for %s", result.fingerprint)
             return
