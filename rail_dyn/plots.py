@@ -359,30 +359,66 @@ def measured_traces(computed: Mapping[float, tuple[ArrayLike, ArrayLike]] | None
         hooks=[hide_empty_legend_items], **LEGEND)
 
 
+DAF_STRAIN = hv.Dimension("daf_strain", label=DAF.label, unit="–")
+PEAK_STRAIN = hv.Dimension("u_peak_strain", label=U_PEAK.label, unit="mm")
+"""Value dimensions of the strain-compatible (equivalent-linear) curves drawn beside the linear
+ones: same labels (one y axis), own names so a reader (and a browser test) can tell them
+apart."""
+STRAIN_COLOR = "#e67e22"
+
+
+def _strain_table(table: pd.DataFrame | None) -> tuple[np.ndarray, ...]:
+    """(v km/h, daf, peak_up mm, peak_down mm) of a strain-compatible sweep (empty for None)."""
+    if table is None or len(table) == 0:
+        e = np.empty(0, np.float32)
+        return e, e, e, e
+    return (_f32(ms_to_kmh(np.asarray(table["speed"], float))),
+            _f32(np.asarray(table["daf"], float)), _f32(_mm(table["peak_up"])),
+            _f32(_mm(table["peak_down"])))
+
+
 def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
-                 current_speed: float | None = None) -> hv.Overlay:
+                 current_speed: float | None = None,
+                 strain_compatible: pd.DataFrame | None = None) -> hv.Overlay:
     """DAF versus speed (speeds m/s → km/h) with the current speed (m/s) as a dashed line.
-    Returns Overlay[Curve, Scatter, VLine]."""
+
+    ``strain_compatible``: a strain-compatible sweep table (speed m/s, daf –; each DAF relative
+    to its own lowest speed, DESIGN §2.5) drawn beside the linear curve, orange dashed; an
+    empty table draws an empty curve (one overlay structure for a DynamicMap) with no legend
+    entry (:func:`hide_empty_legend_items`). Returns Overlay[Curve, Scatter, VLine] or, with
+    ``strain_compatible``, Overlay[Curve, Scatter, Curve, VLine]."""
     v = _f32(ms_to_kmh(np.asarray(speeds, float)))
     vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
     marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
     tips = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF.name, "0.00", ""))
-    return (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2,
-                                                               hover_tooltips=tips)
-            * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=3,
-                                                      hover_tooltips=tips)
-            * marker).opts(title="Dynamic amplification factor", show_legend=False)
+    out = (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2,
+                                                              hover_tooltips=tips)
+           * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=3,
+                                                     hover_tooltips=tips))
+    if strain_compatible is None:
+        return (out * marker).opts(title="Dynamic amplification factor", show_legend=False)
+    sv, sd, _, _ = _strain_table(strain_compatible)
+    tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF_STRAIN.name, "0.00", ""))
+    el = hv.Curve((sv, sd), V, DAF_STRAIN, label="strain-compatible soil").opts(
+        color=STRAIN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
+    return (out * el * marker).opts(title="Dynamic amplification factor",
+                                    hooks=[hide_empty_legend_items], legend_position="top_left")
 
 
 def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
-                   current_speed: float | None = None, ledsgaard: bool = False) -> hv.Overlay:
+                   current_speed: float | None = None, ledsgaard: bool = False,
+                   strain_compatible: pd.DataFrame | None = None) -> hv.Overlay:
     """Peak upward and downward displacement versus speed (m/s → km/h, m → mm, up +).
 
     ``ledsgaard=True`` overlays the Ledsgaard measurements of DATA.md (digitised extremes at
     70/185 km/h, the thesis's ranges at 70/200 km/h); otherwise those scatters are empty and
-    their legend entries hidden (:func:`hide_empty_legend_items`). The legend sits outside the
-    frame, right, so it never covers the peak-up curve.
-    Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine]."""
+    their legend entries hidden (:func:`hide_empty_legend_items`). The legend sits inside the
+    frame, top left: at low speeds the peaks are small, so it covers no curve there, and the
+    plot keeps its width (a legend beside it squeezed the plot at half the page width).
+    ``strain_compatible``: a strain-compatible sweep table (speed m/s, peak_up, peak_down m)
+    drawn beside the linear curves, dashed (empty: no legend entries, as above).
+    Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine], with ``strain_compatible``
+    two more curves before the VLine."""
     v = _f32(ms_to_kmh(np.asarray(speeds, float)))
     vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
     marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
@@ -405,8 +441,17 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
                        label="Ledsgaard measured (thesis)").opts(marker="square", size=8,
                                                                  color="#16a085",
                                                                  hover_tooltips=tips)
-    return (up * down * meas1 * meas2 * marker).opts(
-        title="Peak displacement versus speed", hooks=[hide_empty_legend_items], **LEGEND)
+    out = up * down * meas1 * meas2
+    if strain_compatible is not None:
+        sv, _, su, sd = _strain_table(strain_compatible)
+        tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("peak", PEAK_STRAIN.name, "0.00", "mm"))
+        out = (out * hv.Curve((sv, su), V, PEAK_STRAIN, label="strain-compatible, up").opts(
+            color=UP_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
+            * hv.Curve((sv, sd), V, PEAK_STRAIN, label="strain-compatible, down").opts(
+            color=DOWN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s))
+    return (out * marker).opts(
+        title="Peak displacement versus speed", hooks=[hide_empty_legend_items],
+        legend_position="top_left")
 
 
 def speed_curves(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, daf: ArrayLike,

@@ -5,11 +5,13 @@ Uses a Winkler bed (no soil table to build) so each test takes about a second.""
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import re
 import time
 import tomllib
 
+import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
@@ -270,3 +272,32 @@ def test_winkler_switch_hides_the_map_box_not_the_plot_pane(app):
     assert live.panes["dispersion"].visible  # never toggled
     assert not live.disp_box.visible and live.winkler_note.visible
     assert all(state == "current" for _, state in fingerprints(app).values())
+
+
+def _strain_curves(dm, vdim):
+    """Curves with value dimension ``vdim`` of the DynamicMap's frame for its streams' data."""
+    return [el for el in dm[()].traverse(lambda e: e, [hv.Curve]) if el.vdims[0].name == vdim]
+
+
+def test_live_daf_and_peaks_draw_the_strain_compatible_sweep_of_the_result(app):
+    """Issue 13 on the Live tab: a result with a strain-compatible sweep draws it beside the
+    linear curves of the DAF and peaks plots (own value dimensions); a linear result draws
+    those curves empty."""
+    live = app.views["tabs"]["Live"]
+    res = app.store.result
+    assert res.soil_model_sweep is None
+    for name, vdim in (("daf", "daf_strain"), ("peaks", "u_peak_strain")):
+        curves = _strain_curves(live.dm[name], vdim)
+        assert curves and all(len(c) == 0 for c in curves)
+    sweep = res.sweep
+    strain = pd.DataFrame({"speed": sweep["speed"], "daf": 1.5 * sweep["daf"],
+                           "peak_up": 2.0 * sweep["peak_up"],
+                           "peak_down": 2.0 * sweep["peak_down"]})
+    live.render(dataclasses.replace(res, soil_model_sweep=strain))
+    (daf_curve,) = _strain_curves(live.dm["daf"], "daf_strain")
+    np.testing.assert_allclose(daf_curve.dimension_values(1), 1.5 * sweep["daf"], rtol=1e-6)
+    up, down = _strain_curves(live.dm["peaks"], "u_peak_strain")
+    np.testing.assert_allclose(up.dimension_values(1), 2e3 * sweep["peak_up"], rtol=1e-6)
+    np.testing.assert_allclose(down.dimension_values(1), 2e3 * sweep["peak_down"], rtol=1e-6)
+    live.render(res)  # back to the linear result: the strain-compatible curves empty again
+    assert all(len(c) == 0 for c in _strain_curves(live.dm["daf"], "daf_strain"))

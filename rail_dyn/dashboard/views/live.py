@@ -15,6 +15,7 @@ from typing import Any
 
 import holoviews as hv
 import numpy as np
+import pandas as pd
 import panel as pn
 
 from ... import plots
@@ -32,6 +33,10 @@ WINKLER_DISPERSION_TEXT = (
     "waves: there are no soil modes and no wave speeds to draw. The only critical speed is that "
     "of the beam on springs, v_cr = (4·k·EI/m²)^¼ (the headline). Choose the layered ground "
     "to see the f–k diagram.")
+
+
+NO_SWEEP = pd.DataFrame({"speed": [], "daf": [], "peak_up": [], "peak_down": []})
+"""The empty strain-compatible sweep of a linear soil (its curves drawn empty)."""
 
 
 def live_opts() -> tuple:
@@ -107,18 +112,23 @@ class LiveView(StoreView):
                 return plots.spectrum([0.0, 1.0], [0.0, 0.0])
             return plots.spectrum_from_result(data["result"], f_max=data["f_max"])
 
+        # The strain-compatible curves are always in the overlay (empty for a linear soil):
+        # a DynamicMap keeps one structure.
         def daf(data: dict | None) -> hv.Overlay:
             if data is None:
-                return plots.daf_vs_speed([1.0, 2.0], [1.0, 1.0])
+                return plots.daf_vs_speed([1.0, 2.0], [1.0, 1.0], strain_compatible=NO_SWEEP)
             tab = data["table"]
-            return plots.daf_vs_speed(tab["speed"], tab["daf"])
+            return plots.daf_vs_speed(tab["speed"], tab["daf"],
+                                      strain_compatible=data["strain_compatible"])
 
         def peaks(data: dict | None) -> hv.Overlay:
             if data is None:
-                return plots.peaks_vs_speed([1.0, 2.0], [0.0, 0.0], [0.0, 0.0])
+                return plots.peaks_vs_speed([1.0, 2.0], [0.0, 0.0], [0.0, 0.0],
+                                            strain_compatible=NO_SWEEP)
             tab = data["table"]
             return plots.peaks_vs_speed(tab["speed"], tab["peak_up"], tab["peak_down"],
-                                        ledsgaard=data["ledsgaard"])
+                                        ledsgaard=data["ledsgaard"],
+                                        strain_compatible=data["strain_compatible"])
 
         def disp(data: dict | None) -> hv.Image:
             if data is None:
@@ -160,10 +170,16 @@ class LiveView(StoreView):
             self.speed_stream.update(speed=inputs.speed)
             self._rerendered: set[str] = set()
             self.case_pipe.send({"result": result.shown, "f_max": inputs.f_max})
-            if result.sweep is not self._sent_sweep:
+            # the strain-compatible sweep of this very snapshot (its soil model is part of the
+            # fingerprint) beside the linear one; none for a linear soil
+            sweeps = (result.sweep, result.soil_model_sweep)
+            if self._sent_sweep is None or any(a is not b for a, b in
+                                               zip(sweeps, self._sent_sweep, strict=True)):
                 ledsgaard = getattr(inputs.soil, "name", "") in LEDSGAARD_NAMES
-                self.sweep_pipe.send({"table": result.sweep, "ledsgaard": ledsgaard})
-                self._sent_sweep = result.sweep
+                strain = NO_SWEEP if result.soil_model_sweep is None else result.soil_model_sweep
+                self.sweep_pipe.send({"table": result.sweep, "ledsgaard": ledsgaard,
+                                      "strain_compatible": strain})
+                self._sent_sweep = sweeps
                 self._rerendered |= {"daf", "peaks"}
             layered = isinstance(inputs.soil, SoilProfile)
             d = result.dispersion

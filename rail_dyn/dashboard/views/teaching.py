@@ -183,7 +183,7 @@ class TeachingLiveView(LiveView):
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
             dms[name] = (dms[name] * pinned).opts(
                 *live_opts(), hv.opts.Overlay(show_legend=legend[name],
-                                              legend_position="right",
+                                              legend_position="top_left",
                                               hooks=[plots.hide_empty_legend_items]))
         return dms
 
