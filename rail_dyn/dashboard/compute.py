@@ -42,6 +42,12 @@ log = logging.getLogger("rail_dyn.dashboard")
 EXECUTOR = ThreadPoolExecutor(max_workers=6, thread_name_prefix="rail_dyn-dashboard")
 """Process-wide worker threads for the dashboard's computations."""
 
+SIDE_EXECUTOR = ThreadPoolExecutor(max_workers=2, thread_name_prefix="rail_dyn-dashboard-side")
+"""Threads for products computed beside a store's computation (the dispersion map beside the
+critical speed). Separate from :data:`EXECUTOR`, whose threads run the stores' computations and
+wait for these: sharing one pool deadlocked once every thread was a store waiting for a map
+queued behind it (six sessions opened at once)."""
+
 OBSERVATION_HALF_WIDTH = 17.0
 """m: half the finite solver's peak-averaging window around the observation point."""
 

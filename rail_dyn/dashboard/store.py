@@ -308,8 +308,8 @@ class Computation:
         self._check()
         # the dispersion map needs no moving solution: computed on another worker while the
         # critical speed is (both are soil-kernel work; cached, so a superseded map is kept)
-        disp_future = compute.EXECUTOR.submit(self._timed, "dispersion",
-                                              lambda: compute.dispersion(inputs))
+        disp_future = compute.SIDE_EXECUTOR.submit(self._timed, "dispersion",
+                                                   lambda: compute.dispersion(inputs))
         critical = self._timed("critical", lambda: compute.critical(inputs, **extra))
         self._check()
         sweep = compute.sweep(inputs, critical, **extra)
