@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 import panel as pn
 import pytest
+from bokeh.models import ColumnDataSource
 
 from rail_dyn import scenario
 from rail_dyn.dashboard.app import TABS, create_app
@@ -301,3 +302,44 @@ def test_live_daf_and_peaks_draw_the_strain_compatible_sweep_of_the_result(app):
     np.testing.assert_allclose(down.dimension_values(1), 2e3 * sweep["peak_down"], rtol=1e-6)
     live.render(res)  # back to the linear result: the strain-compatible curves empty again
     assert all(len(c) == 0 for c in _strain_curves(live.dm["daf"], "daf_strain"))
+
+
+def test_speed_change_moves_the_marks_in_place_and_resends_no_sweep(app):
+    """A speed change (sweep, map and critical speeds unchanged) re-renders neither the DAF nor
+    the peaks overlay: only the speed marks' Bokeh spans move, and the sweep pipe sends nothing
+    (the lever of the slider target: each overlay re-render cost ~0.2 s of server time)."""
+    from bokeh.document import Document
+    from bokeh.models import Span
+
+    live = app.views["tabs"]["Live"]
+    doc = Document()
+    app.server_doc(doc)
+    sent = []
+    live.sweep_pipe.param.watch(lambda e: sent.append(e), "data")
+
+    def spans(name):
+        out = set()
+        for plot, _ in live.panes[name]._plots.values():
+            out |= {m for m in plot.state.select({"type": Span})}
+        return out
+
+    def curve_sources(name):
+        (plot, _), *_ = live.panes[name]._plots.values()
+        return {id(s) for s in plot.state.select({"type": ColumnDataSource})}
+
+    before = {n: curve_sources(n) for n in ("daf", "peaks")}
+    overlay_updates = []
+    for name in ("daf", "peaks"):
+        for plot, _ in live.panes[name]._plots.values():
+            def counted(*a, _orig=plot.update_frame, _name=name, **k):
+                overlay_updates.append(_name)
+                return _orig(*a, **k)
+            plot.update_frame = counted
+    app.store.state.speed_kmh = 160.0
+    settle(app)
+    assert not sent and not overlay_updates, overlay_updates
+    for name in ("daf", "peaks"):
+        locations = sorted(s.location for s in spans(name) if s.location is not None
+                           and np.isfinite(s.location))
+        assert locations and locations[-1] == pytest.approx(160.0), (name, locations)
+        assert curve_sources(name) == before[name]  # no overlay re-rendered
