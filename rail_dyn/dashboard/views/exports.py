@@ -86,6 +86,10 @@ class ExportsCard(StoreView):
         if result is None:
             return ("<!DOCTYPE html><html><head><meta charset='utf-8'></head><body><p>No result "
                     "to report yet.</p></body></html>")
+        if result.pending:  # a first result: no verdict or map yet, never a report without
+            return ("<!DOCTYPE html><html><head><meta charset='utf-8'></head><body><p>The "
+                    "critical-speed estimates of these inputs are still being computed: export "
+                    "the report once the headline shows them.</p></body></html>")
         return case_report(result, margin=float(self.store.design_margin))
 
     def report(self) -> io.BytesIO:
