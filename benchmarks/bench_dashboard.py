@@ -108,8 +108,11 @@ def edit_cell(page, row: int, field: str, value: str) -> None:  # noqa: ANN001
             editor.press("Enter")
         except Exception:  # noqa: BLE001 - Playwright's timeout: click again
             continue
-        if cell.text_content().strip() == value:
-            return
+        try:
+            if float(cell.text_content().strip()) == float(value):  # shown rounded: "41"
+                return
+        except ValueError:
+            continue
     raise RuntimeError(f"could not edit row {row} {field}: the cell shows "
                        f"{cell.text_content()!r}, wanted {value!r}")
 
