@@ -157,10 +157,16 @@ class GroundView(StoreView):
         self.note.visible = False
         if not self.shown:
             return  # computed when the tab is opened (its panes say "updating…" meanwhile)
-        # the coarse first result and the refined one share a fingerprint: both are shown
+        # the first result of a new case and the complete one share a fingerprint and the
+        # moving inputs of the field: one computation, whose panes then carry the complete one
         request = (result.fingerprint, result.coarse, tuple(distances), self.quantity.value)
         with self._lock:
             if request == self._request:
+                if self.computed is not None and \
+                        self.computed["fingerprint"] == result.fingerprint:
+                    for frame in self.frames:
+                        frame.shown = result
+                    self.mark()
                 return
             self._request = request
             self._token += 1
@@ -212,6 +218,9 @@ class GroundView(StoreView):
             self.store.dispatch(publish)
 
     def _publish(self, result: CaseResult, g: Any, histories: list, table: pd.DataFrame) -> None:
+        latest = self.store.result
+        if latest is not None and latest.fingerprint == result.fingerprint:
+            result = latest  # the complete result arrived while the field was computed
         with pn.io.hold():
             self.pipes["field"].send({"response": g, "soil": result.inputs.soil})
             self.pipes["histories"].send({"histories": histories})
