@@ -182,17 +182,6 @@ def sweep(inputs: Inputs, crit: CriticalSpeed | None, **options: Any) -> pd.Data
                    tuple(sorted(options.items()))), work)
 
 
-def coarse_table_helps(inputs: Inputs) -> bool:
-    """True when the progressive coarse soil table (issue 10) would give a first result sooner:
-    the solver offers it and the full table of this soil is not built yet."""
-    from ..soil.green import moving_table_ready
-
-    if not isinstance(inputs.soil, SoilProfile):
-        return False
-    return not moving_table_ready(inputs.soil, coupling=inputs.coupling,
-                                  sigma=inputs.track.bell_sigma)
-
-
 @dataclass(frozen=True)
 class DispersionData:
     """Data of the dispersion diagram: k (rad/m), f (Hz), magnitude (n_f, n_k) m²/N, modal

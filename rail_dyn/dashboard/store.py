@@ -175,7 +175,8 @@ class CaseResult:
     peak_to_peak m, daf –); ``critical``: ``rd.critical_speed`` (None when it finds no
     resonance); ``dispersion``: data of the dispersion diagram (None for a Winkler bed);
     ``finite``: the finite-solver result when it was asked for this snapshot; ``coarse``: True
-    for the quick first result of a new soil (the coarse soil table); ``seconds``: wall time."""
+    for a result from the coarse soil table (``Computation(soil_table="coarse")``; the store no
+    longer asks for one: the full table is as quick now); ``seconds``: wall time."""
 
     inputs: Inputs
     moving: Result
