@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .. import scenario as sc
-from ..units import kmh_to_ms
+from ..units import kmh_to_ms, ms_to_kmh
 
 
 def dumps_kmh(scenario: sc.Scenario, speeds_kmh: Sequence[float] | None) -> str:
@@ -34,13 +34,21 @@ def loads_kmh(text: str, source: str = "upload") -> tuple[sc.Scenario, tuple[flo
     """Parse a scenario file; returns the scenario and its speeds in km/h — exactly as written
     when the file gives ``speeds_kmh``, else converted from the m/s ``speeds``. Raises
     :class:`rail_dyn.scenario.ScenarioError` naming the file, table and key."""
-    from ..units import ms_to_kmh
-
     raw = sc.read_toml_text(text, source)
     scen = sc.Scenario.from_dict(raw, source)
     if "speeds_kmh" in raw:
         return scen, tuple(float(v) for v in raw["speeds_kmh"])
-    return scen, tuple(float(ms_to_kmh(v)) for v in scen.speeds)
+    return scen, tuple(_kmh_of(v) for v in scen.speeds)
+
+
+def _kmh_of(speed_ms: float) -> float:
+    """km/h of a speed given in m/s: the short decimal (9 digits) when it converts back to the
+    very same m/s double, else the full conversion. 120 km/h written in SI as
+    33.333333333333336 m/s reads back as 120 km/h, not 120.00000000000001, and the engine gets
+    exactly the file's m/s speed either way."""
+    kmh = float(ms_to_kmh(speed_ms))
+    short = round(kmh, 9)
+    return short if float(kmh_to_ms(short)) == float(speed_ms) else kmh
 
 
 def apply_scenario(state: Any, scenario: sc.Scenario, speed_kmh: float | None = None) -> None:

@@ -478,7 +478,7 @@ class DataStore(param.Parameterized):
                 if self._pending is not None and self._pending.fingerprint == fp:
                     return False  # computed, its publication is queued
                 if (self._pending is None and self.result is not None
-                        and self.result.fingerprint == fp):
+                        and self.result.fingerprint == fp and not self.result.pending):
                     # on screen already (e.g. back to it after a failed computation)
                     if self.inputs is None or self.inputs.fingerprint != fp:
                         self._update(inputs=inputs, error="")

@@ -74,3 +74,20 @@ def test_toml_without_typed_speed_is_canonical_si_and_errors_name_the_key():
     assert typed == pytest.approx((72.0,))
     with pytest.raises(sc.ScenarioError, match="speeds_kmh"):
         loads_kmh(text.replace("speeds = [20.0]", "speeds_kmh = [-3.0]"))
+
+
+def test_an_si_speed_reads_back_as_its_short_km_h_value():
+    """120 km/h written in SI (33.333333333333336 m/s) shows as 120 km/h (not
+    120.00000000000001), and the engine still gets exactly the file's m/s speed; a speed with no
+    short km/h form keeps its full conversion."""
+    from rail_dyn.dashboard.state import DashboardState
+    from rail_dyn.units import ms_to_kmh
+
+    base = DashboardState().to_scenario()
+    for v_ms, kmh in ((kmh_to_ms(120.0), 120.0), (kmh_to_ms(160.0), 160.0),
+                      (44.4444, float(ms_to_kmh(44.4444)))):
+        text = sc.dumps_dict({**base.to_dict(), "speeds": [v_ms]})
+        _, speeds = loads_kmh(text)
+        assert speeds == (kmh,)
+        assert kmh_to_ms(speeds[0]) == v_ms
+    assert float(ms_to_kmh(kmh_to_ms(120.0))) != 120.0  # the case this guards

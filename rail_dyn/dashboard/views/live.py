@@ -10,6 +10,7 @@ dispersion overlays are re-rendered only when their data are other objects (anot
 
 from __future__ import annotations
 
+import logging
 import threading
 from typing import Any
 
@@ -23,6 +24,8 @@ from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView
+
+log = logging.getLogger("rail_dyn.dashboard")
 
 PLOT_OPTS = dict(responsive=True, height=300, tools=["hover"], show_grid=True)
 NORM = dict(framewise=True)  # (axiswise=True stops framewise ranges updating here)
@@ -225,11 +228,16 @@ class LiveView(StoreView):
             x = float(ms_to_kmh(speed)) if name != "dispersion" else None
             for sub in subplots:
                 xr = sub.handles.get("x_range")
-                if x is not None and (not np.isfinite(x) or xr is None
-                                      or not (xr.start <= x <= xr.end)):
+                lo, hi = getattr(xr, "start", None), getattr(xr, "end", None)
+                if x is not None and not (np.isfinite(x) and isinstance(lo, int | float)
+                                          and isinstance(hi, int | float) and lo <= x <= hi):
                     full = True
                     continue
-                sub.update_frame(sub.current_key, sub.current_ranges, element=el)
+                try:
+                    sub.update_frame(sub.current_key, sub.current_ranges, element=el)
+                except Exception:  # the in-place move is an optimisation: the event always works
+                    log.exception("moving the speed mark of %s in place failed", name)
+                    full = True
         if full:
             self.speed_stream.event(speed=speed)
 

@@ -263,10 +263,6 @@ class TrainCard(StoreView):
         self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
 
 
-TYPED_SPEED_FORMAT = "0.[000000]"
-"""Display format of the typed line speed (numbro: up to 6 decimals, trailing zeros dropped)."""
-
-
 class SpeedHandle:
     """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
 
@@ -332,11 +328,8 @@ class SpeedCard(StoreView):
                                              css_classes=["rd-speed"],
                                              sizing_mode="stretch_width")
         self.handle = SpeedHandle(self.slider, st)
-        # shown to 6 decimals at most (numbro format; the value itself stays exact): a speed
-        # uploaded in m/s is e.g. 120.00000000000001 km/h, which the box showed in full
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
-                                                      format=TYPED_SPEED_FORMAT,
                                                       css_classes=["rd-speed-typed"])
         self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
         self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
