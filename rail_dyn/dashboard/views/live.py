@@ -228,9 +228,11 @@ class LiveView(StoreView):
             x = float(ms_to_kmh(speed)) if name != "dispersion" else None
             for sub in subplots:
                 xr = sub.handles.get("x_range")
-                lo, hi = getattr(xr, "start", None), getattr(xr, "end", None)
-                if x is not None and not (np.isfinite(x) and isinstance(lo, int | float)
-                                          and isinstance(hi, int | float) and lo <= x <= hi):
+                try:  # (numpy scalars from the data; None for a range not set yet)
+                    lo, hi = float(xr.start), float(xr.end)
+                except (AttributeError, TypeError, ValueError):
+                    lo = hi = float("nan")
+                if x is not None and not (np.isfinite(x) and lo <= x <= hi):
                     full = True
                     continue
                 try:
