@@ -64,9 +64,11 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
         def held() -> None:
             # One publication changes many views; HoloViews freezes the document's model graph
             # around each plot update, and each unfreeze walks every model of the page (about
-            # 100 ms apiece here). One outer freeze leaves one walk per publication, and one
-            # hold sends the page one batch of events.
-            with pn.io.hold(session_doc, freeze=True):
+            # 100 ms apiece here). One outer freeze leaves one walk per publication. Only the
+            # freeze: ``pn.io.hold`` would also change how the events are dispatched (inside a
+            # widget callback it sends them at once, ``unlocked``), and with it a slider
+            # handle could end on another speed than the one computed.
+            with session_doc.models.freeze():
                 fn()
 
         with set_curdoc(session_doc):
