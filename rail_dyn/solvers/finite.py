@@ -169,6 +169,17 @@ START_CONDITIONS = ("entering", "on_track")
 ON_TRACK_LENGTH = 109.0
 """m: Article II places the whole X2000 train (108 m) on the first 109 m of track at t = 0."""
 
+BATCH = 8
+"""Frequencies solved together by the batched GMRES of the soil-coupled loop
+(:func:`_iterative_loop`), at most; progress is reported after each batch."""
+
+BATCH_BYTES = 2.5 * 2**20
+"""Bytes of banded LU factors a batch may hold: nb = min(BATCH, BATCH_BYTES / one factor).
+Every GMRES iteration reads each factor of the batch once; while they fit the core's cache
+(2 MiB L2 here) the batch saves Python work, beyond it every solve waits on memory: zgbtrs
+with Model 3's factor (4.9 MiB) took 0.5 ms cycling one factor and 1.5 ms cycling eight (same
+run). Model 1 (0.3 MiB) gets batches of 8, Model 2 (1.0 MiB) of 2, Model 3 of 1."""
+
 TAIL_FRACTION = 1.0 / 16.0
 """The window residual is measured over the last TAIL_FRACTION of the window."""
 
@@ -709,11 +720,21 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
                     stats: dict | None = None) -> np.ndarray:
     """Soil-coupled frequency loop by preconditioned GMRES (:mod:`rail_dyn.solvers.toeplitz_
     coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement.
-    ``stats`` (dict) receives the median and largest GMRES iteration counts and the number of
-    frequencies that fell back to the direct dense solve."""
+
+    The frequencies are solved in batches of BATCH (:class:`~rail_dyn.solvers.toeplitz_coupling.
+    CouplingBatch`, :func:`~rail_dyn.solvers.toeplitz_coupling.batched_gmres`): one GMRES over
+    the batch, its FFTs and preconditioner set-up on stacked arrays, so that the Python work of
+    an iteration is paid once per batch instead of once per frequency (profile, Ledsgaard
+    200 km/h, Model 1, 481 frequencies: 3.2 of 4.0 s of the loop were scipy's gmres and the
+    per-frequency FFT calls). A frequency whose true residual after the batched GMRES exceeds
+    BATCH_RESIDUAL_TOL is solved again alone by the restarted scipy GMRES (and, failing that,
+    the direct dense solve). ``progress`` is called after every batch.
+    ``stats`` (dict) receives the median and largest GMRES iteration counts, the number of
+    frequencies solved again alone and of those that fell back to the direct dense solve."""
     stats = {} if stats is None else stats
     from .block_selected_inverse import node_blocks
-    from .toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
+    from .toeplitz_coupling import (CouplingBatch, CouplingSystem, circulant_symbols,
+                                    soil_columns)
 
     d = structure.dofs_per_node
     N = structure.n_nodes
@@ -730,25 +751,35 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
     U = np.zeros((n_w, N), dtype=complex)
     iterations = np.zeros(n_w, dtype=int)
     converged = np.ones(n_w, dtype=bool)
-    # LAPACK gbtrf band layout: bw workspace rows on top of the (2bw+1)-row band
-    lab_K, lab_L, lab_M = (np.concatenate([np.zeros((bw, a.shape[1])), a]) for a in
-                           (abK, abL, abM))
+    alone = np.zeros(n_w, dtype=bool)
+    # LAPACK gbtrf band layout (Fortran order, no copy in zgbtrf): bw workspace rows on top
+    lab_K, lab_M = (np.asfortranarray(np.concatenate([np.zeros((bw, a.shape[1])), a]))
+                    for a in (abK, abM))
+    lab_KL = np.asfortranarray(lab_K + 1j * np.concatenate([np.zeros((bw, abL.shape[1])), abL]))
+    nb = max(1, min(int(BATCH), int(BATCH_BYTES // (16 * lab_K.size))))
 
-    def one(m: int) -> None:
+    def series_of(m: int) -> np.ndarray | None:
+        if structure.series_k is None:
+            return None
+        sgn = 1.0 if m > 0 else 0.0
+        return 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
+
+    def stiffness(m: int) -> np.ndarray:
+        lab = np.empty(lab_K.shape, dtype=complex, order="F")
+        np.multiply(lab_M, -wc[m] ** 2, out=lab)
+        lab += lab_KL if m > 0 else lab_K          # K(1 + i·sign(Re ω)·loss) − ω²M
+        return lab
+
+    def alone_solve(m: int) -> None:
+        """The scalar route for one frequency (restarted GMRES, then the dense solve)."""
         sgn = 1.0 if m > 0 else 0.0
         w2 = wc[m] ** 2
-        lab = lab_M * (-w2)
-        lab += lab_K
-        if sgn:
-            lab += 1j * lab_L
-        series = None
-        if structure.series_k is not None:
-            series = 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
+        series = series_of(m)
         cols = soil_columns(nodal.zz[m], nodal.xx[m] if c == 2 else None,
                             nodal.xz[m] if c == 2 else None)
         system = CouplingSystem(
-            lab=lab, bw=bw, c_dof=c_dof, G_hat=circulant_symbols(cols, N, c, M), series=series,
-            D=DK[mid] + 1j * sgn * DL[mid] - w2 * DM[mid],
+            lab=stiffness(m), bw=bw, c_dof=c_dof, G_hat=circulant_symbols(cols, N, c, M),
+            series=series, D=DK[mid] + 1j * sgn * DL[mid] - w2 * DM[mid],
             U=UK[mid] + 1j * sgn * UL[mid] - w2 * UM[mid], c_local=c_local)
 
         def dense() -> np.ndarray:
@@ -756,26 +787,47 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
             return G if series is None else G + np.diag(series)
 
         u, converged[m] = system.solve(load(m)[:, 0], G_dense=dense)
-        iterations[m] = system.iterations
+        iterations[m] += system.iterations
+        alone[m] = True
         U[m] = u[structure.rail_w]
 
+    def run(m0: int) -> int:
+        ms = np.arange(m0, min(m0 + nb, n_w))
+        sg = (ms > 0).astype(float)[:, None, None]
+        w2 = (wc[ms] ** 2)[:, None, None]
+        cols = soil_columns(nodal.zz[ms], nodal.xx[ms] if c == 2 else None,
+                            nodal.xz[ms] if c == 2 else None)
+        series = None if structure.series_k is None else np.stack([series_of(m) for m in ms])
+        batch = CouplingBatch(
+            labs=[stiffness(m) for m in ms], bw=bw, c_dof=c_dof,
+            G_hat=circulant_symbols(cols, N, c, M), series=series,
+            D=DK[mid] + 1j * sg * DL[mid] - w2 * DM[mid],
+            U=UK[mid] + 1j * sg * UL[mid] - w2 * UM[mid], c_local=c_local)
+        u, _, ok = batch.solve(np.stack([load(m)[:, 0] for m in ms]))
+        iterations[ms] = batch.iterations
+        U[ms] = u[:, structure.rail_w]
+        for k in np.flatnonzero(~ok):
+            alone_solve(int(ms[k]))
+        return ms.size
+
+    starts = range(0, n_w, nb)
     done = 0
-    every = max(1, block // 4)   # a report every few frequencies, from the first ones on
     if workers > 1:
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for _ in pool.map(one, range(n_w)):
-                done += 1
-                if progress is not None and (done % every == 0 or done == n_w):
+            for size in pool.map(run, starts):
+                done += size
+                if progress is not None:
                     progress(done, n_w)
     else:
-        for m in range(n_w):
-            one(m)
-            if progress is not None and ((m + 1) % every == 0 or m + 1 == n_w):
-                progress(m + 1, n_w)
+        for m0 in starts:
+            done += run(m0)
+            if progress is not None:
+                progress(done, n_w)
     stats["gmres_iterations_median"] = float(np.median(iterations))
     stats["gmres_iterations_max"] = int(iterations.max())
+    stats["gmres_solved_alone"] = int(alone.sum())
     stats["gmres_fallbacks"] = int((~converged).sum())
     return U
 
