@@ -495,8 +495,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     steady_state_check : compare the peak-to-peak at the observation range with the moving
         solver's steady state (``res.diagnostics.steady_state_difference``), default True.
     progress : callable(done, total), called with (0, total) before the first frequency and after
-        every block of frequencies, or None. A second window pass (``decay`` below) counts
-        again from (0, total) with its own total.
+        every batch of frequencies (:data:`BATCH`), or None. A second window pass (``decay``
+        below) continues the count: its steps are added to the total, ``done`` never goes back.
     options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
@@ -560,11 +560,12 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     # image check fails, one second pass on the doubled window; elsewhere the strong window.
     soil_window = decay is None and not winkler
     passes = 0
+    report = _Progress(progress)
     while True:
         plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
                               start=start, gain=SOIL_WINDOW_GAIN if soil_window else None)
         res = _solve_window(plan, soil, track, train, v, n_el, dx, f_max, coupling, obs, msgs,
-                            winkler, start, ramp, rel, progress, block, threads, workers, solver)
+                            winkler, start, ramp, rel, report, block, threads, workers, solver)
         passes += 1
         image = _window_image(res, plan, obs)
         if not soil_window or passes == 2 or image <= IMAGE_TOL:
@@ -584,13 +585,12 @@ def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
                   track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
                   v: float, n_el: int, dx: float, f_max: float, coupling: str,
                   obs: tuple[float, float], msgs: list[str], winkler: bool, start: str,
-                  ramp: float, rel: float | None, progress: Callable[[int, int], None] | None,
+                  ramp: float, rel: float | None, report: _Progress,
                   block: int, threads: int | None, workers: int, solver: str) -> Result:
     """One finite run on the window ``plan`` (module docstring, steps 1–4), before the
     self-check."""
     n_w = plan.omega.size
-    report = _Progress(progress, n_w)
-    report.solve(0, n_w)
+    report.start(n_w)
     structure = assemble(track, n_el, dx)
     n_nodes = structure.n_nodes
     Sw, Sm = load_spectrum(train, v, n_nodes=n_nodes, dx=dx, n_fft=plan.n_fft, dt=plan.dt,
@@ -602,14 +602,14 @@ def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
         kw: dict[str, object] = {} if rel is None else {"rel": rel}
         nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
                                   sigma=track.bell_sigma, decay=plan.decay,
-                                  progress=report.table if progress else None, **kw)
+                                  progress=report.table if report.progress else None, **kw)
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
     stats: dict = {}
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=report.solve if progress else None, block=block,
+                            progress=report.solve if report.progress else None, block=block,
                             workers=workers, solver=solver, stats=stats)
     res = _result(U, plan, structure, v, train, obs, list(msgs), f_max, dx, n_el, coupling,
                   winkler, track, start)
@@ -640,23 +640,32 @@ def _window_image(res: Result, plan: FrequencyPlan, obs: tuple[float, float]) ->
 
 
 class _Progress:
-    """One progress count over a cold soil table's build (its kernel step and one step per
-    frequency, :func:`rail_dyn.soil.green.nodal_flexibility`) followed by the frequency loop
-    (one step per solved frequency); with the table cached only the loop is counted."""
+    """One progress count over every window pass: per pass a cold soil table's build (its
+    kernel step and one step per frequency, :func:`rail_dyn.soil.green.nodal_flexibility`)
+    followed by the frequency loop (one step per solved frequency); with the table cached only
+    the loop is counted. A second pass continues the count: the steps of the first stay done
+    and the total grows by the second's, so ``done`` never goes back."""
 
-    def __init__(self, progress: Callable[[int, int], None] | None, n_solve: int) -> None:
+    def __init__(self, progress: Callable[[int, int], None] | None) -> None:
         self.progress = progress
-        self.n_solve = n_solve
+        self.offset = 0
+        self.n_solve = 0
         self.n_table = 0
+
+    def start(self, n_solve: int) -> None:
+        """A new pass of ``n_solve`` frequencies (after the earlier passes' steps)."""
+        self.offset += self.n_table + self.n_solve
+        self.n_solve, self.n_table = n_solve, 0
+        self.solve(0, n_solve)
 
     def table(self, done: int, total: int) -> None:
         self.n_table = total
         if self.progress is not None:
-            self.progress(done, total + self.n_solve)
+            self.progress(self.offset + done, self.offset + total + self.n_solve)
 
     def solve(self, done: int, total: int) -> None:
         if self.progress is not None:
-            self.progress(self.n_table + done, self.n_table + total)
+            self.progress(self.offset + self.n_table + done, self.offset + self.n_table + total)
 
 
 def _blas_threads(threads: int | None) -> contextlib.AbstractContextManager:
@@ -733,8 +742,7 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
     frequencies solved again alone and of those that fell back to the direct dense solve."""
     stats = {} if stats is None else stats
     from .block_selected_inverse import node_blocks
-    from .toeplitz_coupling import (CouplingBatch, CouplingSystem, circulant_symbols,
-                                    soil_columns)
+    from .toeplitz_coupling import CouplingBatch, CouplingSystem, circulant_symbols, soil_columns
 
     d = structure.dofs_per_node
     N = structure.n_nodes

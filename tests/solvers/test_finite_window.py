@@ -221,10 +221,18 @@ def test_a_window_that_ends_with_the_passage_gets_a_second_pass():
     soil = rd.presets.site("ledsgaard")
     track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
     v = rd.units.kmh_to_ms(200.0)
+    calls = []
     with warnings.catch_warnings():
         warnings.simplefilter("error", fin.FiniteTrackWarning)
-        res = fin.simulate_finite(soil, track, train, v, tail=0.0, steady_state_check=False)
+        res = fin.simulate_finite(soil, track, train, v, tail=0.0, steady_state_check=False,
+                                  progress=lambda d, t: calls.append((d, t)))
     assert res.meta["window_passes"] == 2 and res.meta["T"] == 16.0
+    # one progress count over both passes: never backwards, the total covers both windows'
+    # frequencies (8 s: 241, 16 s: 481; plus any cold table steps), ending at (total, total)
+    done = [d for d, _ in calls]
+    assert all(b >= a for a, b in zip(done, done[1:], strict=False))
+    assert calls[-1][0] == calls[-1][1] >= 241 + 481
+    assert calls[0] == (0, 241) or calls[0][1] > 241
     assert res.meta["window_image"] < fin.IMAGE_TOL
     assert res.diagnostics.window_residual == pytest.approx(res.meta["window_image"])
     steady = rd.simulate(soil, track, train, v, f_max=30.0)
