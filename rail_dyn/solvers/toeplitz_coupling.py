@@ -213,12 +213,12 @@ def soil_columns(zz: np.ndarray, xx: np.ndarray | None,
 
 
 # ----------------------------------------------------------------------------- batched route
-BATCH_RTOL = 1e-11
-"""Preconditioned relative residual at which the batched GMRES stops: tighter than GMRES_RTOL
-because ‖M⁻¹r‖ is a weaker measure than scipy's criterion where the coupled operator is ill
-conditioned (low frequencies, κ ~ 1e5 on the tests' stand-in soil: at 1e-9 the interface forces
-were 30× less accurate than scipy's at 1e-9; at 1e-11 7–100× more accurate than scipy's against
-the dense solve, for one more iteration and still fewer than scipy's)."""
+BATCH_RTOL = 1e-13
+"""Preconditioned relative residual ‖M⁻¹(b − A x)‖/‖M⁻¹b‖ at which the batched GMRES stops:
+tighter than GMRES_RTOL because it is a weaker measure than scipy's criterion where the coupled
+operator is ill conditioned (low frequencies; κ(A) ~ 1e5 on the tests' stand-in soil). Measured
+on the stand-in soil, Model 3, 4 Hz, histories against the direct path: scipy at 1e-9 2.0e-7 of
+the peak (22 iterations); batched at 1e-9 and 1e-11 up to 3.2e-6 (14); at 1e-13 4.1e-8 (15)."""
 
 BATCH_RESIDUAL_TOL = GMRES_RTOL
 """A system of a batch whose residual ‖M⁻¹(b − A x)‖/‖M⁻¹b‖, recomputed after the batched GMRES,
@@ -233,7 +233,7 @@ GMRES_RESTART = 320 iterations and takes over any system that has not converged 
 
 def batched_gmres(matvec: Callable[[np.ndarray, np.ndarray], np.ndarray],
                   precondition: Callable[[np.ndarray], np.ndarray], b: np.ndarray, *,
-                  rtol: float = GMRES_RTOL, maxiter: int = MAX_BATCH_ITERATIONS
+                  rtol: float = GMRES_RTOL, maxiter: int | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """GMRES (Saad & Schultz 1986) on nb independent systems A_b x_b = b_b at once, left
     preconditioned (M_b⁻¹A_b x_b = M_b⁻¹b_b: the residual monitored is ‖M⁻¹(b − A x)‖, which
@@ -250,6 +250,7 @@ def batched_gmres(matvec: Callable[[np.ndarray, np.ndarray], np.ndarray],
     Returns x (nb, n), converged (nb,) bool (residual estimate ≤ rtol·‖M⁻¹b‖) and the iteration
     count of each system. Each system's solution uses the Krylov space at which it converged;
     the Arnoldi of a converged system is frozen (its rows are zeroed)."""
+    maxiter = MAX_BATCH_ITERATIONS if maxiter is None else int(maxiter)
     nb, n = b.shape
     b = precondition(b)
     beta = np.linalg.norm(b, axis=1)
