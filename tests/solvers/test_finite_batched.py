@@ -11,6 +11,7 @@ and is accepted at GMRES_RTOL = 1e-9; with the condition number of the precondit
 
 import numpy as np
 import pytest
+from test_toeplitz_coupling import _stand_in_soil
 
 import rail_dyn as rd
 import rail_dyn.soil.green as green
@@ -19,8 +20,6 @@ from rail_dyn.solvers import finite as fin
 from rail_dyn.solvers import toeplitz_coupling as tc
 from rail_dyn.track import EulerBernoulliTrack, Model2Track, Model3Track
 from rail_dyn.track.models import THESIS_EA
-
-from test_toeplitz_coupling import _stand_in_soil
 
 HIST_TOL = 1e-6
 
