@@ -175,9 +175,9 @@ def test_progress_hook_reports_every_block():
 
 def test_progress_counts_a_cold_soil_table_build_then_every_few_frequencies():
     """A soil whose nodal table is not cached: progress moves during the table's build (its
-    kernel step and one step per table frequency, reported every 8) and then after every batch of
-    at most fin.BATCH solved frequencies, never backwards, ending at (total, total) with total = table steps + solved
-    frequencies."""
+    kernel step and one step per table frequency, reported every 8) and then after every batch
+    of at most fin.BATCH solved frequencies, never backwards, ending at (total, total) with
+    total = table steps + solved frequencies."""
     soil = rd.SoilProfile([rd.Layer(None, 15.37e6, 0.3, 2000.0, 0.045)])   # not cached elsewhere
     calls = []
     with warnings.catch_warnings():
