@@ -423,15 +423,18 @@ class CouplingBatch:
         f = np.asarray(f, dtype=complex)
         y = np.stack([self.solve_structure(k, f[k]) for k in range(self.nb)])
         r = y[:, self.c_dof]
-        q, _, _ = batched_gmres(self.matvec, self.precondition, r, rtol=BATCH_RTOL)
-        every = np.ones(self.nb, dtype=bool)
-        res = np.linalg.norm(self.precondition(r - self.matvec(q, every)), axis=1)
-        self.iterations -= 1                      # the check is not an iteration
-        self.residual = res / np.maximum(np.linalg.norm(self.precondition(r), axis=1), 1e-300)
-        ok = self.residual <= BATCH_RESIDUAL_TOL
+        q, _, _ = batched_gmres(self.matvec, self.precondition, r, rtol=BATCH_RTOL,
+                                maxiter=MAX_BATCH_ITERATIONS)
         u = np.empty_like(y)
         for k in range(self.nb):
             rhs = f[k].copy()
             rhs[self.c_dof] -= q[k]
             u[k] = self.solve_structure(k, rhs)
-        return u, q, ok
+        # the true residual without another structure solve: Bᵀu = r − Bᵀ K_b⁻¹ B q, so
+        # r − (G + S_s + Bᵀ K_b⁻¹ B) q = Bᵀu − (G + S_s) q
+        soil = self._circulant(self._G_sym, q)
+        if self.series is not None:
+            soil += self.series * q
+        res = np.linalg.norm(self.precondition(u[:, self.c_dof] - soil), axis=1)
+        self.residual = res / np.maximum(np.linalg.norm(self.precondition(r), axis=1), 1e-300)
+        return u, q, self.residual <= BATCH_RESIDUAL_TOL
