@@ -47,6 +47,12 @@ CASES = {
     "model3": "rd.presets.track('model3')",
 }
 
+TARGET_S = {"model1": 3.0, "model1-vertical": 3.0, "model2": 10.0, "model3": 10.0}
+"""Issue 11 item 6: warm seconds per speed on the 2-core machine (Model 1 ≤ 3 s, Models 2/3
+≤ 10 s); peak memory ≤ 1 GiB for every model."""
+
+TARGET_MIB = 1024.0
+
 CHILD = """
 import json, resource, time, warnings
 import rail_dyn as rd
@@ -55,26 +61,34 @@ warnings.simplefilter('ignore')
 soil = rd.presets.site('ledsgaard')
 train = rd.trains.x2000('axle')
 track = {track}
-v = 200 / 3.6
+v = {kmh} / 3.6
 t0 = time.perf_counter()
 simulate_finite(soil, track, train, v)
 cold = time.perf_counter() - t0
+first = []
+def progress(done, total):
+    if done > 0 and not first:
+        first.append(time.perf_counter())
 t0, c0 = time.perf_counter(), time.process_time()
-res = simulate_finite(soil, track, train, v)
+try:
+    res = simulate_finite(soil, track, train, v, progress=progress)
+except TypeError:
+    res = simulate_finite(soil, track, train, v)
 warm, cpu = time.perf_counter() - t0, time.process_time() - c0
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 diag = getattr(res, 'diagnostics', None)
 print(json.dumps({{'cold': cold, 'warm': warm, 'cpu': cpu, 'rss': rss, 'p2p': res.peak_to_peak,
-                  'n': res.meta['n_frequencies'],
+                  'n': res.meta['n_frequencies'], 'T': res.meta['T'],
+                  'first': (first[0] - t0) if first else None,
                   'ss': None if diag is None else diag.steady_state_difference}}))
 """
 
 
-def run_case(tree: Path, key: str) -> dict:
+def run_case(tree: Path, key: str, kmh: float) -> dict:
     """Run one case in a fresh interpreter with ``tree`` first on the path; its JSON line."""
     env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run([sys.executable, "-c", CHILD.format(track=CASES[key])], env=env,
-                         capture_output=True, text=True, check=True, cwd=tree)
+    out = subprocess.run([sys.executable, "-c", CHILD.format(track=CASES[key], kmh=kmh)],
+                         env=env, capture_output=True, text=True, check=True, cwd=tree)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -82,20 +96,30 @@ def main() -> None:
     args = sys.argv[1:]
     baseline = Path(args[args.index("--baseline") + 1]) if "--baseline" in args else None
     only = args[args.index("--only") + 1].split(",") if "--only" in args else list(CASES)
+    speeds = ([float(s) for s in args[args.index("--speed") + 1].split(",")]
+              if "--speed" in args else [200.0])
     print(f"load average before: {os.getloadavg()}")
-    print(f"{'case':<16s} {'today':>7s} {'baseline':>9s} {'now':>7s} {'ratio':>6s} "
-          f"{'CPU s':>6s} {'cold':>7s} {'peak RSS':>9s} {'freqs':>6s} {'p2p mm':>7s} "
+    print(f"{'case':<16s} {'km/h':>5s} {'target':>7s} {'today':>7s} {'baseline':>9s} "
+          f"{'now':>7s} {'ratio':>6s} {'CPU s':>6s} {'base CPU':>8s} {'1st prog':>8s} "
+          f"{'cold':>7s} {'peak RSS':>9s} {'T s':>4s} {'freqs':>6s} {'p2p mm':>7s} "
           f"{'vs moving':>9s}", flush=True)
-    for key in only:
-        base = run_case(baseline, key) if baseline is not None else None
-        new = run_case(ROOT, key)
-        b = f"{base['warm']:8.2f}s" if base else f"{'–':>9s}"
-        ratio = f"{base['warm'] / new['warm']:5.1f}×" if base else f"{'–':>6s}"
-        ss = "–" if new["ss"] is None else f"{100 * new['ss']:+.2f} %"
-        print(f"{key:<16s} {TODAY[key]:6.1f}s {b} {new['warm']:6.2f}s {ratio} "
-              f"{new['cpu']:6.2f} {new['cold']:6.1f}s {new['rss']:7.0f} MiB {new['n']:6d} "
-              f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
+    for kmh in speeds:
+        for key in only:
+            base = run_case(baseline, key, kmh) if baseline is not None else None
+            new = run_case(ROOT, key, kmh)
+            b = f"{base['warm']:8.2f}s" if base else f"{'–':>9s}"
+            bc = f"{base['cpu']:8.2f}" if base else f"{'–':>8s}"
+            ratio = f"{base['cpu'] / new['cpu']:5.2f}×" if base else f"{'–':>6s}"
+            ss = "–" if new["ss"] is None else f"{100 * new['ss']:+.2f} %"
+            first = "–" if new["first"] is None else f"{new['first']:7.2f}s"
+            print(f"{key:<16s} {kmh:5.0f} {TARGET_S[key]:6.1f}s {TODAY[key]:6.1f}s {b} "
+                  f"{new['warm']:6.2f}s {ratio} {new['cpu']:6.2f} {bc} {first:>8s} "
+                  f"{new['cold']:6.1f}s {new['rss']:5.0f} MiB {new['T']:4.0f} {new['n']:6d} "
+                  f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
     print(f"load average after: {os.getloadavg()}")
+    print(f"targets: Model 1 <= {TARGET_S['model1']:g} s, Models 2/3 <= {TARGET_S['model2']:g} s "
+          f"per speed (warm wall, 2-core machine), peak RSS <= {TARGET_MIB:.0f} MiB; 'ratio' is "
+          f"baseline CPU s / now CPU s in the same run")
 
 
 if __name__ == "__main__":
