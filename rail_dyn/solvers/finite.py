@@ -72,7 +72,15 @@ last axle has left the model. Procedure:
    interface forces q with the soil's Toeplitz product by FFT, the structure's by one banded LU
    solve, preconditioned by the infinite uniform track's circulant inverse
    (:mod:`rail_dyn.solvers.toeplitz_coupling`; 8–25 iterations per frequency on Ledsgaard,
-   O(N log N) each). ``solver="direct"`` (the reference, and the route on the real axis):
+   O(N log N) each), run on batches of up to BATCH frequencies at once
+   (:func:`~rail_dyn.solvers.toeplitz_coupling.batched_gmres`: the Python work of an iteration
+   paid once per batch; the batch is capped by BATCH_BYTES of banded factors so that they stay
+   in cache), every result's true residual rechecked and any frequency that fails it solved
+   again alone by scipy's restarted GMRES. Measured (Ledsgaard 200 km/h, T = 16 s, 481
+   frequencies, warm, CPU s, same run): Model 1 (EA) 4.75 → 3.3, Model 2 7.1 → 5.2, Model 3
+   12.3 → 11.7 (Model 3 is its banded LU and ~17 banded solves per frequency: zgbtrf/zgbtrs
+   at 6513 DOFs, half-bandwidth 16). ``solver="direct"`` (the reference, and the route on
+   the real axis):
    K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
    Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
    inverse of :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over
@@ -497,8 +505,9 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     progress : callable(done, total), called with (0, total) before the first frequency and after
         every batch of frequencies (:data:`BATCH`), or None. A second window pass (``decay``
         below) continues the count: its steps are added to the total, ``done`` never goes back.
-    options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
-        in the frequency loop, default 1: the many small dense solves run fastest
+    options : ``block`` (frequencies per batch of the direct route and per progress report on
+        a Winkler bed, default 16; the iterative route's batches are BATCH); ``threads`` (BLAS
+        threads in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
         ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
         default min(2, CPU count)); ``solver`` ("iterative", default, or "direct": the coupling
