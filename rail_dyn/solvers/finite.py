@@ -77,9 +77,13 @@ last axle has left the model. Procedure:
    paid once per batch; the batch is capped by BATCH_BYTES of banded factors so that they stay
    in cache), every result's true residual rechecked and any frequency that fails it solved
    again alone by scipy's restarted GMRES. Measured (Ledsgaard 200 km/h, T = 16 s, 481
-   frequencies, warm, CPU s, same run): Model 1 (EA) 4.75 → 3.3, Model 2 7.1 → 5.2, Model 3
-   12.3 → 11.7 (Model 3 is its banded LU and ~17 banded solves per frequency: zgbtrf/zgbtrs
-   at 6513 DOFs, half-bandwidth 16). ``solver="direct"`` (the reference, and the route on
+   frequencies, warm CPU s, per-frequency scipy GMRES → batched, interleaved runs at load
+   4.5–13 on 2 cores): Model 1 (EA) with the default two workers 4.34 → 3.54 (mean of 4),
+   single-threaded 4.34 → 4.39 (no gain); Models 2 and 3 (one run each, load 8–14)
+   8.7 → 8.1 and 22.0 → 22.5. cProfile had shown 80 % of Model 1's loop in scipy's gmres and
+   the per-frequency FFT calls, but that was the profiler's own per-call cost: without it the
+   loop is bound by memory traffic, not by Python. Model 3 is its banded LU and ~16 banded
+   solves per frequency (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16). ``solver="direct"`` (the reference, and the route on
    the real axis):
    K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
    Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
@@ -742,9 +746,8 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
     The frequencies are solved in batches of BATCH (:class:`~rail_dyn.solvers.toeplitz_coupling.
     CouplingBatch`, :func:`~rail_dyn.solvers.toeplitz_coupling.batched_gmres`): one GMRES over
     the batch, its FFTs and preconditioner set-up on stacked arrays, so that the Python work of
-    an iteration is paid once per batch instead of once per frequency (profile, Ledsgaard
-    200 km/h, Model 1, 481 frequencies: 3.2 of 4.0 s of the loop were scipy's gmres and the
-    per-frequency FFT calls). A frequency whose true residual after the batched GMRES exceeds
+    an iteration is paid once per batch instead of once per frequency (module docstring,
+    step 3, for what it saves). A frequency whose true residual after the batched GMRES exceeds
     BATCH_RESIDUAL_TOL is solved again alone by the restarted scipy GMRES (and, failing that,
     the direct dense solve). ``progress`` is called after every batch.
     ``stats`` (dict) receives the median and largest GMRES iteration counts, the number of
