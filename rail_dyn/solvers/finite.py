@@ -83,8 +83,8 @@ last axle has left the model. Procedure:
    8.7 → 8.1 and 22.0 → 22.5. cProfile had shown 80 % of Model 1's loop in scipy's gmres and
    the per-frequency FFT calls, but that was the profiler's own per-call cost: without it the
    loop is bound by memory traffic, not by Python. Model 3 is its banded LU and ~16 banded
-   solves per frequency (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16). ``solver="direct"`` (the reference, and the route on
-   the real axis):
+   solves per frequency (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16).
+   ``solver="direct"`` (the reference, and the route on the real axis):
    K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
    Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
    inverse of :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over
