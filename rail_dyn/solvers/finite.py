@@ -121,6 +121,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 import scipy.linalg as sla
 import scipy.sparse as sp
 
@@ -949,12 +950,15 @@ def _result(U: np.ndarray, plan: FrequencyPlan, structure: FiniteStructure, v: f
     n_nodes = structure.n_nodes
     n_w = U.shape[0]
     n_fft, dt = plan.n_fft, plan.dt
-    full = np.zeros((n_fft // 2 + 1, n_nodes), dtype=complex)
-    full[:n_w] = U
+    # node-major, so that every transform runs along contiguous memory (10× faster than along
+    # axis 0 at 8192 × 501); the histories are returned as the transposed view (n_t, n_nodes)
+    full = np.zeros((n_nodes, n_fft // 2 + 1), dtype=complex)
+    full[:, :n_w] = U.T * (-1.0 / dt)                   # upward positive
     t = dt * np.arange(n_fft)
-    hist = -np.fft.irfft(full / dt, n=n_fft, axis=0)   # upward positive
+    hist = scipy.fft.irfft(full, n=n_fft, axis=-1)
     if plan.decay:
-        hist *= np.exp(plan.decay * t)[:, None]
+        hist *= np.exp(plan.decay * t)
+    hist = hist.T
     x = dx * np.arange(n_nodes)
     meta = {"T": plan.T, "dt": dt, "n_fft": n_fft, "n_frequencies": n_w, "f_max": f_max,
             "dx": dx, "n_elements": n_el, "coupling": coupling, "duration": plan.duration,
