@@ -349,15 +349,16 @@ def load_spectrum(train: Train, speed: float, *, n_nodes: int, dx: float, n_fft:
     P = P * np.exp(-decay * t[n_t])
     e = np.minimum((x / dx).astype(int), n_nodes - 2)
     N = hermite_shape_functions(x / dx - e, dx) * P[:, None]
-    # scatter-add by bincount on the flat (time, node) index (np.add.at is ~10× slower)
+    # scatter-add by bincount on the flat (node, time) index (np.add.at is ~10× slower);
+    # node-major, so that the transforms run along contiguous memory
     size = n_fft * n_nodes
-    left, right = n_t * n_nodes + e, n_t * n_nodes + e + 1
+    left, right = e * n_fft + n_t, (e + 1) * n_fft + n_t
     Fw = (np.bincount(left, N[:, 0], size) + np.bincount(right, N[:, 2], size)).reshape(
-        n_fft, n_nodes)
+        n_nodes, n_fft)
     Fm = (np.bincount(left, N[:, 1], size) + np.bincount(right, N[:, 3], size)).reshape(
-        n_fft, n_nodes)
-    Sw = dt * np.fft.rfft(Fw, axis=0)[: m_max + 1]
-    Sm = dt * np.fft.rfft(Fm, axis=0)[: m_max + 1]
+        n_nodes, n_fft)
+    Sw = dt * scipy.fft.rfft(Fw, axis=-1)[:, : m_max + 1].T
+    Sm = dt * scipy.fft.rfft(Fm, axis=-1)[:, : m_max + 1].T
     return Sw, Sm
 
 
