@@ -72,18 +72,9 @@ last axle has left the model. Procedure:
    interface forces q with the soil's Toeplitz product by FFT, the structure's by one banded LU
    solve, preconditioned by the infinite uniform track's circulant inverse
    (:mod:`rail_dyn.solvers.toeplitz_coupling`; 8–25 iterations per frequency on Ledsgaard,
-   O(N log N) each), run on batches of up to BATCH frequencies at once
-   (:func:`~rail_dyn.solvers.toeplitz_coupling.batched_gmres`: the Python work of an iteration
-   paid once per batch; the batch is capped by BATCH_BYTES of banded factors so that they stay
-   in cache), every result's true residual rechecked and any frequency that fails it solved
-   again alone by scipy's restarted GMRES. Measured (Ledsgaard 200 km/h, T = 16 s, 481
-   frequencies, warm CPU s, per-frequency scipy GMRES → batched, interleaved runs at load
-   4.5–13 on 2 cores): Model 1 (EA) with the default two workers 4.34 → 3.54 (mean of 4),
-   single-threaded 4.34 → 4.39 (no gain); Models 2 and 3 (one run each, load 8–14)
-   8.7 → 8.1 and 22.0 → 22.5. cProfile had shown 80 % of Model 1's loop in scipy's gmres and
-   the per-frequency FFT calls, but that was the profiler's own per-call cost: without it the
-   loop is bound by memory traffic, not by Python. Model 3 is its banded LU and ~16 banded
-   solves per frequency (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16).
+   O(N log N) each). Per frequency (Ledsgaard 200 km/h, T = 16 s, 481 frequencies): Model 3
+   is its banded LU and ~17 banded solves (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16);
+   Models 1 and 2 are the FFT products and small banded solves, bound by memory traffic.
    ``solver="direct"`` (the reference, and the route on the real axis):
    K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
    Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
@@ -181,17 +172,6 @@ state by more than this fraction."""
 START_CONDITIONS = ("entering", "on_track")
 ON_TRACK_LENGTH = 109.0
 """m: Article II places the whole X2000 train (108 m) on the first 109 m of track at t = 0."""
-
-BATCH = 8
-"""Frequencies solved together by the batched GMRES of the soil-coupled loop
-(:func:`_iterative_loop`), at most; progress is reported after each batch."""
-
-BATCH_BYTES = 2.5 * 2**20
-"""Bytes of banded LU factors a batch may hold: nb = min(BATCH, BATCH_BYTES / one factor).
-Every GMRES iteration reads each factor of the batch once; while they fit the core's cache
-(2 MiB L2 here) the batch saves Python work, beyond it every solve waits on memory: zgbtrs
-with Model 3's factor (4.9 MiB) took 0.5 ms cycling one factor and 1.5 ms cycling eight (same
-run). Model 1 (0.3 MiB) gets batches of 8, Model 2 (1.0 MiB) of 2, Model 3 of 1."""
 
 TAIL_FRACTION = 1.0 / 16.0
 """The window residual is measured over the last TAIL_FRACTION of the window."""
@@ -509,11 +489,10 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     steady_state_check : compare the peak-to-peak at the observation range with the moving
         solver's steady state (``res.diagnostics.steady_state_difference``), default True.
     progress : callable(done, total), called with (0, total) before the first frequency and after
-        every batch of frequencies (:data:`BATCH`), or None. A second window pass (``decay``
-        below) continues the count: its steps are added to the total, ``done`` never goes back.
-    options : ``block`` (frequencies per batch of the direct route and per progress report on
-        a Winkler bed, default 16; the iterative route's batches are BATCH); ``threads`` (BLAS
-        threads in the frequency loop, default 1: the many small dense solves run fastest
+        every block of frequencies, or None. A second window pass (``decay`` below) continues
+        the count: its steps are added to the total, ``done`` never goes back.
+    options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
+        in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
         ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
         default min(2, CPU count)); ``solver`` ("iterative", default, or "direct": the coupling
@@ -744,19 +723,16 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
                     stats: dict | None = None) -> np.ndarray:
     """Soil-coupled frequency loop by preconditioned GMRES (:mod:`rail_dyn.solvers.toeplitz_
     coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement.
-
-    The frequencies are solved in batches of BATCH (:class:`~rail_dyn.solvers.toeplitz_coupling.
-    CouplingBatch`, :func:`~rail_dyn.solvers.toeplitz_coupling.batched_gmres`): one GMRES over
-    the batch, its FFTs and preconditioner set-up on stacked arrays, so that the Python work of
-    an iteration is paid once per batch instead of once per frequency (module docstring,
-    step 3, for what it saves). A frequency whose true residual after the batched GMRES exceeds
-    BATCH_RESIDUAL_TOL is solved again alone by the restarted scipy GMRES (and, failing that,
-    the direct dense solve). ``progress`` is called after every batch.
-    ``stats`` (dict) receives the median and largest GMRES iteration counts, the number of
-    frequencies solved again alone and of those that fell back to the direct dense solve."""
+    (Tried in session 10 and not kept: one GMRES over batches of 8 frequencies, its FFTs and
+    preconditioner set-up on stacked arrays. cProfile put 80 % of Model 1's loop in scipy's
+    gmres and the per-frequency calls, but that was the profiler's own per-call cost: without
+    it, Ledsgaard 200 km/h, Model 1, min of 6 interleaved runs: 3.41 vs 3.55 CPU s with two
+    workers, 2.93 vs 3.04 with one; within the machine's noise, not worth a hand-written
+    Krylov solver.) ``stats`` (dict) receives the median and largest GMRES iteration counts
+    and the number of frequencies that fell back to the direct dense solve."""
     stats = {} if stats is None else stats
     from .block_selected_inverse import node_blocks
-    from .toeplitz_coupling import CouplingBatch, CouplingSystem, circulant_symbols, soil_columns
+    from .toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
 
     d = structure.dofs_per_node
     N = structure.n_nodes
@@ -773,35 +749,25 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
     U = np.zeros((n_w, N), dtype=complex)
     iterations = np.zeros(n_w, dtype=int)
     converged = np.ones(n_w, dtype=bool)
-    alone = np.zeros(n_w, dtype=bool)
-    # LAPACK gbtrf band layout (Fortran order, no copy in zgbtrf): bw workspace rows on top
-    lab_K, lab_M = (np.asfortranarray(np.concatenate([np.zeros((bw, a.shape[1])), a]))
-                    for a in (abK, abM))
-    lab_KL = np.asfortranarray(lab_K + 1j * np.concatenate([np.zeros((bw, abL.shape[1])), abL]))
-    nb = max(1, min(int(BATCH), int(BATCH_BYTES // (16 * lab_K.size))))
+    # LAPACK gbtrf band layout: bw workspace rows on top of the (2bw+1)-row band
+    lab_K, lab_L, lab_M = (np.concatenate([np.zeros((bw, a.shape[1])), a]) for a in
+                           (abK, abL, abM))
 
-    def series_of(m: int) -> np.ndarray | None:
-        if structure.series_k is None:
-            return None
-        sgn = 1.0 if m > 0 else 0.0
-        return 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
-
-    def stiffness(m: int) -> np.ndarray:
-        lab = np.empty(lab_K.shape, dtype=complex, order="F")
-        np.multiply(lab_M, -wc[m] ** 2, out=lab)
-        lab += lab_KL if m > 0 else lab_K          # K(1 + i·sign(Re ω)·loss) − ω²M
-        return lab
-
-    def alone_solve(m: int) -> None:
-        """The scalar route for one frequency (restarted GMRES, then the dense solve)."""
+    def one(m: int) -> None:
         sgn = 1.0 if m > 0 else 0.0
         w2 = wc[m] ** 2
-        series = series_of(m)
+        lab = lab_M * (-w2)
+        lab += lab_K
+        if sgn:
+            lab += 1j * lab_L
+        series = None
+        if structure.series_k is not None:
+            series = 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
         cols = soil_columns(nodal.zz[m], nodal.xx[m] if c == 2 else None,
                             nodal.xz[m] if c == 2 else None)
         system = CouplingSystem(
-            lab=stiffness(m), bw=bw, c_dof=c_dof, G_hat=circulant_symbols(cols, N, c, M),
-            series=series, D=DK[mid] + 1j * sgn * DL[mid] - w2 * DM[mid],
+            lab=lab, bw=bw, c_dof=c_dof, G_hat=circulant_symbols(cols, N, c, M), series=series,
+            D=DK[mid] + 1j * sgn * DL[mid] - w2 * DM[mid],
             U=UK[mid] + 1j * sgn * UL[mid] - w2 * UM[mid], c_local=c_local)
 
         def dense() -> np.ndarray:
@@ -809,47 +775,26 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
             return G if series is None else G + np.diag(series)
 
         u, converged[m] = system.solve(load(m)[:, 0], G_dense=dense)
-        iterations[m] += system.iterations
-        alone[m] = True
+        iterations[m] = system.iterations
         U[m] = u[structure.rail_w]
 
-    def run(m0: int) -> int:
-        ms = np.arange(m0, min(m0 + nb, n_w))
-        sg = (ms > 0).astype(float)[:, None, None]
-        w2 = (wc[ms] ** 2)[:, None, None]
-        cols = soil_columns(nodal.zz[ms], nodal.xx[ms] if c == 2 else None,
-                            nodal.xz[ms] if c == 2 else None)
-        series = None if structure.series_k is None else np.stack([series_of(m) for m in ms])
-        batch = CouplingBatch(
-            labs=[stiffness(m) for m in ms], bw=bw, c_dof=c_dof,
-            G_hat=circulant_symbols(cols, N, c, M), series=series,
-            D=DK[mid] + 1j * sg * DL[mid] - w2 * DM[mid],
-            U=UK[mid] + 1j * sg * UL[mid] - w2 * UM[mid], c_local=c_local)
-        u, _, ok = batch.solve(np.stack([load(m)[:, 0] for m in ms]))
-        iterations[ms] = batch.iterations
-        U[ms] = u[:, structure.rail_w]
-        for k in np.flatnonzero(~ok):
-            alone_solve(int(ms[k]))
-        return ms.size
-
-    starts = range(0, n_w, nb)
     done = 0
+    every = max(1, block // 4)   # a report every few frequencies, from the first ones on
     if workers > 1:
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for size in pool.map(run, starts):
-                done += size
-                if progress is not None:
+            for _ in pool.map(one, range(n_w)):
+                done += 1
+                if progress is not None and (done % every == 0 or done == n_w):
                     progress(done, n_w)
     else:
-        for m0 in starts:
-            done += run(m0)
-            if progress is not None:
-                progress(done, n_w)
+        for m in range(n_w):
+            one(m)
+            if progress is not None and ((m + 1) % every == 0 or m + 1 == n_w):
+                progress(m + 1, n_w)
     stats["gmres_iterations_median"] = float(np.median(iterations))
     stats["gmres_iterations_max"] = int(iterations.max())
-    stats["gmres_solved_alone"] = int(alone.sum())
     stats["gmres_fallbacks"] = int((~converged).sum())
     return U
 

@@ -175,9 +175,9 @@ def test_progress_hook_reports_every_block():
 
 def test_progress_counts_a_cold_soil_table_build_then_every_few_frequencies():
     """A soil whose nodal table is not cached: progress moves during the table's build (its
-    kernel step and one step per table frequency, reported every 8) and then after every batch
-    of at most fin.BATCH solved frequencies, never backwards, ending at (total, total) with
-    total = table steps + solved frequencies."""
+    kernel step and one step per table frequency, reported every 8) and then every few solved
+    frequencies, never backwards, ending at (total, total) with total = table steps + solved
+    frequencies."""
     soil = rd.SoilProfile([rd.Layer(None, 15.37e6, 0.3, 2000.0, 0.045)])   # not cached elsewhere
     calls = []
     with warnings.catch_warnings():
@@ -195,7 +195,7 @@ def test_progress_counts_a_cold_soil_table_build_then_every_few_frequencies():
     done = [d for d, _ in calls]
     assert all(b >= a for a, b in zip(done, done[1:], strict=False))
     solve_phase = [d for d in done if d > n + 1]
-    assert len(solve_phase) >= n // fin.BATCH    # and after every batch of frequencies
+    assert len(solve_phase) >= n // 4            # and every few frequencies after it
 
 
 @pytest.mark.slow
