@@ -25,11 +25,12 @@ Measured 2026-12-16 11:02 UTC (session 9) at load average 6.6–8.6, warm wall s
 (EA default) 2.92 / 1.96, vertical-only 4.25 / 1.47, Model 2 6.60 / 2.87, Model 3 28.1 / 9.97;
 cold 7.4–33.5 s; peak RSS 309–346 MiB.
 
-Measured 2026-12-16 13:49–14:06 UTC (session 10, batched GMRES; baseline = main 73d92af in the
-same run) at load average 8.5 → 13.4, warm wall s / CPU s (baseline CPU s): Model 1 (EA)
-26.0 / 4.38 (4.69), vertical-only 8.8 / 2.61 (2.41), Model 2 36.5 / 8.07 (8.73), Model 3
-154.6 / 22.5 (22.0); T = 16 s, 481 frequencies; first progress report 2.4–7.8 s wall (at this
-load); peak RSS 415–465 MiB. At this load the wall times say nothing about the targets.
+Measured 2026-12-16 13:49–14:06 UTC (session 10, with a batched GMRES that was then not kept;
+baseline = main 73d92af in the same run) at load average 8.5 → 13.4, warm wall s / CPU s
+(baseline CPU s): Model 1 (EA) 26.0 / 4.38 (4.69), vertical-only 8.8 / 2.61 (2.41), Model 2
+36.5 / 8.07 (8.73), Model 3 154.6 / 22.5 (22.0); T = 16 s, 481 frequencies; first progress
+report 2.4–7.8 s wall (at this load); peak RSS 415–465 MiB. At this load the wall times say
+nothing about the targets, and CPU s vary by ±15 % between identical runs.
 """
 
 from __future__ import annotations
