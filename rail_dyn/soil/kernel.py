@@ -68,6 +68,9 @@ waits for a descheduled thread: the slowness-grid refinement's many small calls 
 took 18 ms each with two threads at load 6–10, twice the time of the coarse table itself."""
 
 _JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
+_INLINE = dict(_JIT, inline="always")
+"""The small algebra is inlined in numba's IR: LLVM did not inline these calls (tuple returns
+through pointers), and a call inside a loop over points stops its vectorisation."""
 _OMEGA_VISCOUS = 2 * math.pi * VISCOUS_REFERENCE_HZ
 _NO_DEPTHS = np.empty(0)
 _ARRAY_FLAGS = ("C_CONTIGUOUS", "ALIGNED", "WRITEABLE")
@@ -89,37 +92,37 @@ KERNEL_COUNTER = Counter("kernel points")
 
 # --------------------------------------------------------------------------- compiled algebra
 # 2×2 matrices are 4-tuples (a, b, c, d) = [[a, b], [c, d]] of complex scalars.
-@njit(**_JIT)
+@njit(**_INLINE)
 def _recip(z: complex) -> complex:
     """1/z by one real division (numba's complex division guards against overflow with
     branches; the moduli here are far from the float range, |z|² ≪ 1e300)."""
     return np.conj(z) * (1.0 / (z.real * z.real + z.imag * z.imag))
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _inv2(a: complex, b: complex, c: complex, d: complex) -> tuple:
     r = _recip(a * d - b * c)
     return d * r, -b * r, -c * r, a * r
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _mul(X: tuple, Y: tuple) -> tuple:
     a, b, c, d = X
     e, f, g, h = Y
     return (a * e + b * g, a * f + b * h, c * e + d * g, c * f + d * h)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _add(X: tuple, Y: tuple) -> tuple:
     return (X[0] + Y[0], X[1] + Y[1], X[2] + Y[2], X[3] + Y[3])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _neg(X: tuple) -> tuple:
     return (-X[0], -X[1], -X[2], -X[3])
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _coldiag(X: tuple, e1: complex, e2: complex) -> tuple:
     """X · diag(e1, e2)."""
     return (X[0] * e1, X[1] * e2, X[2] * e1, X[3] * e2)
@@ -169,8 +172,14 @@ def _psv_layer(k: float, nup: complex, nus: complex, mu: complex, ks2: complex,
                h: float) -> tuple:
     """Exact P-SV stiffness blocks (K_tt, K_tb) of a layer and the pieces that recover its wave
     amplitudes (Kausel & Roësset 1981): U_top = A·a + B·E·b, U_bot = A·E·a + B·b."""
-    Ep = np.exp(-nup * h)
-    Es = np.exp(-nus * h)
+    return _psv_layer_e(k, nup, nus, mu, ks2, np.exp(-nup * h), np.exp(-nus * h))
+
+
+@njit(**_INLINE)
+def _psv_layer_e(k: float, nup: complex, nus: complex, mu: complex, ks2: complex,
+                 Ep: complex, Es: complex) -> tuple:
+    """:func:`_psv_layer` with the layer's exponentials E_p = exp(−ν_p h), E_s = exp(−ν_s h)
+    given (the blocked driver evaluates them for a block of points in one vector loop)."""
     beta = mu * (2 * k * k - ks2)
     sp = 2 * mu * k * nup
     ss = 2 * mu * k * nus
@@ -191,7 +200,7 @@ def _psv_layer(k: float, nup: complex, nus: complex, mu: complex, ks2: complex,
     return Ktt, Ktb, Ainv, BE, G, Cinv, Es
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _psv_halfspace(k: float, nup: complex, nus: complex, mu: complex, ks2: complex) -> tuple:
     """2×2 P-SV stiffness of the half-space (down-going waves only)."""
     beta = mu * (2 * k * k - ks2)
@@ -305,6 +314,239 @@ def _point(mode: int, k: float, w: complex, z: np.ndarray, top: np.ndarray, h: n
         u0, u1 = v0, v1
 
 
+# --------------------------------------------------------------------------- blocked driver
+BLOCK = 64
+"""Points per block of the blocked driver (:func:`_block`): each stage of the condensation runs
+as one loop over a block's points, with the per-point values in one flat work array at constant
+offsets (``slot·BLOCK + p``), so that LLVM vectorises every stage (SIMD across points) — a
+5-layer point is ~100 complex products and 18 complex sqrt/exp, too little per point to vectorise
+inside one point. 29 slots × 64 points × 8 bytes = 15 kB stay in the L1 cache."""
+
+_LN2_HI = 6.93147180369123816490e-01      # fdlibm's split of ln 2: n·LN2_HI is exact, n < 2^20
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e+00
+_PIO2_1 = 1.57079632673412561417e+00      # fdlibm's split of π/2 (33 + 33 + 53 bits)
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+_TWO_OVER_PI = 6.36619772367581382433e-01
+_POW2_NEG = np.ldexp(1.0, -np.arange(1023))
+_EXP_ARG_MAX = 700.0
+"""e^{−a} for a > 700 (< 1e-304) is returned as 0: it multiplies O(1) terms only."""
+_TRIG_ARG_MAX = 2.0 ** 19
+"""|Im ν·h| above this (a layer thousands of wavelengths thick) is recomputed with libm's cexp:
+the three-part Cody–Waite reduction is exact only for n·π/2 with n < 2^20."""
+
+
+@njit(**_INLINE)
+def _exp_neg(a: float) -> float:
+    """e^{−a} for a ≥ 0 (NaN stays NaN), to a few ulp, branch-free so that a loop over points
+    vectorises (libm's exp is a scalar call): e^{−a} = 2^{−n}·e^{−r}, n = round(a/ln 2),
+    |r| ≤ ln2/2, e^{−r} by its Taylor series to r^13 (truncation 4e-18), 2^{−n} from a table."""
+    n = math.floor(a * _INV_LN2 + 0.5)
+    x = -((a - n * _LN2_HI) - n * _LN2_LO)
+    p = 1.0 / 6227020800.0
+    p = p * x + 1.0 / 479001600.0
+    p = p * x + 1.0 / 39916800.0
+    p = p * x + 1.0 / 3628800.0
+    p = p * x + 1.0 / 362880.0
+    p = p * x + 1.0 / 40320.0
+    p = p * x + 1.0 / 5040.0
+    p = p * x + 1.0 / 720.0
+    p = p * x + 1.0 / 120.0
+    p = p * x + 1.0 / 24.0
+    p = p * x + 1.0 / 6.0
+    p = p * x + 0.5
+    p = p * x + 1.0
+    p = p * x + 1.0
+    idx = min(max(int(n), 0), 1022) if a == a else 0
+    return p * _POW2_NEG[idx] if a <= _EXP_ARG_MAX else 0.0
+
+
+@njit(**_INLINE)
+def _cos_sin(b: float) -> tuple:
+    """(cos b, sin b) to a few ulp for |b| < 2^19·π/2 (Cody–Waite reduction by π/2 in three
+    parts, Taylor series on |r| ≤ π/4 to r^18 / r^17: truncation < 1e-19), branch-free."""
+    n = math.floor(b * _TWO_OVER_PI + 0.5)
+    r = ((b - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3
+    z = r * r
+    s = -1.0 / 355687428096000.0
+    s = s * z + 1.0 / 1307674368000.0
+    s = s * z - 1.0 / 6227020800.0
+    s = s * z + 1.0 / 39916800.0
+    s = s * z - 1.0 / 362880.0
+    s = s * z + 1.0 / 5040.0
+    s = s * z - 1.0 / 120.0
+    s = s * z + 1.0 / 6.0
+    s = r * (1.0 - z * s)
+    c = 1.0 / 6402373705728000.0
+    c = c * z - 1.0 / 20922789888000.0
+    c = c * z + 1.0 / 87178291200.0
+    c = c * z - 1.0 / 479001600.0
+    c = c * z + 1.0 / 3628800.0
+    c = c * z - 1.0 / 40320.0
+    c = c * z + 1.0 / 720.0
+    c = c * z - 1.0 / 24.0
+    c = c * z + 0.5
+    c = 1.0 - z * c
+    q = n - 4.0 * math.floor(0.25 * n)             # n mod 4 (exact), as a float: vectorises
+    swap = q == 1.0 or q == 3.0
+    cos_b = s if swap else c
+    sin_b = c if swap else s
+    cos_b = -cos_b if q == 1.0 or q == 2.0 else cos_b
+    sin_b = -sin_b if q >= 2.0 else sin_b
+    return cos_b, sin_b
+
+
+@njit(**_INLINE)
+def _sqrt_radiating(x: float, y: float) -> tuple:
+    """(Re, Im) of the principal sqrt(x + iy) (Re ≥ 0), branch-free; a −0.0 imaginary part is
+    taken as +0.0 (as ``np.sqrt(z + 0j)``: the undamped propagating wave gets ν = +i|k_z|).
+    |x + iy| ≪ 1e154 here (no hypot scaling needed)."""
+    y = y + 0.0
+    t = math.sqrt(0.5 * (math.sqrt(x * x + y * y) + abs(x)))
+    q = 0.5 * y / t if t > 0 else 0.0
+    if x >= 0:
+        return t, q
+    return abs(q), math.copysign(t, y)
+
+
+_SLOT_NAMES = ("k", "w2", "w", "mu", "ks2", "nup", "nus", "Ep", "Es", "K11", "K12", "K21", "K22",
+               "Ksh", "piv")
+"""Work slots of the blocked driver, one per (real) point quantity or two per complex one:
+k; the kinematic ω² and the true ω; per medium μ(ω), k_s², ν_p, ν_s, E_p, E_s; the condensed
+P-SV stiffness K, the SH stiffness and the pivot product."""
+_N_SLOTS = 1 + 2 * (len(_SLOT_NAMES) - 1)
+_UB = np.uint64(BLOCK)
+(_K, _W2, _W, _MU, _KS2, _NUP, _NUS, _EP, _ES, _K11, _K12, _K21, _K22, _KSH,
+ _PIV) = (np.uint64(BLOCK * max(2 * s - 1, 0)) for s in range(len(_SLOT_NAMES)))
+"""Slot offsets as unsigned constants: numba then emits no negative-index wraparound, whose
+selects made the addresses non-affine to LLVM and stopped the vectorisation."""
+
+
+@njit(**_INLINE)
+def _get(W: np.ndarray, s: np.uint64, p: np.uint64) -> complex:
+    return complex(W[s + p], W[s + _UB + p])
+
+
+@njit(**_INLINE)
+def _put(W: np.ndarray, s: np.uint64, p: np.uint64, z: complex) -> None:
+    W[s + p] = z.real
+    W[s + _UB + p] = z.imag
+
+
+@njit(**_JIT)
+def _block_medium(nb: np.uint64, m0: float, nuj: float, rj: float, ej: float, hj: float,
+                  layer: bool, viscous: bool, W: np.ndarray) -> None:
+    """One medium's μ(ω), k_s², ν_p, ν_s and (a layer) E_p, E_s for a block, as
+    :func:`_moduli`, :func:`_wavenumbers` and ``np.exp`` in :func:`_point`."""
+    pfac = (1 - 2 * nuj) / (2 * (1 - nuj))       # μ/(λ + 2μ)
+    for p in range(nb):
+        kk = W[_K + p]
+        wc = _get(W, _W, p)
+        sgn = (1.0 if wc.real > 0 else 0.0) - (1.0 if wc.real < 0 else 0.0)
+        loss = ej * (sgn + wc / _OMEGA_VISCOUS) if viscous else ej * sgn + 0j
+        mu = m0 * (1 + 1j * loss)
+        ks2 = rj * _get(W, _W2, p) * _recip(mu)
+        kp2 = ks2 * pfac
+        k2 = kk * kk
+        pr, pi = _sqrt_radiating(k2 - kp2.real, -kp2.imag)
+        sr, si = _sqrt_radiating(k2 - ks2.real, -ks2.imag)
+        _put(W, _MU, p, mu)
+        _put(W, _KS2, p, ks2)
+        _put(W, _NUP, p, complex(pr, pi))
+        _put(W, _NUS, p, complex(sr, si))
+    if not layer:
+        return
+    for p in range(nb):
+        ap = _exp_neg(W[_NUP + p] * hj)
+        cp, sp = _cos_sin(W[_NUP + _UB + p] * hj)
+        as_ = _exp_neg(W[_NUS + p] * hj)
+        cs, ss = _cos_sin(W[_NUS + _UB + p] * hj)
+        _put(W, _EP, p, complex(ap * cp, -ap * sp))
+        _put(W, _ES, p, complex(as_ * cs, -as_ * ss))
+    for p in range(nb):      # rare: beyond the reduction's range, libm
+        if (abs(W[_NUP + _UB + p] * hj) > _TRIG_ARG_MAX
+                or abs(W[_NUS + _UB + p] * hj) > _TRIG_ARG_MAX):
+            _put(W, _EP, p, np.exp(-_get(W, _NUP, p) * hj))
+            _put(W, _ES, p, np.exp(-_get(W, _NUS, p) * hj))
+
+
+@njit(**_JIT)
+def _block_halfspace(nb: np.uint64, W: np.ndarray) -> None:
+    """The half-space's P-SV and SH stiffness for a block (the start of the condensation)."""
+    for p in range(nb):
+        mu, nus = _get(W, _MU, p), _get(W, _NUS, p)
+        K = _psv_halfspace(W[_K + p], _get(W, _NUP, p), nus, mu, _get(W, _KS2, p))
+        _put(W, _K11, p, K[0])
+        _put(W, _K12, p, K[1])
+        _put(W, _K21, p, K[2])
+        _put(W, _K22, p, K[3])
+        _put(W, _KSH, p, mu * nus)
+        _put(W, _PIV, p, 1.0 + 0j)
+
+
+@njit(**_JIT)
+def _block_layer(nb: np.uint64, stiffness: bool, m0: float, W: np.ndarray) -> None:
+    """One layer's condensation step of :func:`_point` for a block."""
+    for p in range(nb):
+        kk = W[_K + p]
+        mu, nus, Es = _get(W, _MU, p), _get(W, _NUS, p), _get(W, _ES, p)
+        Ktt, Ktb, _, _, _, _, _ = _psv_layer_e(kk, _get(W, _NUP, p), nus, mu, _get(W, _KS2, p),
+                                               _get(W, _EP, p), Es)
+        Kbt = (Ktb[0], Ktb[2], Ktb[1], Ktb[3])
+        Kbb = (Ktt[0], -Ktt[1], -Ktt[2], Ktt[3])
+        P = _add(Kbb, (_get(W, _K11, p), _get(W, _K12, p), _get(W, _K21, p), _get(W, _K22, p)))
+        if stiffness:
+            _put(W, _PIV, p, _get(W, _PIV, p) * ((P[0] * P[3] - P[1] * P[2])
+                                                 * (1.0 / (m0 * max(kk, 1e-300)) ** 2)))
+        Tj = _neg(_mul(_inv2(P[0], P[1], P[2], P[3]), Kbt))
+        K = _add(Ktt, _mul(Ktb, Tj))
+        _put(W, _K11, p, K[0])
+        _put(W, _K12, p, K[1])
+        _put(W, _K21, p, K[2])
+        _put(W, _K22, p, K[3])
+        # SH: closed-form 2×2 layer matrix  μν/(1−E²)·[[1+E², −2E], [−2E, 1+E²]]
+        c = mu * nus * _recip(1 - Es * Es)
+        diag, off = c * (1 + Es * Es), -2 * c * Es
+        _put(W, _KSH, p, diag - off * off * _recip(diag + _get(W, _KSH, p)))
+
+
+@njit(**_JIT)
+def _block(mode: int, k: np.ndarray, w: np.ndarray, i0: int, n_block: int, h: np.ndarray,
+           mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+           cs_max: float, W: np.ndarray, out: np.ndarray) -> None:
+    """The surface modes (FLEXIBILITY, STIFFNESS) of :func:`_point` for the ``n_block ≤ BLOCK``
+    points ``i0 …``: the same algebra, stage by stage over the block (see :data:`BLOCK`)."""
+    n = h.size
+    nb = np.uint64(n_block)
+    for p in range(nb):
+        kk = k[i0 + np.int64(p)]
+        wc = w[i0 + np.int64(p)]
+        floor = STATIC_RATIO * kk * cs_max
+        aw = math.sqrt(wc.real * wc.real + wc.imag * wc.imag)
+        wk = wc if aw >= floor else (floor * (wc * (1.0 / aw)) if aw > 0 else floor + 0j)
+        W[_K + p] = kk
+        _put(W, _W, p, wc)
+        _put(W, _W2, p, wk * wk)
+    for j in range(n - 1, -1, -1):
+        _block_medium(nb, mu0[j], nu[j], rho[j], eta[j], h[j], j < n - 1, viscous, W)
+        if j == n - 1:
+            _block_halfspace(nb, W)
+        else:
+            _block_layer(nb, mode == STIFFNESS, mu0[j], W)
+    for p in range(nb):
+        i = i0 + np.int64(p)
+        K = (_get(W, _K11, p), _get(W, _K12, p), _get(W, _K21, p), _get(W, _K22, p))
+        if mode == STIFFNESS:
+            out[0, i, 0], out[1, i, 0], out[2, i, 0], out[3, i, 0] = K[0], K[1], K[2], K[3]
+            out[4, i, 0] = _get(W, _PIV, p)
+        else:
+            F11, F12, F21, F22 = _inv2(K[0], K[1], K[2], K[3])
+            out[0, i, 0], out[1, i, 0] = F22, F11
+            out[2, i, 0] = 0.5 * (F12 + F21)
+            out[3, i, 0] = _recip(_get(W, _KSH, p))
+
+
 @njit(parallel=True, **_JIT)
 def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
          mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
@@ -317,9 +559,16 @@ def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
         top[j] = top[j - 1] + h[j - 1]
     n_points = k.size
     for c in prange(n_chunks):
-        T = np.empty((n, 4), dtype=np.complex128)
-        for i in range(c * n_points // n_chunks, (c + 1) * n_points // n_chunks):
-            _point(mode, k[i], w[i], z, top, h, mu0, nu, rho, eta, viscous, cs_max, T, out, i)
+        start, stop = c * n_points // n_chunks, (c + 1) * n_points // n_chunks
+        if mode == DEPTH:
+            T = np.empty((n, 4), dtype=np.complex128)
+            for i in range(start, stop):
+                _point(mode, k[i], w[i], z, top, h, mu0, nu, rho, eta, viscous, cs_max, T, out, i)
+        else:
+            W = np.empty(_N_SLOTS * BLOCK)
+            for i0 in range(start, stop, BLOCK):
+                _block(mode, k, w, i0, min(BLOCK, stop - i0), h, mu0, nu, rho, eta, viscous,
+                       cs_max, W, out)
 
 
 # --------------------------------------------------------------------------- Python wrappers
