@@ -547,28 +547,42 @@ def _block(mode: int, k: np.ndarray, w: np.ndarray, i0: int, n_block: int, h: np
             out[3, i, 0] = _recip(_get(W, _KSH, p))
 
 
+@njit(**_JIT)
+def _chunk(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
+           mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+           cs_max: float, start: int, stop: int, out: np.ndarray) -> None:
+    """Points ``start … stop − 1`` on the calling thread: the fields at depth point by point
+    (:func:`_point`), the surface modes in blocks (:func:`_block`)."""
+    n = h.size
+    if mode == DEPTH:
+        top = np.zeros(n)
+        for j in range(1, n):
+            top[j] = top[j - 1] + h[j - 1]
+        T = np.empty((n, 4), dtype=np.complex128)
+        for i in range(start, stop):
+            _point(mode, k[i], w[i], z, top, h, mu0, nu, rho, eta, viscous, cs_max, T, out, i)
+        return
+    W = np.empty(_N_SLOTS * BLOCK)
+    for i0 in range(start, stop, BLOCK):
+        _block(mode, k, w, i0, min(BLOCK, stop - i0), h, mu0, nu, rho, eta, viscous, cs_max,
+               W, out)
+
+
 @njit(parallel=True, **_JIT)
 def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
          mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
          cs_max: float, n_chunks: int, out: np.ndarray) -> None:
-    """The one compiled driver: :func:`_point` over every point, the points split into
-    ``n_chunks`` contiguous chunks shared among numba's threads (``n_chunks = 1``: one thread)."""
-    n = h.size
-    top = np.zeros(n)
-    for j in range(1, n):
-        top[j] = top[j - 1] + h[j - 1]
+    """The one compiled driver: :func:`_chunk` over every point, the points split into
+    ``n_chunks`` contiguous chunks shared among numba's threads. ``n_chunks = 1`` runs on the
+    calling thread without entering the parallel region: with the OpenMP threading layer an idle
+    thread spins after a region, which doubled the CPU time of a one-chunk call."""
     n_points = k.size
+    if n_chunks == 1:
+        _chunk(mode, k, w, z, h, mu0, nu, rho, eta, viscous, cs_max, 0, n_points, out)
+        return
     for c in prange(n_chunks):
-        start, stop = c * n_points // n_chunks, (c + 1) * n_points // n_chunks
-        if mode == DEPTH:
-            T = np.empty((n, 4), dtype=np.complex128)
-            for i in range(start, stop):
-                _point(mode, k[i], w[i], z, top, h, mu0, nu, rho, eta, viscous, cs_max, T, out, i)
-        else:
-            W = np.empty(_N_SLOTS * BLOCK)
-            for i0 in range(start, stop, BLOCK):
-                _block(mode, k, w, i0, min(BLOCK, stop - i0), h, mu0, nu, rho, eta, viscous,
-                       cs_max, W, out)
+        _chunk(mode, k, w, z, h, mu0, nu, rho, eta, viscous, cs_max, c * n_points // n_chunks,
+               (c + 1) * n_points // n_chunks, out)
 
 
 # --------------------------------------------------------------------------- Python wrappers
