@@ -113,27 +113,26 @@ def _check(profile: object, coupling: str, sigma: float) -> float:
 
 
 # --------------------------------------------------------------------------- product weights
-def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
+def segment_weights(s: np.ndarray, sigma: float | np.ndarray) -> tuple[np.ndarray, ...]:
     """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
 
-    Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
+    Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,) — or ``sigma.shape + (n_s,)`` for an array of
+    slownesses, evaluated together — such that for g linear between samples
     ∫_σ^∞ g(s)·K(s) ds = Σ_j w_j g_j with K_zz = s/√(s²−σ²), K_rr = σ²/(s√(s²−σ²)),
     K_tt = K_zz − K_rr, K_rz = σ/√(s²−σ²).
     """
+    sigma = np.asarray(sigma, dtype=float)[..., None]
     s0, s1 = s[:-1], s[1:]
     a = np.maximum(s0, sigma)
     b = np.maximum(s1, sigma)
     live = b > a
     ra = np.sqrt(np.maximum(a * a - sigma * sigma, 0.0))
     rb = np.sqrt(np.maximum(b * b - sigma * sigma, 0.0))
-    if sigma > 0:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dL = np.where(live, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
-            dA = np.where(live, np.arccos(np.clip(sigma / b, -1, 1))
-                          - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
-    else:
-        dL = np.zeros_like(a)
-        dA = np.zeros_like(a)
+    pos = live & (sigma > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dL = np.where(pos, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
+        dA = np.where(pos, np.arccos(np.clip(sigma / b, -1, 1))
+                      - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
     # moments ∫ s^n K ds over [a, b], n = 0, 1
     zz0 = rb - ra
     zz1 = 0.5 * (b * rb - a * ra + sigma * sigma * dL)
@@ -146,19 +145,20 @@ def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
     for m0, m1 in ((zz0, zz1), (rr0, rr1), (zz0 - rr0, zz1 - rr1), (rz0, rz1)):
         m0 = np.where(live, m0, 0.0)
         m1 = np.where(live, m1, 0.0)
-        w = np.zeros(s.shape)
-        w[:-1] += (s1 * m0 - m1) / h
-        w[1:] += (m1 - s0 * m0) / h
+        w = np.zeros(sigma.shape[:-1] + s.shape)
+        w[..., :-1] += (s1 * m0 - m1) / h
+        w[..., 1:] += (m1 - s0 * m0) / h
         out.append(w)
     return tuple(out)
 
 
 def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
-    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
+    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid), 256 σ at a time (the
+    temporaries are ~20 × n_σ × n_s floats)."""
+    sigmas = np.asarray(sigmas, dtype=float)
     W = np.empty((4, sigmas.size, s.size))
-    for i, sg in enumerate(sigmas):
-        for c, w in enumerate(segment_weights(s, float(sg))):
-            W[c, i] = w
+    for i in range(0, sigmas.size, 256):
+        W[:, i:i + 256] = segment_weights(s, sigmas[i:i + 256])
     return W
 
 
@@ -509,6 +509,14 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     return ray_values(profile, speed, coupling, sigma, soil_table).strip(kx, f_max)
 
 
+def _real_dot(a: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """a @ z for real ``a`` (n, m) and complex ``z`` (m,) as one real product with the (m, 2)
+    view of z: numpy would copy ``a`` to complex first (and took 100× longer on a loaded
+    machine)."""
+    z = np.ascontiguousarray(z)
+    return (a @ z.view(float).reshape(-1, 2)).view(complex)[:, 0]
+
+
 def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
                       coupling: str = "bell",
                       sigma: float = 1.5, rel: float | None = None) -> StripFlexibility:
@@ -534,13 +542,18 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     tab = kernel_table(profile, wu.real, s, coupling, sigma, k_max,
                         omega_eval=wu if np.iscomplexobj(omega) else None)
     wu = wu.real
-    for i in range(kx.size):
-        m = row[i]
-        a, b, c, d = segment_weights(s, abs(kx[i]) / wu[m])
-        pre = wu[m] / np.pi * coupling_post_factor(coupling, abs(kx[i]), sigma)
-        zz[i] = pre * (tab.zz[m] @ a)
-        xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
-        xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
+    order = np.argsort(row, kind="stable")
+    bounds = np.searchsorted(row[order], np.arange(wu.size + 1))
+    for m in range(wu.size):        # the points of one ω together: weights (n_points, n_s)
+        idx = order[bounds[m]:bounds[m + 1]]
+        if idx.size == 0:
+            continue
+        akx = np.abs(kx[idx])
+        a, b, c, d = segment_weights(s, akx / wu[m])
+        pre = wu[m] / np.pi * coupling_post_factor(coupling, akx, sigma)
+        zz[idx] = pre * _real_dot(a, tab.zz[m])
+        xx[idx] = pre * (_real_dot(b, tab.rr[m]) + _real_dot(c, tab.tt[m]))
+        xz[idx] = 1j * pre * _real_dot(d, tab.rz[m]) * np.where(kx[idx] < 0, -1.0, 1.0)
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))
