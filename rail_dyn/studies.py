@@ -44,7 +44,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from . import executors as _executors
+from .cache import CACHE
 from .counters import Counter
 from .scenario import (
     METHODS,
@@ -444,8 +447,15 @@ def compute_case(case: Case) -> str:
     """Run one case (a speed sweep) and return its rows as CSV text (the unit of storage: the
     same text whether it is computed in a thread, in a Dask worker, or read back from disk)."""
     soil, track, train = case.scenario.build()
-    tab = speed_sweep(soil, track, train, case.scenario.speeds, case.method, refine=case.refine,
-                      **case.scenario.solver.kwargs())
+    kwargs = case.scenario.solver.kwargs()
+    speeds = tuple(float(v) for v in case.scenario.speeds)
+    # the same physical case in another study (a family's reference value is the reference
+    # case of every other family) is one sweep: the sweep is a pure function of these inputs
+    key = ("studies.sweep", soil, track, train, speeds, case.method, case.refine,
+           tuple(sorted(kwargs.items())))
+    tab = CACHE.get_or_compute(key, lambda: speed_sweep(
+        soil, track, train, np.asarray(speeds), case.method, refine=case.refine,
+        **kwargs)).copy()
     CASE_COUNTER.add()
     tab.insert(1, "speed_kmh", ms_to_kmh(tab["speed"].to_numpy()))
     tab.insert(2, "v/c_R", tab["speed"] / case.c_ref)
