@@ -46,11 +46,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PPoly
 
 from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
+from .ray_spline import not_a_knot_spline
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -404,9 +405,9 @@ class RayValues:
         self.kr = table.omega / speed
         self.lkr = np.log(self.kr)
         self._weights: tuple[np.ndarray, ...] | None = None
-        self._splines: dict[str, CubicSpline] = {}
+        self._splines: dict[str, PPoly] = {}
 
-    def spline(self, name: str) -> tuple[CubicSpline, float]:
+    def spline(self, name: str) -> tuple[PPoly, float]:
         """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
         if name not in self._splines:
             t = self.table
@@ -434,7 +435,7 @@ class RayValues:
             # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
             # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
             n = min(self._rows + 2, kv.size)
-            self._splines[name] = CubicSpline(self.lkr[:n], kv[:n], extrapolate=True)
+            self._splines[name] = not_a_knot_spline(self.lkr[:n], kv[:n])
         sp = self._splines[name]
         return sp, float(sp.x[-1])
 

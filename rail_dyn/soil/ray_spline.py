@@ -1,0 +1,75 @@
+"""The not-a-knot cubic spline of the per-speed ray values, fitted without scipy's per-call
+overhead.
+
+:class:`rail_dyn.soil.green.RayValues` fits one spline of k_x·F in ln k_x per component and
+speed (three per speed for Model 1 with EA; a study case solves ~35 speeds). Fitting ~500
+points with :class:`scipy.interpolate.CubicSpline` cost 0.2–0.8 ms, mostly its input checks and
+the banded-solver wrapper, against ~10 µs of arithmetic. The spline here is the same spline —
+the not-a-knot end conditions and the first-derivative formulation of
+:class:`~scipy.interpolate.CubicSpline` (de Boor, *A Practical Guide to Splines*, ch. IV), the
+tridiagonal system solved by the Thomas algorithm (interior rows are diagonally dominant; the
+two end rows are eliminated first) — and it is evaluated by scipy's
+:class:`~scipy.interpolate.PPoly` (``construct_fast``). ``tests/soil/test_ray_spline.py`` checks
+it against ``CubicSpline``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.interpolate import CubicSpline, PPoly
+
+
+@njit(cache=True, nogil=True)
+def _not_a_knot_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """PPoly coefficients (4, n − 1) of the not-a-knot cubic spline through (x, y), n ≥ 4."""
+    n = x.size
+    dx = np.empty(n - 1)
+    slope = np.empty(n - 1, dtype=y.dtype)
+    for i in range(n - 1):
+        dx[i] = x[i + 1] - x[i]
+        slope[i] = (y[i + 1] - y[i]) / dx[i]
+    sub = np.empty(n)
+    diag = np.empty(n)
+    sup = np.empty(n)
+    b = np.empty(n, dtype=y.dtype)
+    d0 = x[2] - x[0]
+    diag[0], sup[0] = dx[1], d0
+    b[0] = ((dx[0] + 2 * d0) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d0
+    for i in range(1, n - 1):
+        sub[i], diag[i], sup[i] = dx[i], 2 * (dx[i - 1] + dx[i]), dx[i - 1]
+        b[i] = 3 * (dx[i] * slope[i - 1] + dx[i - 1] * slope[i])
+    d1 = x[n - 1] - x[n - 3]
+    sub[n - 1], diag[n - 1] = d1, dx[n - 3]
+    b[n - 1] = (dx[n - 2] ** 2 * slope[n - 3]
+                + (2 * d1 + dx[n - 2]) * dx[n - 3] * slope[n - 2]) / d1
+    # Thomas algorithm: forward elimination, back substitution
+    for i in range(1, n):
+        f = sub[i] / diag[i - 1]
+        diag[i] -= f * sup[i - 1]
+        b[i] -= f * b[i - 1]
+    s = np.empty(n, dtype=y.dtype)
+    s[n - 1] = b[n - 1] / diag[n - 1]
+    for i in range(n - 2, -1, -1):
+        s[i] = (b[i] - sup[i] * s[i + 1]) / diag[i]
+    c = np.empty((4, n - 1), dtype=y.dtype)
+    for i in range(n - 1):
+        t = (s[i] + s[i + 1] - 2 * slope[i]) / dx[i]
+        c[0, i] = t / dx[i]
+        c[1, i] = (slope[i] - s[i]) / dx[i] - t
+        c[2, i] = s[i]
+        c[3, i] = y[i]
+    return c
+
+
+def not_a_knot_spline(x: np.ndarray, y: np.ndarray) -> PPoly:
+    """The not-a-knot cubic spline through (x, y) (1-D, x strictly increasing, y complex),
+    extrapolating; the same spline as ``CubicSpline(x, y, extrapolate=True)``."""
+    x = np.ascontiguousarray(x, dtype=float)
+    y = np.ascontiguousarray(y, dtype=complex)
+    if x.size < 4:
+        return CubicSpline(x, y, extrapolate=True)
+    return PPoly.construct_fast(_not_a_knot_coefficients(x, y), x, extrapolate=True)
+
+
+__all__ = ["not_a_knot_spline"]
