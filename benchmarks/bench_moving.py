@@ -5,7 +5,10 @@
    coarse table, ≤ 0.1 s);
 2. with the soil cached: one X2000 speed evaluation, Model 1 (target ≤ 20 ms per speed);
 3. a 50-speed sweep 20–300 km/h (target ≤ 1 s);
-4. the ratio to the finite solver's time at the same speed (``--finite``; minutes).
+4. the dashboard's dispersion products on Ledsgaard with a cold soil cache, in CPU-s (issue 10
+   target: ``rd.critical_speed`` and the dashboard's dispersion-map data each well under 1 s
+   CPU), with the split of ``critical_speed`` into its dispersion estimates and its sweep;
+5. the ratio to the finite solver's time at the same speed (``--finite``; minutes).
 
 Run: ``.venv/bin/python benchmarks/bench_moving.py [--finite]``.
 """
@@ -104,6 +107,7 @@ def main(argv: list[str]) -> None:
     print("  local DAF maxima: " + ", ".join(f"{frame.speed[j] * 3.6:.0f} km/h ({frame.daf[j]:.2f})"
                                              for j in local))
 
+    _dispersion(rd, CACHE, KERNEL_COUNTER)
     if "--finite" in argv:
         for kmh in (70, 150, 200):
             v = kmh / 3.6
@@ -121,6 +125,36 @@ def main(argv: list[str]) -> None:
                   f"{mov.peak_to_peak / fin2.peak_to_peak - 1:+.2%}); time finite "
                   f"{tf:.1f} s cold, {tf2:.2f} s cached, moving {tm * 1e3:.1f} ms "
                   f"(ratio cached {tf2 / tm:.0f}×)")
+
+
+def _dispersion(rd, CACHE, KERNEL_COUNTER) -> None:
+    """Section 4: CPU-s of the dashboard's dispersion products, cold soil cache each."""
+    from rail_dyn import dispersion as D
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000()
+    f_max = 30.0   # the dashboard's grid (rail_dyn/dashboard/compute.py: _dispersion)
+    f = np.linspace(f_max / 60, f_max, 60)
+    k_max = min(2 * np.pi * f_max / (0.8 * soil.cs_min), 4.0)
+    k = np.linspace(k_max / 100, k_max, 100)
+    rd.dispersion_map(soil, track, k=k[:3], f=f[:3])        # imports, outside the timing
+    runs = (("soil_rayleigh_min (k ≤ 2/σ)",
+             lambda: D.soil_rayleigh_min(soil, k_max=2.0 / track.bell_sigma)),
+            ("track–soil dispersion minimum (incl. the cold table)",
+             lambda: D.track_soil_dispersion_curve(soil, track)),
+            ("dispersion map, dashboard grid 60 f × 100 k",
+             lambda: rd.dispersion_map(soil, track, k=k, f=f)),
+            ("rd.critical_speed (all three estimates, refined sweep)",
+             lambda: rd.critical_speed(soil, track, train)))
+    for name, fn in runs:
+        CACHE.clear()
+        n0, c0 = KERNEL_COUNTER.value, KERNEL_COUNTER.calls
+        t0, cpu0 = time.perf_counter(), time.process_time()
+        fn()
+        cpu, wall = time.process_time() - cpu0, time.perf_counter() - t0
+        print(f"{name}: {cpu:.2f} CPU-s, {wall:.2f} s wall ({KERNEL_COUNTER.value - n0} kernel "
+              f"points in {KERNEL_COUNTER.calls - c0} calls; target well under 1 CPU-s for "
+              f"critical_speed and the map)  [{load()}]")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import get_num_threads
 
 import rail_dyn as rd
 from rail_dyn.cache import CACHE
@@ -94,13 +95,14 @@ def main() -> None:
                     ("homogeneous half-space", rd.SoilProfile.homogeneous(1e8, 0.3, 2000, 0.05))):
         tc, _ = _best(lambda p=p: surface_flexibility(p, k, w), repeat=5)
         tr, _ = _best(lambda p=p: reference_kernel.surface_flexibility(p, k, w), repeat=3)
-        print(f"kernel {name}: compiled {tc / n * 1e6:.3f} µs/point, NumPy reference "
-              f"{tr / n * 1e6:.3f} µs/point → ×{tr / tc:.1f} wall  [{load()}]")
+        print(f"kernel {name}: compiled (parallel, {get_num_threads()} threads) "
+              f"{tc / n * 1e6:.3f} µs/point, NumPy reference {tr / n * 1e6:.3f} µs/point → "
+              f"×{tr / tc:.1f} wall (target ≥ ×10 on 2 cores)  [{load()}]")
         cc = _cpu(lambda p=p: _serial(p, k, w))
         cr = _cpu(lambda p=p: reference_kernel.surface_flexibility(p, k, w))
         print(f"   CPU time per point on one core: compiled {cc / n * 1e6:.3f} µs, reference "
-              f"{cr / n * 1e6:.3f} µs → ×{cr / cc:.1f} per core (× the cores the parallel "
-              "kernel gets)")
+              f"{cr / n * 1e6:.3f} µs → ×{cr / cc:.1f} per core; × {os.cpu_count()} cores = "
+              f"×{os.cpu_count() * cr / cc:.1f} if the parallel kernel gets them  [{load()}]")
 
     p = rd.presets.site("ledsgaard")
     for table in ("full", "coarse"):

@@ -8,11 +8,14 @@ element. Assembly is done by static condensation from the bottom up (a Schur com
 interface), which is the same as solving the assembled banded system for a surface load but needs
 only explicit 2×2 algebra per (k, ω) point. It is compiled with numba as one point function
 (:func:`_point`: surface flexibilities, the condensed stiffness with its pivots, or the fields at
-depth, by ``mode``) called from one driver (:func:`_run`, ``parallel=True``: contiguous chunks of
-points shared among numba's threads; one chunk for small calls or where the caller is already
-parallel, :func:`use_one_kernel_thread`). ``cache=True``: the machine code of its single
-signature is written next to this file on the first call (the one-time JIT, ~9 CPU-s) and loaded
-by every later process (~0.5 s). The plain-NumPy version this replaced is kept in
+depth, by ``mode``) and, for the two surface modes, the same algebra over blocks of
+:data:`BLOCK` points (:func:`_block`: each stage one loop over the block's points, which LLVM
+vectorises — SIMD across points, with branch-free exp/cos/sin/sqrt; ×4 per core against the
+point function), called from one driver (:func:`_run`, ``parallel=True``: contiguous chunks of
+points shared among numba's threads; one chunk, on the calling thread, for small calls or where
+the caller is already parallel, :func:`use_one_kernel_thread`). ``cache=True``: the machine
+code of its single signature is written next to this file on the first call (the one-time JIT)
+and loaded by every later process (~0.5 s). The plain-NumPy version this replaced is kept in
 ``tests/soil/reference_kernel.py`` as the reference.
 
 Conventions
@@ -44,8 +47,9 @@ Conventions
 Savings kept from the NumPy kernel: a layer's bottom blocks come from its top blocks by
 reciprocity (K_bt = K_tbᵀ) and mirror symmetry (K_bb = R K_tt R, R = diag(1, −1)); SH is the
 closed-form 2×2 layer matrix. ``fastmath`` is off: the kernel is checked against the reference
-to 1e-10 relative, and the ``+ 0j`` that fixes the radiating branch of an undamped wave relies on
-IEEE signed zeros, which fast-math may drop.
+to 1e-10 relative, the ``+ 0j`` that fixes the radiating branch of an undamped wave relies on
+IEEE signed zeros, which fast-math may drop, and without it the vector and scalar iterations of
+a block loop round identically (a point's value does not depend on its place in a block).
 """
 
 from __future__ import annotations
