@@ -43,7 +43,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.signal import find_peaks
 
 from .solvers import SolverInputError, check_speed, simulate, solver_for
 from .units import kmh_to_ms, ms_to_kmh
@@ -97,9 +96,18 @@ def local_maxima(values: np.ndarray) -> np.ndarray:
     >>> local_maxima(np.array([1.0, 3.0, 2.0, 2.0, 5.0, 4.0])).tolist()
     [1, 4]
     """
-    x = np.where(np.isfinite(values), values, -np.inf)
-    peaks, _ = find_peaks(x)
-    return peaks
+    x = np.where(np.isfinite(values), values, -np.inf).ravel()
+    if x.size < 3:
+        return np.empty(0, dtype=np.intp)
+    # the rule of scipy.signal.find_peaks without arguments (tested against it), on the runs of
+    # equal values: importing scipy.signal costs ~0.4 s of a report's start-up
+    change = np.flatnonzero(x[1:] != x[:-1])
+    starts = np.concatenate([[0], change + 1])
+    ends = np.concatenate([change, [x.size - 1]])
+    run = x[starts]
+    inner = np.arange(1, run.size - 1)
+    top = inner[(run[inner] > run[inner - 1]) & (run[inner] > run[inner + 1])]
+    return (starts[top] + ends[top]) // 2
 
 
 class _MemoSolver:

@@ -142,3 +142,18 @@ def test_ledsgaard_refined_maxima_equal_a_brute_force_scan():
     assert abs(ms_to_kmh(v0) - ms_to_kmh(v_scan)) <= 1.0
     p_best = frame.peak_to_peak[frame.speed == v0].iloc[0]
     assert p_best >= scan.peak_to_peak.max() * (1 - 1e-3)
+
+
+def test_local_maxima_follow_scipy_find_peaks_with_plateaus_and_nan():
+    from scipy.signal import find_peaks
+
+    from rail_dyn.sweeps import local_maxima
+
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 2, 3, 7, 40):
+        for _ in range(200):
+            x = rng.integers(0, 4, n).astype(float)
+            if n and rng.random() < 0.3:
+                x[rng.integers(0, n)] = np.nan
+            expect = find_peaks(np.where(np.isfinite(x), x, -np.inf))[0]
+            np.testing.assert_array_equal(local_maxima(x), expect)
