@@ -106,3 +106,23 @@ def test_one_chunk_and_many_chunks_agree_bitwise():
     for c in ("zz", "rr", "rz", "tt"):
         np.testing.assert_array_equal(np.concatenate([getattr(o, c) for o in one]),
                                       getattr(many, c))
+
+
+def test_blocked_exponentials_at_extreme_arguments_match_the_reference():
+    """The blocked driver's own exp/cos/sin: phases |Im ν·h| beyond the Cody–Waite range (a
+    10 km layer at 100 Hz: libm fallback), decays Re ν·h far beyond the underflow (k h ~ 1e5),
+    and a tiny phase, against the NumPy reference (np.exp): 1e-10 where the wave basis is well
+    conditioned and the documented 1e-6 in the quasi-static band (as above; the point kernel
+    showed the same 7e-10 and 6e-7 there); every point in one block with the ordinary ones."""
+    soft = rd.Layer(1.0e4, 2e5, 0.3, 1800.0, 0.02)      # c_S ≈ 6.5 m/s
+    thin = rd.Layer(0.05, 2e7, 0.3, 1800.0, 0.05)
+    base = rd.Layer(None, 2e8, 0.3, 2000.0, 0.02)
+    p = rd.SoilProfile([thin, soft, base])
+    k = np.concatenate([np.linspace(1e-4, 1.0, 40), np.geomspace(1.0, 30.0, 40)])
+    for w in (2 * np.pi * 100.0, 2 * np.pi * 3.0, 0.5):
+        a, b = surface_flexibility(p, k, w), ref.surface_flexibility(p, k, w)
+        good = w >= 0.3 * k * p.cs_max
+        for c in ("zz", "rr", "tt"):
+            x, y = getattr(a, c), getattr(b, c)
+            np.testing.assert_allclose(x[good], y[good], rtol=1e-10)
+            np.testing.assert_allclose(x, y, rtol=1e-6)
