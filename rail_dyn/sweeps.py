@@ -54,6 +54,12 @@ COLUMNS = ("speed", "peak_up", "peak_down", "peak_to_peak", "daf")
 """The physical columns of a sweep table (a ``refined`` flag column follows them)."""
 REFINE_TOL = kmh_to_ms(1.0)
 """Default bracket width (m/s) to which ``refine=True`` narrows every DAF maximum: 1 km/h."""
+SEED_STEPS = (0.99, 1.0, 1.01, 1.02)
+"""Multiples of the track–soil resonance speed (:func:`rail_dyn.solvers.moving.resonance_speed`)
+that ``refine=True`` adds to a moving-solver sweep over a layered soil: a lightly damped
+critical-speed peak can be narrower than the grid step (peat over sand: DAF 9.7 at 0.32 c_R,
+half a grid step from the nearest speed, lower than a broad maximum elsewhere), and it lies just
+above the speed where the ray ω = k·v first touches the coupled dispersion curve."""
 ZOOM_POINTS = 6
 """Interior speeds with which ``refine=True`` resamples a bracket wider than
 (ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_bracket``)."""
@@ -180,33 +186,39 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
         _warnings.simplefilter("ignore", UserWarning)
         p2p = np.array([run(float(vi)) for vi in v])
         if refine and v.size >= 3:
+            # the speeds near the track-soil resonance join the grid (no solve to find them)
+            seeds = _resonance_seeds(soil, track, method, v, solver_options)
+            run.total += seeds.size
+            grid = np.union1d(v, seeds)
+            p2p = np.array([run(float(x)) for x in grid])  # the grid's speeds are memoised
             peaks = local_maxima(p2p)
             # the zoom, golden-section steps to narrow its bracket to refine_tol, plus Brent's
             # setup (an estimate for progress)
-            widest = max((v[i + 1] - v[i - 1] for i in peaks), default=0.0)
+            widest = max((grid[i + 1] - grid[i - 1] for i in peaks), default=0.0)
             zoom = widest > (ZOOM_POINTS + 1) * 2 * refine_tol
             last = widest * (2 / (ZOOM_POINTS + 1) if zoom else 1.0)
             per_peak = (ZOOM_POINTS * zoom
                         + math.ceil(math.log(max(last / refine_tol, 1.0)) / math.log(1.618)) + 3)
-            run.total = v.size + per_peak * len(peaks)
+            run.total += per_peak * len(peaks)
             for i in peaks:
-                maxima.extend(_refine_bracket(run, float(v[i - 1]), float(v[i]),
-                                              float(v[i + 1]), tol=refine_tol))
+                maxima.extend(_refine_bracket(run, float(grid[i - 1]), float(grid[i]),
+                                              float(grid[i + 1]), tol=refine_tol))
             maxima = list(dict(maxima).items())     # a speed found from two brackets: once
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
-            if g in (0, v.size - 1):
+            if g in (0, grid.size - 1):
                 # a grid maximum at an end may hide a peak inside the end interval (a rise to
                 # the last speed says nothing about the interval itself): one probe at its
                 # midpoint; if that is higher than the end, it brackets the peak
-                a, c = (float(v[0]), float(v[1])) if g == 0 else (float(v[-2]), float(v[-1]))
+                a, c = (float(grid[0]), float(grid[1])) if g == 0 else (float(grid[-2]),
+                                                                        float(grid[-1]))
                 mid = 0.5 * (a + c)
                 if run(mid) > p2p[g]:
                     maxima.extend(_refine_bracket(run, a, mid, c, tol=refine_tol))
                     g = -1
-            if g in (0, v.size - 1):
+            if g in (0, grid.size - 1):
                 end = "first" if g == 0 else "last"
                 run.notes.append(f"the DAF maximum of the sweep is at its {end} speed"
-                                 f" ({ms_to_kmh(v[g]):.1f} km/h) and cannot be bracketed: "
+                                 f" ({ms_to_kmh(grid[g]):.1f} km/h) and cannot be bracketed: "
                                  "extend the speed range")
     rows, notes = run.rows, run.notes
     speed = np.array(sorted(rows))
@@ -226,6 +238,28 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     if progress and run.last_report != (len(rows), len(rows)):
         progress(len(rows), len(rows))
     return frame
+
+
+def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,
+                     options: dict[str, Any]) -> np.ndarray:
+    """The SEED_STEPS multiples of the track–soil resonance speed inside (v[0], v[-1]) (m/s)
+    for a moving-solver sweep over a layered soil; empty otherwise (a Winkler bed's single broad
+    peak is resolved by the grid; a strain-compatible ``soil_model`` solves another soil)."""
+    from .soil.layers import SoilProfile
+
+    if (method != "moving" or not isinstance(soil, SoilProfile)
+            or options.get("soil_model") is not None):
+        return np.empty(0)
+    from .solvers.moving import resonance_speed
+
+    c = resonance_speed(soil, track, float(v[0]), float(v[-1]),
+                        coupling=options.get("coupling", "bell"),
+                        soil_table=options.get("soil_table", "full"))
+    if not math.isfinite(c):
+        return np.empty(0)
+    seeds = c * np.asarray(SEED_STEPS)
+    seeds = seeds[(seeds > v[0]) & (seeds < v[-1])]
+    return seeds[~np.isin(seeds, v)]
 
 
 def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,

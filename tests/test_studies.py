@@ -17,6 +17,7 @@ import rail_dyn as rd
 from rail_dyn import scenario as sc
 from rail_dyn import studies as st
 from rail_dyn.executors import SchedulerUnreachable
+from rail_dyn.solvers.moving import resonance_speed
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
@@ -267,14 +268,52 @@ def test_homogeneous_daf_rises_late(reference_table, site):
     assert np.all(np.diff(d[: top + 1]) > 0)
 
 
-def test_peat_over_sand_peaks_early_and_twice_as_high(reference_table):
-    """Article II Fig. 7d: 2 m peat over sand peaks near 0.5–0.6 c_R(sand) with about twice the
-    homogeneous-sand DAF. Inequalities: the maximum is at a speed in [0.4, 0.7] c_R(sand) (the
-    grid points around 0.5–0.6), and its DAF is 1.5–3 × the homogeneous-sand maximum."""
+def test_peat_over_sand_peaks_at_the_track_soil_resonance(reference_table):
+    """Article II Fig. 7d shows 2 m peat over sand peaking near 0.5–0.6 c_R(sand) at about twice
+    the homogeneous-sand DAF. Our model has a local maximum there, but its highest maximum is a
+    narrow resonance just above the lowest phase velocity of the coupled track–soil dispersion
+    curve, ≈ 0.36 c_R(sand), which a coarse speed grid steps over (issue 10; the Article II
+    report says DIFFERS). Inequalities: the highest refined maximum lies in [0.3, 0.4] c_R(sand)
+    and within 3 % above :func:`resonance_speed`; a lower local maximum lies in the thesis's
+    band [0.45, 0.65] c_R(sand) at 1.3–3 × the homogeneous-sand maximum; the highest is
+    1.5–4 × the sand maximum."""
+    from rail_dyn.sweeps import local_maxima
+
     r, d = _daf(reference_table, "peat_over_sand")
     _, d_sand = _daf(reference_table, "homogeneous_sand")
-    assert 0.4 <= r[np.argmax(d)] <= 0.7
-    assert 1.5 < d.max() / d_sand.max() < 3.0
+    soil = rd.presets.site("peat_over_sand")
+    c_r = soil.layers[-1].cr
+    top = int(np.argmax(d))
+    assert 0.3 <= r[top] <= 0.4
+    c_res = resonance_speed(soil, rd.presets.track("model1"), 0.1 * c_r, c_r) / c_r
+    assert c_res <= r[top] <= 1.03 * c_res
+    band = [i for i in local_maxima(d) if 0.45 <= r[i] <= 0.65]
+    assert band and 1.3 < max(d[i] for i in band) / d_sand.max() < 3.0
+    assert 1.5 < d.max() / d_sand.max() < 4.0
+
+
+def test_study_finds_a_resonance_between_grid_speeds_that_a_grid_maximum_elsewhere_hides():
+    """The 60-case benchmark study's case0036 (peat E × 1.149, 3 m thick, over sand): a narrow
+    DAF peak of ≈ 9.7 at 0.318 c_R(sand) lies between the grid speeds 0.25 and 0.4 c_R, and the
+    grid's only interior maxima are at 0.55 (DAF 4.5) and 0.95 c_R, so refining the grid's maxima
+    alone reports 5.65 (the old code). The study's reported maximum must be within 1 % of the
+    maximum of a 1 km/h scan of the whole curve, at a speed within 1 km/h of it."""
+    base = sc.Scenario(site=sc.SiteSpec(preset="peat_over_sand"))
+    fractions = (0.1, 0.25, 0.4, 0.55, 0.7, 0.85, 0.95, 1.0)
+    study = st.Study(base, (st.Vary("layer 0 E", (1.148698354997035,), factors=True),
+                            st.Vary("layer 0 thickness", (3.0,))),
+                     st.StudySpeeds(fractions=fractions, relative_to="layer -1"))
+    tab = st.run_study(study).table
+    case = study.cases()[0]
+    soil, track, train = case.scenario.build()
+    scan = rd.speed_sweep(soil, track, train,
+                          np.arange(0.1 * case.c_ref, 1.0 * case.c_ref, rd.units.kmh_to_ms(1.0)))
+    i = int(scan.daf.idxmax())
+    j = int(tab.daf.idxmax())
+    assert 9.0 < scan.daf[i] < 10.5 and 0.3 < scan.speed[i] / case.c_ref < 0.34
+    assert abs(tab.daf[j] / scan.daf[i] - 1) < 0.01, (tab.daf[j], scan.daf[i])
+    assert abs(tab.speed[j] - scan.speed[i]) <= rd.units.kmh_to_ms(1.0)
+    assert tab.refined[j]
 
 
 def _family(parameter, values, sites, factors=False):

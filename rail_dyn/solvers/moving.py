@@ -159,6 +159,119 @@ class Receptance:
         return soil_undamped and track_is_undamped(self.track)
 
 
+RESONANCE_STEP = 1.03
+"""Geometric step of the candidate speeds of :func:`resonance_speed` (the coarse pass; a second
+pass at 0.5 % steps covers ± two coarse steps around its minimum)."""
+RESONANCE_RELEVANCE = 0.05
+"""A point of the coupled dispersion curve counts only where the quasi-static |H(k)| is ≥ this
+fraction of its maximum (as :data:`rail_dyn.dispersion.RELEVANCE`)."""
+
+
+def ray_receptance(soil: SoilProfile, track: Any, speeds: np.ndarray, *, coupling: str = "bell",
+                   soil_table: str = "full") -> tuple[np.ndarray, np.ndarray]:
+    """|H(k_x, ω = k_x·v)| on the moving table's ray points k_x = ω_m/v for many speeds at once.
+
+    Returns (k, A), both (n_speeds, n_ω): k_x (rad/m) and |H| (m/N), with A = 0 beyond the
+    coupling cut-off. The strip flexibilities on all rays are one matrix product of the cached
+    table with the stacked product-integration weights (the same sums a solve forms one speed at
+    a time, :class:`rail_dyn.soil.green.RayValues`), so a new speed costs no solve: this is the
+    cheap resonance indicator behind :func:`resonance_speed`.
+    """
+    from ..soil import green
+
+    v = np.asarray(speeds, dtype=float)
+    table = green.moving_table(soil, coupling, track.bell_sigma, soil_table=soil_table)
+    # rows beyond ω = k_max·v_max and slownesses below 1/v_max are zero on every ray
+    m = min(int(np.searchsorted(table.omega, table.k_max * v.max(), side="right")) + 1,
+            table.omega.size)
+    j = max(int(np.searchsorted(table.s, 1.0 / v.max())) - 1, 0)
+    omega = table.omega[:m]
+    w_zz, w_rr, w_tt, w_rz = green.segment_weights(table.s[j:], 1.0 / v)
+
+    def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
+        # (n_v, n_s) real @ (n_s, n_ω) complex as one real product on the (n_s, 2 n_ω) view
+        t = np.ascontiguousarray(tab[:m, j:].T).view(float)
+        with green._single_thread_blas():
+            return (w @ t).view(complex)
+
+    pre = omega / np.pi * green.coupling_post_factor(coupling, omega[None, :] / v[:, None],
+                                                     track.bell_sigma)
+    k = omega[None, :] / v[:, None]
+    live = k <= table.k_max
+    strip = _PointStrip(zz=(pre * dot(table.zz, w_zz))[live],
+                        xx=(pre * (dot(table.rr, w_rr) + dot(table.tt, w_tt)))[live],
+                        xz=(-1j * pre * dot(table.rz, w_rz))[live], k_max=table.k_max)
+    A = np.zeros(k.shape)
+    # k_x < 0 with ω > 0 is the ray of a load moving at +v (ω = −k_x v); the table's values
+    # there need no conjugation
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        H = np.abs(track.rail_receptance(-k[live], np.broadcast_to(omega, k.shape)[live],
+                                         strip))
+    A[live] = np.where(np.isfinite(H), H, 0.0)
+    return k, A
+
+
+@dataclass(frozen=True)
+class _PointStrip:
+    """Strip flexibility components on given points (the attributes of StripFlexibility)."""
+
+    zz: np.ndarray
+    xx: np.ndarray
+    xz: np.ndarray
+    k_max: float
+
+
+def _dispersion_minimum(v: np.ndarray, k: np.ndarray, A: np.ndarray, k_static: np.ndarray,
+                        a_static: np.ndarray) -> float:
+    """min over the rays' frequencies of c(ω), the speed maximising |H| at that frequency
+    (parabola in ln v), counting only points whose wavenumber ω/c the track responds to
+    (``a_static``: the |H| of the slowest ray on its wavenumbers ``k_static``, ≥
+    RESONANCE_RELEVANCE of its maximum); NaN if the maximum is at an end of ``v`` for every
+    frequency."""
+    jmax = np.argmax(A, axis=0)
+    cols = np.flatnonzero((jmax > 0) & (jmax < v.size - 1))
+    if cols.size == 0:
+        return math.nan
+    jj = jmax[cols]
+    a, b, d = A[jj - 1, cols], A[jj, cols], A[jj + 1, cols]
+    den = a - 2 * b + d
+    shift = np.clip(np.where(den != 0, 0.5 * (a - d) / np.where(den != 0, den, 1.0), 0.0),
+                    -0.5, 0.5)
+    lv = np.log(v)
+    c = np.exp(lv[jj] + shift * (lv[jj + 1] - lv[jj - 1]) / 2)
+    pos = a_static > 0
+    if not pos.any():
+        return math.nan
+    at = np.interp(np.log(k[jj, cols] * v[jj] / c), np.log(k_static[pos]), a_static[pos])
+    keep = at >= RESONANCE_RELEVANCE * a_static.max()
+    return float(c[keep].min()) if keep.any() else math.nan
+
+
+def resonance_speed(soil: SoilProfile, track: Any, v_lo: float, v_hi: float, *,
+                    coupling: str = "bell", soil_table: str = "full") -> float:
+    """The lowest phase velocity (m/s) of the coupled track–soil dispersion curve within
+    [v_lo, v_hi] — the speed at which the ray ω = k·v first touches the resonance locus of the
+    rail receptance, where a lightly damped system has its critical-speed peak — from
+    :func:`ray_receptance` (no solve). NaN when the locus has no minimum inside the range.
+
+    Two passes: candidate speeds in geometric steps of RESONANCE_STEP over the range, then 0.5 %
+    steps over ± two coarse steps around the first pass's minimum.
+    """
+    n = max(int(math.log(v_hi / v_lo) / math.log(RESONANCE_STEP)) + 2, 4)
+    v = np.geomspace(v_lo, v_hi, n)
+    k, A = ray_receptance(soil, track, v, coupling=coupling, soil_table=soil_table)
+    static = (k[0], A[0])
+    c = _dispersion_minimum(v, k, A, *static)
+    if not math.isfinite(c):
+        return c
+    lo, hi = max(c / RESONANCE_STEP**2, v_lo), min(c * RESONANCE_STEP**2, v_hi)
+    fine = np.geomspace(lo, hi, max(int(math.log(hi / lo) / math.log(1.005)) + 2, 4))
+    # the slowest ray of the first pass stays the quasi-static reference of the relevance test
+    k, A = ray_receptance(soil, track, fine, coupling=coupling, soil_table=soil_table)
+    c_fine = _dispersion_minimum(fine, k, A, *static)
+    return c_fine if math.isfinite(c_fine) else c
+
+
 def load_spectrum(train: Train, k: np.ndarray) -> np.ndarray:
     """P̂(k) = Σ_i P_i e^{−i k x′_i} with x′_i = −positions_i (N), complex, shape of ``k``."""
     d = np.asarray(train.positions, dtype=float)
@@ -359,5 +472,5 @@ def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Tr
 
 
 __all__ = ["MovingSolverWarning", "MovingSolution", "Receptance", "load_spectrum",
-           "load_spectrum_on_grid",
+           "load_spectrum_on_grid", "ray_receptance", "resonance_speed",
            "simulate_moving", "solve_moving", "track_is_undamped"]
