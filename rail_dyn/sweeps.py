@@ -128,6 +128,15 @@ class _MemoSolver:
         self.notes: list[str] = []
         self.total = 0
         self.last_report: tuple[int, int] | None = None
+        self.prepare: Callable[[np.ndarray], None] | None = None
+
+    def many(self, speeds: np.ndarray) -> np.ndarray:
+        """Peak-to-peak displacements (m) at ``speeds`` (m/s); the speeds not solved yet are
+        prepared together first (``prepare``: the moving solver's ray products in one pass)."""
+        new = np.array([s for s in map(float, speeds) if s not in self.rows])
+        if self.prepare is not None and new.size > 1:
+            self.prepare(new)
+        return np.array([self(float(s)) for s in speeds])
 
     def __call__(self, speed: float) -> float:
         """Peak-to-peak displacement (m) at ``speed`` (m/s)."""
@@ -184,13 +193,15 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     with _warnings.catch_warnings():
         # collected in attrs instead of one warning per speed
         _warnings.simplefilter("ignore", UserWarning)
-        p2p = np.array([run(float(vi)) for vi in v])
+        run(float(v[0]))  # the solver checks its inputs (and builds the soil table) first
+        run.prepare = _ray_preparer(soil, track, method, solver_options)
+        # the speeds near the track-soil resonance join the grid (no solve to find them)
+        seeds = (_resonance_seeds(soil, track, method, v, solver_options)
+                 if refine and v.size >= 3 else np.empty(0))
+        run.total += seeds.size
+        grid = np.union1d(v, seeds)
+        p2p = run.many(grid)
         if refine and v.size >= 3:
-            # the speeds near the track-soil resonance join the grid (no solve to find them)
-            seeds = _resonance_seeds(soil, track, method, v, solver_options)
-            run.total += seeds.size
-            grid = np.union1d(v, seeds)
-            p2p = np.array([run(float(x)) for x in grid])  # the grid's speeds are memoised
             peaks = local_maxima(p2p)
             # the zoom, golden-section steps to narrow its bracket to refine_tol, plus Brent's
             # setup (an estimate for progress)
@@ -240,6 +251,28 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     return frame
 
 
+def _ray_preparer(soil: Any, track: Any, method: str,
+                  options: dict[str, Any]) -> Callable[[np.ndarray], None] | None:
+    """For a moving-solver sweep over a layered soil: a function that computes the soil table's
+    ray products of many speeds in one pass (:func:`rail_dyn.soil.green.ray_values_batch`);
+    None otherwise."""
+    from .soil.layers import SoilProfile
+
+    if (method != "moving" or not isinstance(soil, SoilProfile)
+            or options.get("soil_model") is not None or not hasattr(track, "bell_sigma")):
+        return None
+    from .soil.green import ray_values_batch
+
+    # the longitudinal terms only for a track with an axial degree of freedom on the soil
+    names = ("zz", "rr", "tt", "rz") if getattr(track, "soil_directions", 1) == 2 else ("zz",)
+
+    def prepare(speeds: np.ndarray) -> None:
+        ray_values_batch(soil, speeds, options.get("coupling", "bell"), track.bell_sigma,
+                         options.get("soil_table", "full"), names)
+
+    return prepare
+
+
 def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,
                      options: dict[str, Any]) -> np.ndarray:
     """The SEED_STEPS multiples of the track–soil resonance speed inside (v[0], v[-1]) (m/s)
@@ -280,7 +313,7 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
     todo = [(a, b, c)]
     if (c - a) > (ZOOM_POINTS + 1) * 2 * tol:
         xs = np.unique(np.append(np.linspace(a, c, ZOOM_POINTS + 2), b))
-        peaks = local_maxima(np.array([run(float(x)) for x in xs]))
+        peaks = local_maxima(run.many(xs))
         if peaks.size:
             todo = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
     found: list[tuple[float, float]] = []

@@ -41,6 +41,7 @@ Time/space convention of the project: fields ∝ exp(+i(ωt + k_x x)); X(−ω) 
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -65,7 +66,8 @@ from .table_grids import (
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
            "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE", "segment_weights",
-           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values"]
+           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values", "ray_values_batch",
+           "table_products"]
 
 V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
@@ -396,8 +398,13 @@ class RayValues:
     for several k grids at one speed (window doubling), which then cost spline evaluations only.
     """
 
-    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float) -> None:
+    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float,
+                 products: dict[str, np.ndarray] | None = None) -> None:
         self.table, self.speed = table, speed
+        self.coupling, self.sigma = coupling, sigma
+        # the table products Σ_j g_j w_j per kernel component ("zz", "rr", "tt", "rz"), when
+        # computed for many speeds at once (:func:`ray_values_batch`)
+        self._products = products or {}
         self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
         self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
         self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed,
@@ -418,6 +425,9 @@ class RayValues:
             m, j = self._rows, self._col0
 
             def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
+                for c in ("zz", "rr", "tt", "rz"):
+                    if tab is getattr(t, c) and c in self._products:
+                        return self._products[c]
                 out = np.zeros(t.omega.size, complex)
                 # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
                 # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
@@ -482,14 +492,71 @@ class _RayStrip:
     xz = property(lambda self: self._get("xz"))
 
 
+_BATCHED: dict[tuple, RayValues] = {}
+_BATCHED_KEPT = 64
+_BATCHED_LOCK = threading.Lock()
+
+
 def ray_values(profile: SoilProfile, speed: float, coupling: str = "bell", sigma: float = 1.5,
                soil_table: str | TableResolution = "full") -> RayValues:
-    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`."""
+    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`
+    (the one :func:`ray_values_batch` prepared, if it did)."""
     speed = float(speed)
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
     table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    ready = _BATCHED.get((id(table), speed, coupling, float(sigma)))
+    if ready is not None and ready.table is table:  # (it holds the table: the id is its own)
+        return ready
     return RayValues(table, speed, coupling, float(sigma))
+
+
+def table_products(table: KernelTable, speeds: np.ndarray,
+                   names: tuple[str, ...] = ("zz", "rr", "tt", "rz")) -> dict[str, np.ndarray]:
+    """The ray sums Σ_j g_c(s_j, ω_m) w_c,j(σ = 1/v) of :class:`RayValues` for many speeds at once
+    (m/s): per component c, an (n_speeds, n_ω) complex array, zero at the rows beyond the
+    speed's coupling cut-off (k_x = ω/v > k_max) as in a one-speed product. One matrix product
+    per component reads the table once for all speeds (a matrix-vector product per speed is
+    bound by memory traffic)."""
+    v = np.asarray(speeds, dtype=float)
+    rows = np.searchsorted(table.omega, table.k_max * v, side="right") + 1
+    m = min(int(rows.max()), table.omega.size)
+    # slownesses below σ = 1/v_max have zero weight on every ray
+    j = max(int(np.searchsorted(table.s, 1.0 / v.max())) - 1, 0)
+    weights = dict(zip(("zz", "rr", "tt", "rz"), segment_weights(table.s[j:], 1.0 / v),
+                       strict=True))
+    beyond = np.arange(m)[None, :] >= rows[:, None]
+    out = {}
+    with _single_thread_blas():
+        for c in names:
+            prod = np.zeros((v.size, table.omega.size), complex)
+            prod[:, :m] = (getattr(table, c)[:m, j:] @ weights[c].T.astype(complex)).T
+            prod[:, :m][beyond] = 0.0
+            out[c] = prod
+    return out
+
+
+def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "bell",
+                     sigma: float = 1.5, soil_table: str | TableResolution = "full",
+                     names: tuple[str, ...] = ("zz", "rr", "tt", "rz")) -> list[RayValues]:
+    """:func:`ray_values` for many speeds (m/s) with their table products computed together
+    (:func:`table_products`); :func:`ray_values` hands out these objects afterwards (the last
+    64), so that a sweep that knows its next speeds prepares them in one pass."""
+    v = np.unique(np.asarray(speeds, dtype=float))
+    if v.size == 0:
+        return []
+    if not (np.all(np.isfinite(v)) and v[0] > 0):
+        raise ValueError("speeds must be finite and > 0 m/s")
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    prods = table_products(table, v, names)
+    out = [RayValues(table, float(vi), coupling, float(sigma),
+                     {c: prods[c][i] for c in names}) for i, vi in enumerate(v)]
+    with _BATCHED_LOCK:  # study workers are threads
+        for rv in out:
+            if len(_BATCHED) >= _BATCHED_KEPT:
+                _BATCHED.pop(next(iter(_BATCHED)), None)
+            _BATCHED[(id(table), rv.speed, coupling, float(sigma))] = rv
+    return out
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,

@@ -181,26 +181,14 @@ def ray_receptance(soil: SoilProfile, track: Any, speeds: np.ndarray, *, couplin
 
     v = np.asarray(speeds, dtype=float)
     table = green.moving_table(soil, coupling, track.bell_sigma, soil_table=soil_table)
-    # rows beyond ω = k_max·v_max and slownesses below 1/v_max are zero on every ray
-    m = min(int(np.searchsorted(table.omega, table.k_max * v.max(), side="right")) + 1,
-            table.omega.size)
-    j = max(int(np.searchsorted(table.s, 1.0 / v.max())) - 1, 0)
-    omega = table.omega[:m]
-    w_zz, w_rr, w_tt, w_rz = green.segment_weights(table.s[j:], 1.0 / v)
-
-    def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
-        # (n_v, n_s) real @ (n_s, n_ω) complex as one real product on the (n_s, 2 n_ω) view
-        t = np.ascontiguousarray(tab[:m, j:].T).view(float)
-        with green._single_thread_blas():
-            return (w @ t).view(complex)
-
+    prod = green.table_products(table, v)
+    omega = table.omega
     pre = omega / np.pi * green.coupling_post_factor(coupling, omega[None, :] / v[:, None],
                                                      track.bell_sigma)
     k = omega[None, :] / v[:, None]
     live = k <= table.k_max
-    strip = _PointStrip(zz=(pre * dot(table.zz, w_zz))[live],
-                        xx=(pre * (dot(table.rr, w_rr) + dot(table.tt, w_tt)))[live],
-                        xz=(-1j * pre * dot(table.rz, w_rz))[live], k_max=table.k_max)
+    strip = _PointStrip(zz=(pre * prod["zz"])[live], xx=(pre * (prod["rr"] + prod["tt"]))[live],
+                        xz=(-1j * pre * prod["rz"])[live], k_max=table.k_max)
     A = np.zeros(k.shape)
     # k_x < 0 with ω > 0 is the ray of a load moving at +v (ω = −k_x v); the table's values
     # there need no conjugation
