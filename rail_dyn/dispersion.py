@@ -69,6 +69,13 @@ def _soil(soil: object) -> SoilProfile | WinklerFoundation:
 def _amplitudes(rec: Receptance, k: np.ndarray, c: np.ndarray) -> np.ndarray:
     """|H(k, ω = −k·c)| for every candidate speed c (rows) and wavenumber k (columns)."""
     A = np.empty((c.size, k.size))
+    if isinstance(rec.soil, SoilProfile):
+        # the table products of every candidate speed in one pass (no solve, no kernel call)
+        from .soil.green import ray_values_batch
+
+        ray_values_batch(rec.soil, c, rec.coupling, rec.track.bell_sigma, rec.soil_table,
+                         ("zz", "rr", "tt", "rz")
+                         if getattr(rec.track, "soil_directions", 1) == 2 else ("zz",))
     for i, ci in enumerate(c):
         A[i] = np.abs(rec(k, float(ci)))
     return A

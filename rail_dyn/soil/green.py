@@ -492,8 +492,12 @@ class _RayStrip:
     xz = property(lambda self: self._get("xz"))
 
 
-_BATCHED: dict[tuple, RayValues] = {}
-_BATCHED_KEPT = 64
+_BATCHED: dict[int, tuple[KernelTable, dict[tuple, RayValues]]] = {}
+"""Prepared RayValues per table (id → (table, {(speed, coupling, σ): RayValues})): the last
+_BATCHED_TABLES tables (study workers are threads, one table each), up to _BATCHED_KEPT speeds
+per table. An entry holds its table, so an id here is never a reused one."""
+_BATCHED_TABLES = 4
+_BATCHED_KEPT = 512
 _BATCHED_LOCK = threading.Lock()
 
 
@@ -505,9 +509,11 @@ def ray_values(profile: SoilProfile, speed: float, coupling: str = "bell", sigma
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
     table = moving_table(profile, coupling, sigma, soil_table=soil_table)
-    ready = _BATCHED.get((id(table), speed, coupling, float(sigma)))
-    if ready is not None and ready.table is table:  # (it holds the table: the id is its own)
-        return ready
+    entry = _BATCHED.get(id(table))
+    if entry is not None and entry[0] is table:
+        ready = entry[1].get((speed, coupling, float(sigma)))
+        if ready is not None:
+            return ready
     return RayValues(table, speed, coupling, float(sigma))
 
 
@@ -540,8 +546,9 @@ def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "b
                      sigma: float = 1.5, soil_table: str | TableResolution = "full",
                      names: tuple[str, ...] = ("zz", "rr", "tt", "rz")) -> list[RayValues]:
     """:func:`ray_values` for many speeds (m/s) with their table products computed together
-    (:func:`table_products`); :func:`ray_values` hands out these objects afterwards (the last
-    64), so that a sweep that knows its next speeds prepares them in one pass."""
+    (:func:`table_products`); :func:`ray_values` hands out these objects afterwards (up to
+    _BATCHED_KEPT speeds on each of the last tables), so that a sweep that knows its next speeds
+    prepares them in one pass."""
     v = np.unique(np.asarray(speeds, dtype=float))
     if v.size == 0:
         return []
@@ -552,10 +559,17 @@ def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "b
     out = [RayValues(table, float(vi), coupling, float(sigma),
                      {c: prods[c][i] for c in names}) for i, vi in enumerate(v)]
     with _BATCHED_LOCK:  # study workers are threads
-        for rv in out:
-            if len(_BATCHED) >= _BATCHED_KEPT:
+        entry = _BATCHED.pop(id(table), None)
+        if entry is None or entry[0] is not table:
+            entry = (table, {})
+            while len(_BATCHED) >= _BATCHED_TABLES:
                 _BATCHED.pop(next(iter(_BATCHED)), None)
-            _BATCHED[(id(table), rv.speed, coupling, float(sigma))] = rv
+        _BATCHED[id(table)] = entry        # the most recent table last
+        kept = entry[1]
+        for rv in out:
+            if len(kept) >= _BATCHED_KEPT:
+                kept.pop(next(iter(kept)), None)
+            kept[(rv.speed, coupling, float(sigma))] = rv
     return out
 
 

@@ -148,3 +148,25 @@ def test_two_threads_asking_for_one_site_build_its_table_once():
     assert out[0] is out[1]
     # one slowness grid + one table, whichever thread got there first
     assert CACHE.stats()["computations"] - before == 2
+
+
+def test_batched_ray_products_equal_the_one_speed_products():
+    """green.ray_values_batch (one matrix product for many speeds) gives the strip flexibility
+    of green.ray_values computed speed by speed, every component, to round-off; afterwards
+    ray_values hands out the prepared objects."""
+    import rail_dyn as rd
+    from rail_dyn.soil import green
+
+    soil = rd.presets.site("peat_over_sand")
+    speeds = np.array([25.0, 48.0, 71.5, 160.0])
+    kx = np.concatenate([-np.geomspace(0.01, 3.0, 50), np.geomspace(0.01, 3.0, 50)])
+    one = [green.RayValues(green.moving_table(soil), float(v), "bell", 1.5).strip(kx)
+           for v in speeds]
+    batch = green.ray_values_batch(soil, speeds)
+    for a, b in zip(one, batch, strict=True):
+        sb = b.strip(kx)
+        for c in ("zz", "xx", "xz"):
+            ref = getattr(a, c)
+            np.testing.assert_allclose(getattr(sb, c), ref, rtol=1e-11,
+                                       atol=1e-11 * np.abs(ref).max())
+    assert green.ray_values(soil, float(speeds[1])) is batch[1]
