@@ -116,6 +116,8 @@ class Receptance:
     _rays: dict = field(default_factory=dict, compare=False, repr=False)
     """The last speeds' :class:`~rail_dyn.soil.green.RayValues` (a solve asks for several k grids
     at one speed)."""
+    _held: dict = field(default_factory=dict, compare=False, repr=False)
+    """Memo of :attr:`held_by_rigid_soil`."""
 
     def __call__(self, k: np.ndarray, speed: float) -> np.ndarray:
         """H(k, −k·v) (m per N per unit wavenumber, downward per downward), complex."""
@@ -136,6 +138,14 @@ class Receptance:
                         self.soil, speed, coupling=self.coupling, sigma=self.track.bell_sigma,
                         soil_table=self.soil_table)
                 inside = np.abs(k) <= ray.table.k_max
+                if not inside.all() and self.held_by_rigid_soil:
+                    # beyond the cut-off the soil is rigid and holds every DOF of this track:
+                    # H = 0 there exactly (the evaluation below gives 1/∞ or NaN → 0)
+                    H = np.zeros(k.shape, dtype=complex)
+                    k_in = k[inside]
+                    H[inside] = self.track.rail_receptance(k_in, -k_in * speed,
+                                                           ray.strip(k_in, self.f_max))
+                    return np.where(np.isfinite(H), H, 0.0)
                 if not inside.all():
                     # beyond the coupling cut-off the strip flexibility is exactly 0 (rigid
                     # soil): evaluate the track there on zeros, without the soil splines (the
@@ -152,6 +162,21 @@ class Receptance:
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
         return np.where(np.isfinite(H), H, 0.0)
+
+    @property
+    def held_by_rigid_soil(self) -> bool:
+        """True when every degree of freedom of the track is one of its soil directions (Model 1:
+        the beam rests on the soil): a rigid soil then holds the rail, H = 0. Models 2/3 keep
+        their rail and sleepers free above it (pads, ballast)."""
+        held = self._held.get("held")
+        if held is None:
+            n = getattr(self.track, "soil_directions", None)
+            try:
+                dofs = self.track.dynamic_stiffness(np.ones(1), np.ones(1)).shape[-1]
+            except (AttributeError, TypeError):
+                dofs = None
+            held = self._held["held"] = n is not None and dofs == n
+        return held
 
     @property
     def undamped(self) -> bool:

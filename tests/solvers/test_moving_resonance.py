@@ -51,3 +51,25 @@ def test_ray_receptance_equals_the_solver_receptance_on_the_ray_points():
         kk = k[i][live][1:-3]           # the ray points, off the spline's clamped ends
         H = np.abs(Receptance(soil, track)(-kk, float(vi)))
         np.testing.assert_allclose(A[i][live][1:-3], H, rtol=1e-9)
+
+
+@pytest.mark.parametrize("model, held", [("model1", True), ("model2", False), ("model3", False)])
+def test_a_rigid_soil_holds_the_rail_only_where_the_track_rests_on_it(model, held):
+    """Beyond the coupling cut-off the soil is rigid. Model 1 rests on it with every DOF, so the
+    solver sets H = 0 there without evaluating the track; the evaluation itself must agree (0 or
+    NaN → 0). Models 2/3 keep rail and sleepers above it: the solver evaluates the track there
+    (its result is the evaluation's, whatever it is)."""
+    from rail_dyn.solvers.moving import _RigidStrip
+
+    soil, track = rd.presets.site("peat_over_sand"), rd.presets.track(model)
+    rec = Receptance(soil, track)
+    assert rec.held_by_rigid_soil is held
+    table = green.moving_table(soil, "bell", track.bell_sigma)
+    k = np.linspace(1.1, 4.0, 64) * table.k_max          # beyond the bell's cut-off
+    with np.errstate(all="ignore"):
+        H = np.asarray(track.rail_receptance(k, -k * 50.0, _RigidStrip(k, table.k_max)),
+                       dtype=complex)
+    H = np.where(np.isfinite(H), H, 0.0)
+    if held:
+        assert np.abs(H).max() == 0.0
+    np.testing.assert_array_equal(rec(k, 50.0), H)
