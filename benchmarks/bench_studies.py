@@ -2,7 +2,9 @@
 
 1. A 200-case study over the *soil* (2 m peat over sand, Model 1, X2000 axles; the top layer's
    E over 20 factors × its thickness over 10 values; 8 speeds 0.1–1.0 c_R(sand), DAF maxima
-   refined): every case needs a new soil table. In-process (threads) with the full and with the
+   refined, plus speeds at each case's track–soil resonance): every case needs a new soil
+   table. A few cases are checked against a 1 km/h scan of the whole curve (target: maxima
+   within 1 %). In-process (threads) with the full and with the
    coarse table (``[solver.options] soil_table = "coarse"``), and on a 2-worker Dask
    LocalCluster (processes). Issue 10 target: ≥ 10 cases/s in-process on 2 cores.
 2. ``rail-dyn reproduce article2`` (full, not --quick): wall time (target ≤ 15 s).
@@ -49,11 +51,40 @@ def study(n_cases: int, soil_table: str = "full") -> st.Study:
                                    relative_to="layer -1"), name=f"bench_{n_cases}_{soil_table}")
 
 
+def _check_against_scans(s: st.Study, table: pd.DataFrame, n: int) -> None:
+    """Issue 10 item 5: each reported DAF maximum within 1 % of a 1 km/h scan of the whole curve
+    (0.1–1.0 c_R), on ``n`` cases spread over the study (case0036 of the 60-case study first: the
+    narrow resonance that the 8-speed grid steps over)."""
+    from rail_dyn.sweeps import speed_sweep
+    from rail_dyn.units import kmh_to_ms
+
+    cases = s.cases()
+    pick = ["case0036"] if len(cases) == 60 else []
+    pick += [c.case_id for c in cases[:: max(len(cases) // max(n, 1), 1)]]
+    by_id = {c.case_id: c for c in cases}
+    worst = 0.0
+    c0 = time.process_time()
+    for cid in list(dict.fromkeys(pick))[: max(n, 1)]:
+        case = by_id[cid]
+        soil, track, train = case.scenario.build()
+        scan = speed_sweep(soil, track, train, np.arange(0.1 * case.c_ref, case.c_ref,
+                                                         kmh_to_ms(1.0)),
+                           **case.scenario.solver.kwargs())
+        got = table[table.case_id == cid].daf.max()
+        worst = max(worst, abs(got / scan.daf.max() - 1))
+        print(f"  {cid}: study max DAF {got:.3f}, 1 km/h scan {scan.daf.max():.3f} "
+              f"({got / scan.daf.max() - 1:+.2%}; target within 1 %)")
+    print(f"  worst of {min(len(pick), max(n, 1))} cases: {worst:.2%} (target ≤ 1 %; scans "
+          f"{time.process_time() - c0:.1f} CPU-s)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=200)
     ap.add_argument("--skip-dask", action="store_true")
     ap.add_argument("--skip-report", action="store_true")
+    ap.add_argument("--scan-cases", type=int, default=3,
+                    help="cases checked against a 1 km/h scan (~2 CPU-s each)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     from rail_dyn.soil.kernel import warm_up
@@ -71,6 +102,10 @@ def main() -> None:
               f"cases/s on {os.cpu_count()} idle cores  [{load()}]")
     f, c = (tables[t].groupby("case_id")["daf"].max() for t in ("full", "coarse"))
     print(f"  coarse vs full: max DAF of each case differs by ≤ {np.abs(c / f - 1).max():.2%}")
+    n_rows = tables["full"].groupby("case_id").size()
+    print(f"  speeds solved per case (grid + resonance seeds + refinement): mean "
+          f"{n_rows.mean():.1f}, max {n_rows.max()}")
+    _check_against_scans(study(args.cases, "full"), tables["full"], args.scan_cases)
 
     if not args.skip_dask:
         from distributed import Client, LocalCluster
