@@ -19,7 +19,9 @@ Each case is one speed sweep (``rd.speed_sweep``; moving solver unless the study
 scenario asks for ``finite``); DAF(v) = peak-to-peak(v)/peak-to-peak(lowest speed) (DESIGN §2.5).
 With ``refine`` (study key; default true for the moving solver, false for the finite one, whose
 every extra speed is a full run) each local DAF maximum is refined to 1 km/h and the extra
-speeds are rows with ``refined`` true — the curve a report plots is sampled finely at its peaks.
+speeds are rows with ``refined`` true — the curve a report plots is sampled finely at its peaks,
+including a narrow critical-speed peak between grid speeds (the sweep seeds the speeds around the
+track–soil resonance, :mod:`rail_dyn.sweeps`).
 The result table has one row per case × speed with columns ``case_id``, the varied parameters,
 ``speed`` (m/s), ``speed_kmh``, ``v/c_R``, ``peak_up``, ``peak_down``, ``peak_to_peak`` (m,
 upward positive), ``daf`` and ``refined``.

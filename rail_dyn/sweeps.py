@@ -15,7 +15,11 @@ search (golden section with parabolic steps, :func:`scipy.optimize.minimize_scal
 bracket is below ``refine_tol``; the extra
 speeds become rows of the table (``refined`` True) and the refined maxima are listed in
 ``frame.attrs["maxima"]``. A coarse grid can step over a narrow resonance peak (light damping);
-the refined maximum is what a report should quote.
+the refined maximum is what a report should quote. For the moving solver on a layered soil the
+grid is first seeded with speeds just around the track–soil resonance speed
+(:data:`SEED_STEPS` × :func:`rail_dyn.solvers.moving.resonance_speed`, the lowest phase velocity
+of the coupled dispersion curve, found on the soil table without a solve): the critical-speed
+peak there can be narrower than the grid step and lower grid points elsewhere can hide it.
 
 With ``method="moving"`` the soil table is built once (first speed) and every further speed is
 arithmetic plus one FFT (:mod:`rail_dyn.solvers.moving`); with ``"finite"`` each speed is a full
@@ -162,7 +166,8 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     daf (–) and refined (bool: a speed added by the refinement), sorted by speed.
     ``solver_options`` go to the solver unchanged (coupling, f_max, soil_table, grid overrides…).
 
-    ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` and
+    ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` (plus,
+    for the moving solver on a layered soil, the resonance seeds of the module docstring) and
     narrow it to ``refine_tol`` (m/s, default 1 km/h) by Brent's bounded search;
     ``frame.attrs["maxima"]`` lists the refined maxima as (speed m/s, daf), highest first (empty
     without ``refine``). A grid maximum at the first or last speed is probed at the middle of its
