@@ -15,7 +15,11 @@ search (golden section with parabolic steps, :func:`scipy.optimize.minimize_scal
 bracket is below ``refine_tol``; the extra
 speeds become rows of the table (``refined`` True) and the refined maxima are listed in
 ``frame.attrs["maxima"]``. A coarse grid can step over a narrow resonance peak (light damping);
-the refined maximum is what a report should quote.
+the refined maximum is what a report should quote. For the moving solver on a layered soil the
+grid is first seeded with speeds just around the track–soil resonance speed
+(:data:`SEED_STEPS` × :func:`rail_dyn.solvers.moving.resonance_speed`, the lowest phase velocity
+of the coupled dispersion curve, found on the soil table without a solve): the critical-speed
+peak there can be narrower than the grid step and lower grid points elsewhere can hide it.
 
 With ``method="moving"`` the soil table is built once (first speed) and every further speed is
 arithmetic plus one FFT (:mod:`rail_dyn.solvers.moving`); with ``"finite"`` each speed is a full
@@ -43,7 +47,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import minimize_scalar
-from scipy.signal import find_peaks
 
 from .solvers import SolverInputError, check_speed, simulate, solver_for
 from .units import kmh_to_ms, ms_to_kmh
@@ -55,6 +58,12 @@ COLUMNS = ("speed", "peak_up", "peak_down", "peak_to_peak", "daf")
 """The physical columns of a sweep table (a ``refined`` flag column follows them)."""
 REFINE_TOL = kmh_to_ms(1.0)
 """Default bracket width (m/s) to which ``refine=True`` narrows every DAF maximum: 1 km/h."""
+SEED_STEPS = (0.99, 1.0, 1.01, 1.02)
+"""Multiples of the track–soil resonance speed (:func:`rail_dyn.solvers.moving.resonance_speed`)
+that ``refine=True`` adds to a moving-solver sweep over a layered soil: a lightly damped
+critical-speed peak can be narrower than the grid step (peat over sand: DAF 9.7 at 0.32 c_R,
+half a grid step from the nearest speed, lower than a broad maximum elsewhere), and it lies just
+above the speed where the ray ω = k·v first touches the coupled dispersion curve."""
 ZOOM_POINTS = 6
 """Interior speeds with which ``refine=True`` resamples a bracket wider than
 (ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_bracket``)."""
@@ -97,9 +106,18 @@ def local_maxima(values: np.ndarray) -> np.ndarray:
     >>> local_maxima(np.array([1.0, 3.0, 2.0, 2.0, 5.0, 4.0])).tolist()
     [1, 4]
     """
-    x = np.where(np.isfinite(values), values, -np.inf)
-    peaks, _ = find_peaks(x)
-    return peaks
+    x = np.where(np.isfinite(values), values, -np.inf).ravel()
+    if x.size < 3:
+        return np.empty(0, dtype=np.intp)
+    # the rule of scipy.signal.find_peaks without arguments (tested against it), on the runs of
+    # equal values: importing scipy.signal costs ~0.4 s of a report's start-up
+    change = np.flatnonzero(x[1:] != x[:-1])
+    starts = np.concatenate([[0], change + 1])
+    ends = np.concatenate([change, [x.size - 1]])
+    run = x[starts]
+    inner = np.arange(1, run.size - 1)
+    top = inner[(run[inner] > run[inner - 1]) & (run[inner] > run[inner + 1])]
+    return (starts[top] + ends[top]) // 2
 
 
 class _MemoSolver:
@@ -114,6 +132,15 @@ class _MemoSolver:
         self.notes: list[str] = []
         self.total = 0
         self.last_report: tuple[int, int] | None = None
+        self.prepare: Callable[[np.ndarray], None] | None = None
+
+    def many(self, speeds: np.ndarray) -> np.ndarray:
+        """Peak-to-peak displacements (m) at ``speeds`` (m/s); the speeds not solved yet are
+        prepared together first (``prepare``: the moving solver's ray products in one pass)."""
+        new = np.array([s for s in map(float, speeds) if s not in self.rows])
+        if self.prepare is not None and new.size > 1:
+            self.prepare(new)
+        return np.array([self(float(s)) for s in speeds])
 
     def __call__(self, speed: float) -> float:
         """Peak-to-peak displacement (m) at ``speed`` (m/s)."""
@@ -139,7 +166,8 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     daf (–) and refined (bool: a speed added by the refinement), sorted by speed.
     ``solver_options`` go to the solver unchanged (coupling, f_max, soil_table, grid overrides…).
 
-    ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` and
+    ``refine``: bracket every interior local DAF maximum by its neighbours on ``speeds`` (plus,
+    for the moving solver on a layered soil, the resonance seeds of the module docstring) and
     narrow it to ``refine_tol`` (m/s, default 1 km/h) by Brent's bounded search;
     ``frame.attrs["maxima"]`` lists the refined maxima as (speed m/s, daf), highest first (empty
     without ``refine``). A grid maximum at the first or last speed is probed at the middle of its
@@ -170,35 +198,43 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     with _warnings.catch_warnings():
         # collected in attrs instead of one warning per speed
         _warnings.simplefilter("ignore", UserWarning)
-        p2p = np.array([run(float(vi)) for vi in v])
+        run(float(v[0]))  # the solver checks its inputs (and builds the soil table) first
+        run.prepare = _ray_preparer(soil, track, method, solver_options)
+        # the speeds near the track-soil resonance join the grid (no solve to find them)
+        seeds = (_resonance_seeds(soil, track, method, v, solver_options)
+                 if refine and v.size >= 3 else np.empty(0))
+        run.total += seeds.size
+        grid = np.union1d(v, seeds)
+        p2p = run.many(grid)
         if refine and v.size >= 3:
             peaks = local_maxima(p2p)
             # the zoom, golden-section steps to narrow its bracket to refine_tol, plus Brent's
             # setup (an estimate for progress)
-            widest = max((v[i + 1] - v[i - 1] for i in peaks), default=0.0)
+            widest = max((grid[i + 1] - grid[i - 1] for i in peaks), default=0.0)
             zoom = widest > (ZOOM_POINTS + 1) * 2 * refine_tol
             last = widest * (2 / (ZOOM_POINTS + 1) if zoom else 1.0)
             per_peak = (ZOOM_POINTS * zoom
                         + math.ceil(math.log(max(last / refine_tol, 1.0)) / math.log(1.618)) + 3)
-            run.total = v.size + per_peak * len(peaks)
+            run.total += per_peak * len(peaks)
             for i in peaks:
-                maxima.extend(_refine_bracket(run, float(v[i - 1]), float(v[i]),
-                                              float(v[i + 1]), tol=refine_tol))
+                maxima.extend(_refine_bracket(run, float(grid[i - 1]), float(grid[i]),
+                                              float(grid[i + 1]), tol=refine_tol))
             maxima = list(dict(maxima).items())     # a speed found from two brackets: once
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
-            if g in (0, v.size - 1):
+            if g in (0, grid.size - 1):
                 # a grid maximum at an end may hide a peak inside the end interval (a rise to
                 # the last speed says nothing about the interval itself): one probe at its
                 # midpoint; if that is higher than the end, it brackets the peak
-                a, c = (float(v[0]), float(v[1])) if g == 0 else (float(v[-2]), float(v[-1]))
+                a, c = (float(grid[0]), float(grid[1])) if g == 0 else (float(grid[-2]),
+                                                                        float(grid[-1]))
                 mid = 0.5 * (a + c)
                 if run(mid) > p2p[g]:
                     maxima.extend(_refine_bracket(run, a, mid, c, tol=refine_tol))
                     g = -1
-            if g in (0, v.size - 1):
+            if g in (0, grid.size - 1):
                 end = "first" if g == 0 else "last"
                 run.notes.append(f"the DAF maximum of the sweep is at its {end} speed"
-                                 f" ({ms_to_kmh(v[g]):.1f} km/h) and cannot be bracketed: "
+                                 f" ({ms_to_kmh(grid[g]):.1f} km/h) and cannot be bracketed: "
                                  "extend the speed range")
     rows, notes = run.rows, run.notes
     speed = np.array(sorted(rows))
@@ -220,6 +256,50 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     return frame
 
 
+def _ray_preparer(soil: Any, track: Any, method: str,
+                  options: dict[str, Any]) -> Callable[[np.ndarray], None] | None:
+    """For a moving-solver sweep over a layered soil: a function that computes the soil table's
+    ray products of many speeds in one pass (:func:`rail_dyn.soil.green.ray_values_batch`);
+    None otherwise."""
+    from .soil.layers import SoilProfile
+
+    if (method != "moving" or not isinstance(soil, SoilProfile)
+            or options.get("soil_model") is not None or not hasattr(track, "bell_sigma")):
+        return None
+    from .soil.green import ray_values_batch
+
+    # the longitudinal terms only for a track with an axial degree of freedom on the soil
+    names = ("zz", "rr", "tt", "rz") if getattr(track, "soil_directions", 1) == 2 else ("zz",)
+
+    def prepare(speeds: np.ndarray) -> None:
+        ray_values_batch(soil, speeds, options.get("coupling", "bell"), track.bell_sigma,
+                         options.get("soil_table", "full"), names)
+
+    return prepare
+
+
+def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,
+                     options: dict[str, Any]) -> np.ndarray:
+    """The SEED_STEPS multiples of the track–soil resonance speed inside (v[0], v[-1]) (m/s)
+    for a moving-solver sweep over a layered soil; empty otherwise (a Winkler bed's single broad
+    peak is resolved by the grid; a strain-compatible ``soil_model`` solves another soil)."""
+    from .soil.layers import SoilProfile
+
+    if (method != "moving" or not isinstance(soil, SoilProfile)
+            or options.get("soil_model") is not None):
+        return np.empty(0)
+    from .solvers.moving import resonance_speed
+
+    c = resonance_speed(soil, track, float(v[0]), float(v[-1]),
+                        coupling=options.get("coupling", "bell"),
+                        soil_table=options.get("soil_table", "full"))
+    if not math.isfinite(c):
+        return np.empty(0)
+    seeds = c * np.asarray(SEED_STEPS)
+    seeds = seeds[(seeds > v[0]) & (seeds < v[-1])]
+    return seeds[~np.isin(seeds, v)]
+
+
 def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
                     tol: float) -> list[tuple[float, float]]:
     """Every maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
@@ -238,7 +318,7 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
     todo = [(a, b, c)]
     if (c - a) > (ZOOM_POINTS + 1) * 2 * tol:
         xs = np.unique(np.append(np.linspace(a, c, ZOOM_POINTS + 2), b))
-        peaks = local_maxima(np.array([run(float(x)) for x in xs]))
+        peaks = local_maxima(run.many(xs))
         if peaks.size:
             todo = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
     found: list[tuple[float, float]] = []

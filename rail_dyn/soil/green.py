@@ -41,16 +41,18 @@ Time/space convention of the project: fields ∝ exp(+i(ωt + k_x x)); X(−ω) 
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import PPoly
 
 from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
+from .ray_spline import not_a_knot_spline
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -64,7 +66,8 @@ from .table_grids import (
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",
            "ladder_window", "KERNEL_COUNTER", "V_MAX_TABLE", "segment_weights",
-           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values"]
+           "coupling_weight", "coupling_post_factor", "RayValues", "ray_values", "ray_values_batch",
+           "table_products"]
 
 V_MAX_TABLE = 400.0     # m/s: the moving table reaches the coupling cut-off for speeds up to this
 STATIC_OMEGA_FRACTION = 1e-3   # ω used for the ω = 0 (mean) term, as a fraction of 2π/T
@@ -113,27 +116,26 @@ def _check(profile: object, coupling: str, sigma: float) -> float:
 
 
 # --------------------------------------------------------------------------- product weights
-def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
+def segment_weights(s: np.ndarray, sigma: float | np.ndarray) -> tuple[np.ndarray, ...]:
     """Product-integration weights on the grid ``s`` for the four strip kernels at slowness σ.
 
-    Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,), such that for g linear between samples
+    Returns (w_zz, w_rr, w_tt, w_rz), each (n_s,) — or ``sigma.shape + (n_s,)`` for an array of
+    slownesses, evaluated together — such that for g linear between samples
     ∫_σ^∞ g(s)·K(s) ds = Σ_j w_j g_j with K_zz = s/√(s²−σ²), K_rr = σ²/(s√(s²−σ²)),
     K_tt = K_zz − K_rr, K_rz = σ/√(s²−σ²).
     """
+    sigma = np.asarray(sigma, dtype=float)[..., None]
     s0, s1 = s[:-1], s[1:]
     a = np.maximum(s0, sigma)
     b = np.maximum(s1, sigma)
     live = b > a
     ra = np.sqrt(np.maximum(a * a - sigma * sigma, 0.0))
     rb = np.sqrt(np.maximum(b * b - sigma * sigma, 0.0))
-    if sigma > 0:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dL = np.where(live, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
-            dA = np.where(live, np.arccos(np.clip(sigma / b, -1, 1))
-                          - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
-    else:
-        dL = np.zeros_like(a)
-        dA = np.zeros_like(a)
+    pos = live & (sigma > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dL = np.where(pos, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
+        dA = np.where(pos, np.arccos(np.clip(sigma / b, -1, 1))
+                      - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
     # moments ∫ s^n K ds over [a, b], n = 0, 1
     zz0 = rb - ra
     zz1 = 0.5 * (b * rb - a * ra + sigma * sigma * dL)
@@ -146,19 +148,20 @@ def segment_weights(s: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
     for m0, m1 in ((zz0, zz1), (rr0, rr1), (zz0 - rr0, zz1 - rr1), (rz0, rz1)):
         m0 = np.where(live, m0, 0.0)
         m1 = np.where(live, m1, 0.0)
-        w = np.zeros(s.shape)
-        w[:-1] += (s1 * m0 - m1) / h
-        w[1:] += (m1 - s0 * m0) / h
+        w = np.zeros(sigma.shape[:-1] + s.shape)
+        w[..., :-1] += (s1 * m0 - m1) / h
+        w[..., 1:] += (m1 - s0 * m0) / h
         out.append(w)
     return tuple(out)
 
 
 def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
-    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid)."""
+    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid), 256 σ at a time (the
+    temporaries are ~20 × n_σ × n_s floats)."""
+    sigmas = np.asarray(sigmas, dtype=float)
     W = np.empty((4, sigmas.size, s.size))
-    for i, sg in enumerate(sigmas):
-        for c, w in enumerate(segment_weights(s, float(sg))):
-            W[c, i] = w
+    for i in range(0, sigmas.size, 256):
+        W[:, i:i + 256] = segment_weights(s, sigmas[i:i + 256])
     return W
 
 
@@ -395,8 +398,13 @@ class RayValues:
     for several k grids at one speed (window doubling), which then cost spline evaluations only.
     """
 
-    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float) -> None:
+    def __init__(self, table: KernelTable, speed: float, coupling: str, sigma: float,
+                 products: dict[str, np.ndarray] | None = None) -> None:
         self.table, self.speed = table, speed
+        self.coupling, self.sigma = coupling, sigma
+        # the table products Σ_j g_j w_j per kernel component ("zz", "rr", "tt", "rz"), when
+        # computed for many speeds at once (:func:`ray_values_batch`)
+        self._products = products or {}
         self._rows = int(np.searchsorted(table.omega, table.k_max * speed, side="right")) + 1
         self._col0 = max(int(np.searchsorted(table.s, 1.0 / speed)) - 1, 0)
         self._pre = table.omega / np.pi * coupling_post_factor(coupling, table.omega / speed,
@@ -404,9 +412,9 @@ class RayValues:
         self.kr = table.omega / speed
         self.lkr = np.log(self.kr)
         self._weights: tuple[np.ndarray, ...] | None = None
-        self._splines: dict[str, CubicSpline] = {}
+        self._splines: dict[str, PPoly] = {}
 
-    def spline(self, name: str) -> tuple[CubicSpline, float]:
+    def spline(self, name: str) -> tuple[PPoly, float]:
         """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
         if name not in self._splines:
             t = self.table
@@ -417,6 +425,9 @@ class RayValues:
             m, j = self._rows, self._col0
 
             def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
+                for c in ("zz", "rr", "tt", "rz"):
+                    if tab is getattr(t, c) and c in self._products:
+                        return self._products[c]
                 out = np.zeros(t.omega.size, complex)
                 # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
                 # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
@@ -434,7 +445,7 @@ class RayValues:
             # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
             # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
             n = min(self._rows + 2, kv.size)
-            self._splines[name] = CubicSpline(self.lkr[:n], kv[:n], extrapolate=True)
+            self._splines[name] = not_a_knot_spline(self.lkr[:n], kv[:n])
         sp = self._splines[name]
         return sp, float(sp.x[-1])
 
@@ -481,14 +492,85 @@ class _RayStrip:
     xz = property(lambda self: self._get("xz"))
 
 
+_BATCHED: dict[int, tuple[KernelTable, dict[tuple, RayValues]]] = {}
+"""Prepared RayValues per table (id → (table, {(speed, coupling, σ): RayValues})): the last
+_BATCHED_TABLES tables (study workers are threads, one table each), up to _BATCHED_KEPT speeds
+per table. An entry holds its table, so an id here is never a reused one."""
+_BATCHED_TABLES = 4
+_BATCHED_KEPT = 512
+_BATCHED_LOCK = threading.Lock()
+
+
 def ray_values(profile: SoilProfile, speed: float, coupling: str = "bell", sigma: float = 1.5,
                soil_table: str | TableResolution = "full") -> RayValues:
-    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`."""
+    """The :class:`RayValues` of a load at ``speed`` (m/s) on the cached :func:`moving_table`
+    (the one :func:`ray_values_batch` prepared, if it did)."""
     speed = float(speed)
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be finite and > 0 m/s, got {speed}")
     table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    entry = _BATCHED.get(id(table))
+    if entry is not None and entry[0] is table:
+        ready = entry[1].get((speed, coupling, float(sigma)))
+        if ready is not None:
+            return ready
     return RayValues(table, speed, coupling, float(sigma))
+
+
+def table_products(table: KernelTable, speeds: np.ndarray,
+                   names: tuple[str, ...] = ("zz", "rr", "tt", "rz")) -> dict[str, np.ndarray]:
+    """The ray sums Σ_j g_c(s_j, ω_m) w_c,j(σ = 1/v) of :class:`RayValues` for many speeds at once
+    (m/s): per component c, an (n_speeds, n_ω) complex array, zero at the rows beyond the
+    speed's coupling cut-off (k_x = ω/v > k_max) as in a one-speed product. One matrix product
+    per component reads the table once for all speeds (a matrix-vector product per speed is
+    bound by memory traffic)."""
+    v = np.asarray(speeds, dtype=float)
+    rows = np.searchsorted(table.omega, table.k_max * v, side="right") + 1
+    m = min(int(rows.max()), table.omega.size)
+    # slownesses below σ = 1/v_max have zero weight on every ray
+    j = max(int(np.searchsorted(table.s, 1.0 / v.max())) - 1, 0)
+    weights = dict(zip(("zz", "rr", "tt", "rz"), segment_weights(table.s[j:], 1.0 / v),
+                       strict=True))
+    beyond = np.arange(m)[None, :] >= rows[:, None]
+    out = {}
+    with _single_thread_blas():
+        for c in names:
+            prod = np.zeros((v.size, table.omega.size), complex)
+            prod[:, :m] = (getattr(table, c)[:m, j:] @ weights[c].T.astype(complex)).T
+            prod[:, :m][beyond] = 0.0
+            out[c] = prod
+    return out
+
+
+def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "bell",
+                     sigma: float = 1.5, soil_table: str | TableResolution = "full",
+                     names: tuple[str, ...] = ("zz", "rr", "tt", "rz")) -> list[RayValues]:
+    """:func:`ray_values` for many speeds (m/s) with their table products computed together
+    (:func:`table_products`); :func:`ray_values` hands out these objects afterwards (up to
+    _BATCHED_KEPT speeds on each of the last tables), so that a sweep that knows its next speeds
+    prepares them in one pass."""
+    v = np.unique(np.asarray(speeds, dtype=float))
+    if v.size == 0:
+        return []
+    if not (np.all(np.isfinite(v)) and v[0] > 0):
+        raise ValueError("speeds must be finite and > 0 m/s")
+    table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+    prods = table_products(table, v, names)
+    out = [RayValues(table, float(vi), coupling, float(sigma),
+                     {c: prods[c][i] for c in names}) for i, vi in enumerate(v)]
+    with _BATCHED_LOCK:  # study workers are threads
+        entry = _BATCHED.pop(id(table), None)
+        if entry is None or entry[0] is not table:
+            entry = (table, {})
+            while len(_BATCHED) >= _BATCHED_TABLES:
+                _BATCHED.pop(next(iter(_BATCHED)), None)
+        _BATCHED[id(table)] = entry        # the most recent table last
+        kept = entry[1]
+        for rv in out:
+            if len(kept) >= _BATCHED_KEPT:
+                kept.pop(next(iter(kept)), None)
+            kept[(rv.speed, coupling, float(sigma))] = rv
+    return out
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
@@ -507,6 +589,14 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     of :class:`StripFlexibility` (``zz``, ``xx``, ``xz``, ``k_max``), each computed on first use.
     """
     return ray_values(profile, speed, coupling, sigma, soil_table).strip(kx, f_max)
+
+
+def _real_dot(a: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """a @ z for real ``a`` (n, m) and complex ``z`` (m,) as one real product with the (m, 2)
+    view of z: numpy would copy ``a`` to complex first (and took 100× longer on a loaded
+    machine)."""
+    z = np.ascontiguousarray(z)
+    return (a @ z.view(float).reshape(-1, 2)).view(complex)[:, 0]
 
 
 def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
@@ -534,13 +624,18 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     tab = kernel_table(profile, wu.real, s, coupling, sigma, k_max,
                         omega_eval=wu if np.iscomplexobj(omega) else None)
     wu = wu.real
-    for i in range(kx.size):
-        m = row[i]
-        a, b, c, d = segment_weights(s, abs(kx[i]) / wu[m])
-        pre = wu[m] / np.pi * coupling_post_factor(coupling, abs(kx[i]), sigma)
-        zz[i] = pre * (tab.zz[m] @ a)
-        xx[i] = pre * (tab.rr[m] @ b + tab.tt[m] @ c)
-        xz[i] = 1j * pre * (tab.rz[m] @ d) * np.sign(kx[i] if kx[i] != 0 else 1.0)
+    order = np.argsort(row, kind="stable")
+    bounds = np.searchsorted(row[order], np.arange(wu.size + 1))
+    for m in range(wu.size):        # the points of one ω together: weights (n_points, n_s)
+        idx = order[bounds[m]:bounds[m + 1]]
+        if idx.size == 0:
+            continue
+        akx = np.abs(kx[idx])
+        a, b, c, d = segment_weights(s, akx / wu[m])
+        pre = wu[m] / np.pi * coupling_post_factor(coupling, akx, sigma)
+        zz[idx] = pre * _real_dot(a, tab.zz[m])
+        xx[idx] = pre * (_real_dot(b, tab.rr[m]) + _real_dot(c, tab.tt[m]))
+        xz[idx] = 1j * pre * _real_dot(d, tab.rz[m]) * np.where(kx[idx] < 0, -1.0, 1.0)
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))
