@@ -341,6 +341,14 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     return CentrelineStrains(x=grid.x, depth=depths, **out)
 
 
+RAY_MARGIN_ROWS = 6
+"""Rows of a :class:`RayReceptance` evaluated below the smallest |k_x| asked for: the spline of
+k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-peak
+(tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
+
+ROW_MERGE_REL = 1e-3
+"""A requested row within this relative distance of a row already evaluated is not added."""
+
 STRAIN_ROW_STRIDE = 3
 """The strain integrals of :func:`ray_moving_solution` are evaluated on every third row of the
 F ray (a relative step of ≈ 12 % for the coarse resolution, 4.5 % for the full one): the ratios
@@ -365,32 +373,105 @@ class RayReceptance:
     """
 
     def __init__(self, profile: SoilProfile, track: Any, speed: float, coupling: str = "bell",
-                 f_max: float | None = None, soil_table: str = "coarse") -> None:
+                 f_max: float | None = None, soil_table: str = "coarse",
+                 k_min: float | None = None) -> None:
         from . import green
 
         self.soil, self.track, self.coupling, self.f_max = profile, track, coupling, f_max
         self.speed = float(speed)
         self.resolution = res = green.table_resolution(soil_table)
-        sigma = float(track.bell_sigma)
-        self.k_max = green.cutoff_wavenumber(coupling, sigma)
+        self.sigma = float(track.bell_sigma)
+        self.k_max = green.cutoff_wavenumber(coupling, self.sigma)
         omega = green.moving_frequency_grid(profile, self.k_max, self.speed, res.omega_rel,
                                             res.omega_tail_rel)
         kr = omega / self.speed
         m = min(int(np.searchsorted(kr, self.k_max, side="right")) + 2, kr.size)
-        self.rows = kr[:m]
+        self._omega, self._kr = omega[:m], kr[:m]
         rel = green.default_rel(profile) if res.s_rel is None else res.s_rel
         s = green.slowness_grid(profile, float(omega[0]), self.k_max, rel, res.body_rel,
                                 res.tail_rel, res.far_rel)
-        s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
-        # the ray's own kernel table (one kernel call for all four components) and the moving
-        # solver's ray machinery on it
-        table = green.kernel_table(profile, omega[:m], s, coupling, sigma, self.k_max)
-        self.ray = green.RayValues(table, self.speed, coupling, sigma)
+        self._s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
+        # the log rows ω_m/v: the first log row evaluated so far (m: none yet), the smallest
+        # request spacing served, and the rows evaluated (sorted ω and their kernel rows)
+        self._first = m
+        self._dk = math.inf
+        self._w_rows = np.empty(0)
+        self._parts: list[np.ndarray] = []
+        self._table: Any = None
+        self.ray: Any = None
+        self.rows = self._kr[:0]
+        self._fixed = k_min is not None
+        if self._fixed:
+            self._first = max(int(np.searchsorted(self._kr, float(k_min), side="right")) - 1
+                              - RAY_MARGIN_ROWS, 0)
+            self._add_rows(self._omega[self._first:])
+
+    def _add_rows(self, omega: np.ndarray) -> None:
+        """Evaluate the kernel on the rows ``omega`` (rad/s, not yet evaluated) and rebuild the
+        ray's splines on all rows evaluated so far."""
+        from . import green
+
+        # rows closer than 0.1 % (relative) to one already there add nothing but an
+        # ill-conditioned knot pair to the spline
+        omega = np.unique(np.asarray(omega, dtype=float))
+        have = np.concatenate([self._w_rows, [math.inf]])
+        keep = []
+        for w in omega:
+            j = int(np.searchsorted(have, w))
+            near = min(abs(have[j] - w), abs(w - have[j - 1]) if j else math.inf)
+            if near > ROW_MERGE_REL * w and not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
+                keep.append(w)
+        omega = np.array(keep)
+        if omega.size == 0 and self.ray is not None:
+            return
+        t = green.kernel_table(self.soil, omega, self._s, self.coupling, self.sigma, self.k_max)
+        w = np.concatenate([self._w_rows, omega])
+        parts = [np.vstack([old, getattr(t, c)]) for old, c in
+                 zip(self._parts, ("zz", "rr", "tt", "rz"), strict=True)] if self._parts else \
+            [t.zz, t.rr, t.tt, t.rz]
+        order = np.argsort(w)
+        self._w_rows, self._parts = w[order], [c[order] for c in parts]
+        self._table = green.KernelTable(self._w_rows, self._s, *self._parts, k_max=self.k_max)
+        self.ray = green.RayValues(self._table, self.speed, self.coupling, self.sigma)
+        self.rows = self._w_rows / self.speed
+
+    def _cover(self, k: np.ndarray) -> None:
+        """Make the ray's rows serve the wavenumbers ``k`` (rad/m, > 0) asked for.
+
+        The log rows ω_m/v (:data:`rail_dyn.soil.green.TABLE_RESOLUTIONS` steps) are finer
+        than the moving grid's spacing Δk = 2π/L below k_x = Δk/omega_rel (0.3 rad/m for the
+        "full" steps on a 1.4 km window) — and those low rows hold most of the slowness
+        points (s up to k_max/ω). There the requested wavenumbers themselves become rows, so
+        the spline passes through the kernel at every grid point instead of interpolating it;
+        above, the log rows are evaluated as before (from the lowest one that is sparser than
+        the request). A later request (a doubled window) adds its own rows."""
+        if self._fixed:
+            return
+        kr = self._kr
+        k = np.unique(k[(k > 0) & (k <= self.k_max)])
+        if k.size == 0:
+            k = kr[-1:]
+        self._dk = min(self._dk, float(np.diff(k).min()) if k.size > 1 else math.inf)
+        # the log rows at least as far apart as the finest request so far are needed …
+        sparse = np.flatnonzero(np.diff(kr, append=math.inf) >= self._dk)
+        first = int(sparse[0]) if sparse.size else kr.size - 1
+        # … and below the smallest request only a margin for the spline's end
+        first = max(first, int(np.searchsorted(kr, k[0], side="right")) - 1 - RAY_MARGIN_ROWS)
+        new = [k[k < kr[first]] * self.speed]
+        if first < self._first:
+            new.append(self._omega[first:self._first])
+            self._first = first
+        add = np.concatenate(new)
+        if add.size or self.ray is None:
+            self._add_rows(add)
 
     def strip(self, k: np.ndarray) -> Any:
         """The strip flexibility (``zz``, ``xx``, ``xz``, ``k_max``; m²/N, each computed on first
-        use) on signed ``k`` (rad/m), ω = −k·v: :meth:`rail_dyn.soil.green.RayValues.strip`."""
-        return self.ray.strip(np.asarray(k, dtype=float), self.f_max)
+        use) on signed ``k`` (rad/m), ω = −k·v: :meth:`rail_dyn.soil.green.RayValues.strip` on
+        the rows that serve ``k`` (:meth:`_cover`)."""
+        k = np.asarray(k, dtype=float)
+        self._cover(np.abs(k).ravel())
+        return self.ray.strip(k, self.f_max)
 
     def flexibility(self, k: np.ndarray) -> np.ndarray:
         """F_zz(k_x, ω = −k_x·v) (m²/N) on signed ``k``."""
@@ -416,10 +497,15 @@ class RayReceptance:
                 stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
         """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
         ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
-        every ``stride``-th row, as ratios S/F."""
-        n = int(np.searchsorted(self.rows, self.k_max, side="right"))   # F ≠ 0 on these
+        every ``stride``-th log row ω_m/v (the strips have their own kernel call), from a
+        margin of :data:`RAY_MARGIN_ROWS` below the grid's first wavenumber (linear
+        interpolation in log k_x: the rows below it never enter)."""
+        kr = self._kr
+        n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
+        lo = int(np.searchsorted(kr, float(np.min(grid.k[grid.k > 0])), side="right")) - 1
         idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
-        rows = self.rows[idx]
+        idx = idx[idx >= lo - stride * RAY_MARGIN_ROWS]
+        rows = kr[idx]
         strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
                              float(self.track.bell_sigma), self.resolution)
         return _strains_on_grid(grid, rows, strips, deflection, True, self.k_max, depths)
