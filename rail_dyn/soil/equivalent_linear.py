@@ -497,14 +497,14 @@ class RayReceptance:
                 stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
         """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
         ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
-        every ``stride``-th log row ω_m/v (the strips have their own kernel call), from a
-        margin of :data:`RAY_MARGIN_ROWS` below the grid's first wavenumber (linear
-        interpolation in log k_x: the rows below it never enter)."""
+        every ``stride``-th log row ω_m/v (the strips have their own kernel call), from the
+        last one at or below the grid's first wavenumber (linear interpolation in log k_x:
+        the rows below it never enter)."""
         kr = self._kr
         n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
         lo = int(np.searchsorted(kr, float(np.min(grid.k[grid.k > 0])), side="right")) - 1
         idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
-        idx = idx[idx >= lo - stride * RAY_MARGIN_ROWS]
+        idx = idx[idx >= idx[max(int(np.searchsorted(idx, lo, side="right")) - 1, 0)]]
         rows = kr[idx]
         strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
                              float(self.track.bell_sigma), self.resolution)

@@ -273,3 +273,42 @@ def test_settings_not_the_memo_make_the_model():
     before = repr([getattr(model, n) for n in sorted(names - {"strain_function"})])
     model.solve(SOFT, TRACK, BOGIE, SPEED)
     assert repr([getattr(model, n) for n in sorted(names - {"strain_function"})]) == before
+
+
+def test_ray_rows_from_the_grid_equal_all_rows():
+    """The ray evaluated lazily (the moving grid's own wavenumbers as rows where the log rows
+    would be denser, nothing below the grid but a margin) against all log rows of the ray (the
+    spline through them, as before): Ledsgaard at 185 km/h and the soft test profile at 40 m/s,
+    the peak-to-peak within 1e-5 and the strip flexibility on the grid within 1e-4 of its
+    largest value, with fewer than 60 % of the kernel points; a request on a window twice as
+    long (Δk/2, as the grid rule's doubling asks) adds its rows and still agrees."""
+    from rail_dyn.soil.equivalent_linear import RayReceptance
+    from rail_dyn.soil.green import KERNEL_COUNTER
+    from rail_dyn.solvers.moving import solve_moving
+
+    cases = [(rd.presets.site("ledsgaard"), rd.presets.track("model1"), rd.trains.x2000("axle"),
+              kmh_to_ms_(185.0)), (SOFT, TRACK, BOGIE, SPEED)]
+    for soil, track, train, v in cases:
+        for table in ("coarse", "full"):
+            counts, sols, recs = [], [], []
+            for k_min in (None, 0.0):
+                p0 = KERNEL_COUNTER.value
+                rec = RayReceptance(soil, track, v, soil_table=table, k_min=k_min)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    sols.append(solve_moving(rec, train, v))
+                counts.append(KERNEL_COUNTER.value - p0)
+                recs.append(rec)
+            lazy, every = sols
+            p2p = [s.profile.max() - s.profile.min() for s in sols]
+            assert p2p[0] == pytest.approx(p2p[1], rel=1e-5), (v, table)
+            k = lazy.grid.k
+            a, b = recs[0].strip(k).zz, recs[1].strip(k).zz
+            assert np.abs(a - b).max() < 1e-4 * np.abs(b).max()
+            assert counts[0] < 0.6 * counts[1], (v, table, counts)
+            # a doubled window: Δk/2 from (½)Δk/2 up
+            k2 = (np.arange(2 * k.size) + 0.5) * 0.5 * lazy.grid.dk
+            before = recs[0].rows.size
+            a2, b2 = recs[0].strip(k2).zz, recs[1].strip(k2).zz
+            assert recs[0].rows.size > before
+            assert np.abs(a2 - b2).max() < 1e-4 * np.abs(b2).max()
