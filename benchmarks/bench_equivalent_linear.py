@@ -20,8 +20,15 @@ strain-compatible peak-to-peak with the coarse steps and the strain rows at ever
 ``--vertical``: the sweep with Model 1 vertical only (EA None) instead of the preset's default
 (EA = THESIS_EA).
 
+``--compare``: one speed's solve with the lazily evaluated ray rows (the default) against every
+log row of the ray (session 9), same run: CPU-s, kernel points, the difference.
+
+Also printed: the iteration history of every solve (the estimated distance to the fixed point
+after each iteration, the stopping test) and the CPU-s and kernel points per phase (iteration
+rays, strain strips, strain amplitudes, final rays).
+
 Run: ``.venv/bin/python benchmarks/bench_equivalent_linear.py [n_speeds] [--final coarse]
-[--no-refine] [--check] [--vertical]`` (default 50 speeds, final "full", refined).
+[--no-refine] [--check] [--vertical] [--compare]`` (default 50 speeds, final "full", refined).
 """
 
 from __future__ import annotations
@@ -119,8 +126,62 @@ def check(soil, track, train) -> None:
               f"{np.max(np.abs(a.modulus_ratio / b.modulus_ratio - 1)):.2%}")
 
 
+class Phases:
+    """CPU seconds (``time.process_time``, all threads) and kernel points per phase of the
+    strain-compatible solves: the iteration's rays (coarse steps), its strain strips, its strain
+    amplitudes, and the final solution's ray — by wrapping the module's functions for the run
+    (instrumentation of this benchmark only)."""
+
+    def __init__(self) -> None:
+        import rail_dyn.soil.equivalent_linear as el
+        from rail_dyn.soil.green import KERNEL_COUNTER
+
+        self.el, self.counter = el, KERNEL_COUNTER
+        self.cpu: dict[str, float] = {}
+        self.points: dict[str, int] = {}
+        self.calls: dict[str, int] = {}
+        self.saved = (el.RayReceptance._add_rows, el._ray_strips,
+                      el.CentrelineStrains.peak_shear_strain)
+        self.solutions: dict[float, object] = {}
+
+        def timed(name_of, f):
+            def g(*a, **k):
+                p0, c0 = self.counter.value, time.process_time()
+                try:
+                    return f(*a, **k)
+                finally:
+                    name = name_of(a)
+                    self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
+                    self.points[name] = self.points.get(name, 0) + self.counter.value - p0
+                    self.calls[name] = self.calls.get(name, 0) + 1
+            return g
+
+        from rail_dyn.soil.green import TABLE_RESOLUTIONS
+
+        names = {res: name for name, res in TABLE_RESOLUTIONS.items()}
+        el.RayReceptance._add_rows = timed(lambda a: f"ray rows ({names[a[0].resolution]})",
+                                           self.saved[0])
+        el._ray_strips = timed(lambda a: "strain strips", self.saved[1])
+        el.CentrelineStrains.peak_shear_strain = timed(lambda a: "strain amplitude",
+                                                      self.saved[2])
+
+    def restore(self) -> None:
+        el = self.el
+        (el.RayReceptance._add_rows, el._ray_strips,
+         el.CentrelineStrains.peak_shear_strain) = self.saved
+
+    def report(self, total: float) -> None:
+        for name in sorted(self.cpu):
+            print(f"    {name:22s} {self.cpu[name]:6.1f} CPU-s ({self.cpu[name] / total:4.0%}), "
+                  f"{self.points[name]:>10,} kernel points in {self.calls[name]} calls")
+        rest = total - sum(self.cpu.values())
+        print(f"    {'rest':22s} {rest:6.1f} CPU-s ({rest / total:4.0%}) (moving solves, FFTs, "
+              "curves, grid rule)")
+
+
 def main(argv: list[str]) -> None:
     import rail_dyn as rd
+    import rail_dyn.soil.equivalent_linear as el
     from rail_dyn.soil.equivalent_linear import ledsgaard_model
     from rail_dyn.soil.green import KERNEL_COUNTER
     from rail_dyn.units import kmh_to_ms, ms_to_kmh
@@ -137,22 +198,83 @@ def main(argv: list[str]) -> None:
     train = rd.trains.x2000("axle")
     model = ledsgaard_model(track)
     speeds = kmh_to_ms(np.linspace(20.0, 300.0, n))
-    print(f"track: Model 1 preset, EA = {track.EA} N; load before: {os.getloadavg()}")
+    print(f"track: Model 1 preset, EA = {track.EA} N; load before: {os.getloadavg()}; "
+          f"{os.popen('uptime').read().strip()}")
+    # every iteration, with its estimated distance to the fixed point (the stopping test)
+    runs: list[tuple[float, object]] = []
+    solve_from = el.EquivalentLinear._solve_from
+
+    def logged(self, *a, **k):
+        try:
+            sol = solve_from(self, *a, **k)
+        except el.EquivalentLinearError as err:
+            runs.append((float(a[3]), err))
+            raise
+        runs.append((float(a[3]), sol))
+        return sol
+
+    el.EquivalentLinear._solve_from = logged
+    phases = Phases()
     points0 = KERNEL_COUNTER.value
     t0, c0 = time.perf_counter(), time.process_time()
-    table = rd.speed_sweep(soil, track, train, speeds, soil_model=model, soil_table=final,
-                           refine=refine)
+    try:
+        table = rd.speed_sweep(soil, track, train, speeds, soil_model=model, soil_table=final,
+                               refine=refine)
+    finally:
+        phases.restore()
+        el.EquivalentLinear._solve_from = solve_from
     total, cpu = time.perf_counter() - t0, time.process_time() - c0
     for row in table.itertuples():
         print(f"  {ms_to_kmh(row.speed):6.1f} km/h: p2p {row.peak_to_peak * 1e3:7.2f} mm, "
               f"DAF {row.daf:5.2f}{'  (refined)' if row.refined else ''}")
+    print("iteration history (per attempt: speed, iterations, estimated distance to the fixed "
+          "point after each; FAILED = not converged from that start, the next start follows):")
+    n_it = 0
+    for v, r in runs:
+        if isinstance(r, el.EquivalentLinearError):
+            n_it += len(r.history)
+            print(f"  {ms_to_kmh(v):6.1f} km/h: FAILED after {len(r.history)}")
+            continue
+        d = [it.distance for it in r.iterations]
+        n_it += len(d)
+        print(f"  {ms_to_kmh(v):6.1f} km/h: {len(d):2d} — " + " ".join(f"{x:.2%}" for x in d))
     print(f"{n}-speed strain-compatible sweep (rd.speed_sweep, soil_model=ledsgaard_model, "
           f"final soil_table={final!r}, refine={refine}): {total:.1f} s wall, {cpu:.1f} s CPU "
-          f"(target ≤ 10 s for 50), {len(table)} solves, {total / len(table):.2f} s per solve, "
+          f"(target ≤ 10 s for 50), {len(table)} solves, {n_it} iterations "
+          f"({n_it / len(table):.1f} per solve), {cpu / len(table):.2f} CPU-s per solve, "
           f"{KERNEL_COUNTER.value - points0:,} kernel points")
+    phases.report(cpu)
     print(f"load after: {os.getloadavg()}")
+    if "--compare" in argv:
+        compare_rays(soil, track, train)
     if "--check" in argv:
         check(soil, track, train)
+
+
+def compare_rays(soil, track, train) -> None:
+    """Same run: one speed's strain-compatible solve (iteration + final) with the lazily
+    evaluated ray against every log row of the ray (session 9's ray), CPU-s and kernel points,
+    and the difference of the results."""
+    import rail_dyn.soil.equivalent_linear as el
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+    from rail_dyn.soil.green import KERNEL_COUNTER
+    from rail_dyn.units import kmh_to_ms
+
+    out = {}
+    for lazy in (True, False):
+        el.RAY_ROWS_FROM_GRID = lazy
+        try:
+            p0, c0 = KERNEL_COUNTER.value, time.process_time()
+            res = ledsgaard_model(track).simulate(soil, track, train, kmh_to_ms(185.0))
+            out[lazy] = (time.process_time() - c0, KERNEL_COUNTER.value - p0, res)
+        finally:
+            el.RAY_ROWS_FROM_GRID = True
+    (ca, pa, ra), (cb, pb, rb) = out[True], out[False]
+    a, b = ra.meta["equivalent_linear"], rb.meta["equivalent_linear"]
+    print(f"185 km/h solve, lazy ray rows vs all log rows (same run, load "
+          f"{os.getloadavg()[0]:.2f}): {ca:.2f} vs {cb:.2f} CPU-s (×{cb / ca:.2f}), {pa:,} vs "
+          f"{pb:,} kernel points; p2p {ra.peak_to_peak * 1e3:.3f} vs {rb.peak_to_peak * 1e3:.3f} "
+          f"mm, max |ΔG/G| {np.max(np.abs(a.modulus_ratio / b.modulus_ratio - 1)):.1e}")
 
 
 if __name__ == "__main__":

@@ -346,6 +346,10 @@ RAY_MARGIN_ROWS = 6
 k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-peak
 (tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
 
+RAY_ROWS_FROM_GRID = True
+""":func:`ray_moving_solution` evaluates its ray lazily (:meth:`RayReceptance._cover`); False:
+all log rows from the lowest frequency, as in session 9 (the benchmark's same-run comparison)."""
+
 ROW_MERGE_REL = 1e-3
 """A requested row within this relative distance of a row already evaluated is not added."""
 
@@ -370,6 +374,15 @@ class RayReceptance:
     the same cubic spline of k_x·F in log k_x, the same signs), so that ``zz`` and — for Model 1
     with the axial DOF (EA set) — ``xx`` and ``xz`` are those the moving solver uses, and the
     coupled receptance is the track's own ``rail_receptance`` (the 2×2 inverse with EA).
+
+    The rows are evaluated on first use, for the wavenumbers asked for (:meth:`_cover`): where
+    the log rows would be denser than the moving grid (below k_x ≈ Δk/omega_rel) the grid's own
+    wavenumbers are the rows (the spline passes through the kernel there), above it the log
+    rows, and below the smallest wavenumber asked for nothing but a margin. On Ledsgaard's
+    strain-compatible profile at 185 km/h: 44 k kernel points instead of 107 k ("full"), 7.8 k
+    instead of 16 k ("coarse"), the peak-to-peak equal to 1e-8. ``k_min`` (rad/m) instead
+    evaluates every log row from ``k_min`` up front, and only those (the reference form: 0 gives
+    the ray of all log rows).
     """
 
     def __init__(self, profile: SoilProfile, track: Any, speed: float, coupling: str = "bell",
@@ -494,12 +507,15 @@ class RayReceptance:
         return self.soil.is_undamped and track_is_undamped(self.track)
 
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
-                stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
+                stride: int | None = None) -> CentrelineStrains:
         """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
         ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
         every ``stride``-th log row ω_m/v (the strips have their own kernel call), from the
         last one at or below the grid's first wavenumber (linear interpolation in log k_x:
         the rows below it never enter)."""
+        # the module's value at call time (a default argument would freeze it at import,
+        # and the benchmark's comparison of strides would compare the stride with itself)
+        stride = STRAIN_ROW_STRIDE if stride is None else int(stride)
         kr = self._kr
         n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
         lo = int(np.searchsorted(kr, float(np.min(grid.k[grid.k > 0])), side="right")) - 1
@@ -580,7 +596,8 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
     from ..solvers.moving import load_spectrum_on_grid, solve_moving
 
     _check_model1(track)
-    rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table)
+    rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table,
+                        k_min=None if RAY_ROWS_FROM_GRID else 0.0)
     with _warnings.catch_warnings():
         _warnings.simplefilter("ignore")
         sol = solve_moving(rec, train, speed)
