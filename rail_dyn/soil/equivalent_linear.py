@@ -80,6 +80,7 @@ import math
 import threading
 import warnings as _warnings
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -346,6 +347,11 @@ RAY_MARGIN_ROWS = 6
 k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-peak
 (tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
 
+PARALLEL_STRAINS = True
+""":func:`ray_moving_solution` computes the strain strips in a second thread beside the moving
+solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False: one after the
+other."""
+
 RAY_ROWS_FROM_GRID = True
 """:func:`ray_moving_solution` evaluates its ray lazily (:meth:`RayReceptance._cover`); False:
 all log rows from the lowest frequency, as in session 9 (the benchmark's same-run comparison)."""
@@ -413,6 +419,8 @@ class RayReceptance:
         self._table: Any = None
         self.ray: Any = None
         self.rows = self._kr[:0]
+        self._strip_depths: np.ndarray | None = None
+        self._strip_rows: dict[int, dict[str, np.ndarray]] = {}
         self._fixed = k_min is not None
         if self._fixed:
             self._first = max(int(np.searchsorted(self._kr, float(k_min), side="right")) - 1
@@ -506,25 +514,49 @@ class RayReceptance:
 
         return self.soil.is_undamped and track_is_undamped(self.track)
 
+    def strain_rows(self, k_first: float, stride: int | None = None) -> np.ndarray:
+        """Indices into the log rows ω_m/v of the strain strips: every ``stride``-th row
+        (default :data:`STRAIN_ROW_STRIDE`, read at call time) and the last one with F ≠ 0,
+        from the last of them at or below ``k_first`` (rad/m, the grid's first wavenumber:
+        the linear interpolation in log k_x never uses a row below it)."""
+        stride = STRAIN_ROW_STRIDE if stride is None else int(stride)
+        kr = self._kr
+        n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
+        lo = int(np.searchsorted(kr, float(k_first), side="right")) - 1
+        idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+        return idx[idx >= idx[max(int(np.searchsorted(idx, lo, side="right")) - 1, 0)]]
+
+    def strain_strips(self, idx: np.ndarray, depths: np.ndarray) -> dict[str, np.ndarray]:
+        """The strips of :func:`_ray_strips` (``F`` (n,), ``exx``… (n_z, n)) on the log rows
+        ``idx`` at ``depths``; rows computed before for the same depths are reused (the
+        prefetch of :func:`ray_moving_solution`), the others computed now."""
+        depths = np.asarray(depths, dtype=float)
+        if self._strip_depths is None or not np.array_equal(self._strip_depths, depths):
+            self._strip_depths, self._strip_rows = depths.copy(), {}
+        missing = np.array([i for i in idx if int(i) not in self._strip_rows], dtype=int)
+        if missing.size:
+            got = _ray_strips(self.soil, self.speed, self._kr[missing], depths, self.coupling,
+                              self.sigma, self.resolution)
+            for j, i in enumerate(missing):
+                self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
+        cols = [self._strip_rows[int(i)] for i in idx]
+        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+
+    def prefetch_strains(self, depths: np.ndarray, k_first: float) -> None:
+        """Compute the strain strips for a grid whose first wavenumber is ``k_first`` ahead of
+        :meth:`strains` (they do not depend on the deflection: run beside the moving solve)."""
+        self.strain_strips(self.strain_rows(k_first), depths)
+
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
                 stride: int | None = None) -> CentrelineStrains:
         """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
         ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
-        every ``stride``-th log row ω_m/v (the strips have their own kernel call), from the
-        last one at or below the grid's first wavenumber (linear interpolation in log k_x:
-        the rows below it never enter)."""
-        # the module's value at call time (a default argument would freeze it at import,
-        # and the benchmark's comparison of strides would compare the stride with itself)
-        stride = STRAIN_ROW_STRIDE if stride is None else int(stride)
-        kr = self._kr
-        n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
-        lo = int(np.searchsorted(kr, float(np.min(grid.k[grid.k > 0])), side="right")) - 1
-        idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
-        idx = idx[idx >= idx[max(int(np.searchsorted(idx, lo, side="right")) - 1, 0)]]
-        rows = kr[idx]
-        strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
-                             float(self.track.bell_sigma), self.resolution)
-        return _strains_on_grid(grid, rows, strips, deflection, True, self.k_max, depths)
+        the rows of :meth:`strain_rows` (the strips have their own kernel call), as ratios
+        S/F."""
+        idx = self.strain_rows(float(np.min(grid.k[grid.k > 0])), stride)
+        strips = self.strain_strips(idx, np.asarray(depths, dtype=float))
+        return _strains_on_grid(grid, self._kr[idx], strips, deflection, True, self.k_max,
+                                np.asarray(depths, dtype=float))
 
 
 def contact_forces(track: Any, k: np.ndarray, speed: float, flex: Any,
@@ -598,10 +630,28 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
     _check_model1(track)
     rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table,
                         k_min=None if RAY_ROWS_FROM_GRID else 0.0)
-    with _warnings.catch_warnings():
-        _warnings.simplefilter("ignore")
-        sol = solve_moving(rec, train, speed)
     depths = np.atleast_1d(np.asarray(depths, dtype=float))
+    prefetch = None
+    if depths.size and PARALLEL_STRAINS:
+        # the strain strips depend on the profile only: compute them beside the moving solve
+        # (the compiled kernel releases the GIL), for the grid rule's first window (a longer
+        # one asks for its few lower rows in rec.strains)
+        from ..solvers.grids import MIN_MARGIN_SOIL
+
+        length = float(max(train.positions) - min(train.positions))
+        pool = ThreadPoolExecutor(max_workers=1)
+        prefetch = pool.submit(rec.prefetch_strains, depths,
+                               math.pi / (length + 2.0 * MIN_MARGIN_SOIL))
+        pool.shutdown(wait=False)
+    try:
+        with _warnings.catch_warnings():
+            _warnings.simplefilter("ignore")
+            sol = solve_moving(rec, train, speed)
+    finally:
+        if prefetch is not None:
+            wait([prefetch])      # never leave the worker running; its error is raised below
+    if prefetch is not None:
+        prefetch.result()
     if depths.size == 0:
         return sol, None
     k = sol.grid.k

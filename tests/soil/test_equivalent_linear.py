@@ -312,3 +312,28 @@ def test_ray_rows_from_the_grid_equal_all_rows():
             a2, b2 = recs[0].strip(k2).zz, recs[1].strip(k2).zz
             assert recs[0].rows.size > before
             assert np.abs(a2 - b2).max() < 1e-4 * np.abs(b2).max()
+
+
+def test_strain_strips_beside_the_moving_solve_equal_one_after_the_other(monkeypatch):
+    """The strain strips computed in a second thread beside the moving solve (for the grid
+    rule's first window) give the same strains as computed after it; rows below that window
+    (a grid on a longer window) are computed when asked for."""
+    import rail_dyn.soil.equivalent_linear as el
+
+    depths = np.array([0.5, 1.5, 3.0])
+    out = {}
+    for parallel in (True, False):
+        monkeypatch.setattr(el, "PARALLEL_STRAINS", parallel)
+        sol, st = el.ray_moving_solution(SOFT, TRACK, BOGIE, SPEED, depths)
+        out[parallel] = st
+    for name in ("exx", "eyy", "ezz", "gxz"):
+        np.testing.assert_allclose(getattr(out[True], name), getattr(out[False], name),
+                                   rtol=1e-12, atol=1e-15)
+    rec = el.RayReceptance(SOFT, TRACK, SPEED)
+    rec.prefetch_strains(depths, 0.01)
+    have = len(rec._strip_rows)
+    idx = rec.strain_rows(0.001)
+    strips = rec.strain_strips(idx, depths)
+    assert len(rec._strip_rows) > have and strips["ezz"].shape == (3, idx.size)
+    fresh = el.RayReceptance(SOFT, TRACK, SPEED).strain_strips(idx, depths)
+    np.testing.assert_allclose(strips["ezz"], fresh["ezz"], rtol=1e-12)
