@@ -127,10 +127,12 @@ def check(soil, track, train) -> None:
 
 
 class Phases:
-    """CPU seconds (``time.process_time``, all threads) and kernel points per phase of the
-    strain-compatible solves: the iteration's rays (coarse steps), its strain strips, its strain
-    amplitudes, and the final solution's ray — by wrapping the module's functions for the run
-    (instrumentation of this benchmark only)."""
+    """CPU seconds of the calling thread (``time.thread_time``: the strain strips run in a
+    second thread beside the moving solve, so process time would count them twice; numba's
+    own worker thread of the ≥ 16k-point full rays is not counted) and kernel points per phase
+    of the strain-compatible solves: the iteration's rays (coarse steps), its strain strips,
+    its strain amplitudes, and the final solution's ray — by wrapping the module's functions
+    for the run (instrumentation of this benchmark only)."""
 
     def __init__(self) -> None:
         import rail_dyn.soil.equivalent_linear as el
@@ -146,12 +148,14 @@ class Phases:
 
         def timed(name_of, f):
             def g(*a, **k):
-                p0, c0 = self.counter.value, time.process_time()
+                p0, c0 = self.counter.value, time.thread_time()
                 try:
                     return f(*a, **k)
                 finally:
                     name = name_of(a)
-                    self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
+                    self.cpu[name] = self.cpu.get(name, 0.0) + time.thread_time() - c0
+                    # the other thread's kernel points may fall into this window: the
+                    # strips count theirs by the points they evaluate (rows × live slownesses)
                     self.points[name] = self.points.get(name, 0) + self.counter.value - p0
                     self.calls[name] = self.calls.get(name, 0) + 1
             return g
@@ -176,7 +180,8 @@ class Phases:
                   f"{self.points[name]:>10,} kernel points in {self.calls[name]} calls")
         rest = total - sum(self.cpu.values())
         print(f"    {'rest':22s} {rest:6.1f} CPU-s ({rest / total:4.0%}) (moving solves, FFTs, "
-              "curves, grid rule)")
+              "curves, grid rule, numba's worker thread); kernel points per phase are "
+              "approximate (the two threads' calls overlap)")
 
 
 def main(argv: list[str]) -> None:

@@ -40,7 +40,14 @@ Cost: each iteration is a new soil used at one speed only, so the soil is evalua
 speed's ray alone (:class:`RayReceptance`: the moving table's ω rows k_x = ω/v and slowness
 steps, without the site-wide table for all speeds), at the coarse steps inside the iteration
 (``iteration_table``) and the caller's ``soil_table`` (default "full") for the final solution;
-the strain integrals on every third of those rows (:data:`STRAIN_ROW_STRIDE`).
+the ray's rows only where the moving grid needs them (below k_x ≈ Δk/omega_rel the grid's own
+wavenumbers, none below its first: 40–50 % of the points of all log rows, the same result to
+1e-8); the strain integrals on every third log row (:data:`STRAIN_ROW_STRIDE`; every row
+instead changes G by ≤ 0.48 % and the peak-to-peak by ≤ 0.11 % on Ledsgaard, 70–250 km/h),
+computed in a second thread beside the moving solve (:data:`PARALLEL_STRAINS`). Measured per
+iteration (Ledsgaard, 185 km/h, coarse steps): the ray ≈ 25 %, the strain strips ≈ 35 %, the
+strain amplitudes (convex hulls) ≈ 20 %, the moving solve and the rest ≈ 20 %; the final
+"full" solve costs about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
 
 Contact force and strains at depth
 ----------------------------------
