@@ -154,8 +154,7 @@ class Phases:
                 finally:
                     name = name_of(a)
                     self.cpu[name] = self.cpu.get(name, 0.0) + time.thread_time() - c0
-                    # the other thread's kernel points may fall into this window: the
-                    # strips count theirs by the points they evaluate (rows × live slownesses)
+                    # approximate: the other thread's kernel points may fall into this window
                     self.points[name] = self.points.get(name, 0) + self.counter.value - p0
                     self.calls[name] = self.calls.get(name, 0) + 1
             return g
