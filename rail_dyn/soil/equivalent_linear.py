@@ -764,6 +764,14 @@ class EquivalentLinearSolution:
         """Largest relative change of G called for by each iteration (–)."""
         return np.array([it.max_change for it in self.iterations])
 
+    @property
+    def distance_history(self) -> np.ndarray:
+        """The estimated largest relative distance of G to the strain-compatible G after each
+        iteration (–; :attr:`Iteration.distance`, the stopping test): the last entry is the
+        result's own statement of its accuracy (< ``tolerance``; the final solution is on the
+        moduli one step further, closer still)."""
+        return np.array([it.distance for it in self.iterations])
+
     def table(self) -> list[dict[str, float]]:
         """Rows per sublayer (SI units) for reports and exports."""
         return [dict(layer=s.layer, top=s.top, bottom=s.bottom, depth=float(d),

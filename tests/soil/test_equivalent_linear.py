@@ -339,3 +339,15 @@ def test_strain_strips_beside_the_moving_solve_equal_one_after_the_other(monkeyp
     # the slowness grid's far tail ends at k_max/ω of the lowest row of each batch: rows
     # computed in two batches differ from one batch in the last digits (1e-10) only
     np.testing.assert_allclose(strips["ezz"], fresh["ezz"], rtol=1e-8)
+
+
+def test_result_states_its_accuracy():
+    """The iteration history carries the estimated distance to the fixed point after every
+    iteration; the last is below the tolerance, and one more update from the converged moduli
+    calls for a change of G no larger than it (the moduli are strain-compatible to it)."""
+    model = EquivalentLinear(CURVES)
+    sol = model.solve(SOFT, TRACK, BOGIE, SPEED, start=np.ones(3))
+    d = sol.distance_history
+    assert d.size == len(sol.iterations) and d[-1] < model.tolerance <= d[0]
+    again = model.solve(SOFT, TRACK, BOGIE, SPEED, start=sol.modulus_ratio)
+    assert again.history[0] <= max(d[-1], 1e-9) * 1.5
