@@ -6,9 +6,11 @@ previous speed's moduli), Ledsgaard site, Model 1, X2000 axles, speeds 20–300 
 ``rd.speed_sweep(..., soil_model=ledsgaard_model(track))`` (with its refinement of the DAF
 maxima); target for 50 speeds ≤ 10 s. Each iteration is a new soil (new moduli) used at one
 speed: the soil is evaluated on that speed's ray only (``RayReceptance``, the coarse table's
-steps inside the iteration), the strains on every third row of it; the final solution per speed
-on the ray at the sweep's ``soil_table`` ("full" by default; ``--final coarse`` for the coarse
-steps). Prints the sweep, its wall and CPU time, the kernel points and the machine load.
+steps inside the iteration; its rows only where the moving grid needs them), the strains on
+every third log row, computed beside the moving solve in a second thread; the final solution
+per speed on the ray at the sweep's ``soil_table`` ("full" by default; ``--final coarse`` for
+the coarse steps). Prints the sweep, its wall and CPU time (``time.process_time``, all
+threads), the iterations, the kernel points, ``uptime`` and the machine load.
 
 ``--check``: also the Ledsgaard figures at 70, 185 and 200 km/h (peaks, ratio 200/70, strain and
 G/G_max in the organic clay, the longitudinal contact force) with the default (EA-set) Model 1 and
