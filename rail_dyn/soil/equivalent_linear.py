@@ -175,14 +175,15 @@ class CentrelineStrains:
         of cyclic tests (half the double amplitude), which for a one-sided quasi-static pulse is
         half the peak and for a wave of ± A is A.
 
-        The half range is computed without the pairs (on the vertices of the convex hull of
-        the (a, b, c) samples): γ is a seminorm of the strain, the
+        The half range is computed without the pairs: γ is a seminorm of the strain, the
         largest of a family of linear functionals of (a, b, c) (:meth:`_coordinates`) —
         maximum shear: 2(a cos θ + b sin θ) and a cos θ + b sin θ + c; octahedral: ⅔√6 times
         the unit vectors u of (a, b, c/√3) — so max over pairs of γ(ε₁ − ε₂) is the largest
-        width (max − min over x′) of these functionals, over :data:`HALF_RANGE_DIRECTIONS`
-        directions (relative error ≤ 1 − cos(½ of their spacing): 1.5e-4 for maximum shear,
-        ≈ 2e-3 for octahedral)."""
+        width (max − min over x′) of these functionals. Maximum shear
+        (:func:`_max_shear_half_range`): a branch-and-bound over θ, every sublayer's width
+        certified to relative error ≤ :data:`HALF_RANGE_RTOL` (a lower bound). Octahedral: the
+        vertices of the convex hull of the (a, b, c) samples against
+        :data:`HALF_RANGE_DIRECTIONS`·8 unit vectors (relative error ≈ 2e-3)."""
         if amplitude == "peak":
             return self.shear_strain(measure).max(axis=1)
         if amplitude != "half_range":
@@ -191,9 +192,11 @@ class CentrelineStrains:
         if measure not in STRAIN_MEASURES:
             raise SoilInputError(f"unknown strain measure {measure!r}; use one of "
                                  f"{STRAIN_MEASURES}", field="strain_measure")
+        q = self._coordinates()                                   # (3, n_z, n_x)
+        if measure == "max_shear":
+            return np.array([_max_shear_half_range(q[:, i].T) for i in range(self.depth.size)])
         from scipy.spatial import ConvexHull, QhullError
 
-        q = self._coordinates()                                   # (3, n_z, n_x)
         A = _half_range_functionals(measure)                      # (3, n_f)
         out = np.empty(self.depth.size)
         for i in range(self.depth.size):
@@ -215,10 +218,66 @@ class CentrelineStrains:
         return out
 
 
+HALF_RANGE_RTOL = 1e-6
+"""Relative error bound of the maximum-shear half range (:func:`_max_shear_half_range`)."""
+
+HALF_RANGE_START = 12
+"""Directions θ per family at the first level of :func:`_max_shear_half_range` (15° apart for
+the in-plane family over [0, π), 30° for the other over [0, 2π))."""
+
+
+def _max_shear_half_range(pts: np.ndarray, rtol: float | None = None) -> float:
+    """½·max over pairs x′₁, x′₂ of γ_max(ε(x′₁) − ε(x′₂)) for the samples ``pts`` (n, 3) of
+    (a, b, c) (:meth:`CentrelineStrains._coordinates`), to relative error ≤ ``rtol`` (default
+    :data:`HALF_RANGE_RTOL`), never above the true value.
+
+    With p = (a, b): γ_max(Δ) = max(2|Δp|, |Δp| + |Δc|), so the quantity is ½·max over θ of the
+    widths w(θ) (max − min over the samples) of f₁ = 2 p·u_θ (θ ∈ [0, π)) and f₂ = p·u_θ + c
+    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ). Bound: if the best pair's Δp points within δ of θ_j
+    (ordered so that Δc ≥ 0), w(θ_j) ≥ |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction
+    interval of half-width δ whose centre has w(θ_j) < cos δ·(the best width found) cannot hold
+    the maximum and is dropped, the others are split in four, until 1 − cos δ ≤ ``rtol``. The
+    samples are pruned per level (exactly): within the interval f_θ − f_θj = p·(u_θ − u_θj) is
+    at most s·R·2 sin(δ/2) in size (R the largest |p| about the mean, s = 2 or 1), so only
+    samples within twice that of an extreme of f_θj can be an extreme of f_θ."""
+    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
+    pts = np.asarray(pts, dtype=float).T         # (3, n): reductions along contiguous rows
+    pts = pts - pts.mean(axis=1, keepdims=True)  # widths do not depend on the origin
+    if not np.any(pts):
+        return 0.0
+    R = float(np.sqrt(pts[0] ** 2 + pts[1] ** 2).max())
+    n0 = HALF_RANGE_START
+    # directions: angle, family scale s (2: in-plane f₁, 1: f₂) and c-weight t (0 / 1)
+    theta = np.r_[np.pi * (np.arange(n0) + 0.5) / n0, 2 * np.pi * (np.arange(n0) + 0.5) / n0]
+    scale = np.r_[np.full(n0, 2.0), np.ones(n0)]
+    half = np.r_[np.full(n0, 0.5 * np.pi / n0), np.full(n0, np.pi / n0)]   # δ per direction
+    best = 0.0
+    while True:
+        D = np.stack([scale * np.cos(theta), scale * np.sin(theta), (scale == 1.0) * 1.0])
+        vals = D.T @ pts                                          # (n_dir, n)
+        hi, lo = vals.max(axis=1), vals.min(axis=1)
+        w = hi - lo
+        best = max(best, float(w.max()))
+        keep = w >= np.cos(half) * best
+        if np.all(1.0 - np.cos(half[keep]) <= rtol):
+            return 0.5 * best
+        theta, scale, half = theta[keep], scale[keep], half[keep]
+        margin = 2.0 * scale * R * 2.0 * np.sin(0.5 * half)
+        vk, hk, lk = vals[keep], hi[keep, None], lo[keep, None]
+        m = margin[:, None]
+        near = np.any((vk >= hk - m) | (vk <= lk + m), axis=0)
+        pts = pts[:, near]
+        # split every interval kept into four of half the quarter width
+        off = np.array([-1.5, -0.5, 0.5, 1.5])
+        theta = (theta[:, None] + off[None, :] * (0.5 * half)[:, None]).ravel()
+        scale = np.repeat(scale, 4)
+        half = np.repeat(0.25 * half, 4)
+
+
 HALF_RANGE_DIRECTIONS = 180
-"""Angles θ over [0, 2π) (2°: relative error ≤ 1 − cos 1° = 1.5e-4) of the half-range
-functionals of maximum shear; the octahedral measure uses 8·180 unit vectors of a Fibonacci
-sphere (≈ 2e-3)."""
+"""The octahedral half range uses 8·180 unit vectors of a Fibonacci sphere (≈ 2e-3); the
+maximum-shear functionals at 2° (1 − cos 1° = 1.5e-4) are :func:`_half_range_functionals`'
+reference form (the half range itself comes from :func:`_max_shear_half_range`)."""
 
 
 def _half_range_functionals(measure: str) -> np.ndarray:

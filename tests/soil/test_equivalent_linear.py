@@ -197,18 +197,23 @@ def test_dict_round_trip_and_unknown_key():
 
 # ---------------------------------------------------------------- the fast paths
 def test_half_range_without_pairs_equals_the_pairwise_maximum():
-    """The half-range amplitude from the convex hull and the functionals equals ½·max over all
-    pairs of γ(ε(x₁) − ε(x₂)) (brute force) to the stated direction error."""
-    from rail_dyn.soil.equivalent_linear import CentrelineStrains
+    """The half-range amplitude without the pairs (maximum shear: the branch-and-bound over
+    directions; octahedral: convex hull and functionals) equals ½·max over all pairs of
+    γ(ε(x₁) − ε(x₂)) (brute force) to the stated error, from below. Depth 2 has ε_yy chosen so
+    that c = ε_yy − ½(ε_xx + ε_zz) = 0 (the in-plane family 2|Δp| decides), depth 3 a large
+    ε_yy (the family |Δp| + |Δc| decides)."""
+    from rail_dyn.soil.equivalent_linear import HALF_RANGE_RTOL, CentrelineStrains
 
     rng = np.random.default_rng(7)
     n = 120
-    comps = [rng.normal(size=(2, n)).cumsum(axis=1) for _ in range(4)]
-    s = CentrelineStrains(np.arange(n) * 0.5, np.array([1.0, 2.0]), *comps)
+    comps = [rng.normal(size=(4, n)).cumsum(axis=1) for _ in range(4)]
+    comps[1][2] = 0.5 * (comps[0][2] + comps[2][2])
+    comps[1][3] *= 5.0
+    s = CentrelineStrains(np.arange(n) * 0.5, np.array([1.0, 2.0, 3.0, 4.0]), *comps)
     stack = np.stack([s.exx, s.eyy, s.ezz, s.gxz])
-    for measure, rtol in (("max_shear", 2e-4), ("octahedral", 3e-3)):
+    for measure, rtol in (("max_shear", 2 * HALF_RANGE_RTOL), ("octahedral", 3e-3)):
         brute = []
-        for i in range(2):
+        for i in range(4):
             c = stack[:, i]
             d = c[:, :, None] - c[:, None, :]
             e1, e2, e3 = CentrelineStrains(s.x[:1], s.depth[:1], *d).principal()
