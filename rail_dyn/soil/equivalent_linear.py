@@ -113,6 +113,10 @@ RATIO_FLOOR = 1e-3
 """Smallest G/G_max an iteration step may reach (keeps a runaway step from a zero modulus)."""
 ANDERSON_MEMORY = 4
 """Iterations remembered by the Anderson-accelerated step (:meth:`EquivalentLinear._step`)."""
+SECANT_SLOPE_MAX = 0.8
+"""Largest slope of the map G → G(strains) per sublayer that the secant step and the stopping
+test assume (a step Δ is ≤ Δ/(1 − 0.8) = 5Δ from the fixed point): after the first iteration,
+which measures no slope, the estimated distance is 5× the step."""
 MAX_STEP_FACTOR = 3.0
 """Largest factor by which one iteration step may change a modulus."""
 
@@ -1114,7 +1118,12 @@ class EquivalentLinear:
             # secant estimate from the last two iterations (Anderson's extrapolation from far
             # iterates can understate it)
             distance = np.abs(step)
-            if prev is not None:
+            if prev is None:
+                # one iteration measures no slope: the step understates the distance by
+                # 1/(1 − s) for the map's slope s (Ledsgaard 160 km/h: 0.67 % asked for, 2.0 %
+                # true): take the largest slope the secant step admits, SECANT_SLOPE_MAX
+                distance = distance / (1.0 - SECANT_SLOPE_MAX)
+            else:
                 distance = np.maximum(distance, np.abs(self._secant_step(
                     ratio, target, prev, limit=False)))
             prev = (ratio, target)
@@ -1180,13 +1189,14 @@ class EquivalentLinear:
         """The fallback step (and the distance estimate of the stopping test): substitution
         ``target − ratio`` accelerated per sublayer by the secant slope s of the map
         ratio → target between ``prev`` and now (Steffensen): step = (target − ratio)/(1 − s),
-        s clipped to [0, 0.8]; with ``limit`` the step is limited to halving or doubling G."""
+        s clipped to [0, :data:`SECANT_SLOPE_MAX`]; with ``limit`` the step is limited to
+        halving or doubling G."""
         resid = target - ratio
         r0, t0 = prev
         dr = ratio - r0
         ok = np.abs(dr) > 1e-12
         slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
-        step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
+        step = resid / (1.0 - np.clip(slope, 0.0, SECANT_SLOPE_MAX))
         return np.clip(step, -0.5 * ratio, ratio) if limit else step
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],

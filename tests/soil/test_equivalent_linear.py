@@ -356,3 +356,24 @@ def test_result_states_its_accuracy():
     assert d.size == len(sol.iterations) and d[-1] < model.tolerance <= d[0]
     again = model.solve(SOFT, TRACK, BOGIE, SPEED, start=sol.modulus_ratio)
     assert again.history[0] <= max(d[-1], 1e-9) * 1.5
+
+
+def test_accepted_result_is_within_tolerance_of_the_fixed_point():
+    """"Every modulus changes < 1 %" is true of the result: the accepted moduli are within the
+    tolerance of the fixed point (measured by iterating on to 1e-5), from a cold start and from
+    a start 3 % off the fixed point (where one update asks for less than 1 %, but the true
+    distance is larger: the first iteration is accepted only at a fifth of the tolerance)."""
+    exact = EquivalentLinear(CURVES, tolerance=1e-5).solve(SOFT, TRACK, BOGIE, SPEED,
+                                                            start=np.ones(3))
+    model = EquivalentLinear(CURVES)
+    near = np.minimum(exact.modulus_ratio * 1.02, 1.0)
+    for start in (np.ones(3), near):
+        sol = model.solve(SOFT, TRACK, BOGIE, SPEED, start=start)
+        true = np.max(np.abs(sol.modulus_ratio / exact.modulus_ratio - 1.0))
+        assert true < model.tolerance
+        assert sol.distance_history[-1] < model.tolerance
+    # from the near start one update asks for less than the tolerance, yet it is not accepted
+    first = EquivalentLinear(CURVES, max_iterations=1)
+    with pytest.raises(EquivalentLinearError) as err:
+        first.solve(SOFT, TRACK, BOGIE, SPEED, start=near)
+    assert err.value.history[0] < model.tolerance
