@@ -250,6 +250,10 @@ def main(argv: list[str]) -> None:
           f"({n_it / len(table):.1f} per solve), {cpu / len(table):.2f} CPU-s per solve, "
           f"{KERNEL_COUNTER.value - points0:,} kernel points")
     phases.report(cpu)
+    flagged = sorted(v for speeds_ in model._ambiguous.values() for v in speeds_)
+    print("speeds with two strain-compatible states (the warm-started one in the table, the "
+          "one from the small-strain moduli differs): "
+          + (", ".join(f"{ms_to_kmh(v):.1f}" for v in flagged) or "none") + " km/h")
     print(f"load after: {os.getloadavg()}")
     if "--compare" in argv:
         compare_rays(soil, track, train)

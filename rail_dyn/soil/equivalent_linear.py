@@ -88,7 +88,7 @@ import threading
 import warnings as _warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -113,6 +113,13 @@ RATIO_FLOOR = 1e-3
 """Smallest G/G_max an iteration step may reach (keeps a runaway step from a zero modulus)."""
 ANDERSON_MEMORY = 4
 """Iterations remembered by the Anderson-accelerated step (:meth:`EquivalentLinear._step`)."""
+JUMP_LOG = 0.3
+"""|Δ ln G| (≈ 35 %) between a warm start and its result, or between two neighbouring speeds,
+above which a speed is checked for a second strain-compatible state
+(:meth:`EquivalentLinear._check_branch`)."""
+BRANCH_LOG = 0.1
+"""|Δ ln G| (≈ 10 %, ten times the tolerance) above which two converged states are different
+strain-compatible states."""
 SECANT_SLOPE_MAX = 0.8
 """Largest slope of the map G → G(strains) per sublayer that the secant step and the stopping
 test assume (a step Δ is ≤ Δ/(1 − 0.8) = 5Δ from the fixed point): after the first iteration,
@@ -821,6 +828,15 @@ class EquivalentLinearSolution:
     mean_stress: np.ndarray
     iterations: tuple[Iteration, ...]
     strain_measure: str
+    alternatives: tuple[EquivalentLinearSolution, ...] = ()
+
+    @property
+    def ambiguous(self) -> bool:
+        """Two strain-compatible states at this speed: the iteration from the small-strain
+        moduli converged to another state (``alternatives``) than this one, warm-started from
+        a neighbouring speed (:meth:`EquivalentLinear.solve`). The result then depends on the
+        order of a sweep; both are strain-compatible."""
+        return bool(self.alternatives)
 
     @property
     def history(self) -> np.ndarray:
@@ -920,6 +936,7 @@ class EquivalentLinear:
         # the warm-start memo and its lock are state, not settings: plain attributes, so that
         # the fields (and any fingerprint made of them) stay those of the settings
         object.__setattr__(self, "_memo", {})
+        object.__setattr__(self, "_ambiguous", {})
         object.__setattr__(self, "_lock", threading.Lock())
         specs = self.curves
         if isinstance(specs, Mapping) or not isinstance(specs, Sequence):
@@ -1055,10 +1072,62 @@ class EquivalentLinear:
                 starts.append(nearest)
         for s in starts:
             try:
-                return self._solve_from(soil, track, train, speed, start=s, **kw)
+                sol = self._solve_from(soil, track, train, speed, start=s, **kw)
             except EquivalentLinearError:
                 continue
+            return self._check_branch(sol, s, solved, soil, track, train, speed, kw)
         return self._solve_from(soil, track, train, speed, start=None, **kw)
+
+    def _check_branch(self, sol: EquivalentLinearSolution, start: np.ndarray,
+                      solved: Mapping[float, np.ndarray], soil: SoilProfile, track: Any,
+                      train: Any, speed: float,
+                      kw: Mapping[str, Any]) -> EquivalentLinearSolution:
+        """A warm-started ``sol`` near a jump of the strain-compatible state between speeds —
+        its converged moduli differ from its start, or its two solved neighbours differ from
+        each other, by more than :data:`JUMP_LOG` in ln G somewhere, or a neighbour was
+        ambiguous — is iterated again from the small-strain moduli and from either
+        neighbour's state; the states found that differ (ln G by more than
+        :data:`BRANCH_LOG`) from the warm-started one and each other go to ``alternatives``
+        (``ambiguous``); the result and the memo keep the warm-started state. Ledsgaard (X2000) has
+        two states between about 84.8 and 88 km/h."""
+        v = float(speed)
+        key = (soil, track, train, kw["coupling"], kw["f_max"])
+        lo = [u for u in solved if u < v]
+        hi = [u for u in solved if u > v]
+        x = np.log(sol.modulus_ratio)
+        near = False
+        if np.max(np.abs(x - np.log(start))) > JUMP_LOG:
+            near = True
+        if lo and hi:
+            a, b = solved[max(lo)], solved[min(hi)]
+            near = near or np.max(np.abs(np.log(a / b))) > JUMP_LOG
+        with self._lock:
+            flagged = self._ambiguous.get(key, set())
+            near = near or bool({max(lo, default=None), min(hi, default=None)} & flagged)
+        if not near:
+            return sol
+        # every start that can lead to another state: the small-strain moduli (from above:
+        # the stiffest state) and the states of the neighbours on either side
+        starts = [None] + [solved[u] for u in (max(lo, default=None), min(hi, default=None))
+                           if u is not None]
+        found: list[EquivalentLinearSolution] = []
+        for st in starts:
+            if st is not None and np.max(np.abs(np.log(st) - np.log(start))) < 1e-12:
+                continue
+            try:
+                other = self._solve_from(soil, track, train, speed, start=st, **kw)
+            except EquivalentLinearError:
+                continue
+            xs = [x] + [np.log(f.modulus_ratio) for f in found]
+            if all(np.max(np.abs(np.log(other.modulus_ratio) - y)) > BRANCH_LOG for y in xs):
+                found.append(other)
+        with self._lock:   # the memo keeps the warm-started state (the sweep's continuity)
+            self._memo.setdefault(key, {})[v] = sol.modulus_ratio.copy()
+            if found:
+                self._ambiguous.setdefault(key, set()).add(v)
+                return replace(sol, alternatives=tuple(found))
+            self._ambiguous.get(key, set()).discard(v)
+        return sol
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
@@ -1301,8 +1370,10 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
     """Peaks of the strain-compatible solution at every speed of ``speeds`` (m/s, ascending:
     each starts from the nearest solved speed's moduli) → pandas DataFrame with the columns of
     ``rd.speed_sweep`` (speed, peak_up, peak_down, peak_to_peak m, daf –) plus ``converged``
-    (bool) and ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
-    smallest G/G_max over the sublayers). A speed whose iteration does not converge gives NaN
+    (bool), ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
+    smallest G/G_max over the sublayers) and ``ambiguous`` (bool: a second strain-compatible
+    state exists at that speed, :attr:`EquivalentLinearSolution.ambiguous`, named in
+    ``attrs["warnings"]``). A speed whose iteration does not converge gives NaN
     peaks (and its message in ``attrs["warnings"]``) instead of failing the whole sweep; the
     DAF is relative to the first converged speed. ``check()``, if given, is called before
     each speed (a caller's cancellation raises there). ``options`` go to ``rd.simulate``."""
@@ -1320,13 +1391,21 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
                 res = simulate(soil, track, train, float(v), soil_model=model, **options)
         except EquivalentLinearError as err:
             notes.append(str(err))
-            rows.append((v, math.nan, math.nan, math.nan, False, math.nan, math.nan))
+            rows.append((v, math.nan, math.nan, math.nan, False, math.nan, math.nan, False))
             continue
         sol = res.meta["equivalent_linear"]
+        if sol.ambiguous:
+            other = sol.alternatives[0]
+            notes.append(f"two strain-compatible states at {v:.4g} m/s: this sweep's (warm "
+                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and the one from "
+                         f"the small-strain moduli (min G/G_max {other.modulus_ratio.min():.3f})"
+                         "; the result depends on the sweep's order")
         rows.append((v, res.peak_up, res.peak_down, res.peak_to_peak, True,
-                     float(sol.effective_strain.max()), float(sol.modulus_ratio.min())))
+                     float(sol.effective_strain.max()), float(sol.modulus_ratio.min()),
+                     sol.ambiguous))
     frame = pd.DataFrame(rows, columns=["speed", "peak_up", "peak_down", "peak_to_peak",
-                                        "converged", "max_strain", "min_modulus_ratio"])
+                                        "converged", "max_strain", "min_modulus_ratio",
+                                        "ambiguous"])
     ok = frame["peak_to_peak"].to_numpy()
     ref = next((p for p in ok if math.isfinite(p) and p > 0), math.nan)
     frame.insert(4, "daf", ok / ref)

@@ -377,3 +377,26 @@ def test_accepted_result_is_within_tolerance_of_the_fixed_point():
     with pytest.raises(EquivalentLinearError) as err:
         first.solve(SOFT, TRACK, BOGIE, SPEED, start=near)
     assert err.value.history[0] < model.tolerance
+
+
+def test_two_strain_compatible_states_are_flagged():
+    """Ledsgaard (X2000, default Model 1): between ~84.8 and 88 km/h the iteration from the
+    small-strain moduli and the one warm-started from the soft state above the jump converge
+    to different states. Solved in the order 82.9, 88.6, 85.3 km/h (a jump between the first
+    two), the last is flagged ambiguous and carries the other state; the states differ by more
+    than 20 % in the smallest G/G_max, and each is strain-compatible to the tolerance."""
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+    from rail_dyn.units import kmh_to_ms
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    model = ledsgaard_model(track)
+    below, above = (model.solve(soil, track, train, kmh_to_ms(v)) for v in (82.9, 88.6))
+    assert not below.ambiguous
+    assert np.max(np.abs(np.log(below.modulus_ratio / above.modulus_ratio))) > 0.3
+    sol = model.solve(soil, track, train, kmh_to_ms(85.3))
+    assert sol.ambiguous
+    lows = sorted(np.min(s.modulus_ratio) for s in (sol,) + sol.alternatives)
+    assert lows[-1] > 1.2 * lows[0]
+    for s in (sol,) + sol.alternatives:
+        assert s.distance_history[-1] < model.tolerance
