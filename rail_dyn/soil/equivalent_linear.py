@@ -28,8 +28,18 @@ Iteration (:meth:`EquivalentLinear.solve`)
    (:meth:`EquivalentLinear._step`; the sublayers are coupled through the one surface wave they
    all soften, and plain substitution creeps when the strains feed back strongly near the
    critical speed, stopping with its 1 % step several per cent away from the fixed point), with
-   a restart by a per-sublayer secant step whenever the residual grows. The result is one more
-   linear solution on the last (fixed-point) moduli.
+   a restart by a per-sublayer secant step whenever the residual grows. The stopping test is
+   the *estimated distance* to the fixed point (the step, or the per-sublayer secant
+   extrapolation if larger; after a single iteration, which measures no slope, 5× the step:
+   :data:`SECANT_SLOPE_MAX`), so that the accepted moduli are within ``tolerance`` of the
+   strain-compatible ones. The result is one more linear solution on the last (fixed-point)
+   moduli.
+5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
+   and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
+   peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
+   small-strain moduli and from either neighbour's state; a different state found is kept in
+   :attr:`EquivalentLinearSolution.alternatives` and the speed flagged ``ambiguous``
+   (:meth:`EquivalentLinear._check_branch`); which one a sweep reports depends on its order.
 
 Sweeps: every speed iterates on its own, starting from the moduli the same model converged to for
 the nearest speed already solved with the same soil, track, train and coupling (a memo inside the
@@ -45,9 +55,10 @@ wavenumbers, none below its first: 40–50 % of the points of all log rows, the 
 1e-8); the strain integrals on every third log row (:data:`STRAIN_ROW_STRIDE`; every row
 instead changes G by ≤ 0.48 % and the peak-to-peak by ≤ 0.11 % on Ledsgaard, 70–250 km/h),
 computed in a second thread beside the moving solve (:data:`PARALLEL_STRAINS`). Measured per
-iteration (Ledsgaard, 185 km/h, coarse steps): the ray ≈ 25 %, the strain strips ≈ 35 %, the
-strain amplitudes (convex hulls) ≈ 20 %, the moving solve and the rest ≈ 20 %; the final
-"full" solve costs about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
+iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
+≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
+directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
+about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
 
 Contact force and strains at depth
 ----------------------------------
