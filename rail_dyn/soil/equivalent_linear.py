@@ -1097,7 +1097,8 @@ class EquivalentLinear:
         its converged moduli differ from its start, or its two solved neighbours differ from
         each other, by more than :data:`JUMP_LOG` in ln G somewhere, or a neighbour was
         ambiguous — is iterated again from the small-strain moduli and from either
-        neighbour's state; the states found that differ (ln G by more than
+        neighbour's state (unless within :data:`BRANCH_LOG` of the start or the result); the
+        states found that differ (ln G by more than
         :data:`BRANCH_LOG`) from the warm-started one and each other go to ``alternatives``
         (``ambiguous``); the result and the memo keep the warm-started state. Ledsgaard (X2000) has
         two states between about 84.8 and 88 km/h."""
@@ -1123,7 +1124,10 @@ class EquivalentLinear:
                            if u is not None]
         found: list[EquivalentLinearSolution] = []
         for st in starts:
-            if st is not None and np.max(np.abs(np.log(st) - np.log(start))) < 1e-12:
+            # a neighbour's state on the branch of the result (or the start itself) only
+            # leads back to it
+            if st is not None and min(np.max(np.abs(np.log(st) - y)) for y in
+                                      (x, np.log(start))) < BRANCH_LOG:
                 continue
             try:
                 other = self._solve_from(soil, track, train, speed, start=st, **kw)
