@@ -197,18 +197,23 @@ def test_dict_round_trip_and_unknown_key():
 
 # ---------------------------------------------------------------- the fast paths
 def test_half_range_without_pairs_equals_the_pairwise_maximum():
-    """The half-range amplitude from the convex hull and the functionals equals ½·max over all
-    pairs of γ(ε(x₁) − ε(x₂)) (brute force) to the stated direction error."""
-    from rail_dyn.soil.equivalent_linear import CentrelineStrains
+    """The half-range amplitude without the pairs (maximum shear: the branch-and-bound over
+    directions; octahedral: convex hull and functionals) equals ½·max over all pairs of
+    γ(ε(x₁) − ε(x₂)) (brute force) to the stated error, from below. Depth 2 has ε_yy chosen so
+    that c = ε_yy − ½(ε_xx + ε_zz) = 0 (the in-plane family 2|Δp| decides), depth 3 a large
+    ε_yy (the family |Δp| + |Δc| decides)."""
+    from rail_dyn.soil.equivalent_linear import HALF_RANGE_RTOL, CentrelineStrains
 
     rng = np.random.default_rng(7)
     n = 120
-    comps = [rng.normal(size=(2, n)).cumsum(axis=1) for _ in range(4)]
-    s = CentrelineStrains(np.arange(n) * 0.5, np.array([1.0, 2.0]), *comps)
+    comps = [rng.normal(size=(4, n)).cumsum(axis=1) for _ in range(4)]
+    comps[1][2] = 0.5 * (comps[0][2] + comps[2][2])
+    comps[1][3] *= 5.0
+    s = CentrelineStrains(np.arange(n) * 0.5, np.array([1.0, 2.0, 3.0, 4.0]), *comps)
     stack = np.stack([s.exx, s.eyy, s.ezz, s.gxz])
-    for measure, rtol in (("max_shear", 2e-4), ("octahedral", 3e-3)):
+    for measure, rtol in (("max_shear", 2 * HALF_RANGE_RTOL), ("octahedral", 3e-3)):
         brute = []
-        for i in range(2):
+        for i in range(4):
             c = stack[:, i]
             d = c[:, :, None] - c[:, None, :]
             e1, e2, e3 = CentrelineStrains(s.x[:1], s.depth[:1], *d).principal()
@@ -273,3 +278,125 @@ def test_settings_not_the_memo_make_the_model():
     before = repr([getattr(model, n) for n in sorted(names - {"strain_function"})])
     model.solve(SOFT, TRACK, BOGIE, SPEED)
     assert repr([getattr(model, n) for n in sorted(names - {"strain_function"})]) == before
+
+
+def test_ray_rows_from_the_grid_equal_all_rows():
+    """The ray evaluated lazily (the moving grid's own wavenumbers as rows where the log rows
+    would be denser, nothing below the grid but a margin) against all log rows of the ray (the
+    spline through them, as before): Ledsgaard at 185 km/h and the soft test profile at 40 m/s,
+    the peak-to-peak within 1e-5 and the strip flexibility on the grid within 1e-4 of its
+    largest value, with fewer than 60 % of the kernel points; a request on a window twice as
+    long (Δk/2, as the grid rule's doubling asks) adds its rows and still agrees."""
+    from rail_dyn.soil.equivalent_linear import RayReceptance
+    from rail_dyn.soil.green import KERNEL_COUNTER
+    from rail_dyn.solvers.moving import solve_moving
+
+    cases = [(rd.presets.site("ledsgaard"), rd.presets.track("model1"), rd.trains.x2000("axle"),
+              kmh_to_ms_(185.0)), (SOFT, TRACK, BOGIE, SPEED)]
+    for soil, track, train, v in cases:
+        for table in ("coarse", "full"):
+            counts, sols, recs = [], [], []
+            for k_min in (None, 0.0):
+                p0 = KERNEL_COUNTER.value
+                rec = RayReceptance(soil, track, v, soil_table=table, k_min=k_min)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    sols.append(solve_moving(rec, train, v))
+                counts.append(KERNEL_COUNTER.value - p0)
+                recs.append(rec)
+            lazy, every = sols
+            p2p = [s.profile.max() - s.profile.min() for s in sols]
+            assert p2p[0] == pytest.approx(p2p[1], rel=1e-5), (v, table)
+            k = lazy.grid.k
+            a, b = recs[0].strip(k).zz, recs[1].strip(k).zz
+            assert np.abs(a - b).max() < 1e-4 * np.abs(b).max()
+            assert counts[0] < 0.6 * counts[1], (v, table, counts)
+            # a doubled window: Δk/2 from (½)Δk/2 up
+            k2 = (np.arange(2 * k.size) + 0.5) * 0.5 * lazy.grid.dk
+            before = recs[0].rows.size
+            a2, b2 = recs[0].strip(k2).zz, recs[1].strip(k2).zz
+            assert recs[0].rows.size > before
+            assert np.abs(a2 - b2).max() < 1e-4 * np.abs(b2).max()
+
+
+def test_strain_strips_beside_the_moving_solve_equal_one_after_the_other(monkeypatch):
+    """The strain strips computed in a second thread beside the moving solve (for the grid
+    rule's first window) give the same strains as computed after it; rows below that window
+    (a grid on a longer window) are computed when asked for."""
+    import rail_dyn.soil.equivalent_linear as el
+
+    depths = np.array([0.5, 1.5, 3.0])
+    out = {}
+    for parallel in (True, False):
+        monkeypatch.setattr(el, "PARALLEL_STRAINS", parallel)
+        sol, st = el.ray_moving_solution(SOFT, TRACK, BOGIE, SPEED, depths)
+        out[parallel] = st
+    for name in ("exx", "eyy", "ezz", "gxz"):
+        np.testing.assert_allclose(getattr(out[True], name), getattr(out[False], name),
+                                   rtol=1e-12, atol=1e-15)
+    rec = el.RayReceptance(SOFT, TRACK, SPEED)
+    rec.prefetch_strains(depths, 0.01)
+    have = len(rec._strip_rows)
+    idx = rec.strain_rows(0.001)
+    strips = rec.strain_strips(idx, depths)
+    assert len(rec._strip_rows) > have and strips["ezz"].shape == (3, idx.size)
+    fresh = el.RayReceptance(SOFT, TRACK, SPEED).strain_strips(idx, depths)
+    # the slowness grid's far tail ends at k_max/ω of the lowest row of each batch: rows
+    # computed in two batches differ from one batch in the last digits (1e-10) only
+    np.testing.assert_allclose(strips["ezz"], fresh["ezz"], rtol=1e-8)
+
+
+def test_result_states_its_accuracy():
+    """The iteration history carries the estimated distance to the fixed point after every
+    iteration; the last is below the tolerance, and one more update from the converged moduli
+    calls for a change of G no larger than it (the moduli are strain-compatible to it)."""
+    model = EquivalentLinear(CURVES)
+    sol = model.solve(SOFT, TRACK, BOGIE, SPEED, start=np.ones(3))
+    d = sol.distance_history
+    assert d.size == len(sol.iterations) and d[-1] < model.tolerance <= d[0]
+    again = model.solve(SOFT, TRACK, BOGIE, SPEED, start=sol.modulus_ratio)
+    assert again.history[0] <= max(d[-1], 1e-9) * 1.5
+
+
+def test_accepted_result_is_within_tolerance_of_the_fixed_point():
+    """"Every modulus changes < 1 %" is true of the result: the accepted moduli are within the
+    tolerance of the fixed point (measured by iterating on to 1e-5), from a cold start and from
+    a start 3 % off the fixed point (where one update asks for less than 1 %, but the true
+    distance is larger: the first iteration is accepted only at a fifth of the tolerance)."""
+    exact = EquivalentLinear(CURVES, tolerance=1e-5).solve(SOFT, TRACK, BOGIE, SPEED,
+                                                            start=np.ones(3))
+    model = EquivalentLinear(CURVES)
+    near = np.minimum(exact.modulus_ratio * 1.02, 1.0)
+    for start in (np.ones(3), near):
+        sol = model.solve(SOFT, TRACK, BOGIE, SPEED, start=start)
+        true = np.max(np.abs(sol.modulus_ratio / exact.modulus_ratio - 1.0))
+        assert true < model.tolerance
+        assert sol.distance_history[-1] < model.tolerance
+    # from the near start one update asks for less than the tolerance, yet it is not accepted
+    first = EquivalentLinear(CURVES, max_iterations=1)
+    with pytest.raises(EquivalentLinearError) as err:
+        first.solve(SOFT, TRACK, BOGIE, SPEED, start=near)
+    assert err.value.history[0] < model.tolerance
+
+
+def test_two_strain_compatible_states_are_flagged():
+    """Ledsgaard (X2000, default Model 1): between ~84.8 and 88 km/h the iteration from the
+    small-strain moduli and the one warm-started from the soft state above the jump converge
+    to different states. Solved in the order 82.9, 88.6, 85.3 km/h (a jump between the first
+    two), the last is flagged ambiguous and carries the other state; the states differ by more
+    than 20 % in the smallest G/G_max, and each is strain-compatible to the tolerance."""
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+    from rail_dyn.units import kmh_to_ms
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    model = ledsgaard_model(track)
+    below, above = (model.solve(soil, track, train, kmh_to_ms(v)) for v in (82.9, 88.6))
+    assert not below.ambiguous
+    assert np.max(np.abs(np.log(below.modulus_ratio / above.modulus_ratio))) > 0.3
+    sol = model.solve(soil, track, train, kmh_to_ms(85.3))
+    assert sol.ambiguous
+    lows = sorted(np.min(s.modulus_ratio) for s in (sol,) + sol.alternatives)
+    assert lows[-1] > 1.2 * lows[0]
+    for s in (sol,) + sol.alternatives:
+        assert s.distance_history[-1] < model.tolerance
