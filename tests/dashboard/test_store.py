@@ -167,10 +167,11 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     # vertical-only beam: 176.25 km/h, 6.88; the axial DOF stiffens the track)
     assert v.critical_speed * 3.6 == pytest.approx(180.0, abs=1.0)
     assert v.critical_daf == pytest.approx(6.81, abs=0.03)
-    # rd.critical_speed's default 60-speed grid refines the lower of two close peaks: it may
-    # only find a DAF at most the fine grid's
+    # rd.critical_speed's default 60-speed grid, seeded at the track-soil resonance, finds the
+    # same (higher) peak as the dashboard's grid: same speed within 1 km/h, same DAF within 0.1 %
     default = rd.critical_speed(soil, track, train, coupling="bell", f_max=30.0)
-    assert default.sweep_daf <= v.critical_daf * (1 + 1e-9)
+    assert abs(default.sweep - v.critical_speed) * 3.6 <= 1.0
+    assert default.sweep_daf == pytest.approx(v.critical_daf, rel=1e-3)
     # the three estimates, their range and the line speed ratio
     lo, hi = v.estimate_range
     assert lo <= v.critical_speed <= hi
