@@ -19,7 +19,9 @@ Each case is one speed sweep (``rd.speed_sweep``; moving solver unless the study
 scenario asks for ``finite``); DAF(v) = peak-to-peak(v)/peak-to-peak(lowest speed) (DESIGN §2.5).
 With ``refine`` (study key; default true for the moving solver, false for the finite one, whose
 every extra speed is a full run) each local DAF maximum is refined to 1 km/h and the extra
-speeds are rows with ``refined`` true — the curve a report plots is sampled finely at its peaks.
+speeds are rows with ``refined`` true — the curve a report plots is sampled finely at its peaks,
+including a narrow critical-speed peak between grid speeds (the sweep seeds the speeds around the
+track–soil resonance, :mod:`rail_dyn.sweeps`).
 The result table has one row per case × speed with columns ``case_id``, the varied parameters,
 ``speed`` (m/s), ``speed_kmh``, ``v/c_R``, ``peak_up``, ``peak_down``, ``peak_to_peak`` (m,
 upward positive), ``daf`` and ``refined``.
@@ -44,7 +46,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from . import executors as _executors
+from .cache import CACHE
 from .counters import Counter
 from .scenario import (
     METHODS,
@@ -444,8 +449,15 @@ def compute_case(case: Case) -> str:
     """Run one case (a speed sweep) and return its rows as CSV text (the unit of storage: the
     same text whether it is computed in a thread, in a Dask worker, or read back from disk)."""
     soil, track, train = case.scenario.build()
-    tab = speed_sweep(soil, track, train, case.scenario.speeds, case.method, refine=case.refine,
-                      **case.scenario.solver.kwargs())
+    kwargs = case.scenario.solver.kwargs()
+    speeds = tuple(float(v) for v in case.scenario.speeds)
+    # the same physical case in another study (a family's reference value is the reference
+    # case of every other family) is one sweep: the sweep is a pure function of these inputs
+    key = ("studies.sweep", soil, track, train, speeds, case.method, case.refine,
+           tuple(sorted(kwargs.items())))
+    tab = CACHE.get_or_compute(key, lambda: speed_sweep(
+        soil, track, train, np.asarray(speeds), case.method, refine=case.refine,
+        **kwargs)).copy()
     CASE_COUNTER.add()
     tab.insert(1, "speed_kmh", ms_to_kmh(tab["speed"].to_numpy()))
     tab.insert(2, "v/c_R", tab["speed"] / case.c_ref)

@@ -28,8 +28,18 @@ Iteration (:meth:`EquivalentLinear.solve`)
    (:meth:`EquivalentLinear._step`; the sublayers are coupled through the one surface wave they
    all soften, and plain substitution creeps when the strains feed back strongly near the
    critical speed, stopping with its 1 % step several per cent away from the fixed point), with
-   a restart by a per-sublayer secant step whenever the residual grows. The result is one more
-   linear solution on the last (fixed-point) moduli.
+   a restart by a per-sublayer secant step whenever the residual grows. The stopping test is
+   the *estimated distance* to the fixed point (the step, or the per-sublayer secant
+   extrapolation if larger; after a single iteration, which measures no slope, 5× the step:
+   :data:`SECANT_SLOPE_MAX`), so that the accepted moduli are within ``tolerance`` of the
+   strain-compatible ones. The result is one more linear solution on the last (fixed-point)
+   moduli.
+5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
+   and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
+   peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
+   small-strain moduli and from either neighbour's state; a different state found is kept in
+   :attr:`EquivalentLinearSolution.alternatives` and the speed flagged ``ambiguous``
+   (:meth:`EquivalentLinear._check_branch`); which one a sweep reports depends on its order.
 
 Sweeps: every speed iterates on its own, starting from the moduli the same model converged to for
 the nearest speed already solved with the same soil, track, train and coupling (a memo inside the
@@ -40,7 +50,15 @@ Cost: each iteration is a new soil used at one speed only, so the soil is evalua
 speed's ray alone (:class:`RayReceptance`: the moving table's ω rows k_x = ω/v and slowness
 steps, without the site-wide table for all speeds), at the coarse steps inside the iteration
 (``iteration_table``) and the caller's ``soil_table`` (default "full") for the final solution;
-the strain integrals on every third of those rows (:data:`STRAIN_ROW_STRIDE`).
+the ray's rows only where the moving grid needs them (below k_x ≈ Δk/omega_rel the grid's own
+wavenumbers, none below its first: 40–50 % of the points of all log rows, the same result to
+1e-8); the strain integrals on every third log row (:data:`STRAIN_ROW_STRIDE`; every row
+instead changes G by ≤ 0.48 % and the peak-to-peak by ≤ 0.11 % on Ledsgaard, 70–250 km/h),
+computed in a second thread beside the moving solve (:data:`PARALLEL_STRAINS`). Measured per
+iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
+≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
+directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
+about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
 
 Contact force and strains at depth
 ----------------------------------
@@ -80,7 +98,8 @@ import math
 import threading
 import warnings as _warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from concurrent.futures import ThreadPoolExecutor, wait
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -105,6 +124,17 @@ RATIO_FLOOR = 1e-3
 """Smallest G/G_max an iteration step may reach (keeps a runaway step from a zero modulus)."""
 ANDERSON_MEMORY = 4
 """Iterations remembered by the Anderson-accelerated step (:meth:`EquivalentLinear._step`)."""
+JUMP_LOG = 0.3
+"""|Δ ln G| (≈ 35 %) between a warm start and its result, or between two neighbouring speeds,
+above which a speed is checked for a second strain-compatible state
+(:meth:`EquivalentLinear._check_branch`)."""
+BRANCH_LOG = 0.1
+"""|Δ ln G| (≈ 10 %, ten times the tolerance) above which two converged states are different
+strain-compatible states."""
+SECANT_SLOPE_MAX = 0.8
+"""Largest slope of the map G → G(strains) per sublayer that the secant step and the stopping
+test assume (a step Δ is ≤ Δ/(1 − 0.8) = 5Δ from the fixed point): after the first iteration,
+which measures no slope, the estimated distance is 5× the step."""
 MAX_STEP_FACTOR = 3.0
 """Largest factor by which one iteration step may change a modulus."""
 
@@ -167,14 +197,15 @@ class CentrelineStrains:
         of cyclic tests (half the double amplitude), which for a one-sided quasi-static pulse is
         half the peak and for a wave of ± A is A.
 
-        The half range is computed without the pairs (on the vertices of the convex hull of
-        the (a, b, c) samples): γ is a seminorm of the strain, the
+        The half range is computed without the pairs: γ is a seminorm of the strain, the
         largest of a family of linear functionals of (a, b, c) (:meth:`_coordinates`) —
         maximum shear: 2(a cos θ + b sin θ) and a cos θ + b sin θ + c; octahedral: ⅔√6 times
         the unit vectors u of (a, b, c/√3) — so max over pairs of γ(ε₁ − ε₂) is the largest
-        width (max − min over x′) of these functionals, over :data:`HALF_RANGE_DIRECTIONS`
-        directions (relative error ≤ 1 − cos(½ of their spacing): 1.5e-4 for maximum shear,
-        ≈ 2e-3 for octahedral)."""
+        width (max − min over x′) of these functionals. Maximum shear
+        (:func:`_max_shear_half_range`): a branch-and-bound over θ, every sublayer's width
+        certified to relative error ≤ :data:`HALF_RANGE_RTOL` (a lower bound). Octahedral: the
+        vertices of the convex hull of the (a, b, c) samples against
+        :data:`HALF_RANGE_DIRECTIONS`·8 unit vectors (relative error ≈ 2e-3)."""
         if amplitude == "peak":
             return self.shear_strain(measure).max(axis=1)
         if amplitude != "half_range":
@@ -183,9 +214,11 @@ class CentrelineStrains:
         if measure not in STRAIN_MEASURES:
             raise SoilInputError(f"unknown strain measure {measure!r}; use one of "
                                  f"{STRAIN_MEASURES}", field="strain_measure")
+        q = self._coordinates()                                   # (3, n_z, n_x)
+        if measure == "max_shear":
+            return np.array([_max_shear_half_range(q[:, i].T) for i in range(self.depth.size)])
         from scipy.spatial import ConvexHull, QhullError
 
-        q = self._coordinates()                                   # (3, n_z, n_x)
         A = _half_range_functionals(measure)                      # (3, n_f)
         out = np.empty(self.depth.size)
         for i in range(self.depth.size):
@@ -207,10 +240,66 @@ class CentrelineStrains:
         return out
 
 
+HALF_RANGE_RTOL = 1e-6
+"""Relative error bound of the maximum-shear half range (:func:`_max_shear_half_range`)."""
+
+HALF_RANGE_START = 12
+"""Directions θ per family at the first level of :func:`_max_shear_half_range` (15° apart for
+the in-plane family over [0, π), 30° for the other over [0, 2π))."""
+
+
+def _max_shear_half_range(pts: np.ndarray, rtol: float | None = None) -> float:
+    """½·max over pairs x′₁, x′₂ of γ_max(ε(x′₁) − ε(x′₂)) for the samples ``pts`` (n, 3) of
+    (a, b, c) (:meth:`CentrelineStrains._coordinates`), to relative error ≤ ``rtol`` (default
+    :data:`HALF_RANGE_RTOL`), never above the true value.
+
+    With p = (a, b): γ_max(Δ) = max(2|Δp|, |Δp| + |Δc|), so the quantity is ½·max over θ of the
+    widths w(θ) (max − min over the samples) of f₁ = 2 p·u_θ (θ ∈ [0, π)) and f₂ = p·u_θ + c
+    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ). Bound: if the best pair's Δp points within δ of θ_j
+    (ordered so that Δc ≥ 0), w(θ_j) ≥ |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction
+    interval of half-width δ whose centre has w(θ_j) < cos δ·(the best width found) cannot hold
+    the maximum and is dropped, the others are split in four, until 1 − cos δ ≤ ``rtol``. The
+    samples are pruned per level (exactly): within the interval f_θ − f_θj = p·(u_θ − u_θj) is
+    at most s·R·2 sin(δ/2) in size (R the largest |p| about the mean, s = 2 or 1), so only
+    samples within twice that of an extreme of f_θj can be an extreme of f_θ."""
+    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
+    pts = np.asarray(pts, dtype=float).T         # (3, n): reductions along contiguous rows
+    pts = pts - pts.mean(axis=1, keepdims=True)  # widths do not depend on the origin
+    if not np.any(pts):
+        return 0.0
+    R = float(np.sqrt(pts[0] ** 2 + pts[1] ** 2).max())
+    n0 = HALF_RANGE_START
+    # directions: angle, family scale s (2: in-plane f₁, 1: f₂) and c-weight t (0 / 1)
+    theta = np.r_[np.pi * (np.arange(n0) + 0.5) / n0, 2 * np.pi * (np.arange(n0) + 0.5) / n0]
+    scale = np.r_[np.full(n0, 2.0), np.ones(n0)]
+    half = np.r_[np.full(n0, 0.5 * np.pi / n0), np.full(n0, np.pi / n0)]   # δ per direction
+    best = 0.0
+    while True:
+        D = np.stack([scale * np.cos(theta), scale * np.sin(theta), (scale == 1.0) * 1.0])
+        vals = D.T @ pts                                          # (n_dir, n)
+        hi, lo = vals.max(axis=1), vals.min(axis=1)
+        w = hi - lo
+        best = max(best, float(w.max()))
+        keep = w >= np.cos(half) * best
+        if np.all(1.0 - np.cos(half[keep]) <= rtol):
+            return 0.5 * best
+        theta, scale, half = theta[keep], scale[keep], half[keep]
+        margin = 2.0 * scale * R * 2.0 * np.sin(0.5 * half)
+        vk, hk, lk = vals[keep], hi[keep, None], lo[keep, None]
+        m = margin[:, None]
+        near = np.any((vk >= hk - m) | (vk <= lk + m), axis=0)
+        pts = pts[:, near]
+        # split every interval kept into four of half the quarter width
+        off = np.array([-1.5, -0.5, 0.5, 1.5])
+        theta = (theta[:, None] + off[None, :] * (0.5 * half)[:, None]).ravel()
+        scale = np.repeat(scale, 4)
+        half = np.repeat(0.25 * half, 4)
+
+
 HALF_RANGE_DIRECTIONS = 180
-"""Angles θ over [0, 2π) (2°: relative error ≤ 1 − cos 1° = 1.5e-4) of the half-range
-functionals of maximum shear; the octahedral measure uses 8·180 unit vectors of a Fibonacci
-sphere (≈ 2e-3)."""
+"""The octahedral half range uses 8·180 unit vectors of a Fibonacci sphere (≈ 2e-3); the
+maximum-shear functionals at 2° (1 − cos 1° = 1.5e-4) are :func:`_half_range_functionals`'
+reference form (the half range itself comes from :func:`_max_shear_half_range`)."""
 
 
 def _half_range_functionals(measure: str) -> np.ndarray:
@@ -341,6 +430,23 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     return CentrelineStrains(x=grid.x, depth=depths, **out)
 
 
+RAY_MARGIN_ROWS = 6
+"""Rows of a :class:`RayReceptance` evaluated below the smallest |k_x| asked for: the spline of
+k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-peak
+(tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
+
+PARALLEL_STRAINS = True
+""":func:`ray_moving_solution` computes the strain strips in a second thread beside the moving
+solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False: one after the
+other."""
+
+RAY_ROWS_FROM_GRID = True
+""":func:`ray_moving_solution` evaluates its ray lazily (:meth:`RayReceptance._cover`); False:
+all log rows from the lowest frequency, as in session 9 (the benchmark's same-run comparison)."""
+
+ROW_MERGE_REL = 1e-3
+"""A requested row within this relative distance of a row already evaluated is not added."""
+
 STRAIN_ROW_STRIDE = 3
 """The strain integrals of :func:`ray_moving_solution` are evaluated on every third row of the
 F ray (a relative step of ≈ 12 % for the coarse resolution, 4.5 % for the full one): the ratios
@@ -362,35 +468,119 @@ class RayReceptance:
     the same cubic spline of k_x·F in log k_x, the same signs), so that ``zz`` and — for Model 1
     with the axial DOF (EA set) — ``xx`` and ``xz`` are those the moving solver uses, and the
     coupled receptance is the track's own ``rail_receptance`` (the 2×2 inverse with EA).
+
+    The rows are evaluated on first use, for the wavenumbers asked for (:meth:`_cover`): where
+    the log rows would be denser than the moving grid (below k_x ≈ Δk/omega_rel) the grid's own
+    wavenumbers are the rows (the spline passes through the kernel there), above it the log
+    rows, and below the smallest wavenumber asked for nothing but a margin. On Ledsgaard's
+    strain-compatible profile at 185 km/h: 44 k kernel points instead of 107 k ("full"), 7.8 k
+    instead of 16 k ("coarse"), the peak-to-peak equal to 1e-8. ``k_min`` (rad/m) instead
+    evaluates every log row from ``k_min`` up front, and only those (the reference form: 0 gives
+    the ray of all log rows).
     """
 
     def __init__(self, profile: SoilProfile, track: Any, speed: float, coupling: str = "bell",
-                 f_max: float | None = None, soil_table: str = "coarse") -> None:
+                 f_max: float | None = None, soil_table: str = "coarse",
+                 k_min: float | None = None) -> None:
         from . import green
 
         self.soil, self.track, self.coupling, self.f_max = profile, track, coupling, f_max
         self.speed = float(speed)
         self.resolution = res = green.table_resolution(soil_table)
-        sigma = float(track.bell_sigma)
-        self.k_max = green.cutoff_wavenumber(coupling, sigma)
+        self.sigma = float(track.bell_sigma)
+        self.k_max = green.cutoff_wavenumber(coupling, self.sigma)
         omega = green.moving_frequency_grid(profile, self.k_max, self.speed, res.omega_rel,
                                             res.omega_tail_rel)
         kr = omega / self.speed
         m = min(int(np.searchsorted(kr, self.k_max, side="right")) + 2, kr.size)
-        self.rows = kr[:m]
+        self._omega, self._kr = omega[:m], kr[:m]
         rel = green.default_rel(profile) if res.s_rel is None else res.s_rel
         s = green.slowness_grid(profile, float(omega[0]), self.k_max, rel, res.body_rel,
                                 res.tail_rel, res.far_rel)
-        s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
-        # the ray's own kernel table (one kernel call for all four components) and the moving
-        # solver's ray machinery on it
-        table = green.kernel_table(profile, omega[:m], s, coupling, sigma, self.k_max)
-        self.ray = green.RayValues(table, self.speed, coupling, sigma)
+        self._s = s[max(int(np.searchsorted(s, 1.0 / self.speed)) - 1, 0):]
+        # the log rows ω_m/v: the first log row evaluated so far (m: none yet), the smallest
+        # request spacing served, and the rows evaluated (sorted ω and their kernel rows)
+        self._first = m
+        self._dk = math.inf
+        self._w_rows = np.empty(0)
+        self._parts: list[np.ndarray] = []
+        self._table: Any = None
+        self.ray: Any = None
+        self.rows = self._kr[:0]
+        self._strip_depths: np.ndarray | None = None
+        self._strip_rows: dict[int, dict[str, np.ndarray]] = {}
+        self._fixed = k_min is not None
+        if self._fixed:
+            self._first = max(int(np.searchsorted(self._kr, float(k_min), side="right")) - 1
+                              - RAY_MARGIN_ROWS, 0)
+            self._add_rows(self._omega[self._first:])
+
+    def _add_rows(self, omega: np.ndarray) -> None:
+        """Evaluate the kernel on the rows ``omega`` (rad/s, not yet evaluated) and rebuild the
+        ray's splines on all rows evaluated so far."""
+        from . import green
+
+        # rows closer than 0.1 % (relative) to one already there add nothing but an
+        # ill-conditioned knot pair to the spline
+        omega = np.unique(np.asarray(omega, dtype=float))
+        have = np.concatenate([self._w_rows, [math.inf]])
+        keep = []
+        for w in omega:
+            j = int(np.searchsorted(have, w))
+            near = min(abs(have[j] - w), abs(w - have[j - 1]) if j else math.inf)
+            if near > ROW_MERGE_REL * w and not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
+                keep.append(w)
+        omega = np.array(keep)
+        if omega.size == 0 and self.ray is not None:
+            return
+        t = green.kernel_table(self.soil, omega, self._s, self.coupling, self.sigma, self.k_max)
+        w = np.concatenate([self._w_rows, omega])
+        parts = [np.vstack([old, getattr(t, c)]) for old, c in
+                 zip(self._parts, ("zz", "rr", "tt", "rz"), strict=True)] if self._parts else \
+            [t.zz, t.rr, t.tt, t.rz]
+        order = np.argsort(w)
+        self._w_rows, self._parts = w[order], [c[order] for c in parts]
+        self._table = green.KernelTable(self._w_rows, self._s, *self._parts, k_max=self.k_max)
+        self.ray = green.RayValues(self._table, self.speed, self.coupling, self.sigma)
+        self.rows = self._w_rows / self.speed
+
+    def _cover(self, k: np.ndarray) -> None:
+        """Make the ray's rows serve the wavenumbers ``k`` (rad/m, > 0) asked for.
+
+        The log rows ω_m/v (:data:`rail_dyn.soil.green.TABLE_RESOLUTIONS` steps) are finer
+        than the moving grid's spacing Δk = 2π/L below k_x = Δk/omega_rel (0.3 rad/m for the
+        "full" steps on a 1.4 km window) — and those low rows hold most of the slowness
+        points (s up to k_max/ω). There the requested wavenumbers themselves become rows, so
+        the spline passes through the kernel at every grid point instead of interpolating it;
+        above, the log rows are evaluated as before (from the lowest one that is sparser than
+        the request). A later request (a doubled window) adds its own rows."""
+        if self._fixed:
+            return
+        kr = self._kr
+        k = np.unique(k[(k > 0) & (k <= self.k_max)])
+        if k.size == 0:
+            k = kr[-1:]
+        self._dk = min(self._dk, float(np.diff(k).min()) if k.size > 1 else math.inf)
+        # the log rows at least as far apart as the finest request so far are needed …
+        sparse = np.flatnonzero(np.diff(kr, append=math.inf) >= self._dk)
+        first = int(sparse[0]) if sparse.size else kr.size - 1
+        # … and below the smallest request only a margin for the spline's end
+        first = max(first, int(np.searchsorted(kr, k[0], side="right")) - 1 - RAY_MARGIN_ROWS)
+        new = [k[k < kr[first]] * self.speed]
+        if first < self._first:
+            new.append(self._omega[first:self._first])
+            self._first = first
+        add = np.concatenate(new)
+        if add.size or self.ray is None:
+            self._add_rows(add)
 
     def strip(self, k: np.ndarray) -> Any:
         """The strip flexibility (``zz``, ``xx``, ``xz``, ``k_max``; m²/N, each computed on first
-        use) on signed ``k`` (rad/m), ω = −k·v: :meth:`rail_dyn.soil.green.RayValues.strip`."""
-        return self.ray.strip(np.asarray(k, dtype=float), self.f_max)
+        use) on signed ``k`` (rad/m), ω = −k·v: :meth:`rail_dyn.soil.green.RayValues.strip` on
+        the rows that serve ``k`` (:meth:`_cover`)."""
+        k = np.asarray(k, dtype=float)
+        self._cover(np.abs(k).ravel())
+        return self.ray.strip(k, self.f_max)
 
     def flexibility(self, k: np.ndarray) -> np.ndarray:
         """F_zz(k_x, ω = −k_x·v) (m²/N) on signed ``k``."""
@@ -412,17 +602,49 @@ class RayReceptance:
 
         return self.soil.is_undamped and track_is_undamped(self.track)
 
+    def strain_rows(self, k_first: float, stride: int | None = None) -> np.ndarray:
+        """Indices into the log rows ω_m/v of the strain strips: every ``stride``-th row
+        (default :data:`STRAIN_ROW_STRIDE`, read at call time) and the last one with F ≠ 0,
+        from the last of them at or below ``k_first`` (rad/m, the grid's first wavenumber:
+        the linear interpolation in log k_x never uses a row below it)."""
+        stride = STRAIN_ROW_STRIDE if stride is None else int(stride)
+        kr = self._kr
+        n = int(np.searchsorted(kr, self.k_max, side="right"))   # F ≠ 0 on these
+        lo = int(np.searchsorted(kr, float(k_first), side="right")) - 1
+        idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+        return idx[idx >= idx[max(int(np.searchsorted(idx, lo, side="right")) - 1, 0)]]
+
+    def strain_strips(self, idx: np.ndarray, depths: np.ndarray) -> dict[str, np.ndarray]:
+        """The strips of :func:`_ray_strips` (``F`` (n,), ``exx``… (n_z, n)) on the log rows
+        ``idx`` at ``depths``; rows computed before for the same depths are reused (the
+        prefetch of :func:`ray_moving_solution`), the others computed now."""
+        depths = np.asarray(depths, dtype=float)
+        if self._strip_depths is None or not np.array_equal(self._strip_depths, depths):
+            self._strip_depths, self._strip_rows = depths.copy(), {}
+        missing = np.array([i for i in idx if int(i) not in self._strip_rows], dtype=int)
+        if missing.size:
+            got = _ray_strips(self.soil, self.speed, self._kr[missing], depths, self.coupling,
+                              self.sigma, self.resolution)
+            for j, i in enumerate(missing):
+                self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
+        cols = [self._strip_rows[int(i)] for i in idx]
+        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+
+    def prefetch_strains(self, depths: np.ndarray, k_first: float) -> None:
+        """Compute the strain strips for a grid whose first wavenumber is ``k_first`` ahead of
+        :meth:`strains` (they do not depend on the deflection: run beside the moving solve)."""
+        self.strain_strips(self.strain_rows(k_first), depths)
+
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
-                stride: int = STRAIN_ROW_STRIDE) -> CentrelineStrains:
+                stride: int | None = None) -> CentrelineStrains:
         """Centre-line strains at ``depths`` for the vertical contact force's surface deflection
         ŵ_z = F_zz·q̂_z (:func:`vertical_contact_deflection`) on ``grid.k``: the strain strips on
-        every ``stride``-th row, as ratios S/F."""
-        n = int(np.searchsorted(self.rows, self.k_max, side="right"))   # F ≠ 0 on these
-        idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
-        rows = self.rows[idx]
-        strips = _ray_strips(self.soil, self.speed, rows, depths, self.coupling,
-                             float(self.track.bell_sigma), self.resolution)
-        return _strains_on_grid(grid, rows, strips, deflection, True, self.k_max, depths)
+        the rows of :meth:`strain_rows` (the strips have their own kernel call), as ratios
+        S/F."""
+        idx = self.strain_rows(float(np.min(grid.k[grid.k > 0])), stride)
+        strips = self.strain_strips(idx, np.asarray(depths, dtype=float))
+        return _strains_on_grid(grid, self._kr[idx], strips, deflection, True, self.k_max,
+                                np.asarray(depths, dtype=float))
 
 
 def contact_forces(track: Any, k: np.ndarray, speed: float, flex: Any,
@@ -494,11 +716,30 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
     from ..solvers.moving import load_spectrum_on_grid, solve_moving
 
     _check_model1(track)
-    rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table)
-    with _warnings.catch_warnings():
-        _warnings.simplefilter("ignore")
-        sol = solve_moving(rec, train, speed)
+    rec = RayReceptance(profile, track, speed, coupling, f_max, soil_table,
+                        k_min=None if RAY_ROWS_FROM_GRID else 0.0)
     depths = np.atleast_1d(np.asarray(depths, dtype=float))
+    prefetch = None
+    if depths.size and PARALLEL_STRAINS:
+        # the strain strips depend on the profile only: compute them beside the moving solve
+        # (the compiled kernel releases the GIL), for the grid rule's first window (a longer
+        # one asks for its few lower rows in rec.strains)
+        from ..solvers.grids import MIN_MARGIN_SOIL
+
+        length = float(max(train.positions) - min(train.positions))
+        pool = ThreadPoolExecutor(max_workers=1)
+        prefetch = pool.submit(rec.prefetch_strains, depths,
+                               math.pi / (length + 2.0 * MIN_MARGIN_SOIL))
+        pool.shutdown(wait=False)
+    try:
+        with _warnings.catch_warnings():
+            _warnings.simplefilter("ignore")
+            sol = solve_moving(rec, train, speed)
+    finally:
+        if prefetch is not None:
+            wait([prefetch])      # never leave the worker running; its error is raised below
+    if prefetch is not None:
+        prefetch.result()
     if depths.size == 0:
         return sol, None
     k = sol.grid.k
@@ -598,11 +839,28 @@ class EquivalentLinearSolution:
     mean_stress: np.ndarray
     iterations: tuple[Iteration, ...]
     strain_measure: str
+    alternatives: tuple[EquivalentLinearSolution, ...] = ()
+
+    @property
+    def ambiguous(self) -> bool:
+        """Two strain-compatible states at this speed: the iteration from the small-strain
+        moduli converged to another state (``alternatives``) than this one, warm-started from
+        a neighbouring speed (:meth:`EquivalentLinear.solve`). The result then depends on the
+        order of a sweep; both are strain-compatible."""
+        return bool(self.alternatives)
 
     @property
     def history(self) -> np.ndarray:
         """Largest relative change of G called for by each iteration (–)."""
         return np.array([it.max_change for it in self.iterations])
+
+    @property
+    def distance_history(self) -> np.ndarray:
+        """The estimated largest relative distance of G to the strain-compatible G after each
+        iteration (–; :attr:`Iteration.distance`, the stopping test): the last entry is the
+        result's own statement of its accuracy (< ``tolerance``; the final solution is on the
+        moduli one step further, closer still)."""
+        return np.array([it.distance for it in self.iterations])
 
     def table(self) -> list[dict[str, float]]:
         """Rows per sublayer (SI units) for reports and exports."""
@@ -689,6 +947,7 @@ class EquivalentLinear:
         # the warm-start memo and its lock are state, not settings: plain attributes, so that
         # the fields (and any fingerprint made of them) stay those of the settings
         object.__setattr__(self, "_memo", {})
+        object.__setattr__(self, "_ambiguous", {})
         object.__setattr__(self, "_lock", threading.Lock())
         specs = self.curves
         if isinstance(specs, Mapping) or not isinstance(specs, Sequence):
@@ -824,10 +1083,66 @@ class EquivalentLinear:
                 starts.append(nearest)
         for s in starts:
             try:
-                return self._solve_from(soil, track, train, speed, start=s, **kw)
+                sol = self._solve_from(soil, track, train, speed, start=s, **kw)
             except EquivalentLinearError:
                 continue
+            return self._check_branch(sol, s, solved, soil, track, train, speed, kw)
         return self._solve_from(soil, track, train, speed, start=None, **kw)
+
+    def _check_branch(self, sol: EquivalentLinearSolution, start: np.ndarray,
+                      solved: Mapping[float, np.ndarray], soil: SoilProfile, track: Any,
+                      train: Any, speed: float,
+                      kw: Mapping[str, Any]) -> EquivalentLinearSolution:
+        """A warm-started ``sol`` near a jump of the strain-compatible state between speeds —
+        its converged moduli differ from its start, or its two solved neighbours differ from
+        each other, by more than :data:`JUMP_LOG` in ln G somewhere, or a neighbour was
+        ambiguous — is iterated again from the small-strain moduli and from either
+        neighbour's state (unless within :data:`BRANCH_LOG` of the start or the result); the
+        states found that differ (ln G by more than
+        :data:`BRANCH_LOG`) from the warm-started one and each other go to ``alternatives``
+        (``ambiguous``); the result and the memo keep the warm-started state. Ledsgaard (X2000) has
+        two states between about 84.8 and 88 km/h."""
+        v = float(speed)
+        key = (soil, track, train, kw["coupling"], kw["f_max"])
+        lo = [u for u in solved if u < v]
+        hi = [u for u in solved if u > v]
+        x = np.log(sol.modulus_ratio)
+        near = False
+        if np.max(np.abs(x - np.log(start))) > JUMP_LOG:
+            near = True
+        if lo and hi:
+            a, b = solved[max(lo)], solved[min(hi)]
+            near = near or np.max(np.abs(np.log(a / b))) > JUMP_LOG
+        with self._lock:
+            flagged = self._ambiguous.get(key, set())
+            near = near or bool({max(lo, default=None), min(hi, default=None)} & flagged)
+        if not near:
+            return sol
+        # every start that can lead to another state: the small-strain moduli (from above:
+        # the stiffest state) and the states of the neighbours on either side
+        starts = [None] + [solved[u] for u in (max(lo, default=None), min(hi, default=None))
+                           if u is not None]
+        found: list[EquivalentLinearSolution] = []
+        for st in starts:
+            # a neighbour's state on the branch of the result (or the start itself) only
+            # leads back to it
+            if st is not None and min(np.max(np.abs(np.log(st) - y)) for y in
+                                      (x, np.log(start))) < BRANCH_LOG:
+                continue
+            try:
+                other = self._solve_from(soil, track, train, speed, start=st, **kw)
+            except EquivalentLinearError:
+                continue
+            xs = [x] + [np.log(f.modulus_ratio) for f in found]
+            if all(np.max(np.abs(np.log(other.modulus_ratio) - y)) > BRANCH_LOG for y in xs):
+                found.append(other)
+        with self._lock:   # the memo keeps the warm-started state (the sweep's continuity)
+            self._memo.setdefault(key, {})[v] = sol.modulus_ratio.copy()
+            if found:
+                self._ambiguous.setdefault(key, set()).add(v)
+                return replace(sol, alternatives=tuple(found))
+            self._ambiguous.get(key, set()).discard(v)
+        return sol
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
@@ -887,7 +1202,12 @@ class EquivalentLinear:
             # secant estimate from the last two iterations (Anderson's extrapolation from far
             # iterates can understate it)
             distance = np.abs(step)
-            if prev is not None:
+            if prev is None:
+                # one iteration measures no slope: the step understates the distance by
+                # 1/(1 − s) for the map's slope s (Ledsgaard 160 km/h: 0.67 % asked for, 2.0 %
+                # true): take the largest slope the secant step admits, SECANT_SLOPE_MAX
+                distance = distance / (1.0 - SECANT_SLOPE_MAX)
+            else:
                 distance = np.maximum(distance, np.abs(self._secant_step(
                     ratio, target, prev, limit=False)))
             prev = (ratio, target)
@@ -953,13 +1273,14 @@ class EquivalentLinear:
         """The fallback step (and the distance estimate of the stopping test): substitution
         ``target − ratio`` accelerated per sublayer by the secant slope s of the map
         ratio → target between ``prev`` and now (Steffensen): step = (target − ratio)/(1 − s),
-        s clipped to [0, 0.8]; with ``limit`` the step is limited to halving or doubling G."""
+        s clipped to [0, :data:`SECANT_SLOPE_MAX`]; with ``limit`` the step is limited to
+        halving or doubling G."""
         resid = target - ratio
         r0, t0 = prev
         dr = ratio - r0
         ok = np.abs(dr) > 1e-12
         slope = np.where(ok, (target - t0) / np.where(ok, dr, 1.0), 0.0)
-        step = resid / (1.0 - np.clip(slope, 0.0, 0.8))
+        step = resid / (1.0 - np.clip(slope, 0.0, SECANT_SLOPE_MAX))
         return np.clip(step, -0.5 * ratio, ratio) if limit else step
 
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
@@ -1064,8 +1385,10 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
     """Peaks of the strain-compatible solution at every speed of ``speeds`` (m/s, ascending:
     each starts from the nearest solved speed's moduli) → pandas DataFrame with the columns of
     ``rd.speed_sweep`` (speed, peak_up, peak_down, peak_to_peak m, daf –) plus ``converged``
-    (bool) and ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
-    smallest G/G_max over the sublayers). A speed whose iteration does not converge gives NaN
+    (bool), ``max_strain``/``min_modulus_ratio`` (the largest effective strain and the
+    smallest G/G_max over the sublayers) and ``ambiguous`` (bool: a second strain-compatible
+    state exists at that speed, :attr:`EquivalentLinearSolution.ambiguous`, named in
+    ``attrs["warnings"]``). A speed whose iteration does not converge gives NaN
     peaks (and its message in ``attrs["warnings"]``) instead of failing the whole sweep; the
     DAF is relative to the first converged speed. ``check()``, if given, is called before
     each speed (a caller's cancellation raises there). ``options`` go to ``rd.simulate``."""
@@ -1083,13 +1406,21 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
                 res = simulate(soil, track, train, float(v), soil_model=model, **options)
         except EquivalentLinearError as err:
             notes.append(str(err))
-            rows.append((v, math.nan, math.nan, math.nan, False, math.nan, math.nan))
+            rows.append((v, math.nan, math.nan, math.nan, False, math.nan, math.nan, False))
             continue
         sol = res.meta["equivalent_linear"]
+        if sol.ambiguous:
+            other = sol.alternatives[0]
+            notes.append(f"two strain-compatible states at {v:.4g} m/s: this sweep's (warm "
+                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and the one from "
+                         f"the small-strain moduli (min G/G_max {other.modulus_ratio.min():.3f})"
+                         "; the result depends on the sweep's order")
         rows.append((v, res.peak_up, res.peak_down, res.peak_to_peak, True,
-                     float(sol.effective_strain.max()), float(sol.modulus_ratio.min())))
+                     float(sol.effective_strain.max()), float(sol.modulus_ratio.min()),
+                     sol.ambiguous))
     frame = pd.DataFrame(rows, columns=["speed", "peak_up", "peak_down", "peak_to_peak",
-                                        "converged", "max_strain", "min_modulus_ratio"])
+                                        "converged", "max_strain", "min_modulus_ratio",
+                                        "ambiguous"])
     ok = frame["peak_to_peak"].to_numpy()
     ref = next((p for p in ok if math.isfinite(p) and p > 0), math.nan)
     frame.insert(4, "daf", ok / ref)

@@ -72,7 +72,10 @@ last axle has left the model. Procedure:
    interface forces q with the soil's Toeplitz product by FFT, the structure's by one banded LU
    solve, preconditioned by the infinite uniform track's circulant inverse
    (:mod:`rail_dyn.solvers.toeplitz_coupling`; 8–25 iterations per frequency on Ledsgaard,
-   O(N log N) each). ``solver="direct"`` (the reference, and the route on the real axis):
+   O(N log N) each). Per frequency (Ledsgaard 200 km/h, T = 16 s, 481 frequencies): Model 3
+   is its banded LU and ~17 banded solves (zgbtrf/zgbtrs at 6513 DOFs, half-bandwidth 16);
+   Models 1 and 2 are the FFT products and small banded solves, bound by memory traffic.
+   ``solver="direct"`` (the reference, and the route on the real axis):
    K_b⁻¹f by one banded solve (scipy.linalg.solve_banded); the structure's flexibility
    Bᵀ K_b⁻¹ B between the coupling points (and to the rail) from the block-tridiagonal selected
    inverse of :mod:`rail_dyn.solvers.block_selected_inverse` (O(N²) per frequency, batched over
@@ -109,6 +112,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 import scipy.linalg as sla
 import scipy.sparse as sp
 
@@ -325,15 +329,16 @@ def load_spectrum(train: Train, speed: float, *, n_nodes: int, dx: float, n_fft:
     P = P * np.exp(-decay * t[n_t])
     e = np.minimum((x / dx).astype(int), n_nodes - 2)
     N = hermite_shape_functions(x / dx - e, dx) * P[:, None]
-    # scatter-add by bincount on the flat (time, node) index (np.add.at is ~10× slower)
+    # scatter-add by bincount on the flat (node, time) index (np.add.at is ~10× slower);
+    # node-major, so that the transforms run along contiguous memory
     size = n_fft * n_nodes
-    left, right = n_t * n_nodes + e, n_t * n_nodes + e + 1
+    left, right = e * n_fft + n_t, (e + 1) * n_fft + n_t
     Fw = (np.bincount(left, N[:, 0], size) + np.bincount(right, N[:, 2], size)).reshape(
-        n_fft, n_nodes)
+        n_nodes, n_fft)
     Fm = (np.bincount(left, N[:, 1], size) + np.bincount(right, N[:, 3], size)).reshape(
-        n_fft, n_nodes)
-    Sw = dt * np.fft.rfft(Fw, axis=0)[: m_max + 1]
-    Sm = dt * np.fft.rfft(Fm, axis=0)[: m_max + 1]
+        n_nodes, n_fft)
+    Sw = dt * scipy.fft.rfft(Fw, axis=-1)[:, : m_max + 1].T
+    Sm = dt * scipy.fft.rfft(Fm, axis=-1)[:, : m_max + 1].T
     return Sw, Sm
 
 
@@ -484,8 +489,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     steady_state_check : compare the peak-to-peak at the observation range with the moving
         solver's steady state (``res.diagnostics.steady_state_difference``), default True.
     progress : callable(done, total), called with (0, total) before the first frequency and after
-        every block of frequencies, or None. A second window pass (``decay`` below) counts
-        again from (0, total) with its own total.
+        every block of frequencies, or None. A second window pass (``decay`` below) continues
+        the count: its steps are added to the total, ``done`` never goes back.
     options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
@@ -549,11 +554,12 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     # image check fails, one second pass on the doubled window; elsewhere the strong window.
     soil_window = decay is None and not winkler
     passes = 0
+    report = _Progress(progress)
     while True:
         plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
                               start=start, gain=SOIL_WINDOW_GAIN if soil_window else None)
         res = _solve_window(plan, soil, track, train, v, n_el, dx, f_max, coupling, obs, msgs,
-                            winkler, start, ramp, rel, progress, block, threads, workers, solver)
+                            winkler, start, ramp, rel, report, block, threads, workers, solver)
         passes += 1
         image = _window_image(res, plan, obs)
         if not soil_window or passes == 2 or image <= IMAGE_TOL:
@@ -573,13 +579,12 @@ def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
                   track: EulerBernoulliTrack | Model2Track | Model3Track, train: Train,
                   v: float, n_el: int, dx: float, f_max: float, coupling: str,
                   obs: tuple[float, float], msgs: list[str], winkler: bool, start: str,
-                  ramp: float, rel: float | None, progress: Callable[[int, int], None] | None,
+                  ramp: float, rel: float | None, report: _Progress,
                   block: int, threads: int | None, workers: int, solver: str) -> Result:
     """One finite run on the window ``plan`` (module docstring, steps 1–4), before the
     self-check."""
     n_w = plan.omega.size
-    report = _Progress(progress, n_w)
-    report.solve(0, n_w)
+    report.start(n_w)
     structure = assemble(track, n_el, dx)
     n_nodes = structure.n_nodes
     Sw, Sm = load_spectrum(train, v, n_nodes=n_nodes, dx=dx, n_fft=plan.n_fft, dt=plan.dt,
@@ -591,14 +596,14 @@ def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
         kw: dict[str, object] = {} if rel is None else {"rel": rel}
         nodal = nodal_flexibility(soil, n_nodes, dx, plan.T, f_max, coupling=coupling,
                                   sigma=track.bell_sigma, decay=plan.decay,
-                                  progress=report.table if progress else None, **kw)
+                                  progress=report.table if report.progress else None, **kw)
         if nodal.omega.size != n_w or not np.allclose(np.real(nodal.omega), plan.omega):
             raise RuntimeError("soil table frequencies do not match the finite solver's ladder")
 
     stats: dict = {}
     with _blas_threads(threads):
         U = _frequency_loop(structure, plan, Sw, Sm, soil if winkler else None, track, nodal,
-                            progress=report.solve if progress else None, block=block,
+                            progress=report.solve if report.progress else None, block=block,
                             workers=workers, solver=solver, stats=stats)
     res = _result(U, plan, structure, v, train, obs, list(msgs), f_max, dx, n_el, coupling,
                   winkler, track, start)
@@ -629,23 +634,32 @@ def _window_image(res: Result, plan: FrequencyPlan, obs: tuple[float, float]) ->
 
 
 class _Progress:
-    """One progress count over a cold soil table's build (its kernel step and one step per
-    frequency, :func:`rail_dyn.soil.green.nodal_flexibility`) followed by the frequency loop
-    (one step per solved frequency); with the table cached only the loop is counted."""
+    """One progress count over every window pass: per pass a cold soil table's build (its
+    kernel step and one step per frequency, :func:`rail_dyn.soil.green.nodal_flexibility`)
+    followed by the frequency loop (one step per solved frequency); with the table cached only
+    the loop is counted. A second pass continues the count: the steps of the first stay done
+    and the total grows by the second's, so ``done`` never goes back."""
 
-    def __init__(self, progress: Callable[[int, int], None] | None, n_solve: int) -> None:
+    def __init__(self, progress: Callable[[int, int], None] | None) -> None:
         self.progress = progress
-        self.n_solve = n_solve
+        self.offset = 0
+        self.n_solve = 0
         self.n_table = 0
+
+    def start(self, n_solve: int) -> None:
+        """A new pass of ``n_solve`` frequencies (after the earlier passes' steps)."""
+        self.offset += self.n_table + self.n_solve
+        self.n_solve, self.n_table = n_solve, 0
+        self.solve(0, n_solve)
 
     def table(self, done: int, total: int) -> None:
         self.n_table = total
         if self.progress is not None:
-            self.progress(done, total + self.n_solve)
+            self.progress(self.offset + done, self.offset + total + self.n_solve)
 
     def solve(self, done: int, total: int) -> None:
         if self.progress is not None:
-            self.progress(self.n_table + done, self.n_table + total)
+            self.progress(self.offset + self.n_table + done, self.offset + self.n_table + total)
 
 
 def _blas_threads(threads: int | None) -> contextlib.AbstractContextManager:
@@ -709,8 +723,13 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
                     stats: dict | None = None) -> np.ndarray:
     """Soil-coupled frequency loop by preconditioned GMRES (:mod:`rail_dyn.solvers.toeplitz_
     coupling`): O(N log N) per iteration instead of the dense O(N³) Schur complement.
-    ``stats`` (dict) receives the median and largest GMRES iteration counts and the number of
-    frequencies that fell back to the direct dense solve."""
+    (Tried in session 10 and not kept: one GMRES over batches of 8 frequencies, its FFTs and
+    preconditioner set-up on stacked arrays. cProfile put 80 % of Model 1's loop in scipy's
+    gmres and the per-frequency calls, but that was the profiler's own per-call cost: without
+    it, Ledsgaard 200 km/h, Model 1, min of 6 interleaved runs: 3.41 vs 3.55 CPU s with two
+    workers, 2.93 vs 3.04 with one; within the machine's noise, not worth a hand-written
+    Krylov solver.) ``stats`` (dict) receives the median and largest GMRES iteration counts
+    and the number of frequencies that fell back to the direct dense solve."""
     stats = {} if stats is None else stats
     from .block_selected_inverse import node_blocks
     from .toeplitz_coupling import CouplingSystem, circulant_symbols, soil_columns
@@ -877,12 +896,15 @@ def _result(U: np.ndarray, plan: FrequencyPlan, structure: FiniteStructure, v: f
     n_nodes = structure.n_nodes
     n_w = U.shape[0]
     n_fft, dt = plan.n_fft, plan.dt
-    full = np.zeros((n_fft // 2 + 1, n_nodes), dtype=complex)
-    full[:n_w] = U
+    # node-major, so that every transform runs along contiguous memory (10× faster than along
+    # axis 0 at 8192 × 501); the histories are returned as the transposed view (n_t, n_nodes)
+    full = np.zeros((n_nodes, n_fft // 2 + 1), dtype=complex)
+    full[:, :n_w] = U.T * (-1.0 / dt)                   # upward positive
     t = dt * np.arange(n_fft)
-    hist = -np.fft.irfft(full / dt, n=n_fft, axis=0)   # upward positive
+    hist = scipy.fft.irfft(full, n=n_fft, axis=-1)
     if plan.decay:
-        hist *= np.exp(plan.decay * t)[:, None]
+        hist *= np.exp(plan.decay * t)
+    hist = hist.T
     x = dx * np.arange(n_nodes)
     meta = {"T": plan.T, "dt": dt, "n_fft": n_fft, "n_frequencies": n_w, "f_max": f_max,
             "dx": dx, "n_elements": n_el, "coupling": coupling, "duration": plan.duration,
