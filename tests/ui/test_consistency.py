@@ -47,6 +47,9 @@ CS_CHOICES = (36.0, 41.0, 47.0)      # few values: repeated soils hit the shared
 H_CHOICES = (2.0, 3.0)
 SPEEDS_KMH = (70.0, 120.0, 160.0, 185.0, 230.0)
 EI_CHOICES = (40e6, 80e6, 160e6)
+SPEED_QUIET_S = 5.0
+"""s: a slider action's speed is read once handle and typed speed have agreed this long on one
+value after the page settled (longer than the server's late answer to a release, 4.3 s seen)."""
 DAF_RTOL = 2e-3
 """Relative tolerance of the plotted DAF (float32 on the wire, speeds read back in km/h)."""
 
@@ -257,22 +260,32 @@ class Driver:
         self.st.speed_kmh = shown
         return f"slider {shown:g}"
 
-    def _consistent_speed(self, handle, timeout_s: float = 30.0) -> float:
-        """The speed on screen once the slider's handle and the typed line speed agree (twice
-        in a row): a handle that shows one speed while another is computed is a failure.
-        Agreeing means within 1e-6 km/h (the handle snaps to its 1 km/h steps, an uploaded
-        speed converted from m/s can be 120.00000000000001); the typed box has every digit."""
+    def _consistent_speed(self, handle, timeout_s: float = 120.0) -> float:
+        """The speed on screen once the slider's handle and the typed line speed agree, and
+        still agree on the same value after the page has settled and :data:`SPEED_QUIET_S`
+        without any change: a handle that shows one speed while another is computed is a
+        failure. The server's answer to a release (the typed box, the handle's resync) can
+        reach the page seconds after the release while the server is busy with an upload's
+        new case (seen: 4.3 s, the page showing the upload's speed meanwhile); a pair read
+        before it arrives is not the speed in use. Agreeing means within 1e-6 km/h (the
+        handle snaps to its 1 km/h steps, an uploaded speed converted from m/s can be
+        120.00000000000001); the typed box has every digit."""
         box = self.page.locator(".rd-speed-typed input")
         t_end = time.monotonic() + timeout_s
-        last = None
+        last, since, settled = None, time.monotonic(), False
         while True:
             pair = (float(handle.get_attribute("aria-valuenow")), float(box.input_value()))
-            if abs(pair[0] - pair[1]) <= 1e-6 and pair == last:
+            agree = abs(pair[0] - pair[1]) <= 1e-6
+            if pair != last:
+                last, since, settled = pair, time.monotonic(), False
+            elif agree and not settled:
+                settle(self.page, timeout_s=max(1.0, t_end - time.monotonic()))
+                settled, since = True, time.monotonic()
+            elif agree and time.monotonic() - since >= SPEED_QUIET_S:
                 return pair[1]
             if time.monotonic() > t_end:
                 raise AssertionError(f"the speed handle shows {pair[0]:g} km/h but the typed "
                                      f"line speed is {pair[1]:g} km/h")
-            last = pair
             self.page.wait_for_timeout(150)
 
     def speed_typed(self) -> str:
