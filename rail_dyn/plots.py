@@ -402,7 +402,7 @@ def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
     el = hv.Curve((sv, sd), V, DAF_STRAIN, label="strain-compatible soil").opts(
         color=STRAIN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
     return (out * el * marker).opts(title="Dynamic amplification factor",
-                                    hooks=[hide_empty_legend_items], legend_position="top_left")
+                                    hooks=[hide_empty_legend_items], **LEGEND)
 
 
 def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
@@ -412,9 +412,8 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
 
     ``ledsgaard=True`` overlays the Ledsgaard measurements of DATA.md (digitised extremes at
     70/185 km/h, the thesis's ranges at 70/200 km/h); otherwise those scatters are empty and
-    their legend entries hidden (:func:`hide_empty_legend_items`). The legend sits inside the
-    frame, top left: at low speeds the peaks are small, so it covers no curve there, and the
-    plot keeps its width (a legend beside it squeezed the plot at half the page width).
+    their legend entries hidden (:func:`hide_empty_legend_items`). The legend sits outside the
+    frame, right, so it never covers the peak-up curve.
     ``strain_compatible``: a strain-compatible sweep table (speed m/s, peak_up, peak_down m)
     drawn beside the linear curves, dashed (empty: no legend entries, as above).
     Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine], with ``strain_compatible``
@@ -450,8 +449,7 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
             * hv.Curve((sv, sd), V, PEAK_STRAIN, label="strain-compatible, down").opts(
             color=DOWN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s))
     return (out * marker).opts(
-        title="Peak displacement versus speed", hooks=[hide_empty_legend_items],
-        legend_position="top_left")
+        title="Peak displacement versus speed", hooks=[hide_empty_legend_items], **LEGEND)
 
 
 def speed_curves(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, daf: ArrayLike,
