@@ -8,7 +8,8 @@ The secular function is the determinant of the assembled stack stiffness (real f
 profile), see :func:`rail_dyn.soil.kernel.surface_stiffness_determinant`: unlike the condensed
 surface stiffness it has no poles at the resonances of clamped sub-stacks, which otherwise sit
 next to the roots of modes trapped in a soft buried layer (Ledsgaard above ~20 Hz). Roots are
-bracketed by sign changes on a fine scan in c, refined with Brent's method, and a bracket is kept
+bracketed by sign changes on a fine scan in c, refined with Chandrupatla's bracketing method
+(SciPy's vectorised ``find_root``, every bracket of a scan chunk at once), and a bracket is kept
 only if |det| at the refined point is smaller than at both ends (the few remaining poles, single
 clamped layers, make it larger).
 """
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
+from scipy.optimize.elementwise import find_root
 
 from .kernel import surface_stiffness_determinant
 from .layers import Layer, SoilProfile
@@ -29,8 +30,17 @@ def undamped(profile: SoilProfile) -> SoilProfile:
                        damping=profile.damping, name=profile.name)
 
 
-def _secular(profile: SoilProfile, omega: float, c: ArrayLike) -> np.ndarray:
+def _secular(profile: SoilProfile, omega: ArrayLike, c: ArrayLike) -> np.ndarray:
+    """The real secular function at phase velocities ``c`` (m/s) and ``omega`` (rad/s),
+    broadcast together."""
+    omega = np.asarray(omega, dtype=float)
     return surface_stiffness_determinant(profile, omega / np.asarray(c), omega).real
+
+
+SCAN_CHUNK = 256
+"""Scan points per frequency evaluated at a time by :func:`modal_dispersion`: the scan stops at
+the chunk in which a frequency's ``n_modes``-th root is found (the fundamental mode usually
+lies in the first chunk or two of 3000)."""
 
 
 def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int = 1,
@@ -40,6 +50,14 @@ def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int 
     Returns an array (n_modes, n_f) for n_modes > 1 and (n_f,) for n_modes = 1; NaN where a mode
     does not exist (below its cut-off frequency, or leaky above the half-space shear speed).
     The damping of the profile is ignored (undamped secular function).
+
+    Roots are bracketed by the sign changes of the secular function on ``n_scan`` phase
+    velocities from 0.6·min c_R to the half-space shear speed, in increasing c. The scan runs
+    :data:`SCAN_CHUNK` points at a time for every frequency still short of ``n_modes`` roots in
+    one kernel call, and stops for a frequency once it has them (the points past them cannot
+    change the lowest roots). The brackets of a chunk are refined together by Chandrupatla's
+    method (:func:`scipy.optimize.elementwise.find_root`, one vectorised kernel call per
+    iteration) to 1e-11 relative.
     """
     if n_modes < 1:
         raise ValueError(f"n_modes must be >= 1, got {n_modes}")
@@ -52,19 +70,28 @@ def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int 
     if c_hi <= c_lo:
         return np.full((n_modes, f.size), np.nan) if n_modes > 1 else np.full(f.size, np.nan)
     c_scan = np.linspace(c_lo, c_hi, n_scan)
+    w = 2 * np.pi * f
     out = np.full((n_modes, f.size), np.nan)
-    for j, fj in enumerate(f):
-        w = 2 * np.pi * fj
-        d = _secular(prof, w, c_scan)
-        roots = []
-        for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
-            a, b = c_scan[i], c_scan[i + 1]
-            c = brentq(lambda x, w=w: float(_secular(prof, w, np.array([x]))[0]), a, b,
-                       xtol=1e-10 * b, rtol=1e-12)
-            dc = abs(float(_secular(prof, w, np.array([c]))[0]))
-            if dc < min(abs(d[i]), abs(d[i + 1])):
-                roots.append(c)
-            if len(roots) == n_modes:
-                break
-        out[: len(roots), j] = roots
+    found = np.zeros(f.size, dtype=int)
+    active = np.arange(f.size)
+    start = 0
+    while active.size and start < n_scan - 1:
+        stop = min(start + SCAN_CHUNK, n_scan - 1)
+        cc = c_scan[start:stop + 1]           # overlaps the last chunk by one point
+        d = _secular(prof, w[active, None], cc[None, :])
+        jj, ii = np.nonzero(np.sign(d[:, :-1]) * np.sign(d[:, 1:]) < 0)  # row-major: c order
+        if jj.size:
+            lo, hi = d[jj, ii], d[jj, ii + 1]
+            res = find_root(lambda x, om: _secular(prof, om, x), (cc[ii], cc[ii + 1]),
+                            args=(w[active[jj]],), tolerances={"xrtol": 1e-11, "xatol": 0.0})
+            # a bracket around a pole (a clamped single-layer resonance) converges to the pole,
+            # where |det| is larger than at the bracket's ends: not a root
+            real = res.success & (np.abs(res.f_x) < np.minimum(np.abs(lo), np.abs(hi)))
+            for j, c in zip(jj[real], res.x[real], strict=True):
+                col = active[j]
+                if found[col] < n_modes:
+                    out[found[col], col] = c
+                    found[col] += 1
+        active = active[found[active] < n_modes]
+        start = stop
     return out if n_modes > 1 else out[0]

@@ -50,3 +50,49 @@ def test_homogeneous_halfspace_mode_is_rayleigh_speed():
 def test_bad_frequencies():
     with pytest.raises(ValueError):
         modal_dispersion(NORMAL, [0.0, 1.0])
+
+
+def _scan_then_brent(profile, f, n_modes, n_scan=3000):
+    """The previous search, kept as the reference: per frequency a full scan of n_scan phase
+    velocities, each sign change refined by scipy's brentq in increasing c, a bracket kept when
+    |det| at its root is below both ends, stopping at n_modes roots."""
+    from scipy.optimize import brentq
+
+    from rail_dyn.soil.kernel import surface_stiffness_determinant
+    from rail_dyn.soil.modes import undamped
+
+    prof = undamped(profile)
+    c_scan = np.linspace(0.6 * min(la.cr for la in prof.layers),
+                         prof.layers[-1].cs * (1 - 1e-9), n_scan)
+    out = np.full((n_modes, f.size), np.nan)
+    for j, fj in enumerate(f):
+        w = 2 * np.pi * fj
+
+        def sec(c, w=w):
+            return surface_stiffness_determinant(prof, w / np.atleast_1d(c), w).real
+
+        d = sec(c_scan)
+        roots = []
+        for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
+            c = brentq(lambda x: float(sec(x)[0]), c_scan[i], c_scan[i + 1],
+                       xtol=1e-10 * c_scan[i + 1], rtol=1e-12)
+            if abs(float(sec(c)[0])) < min(abs(d[i]), abs(d[i + 1])):
+                roots.append(c)
+            if len(roots) == n_modes:
+                break
+        out[: len(roots), j] = roots
+    return out
+
+
+@pytest.mark.parametrize("site", ["ledsgaard", "peat_over_sand", "normal"])
+def test_chunked_vectorised_search_finds_the_roots_of_the_full_scan(site):
+    """The chunked scan with early stop and the vectorised bracket refinement find the same
+    modes as a full scan + Brent per frequency: the same NaN pattern, roots within 1e-9
+    relative (both refine to ~1e-10; a missed, extra or swapped root differs by ≫ 1e-3)."""
+    profile = NORMAL if site == "normal" else rd.presets.site(site)
+    f = np.geomspace(0.5, 60.0, 40)
+    ours = modal_dispersion(profile, f, n_modes=3)
+    ref = _scan_then_brent(profile, f, 3)
+    assert np.array_equal(np.isnan(ours), np.isnan(ref))
+    assert np.isfinite(ref).sum() > 40      # the comparison covers the higher modes too
+    np.testing.assert_allclose(ours, ref, rtol=1e-9)
