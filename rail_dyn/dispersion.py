@@ -6,10 +6,11 @@
   (:func:`rail_dyn.sweeps.speed_sweep` with ``refine=True``) (the definition of
   the critical speed used in the thesis); ``train=None`` means one unit load;
 - ``track_soil_dispersion`` — the lowest phase velocity of the coupled track–soil system. Its
-  dispersion curve c(k) is the resonance locus of the rail receptance: for each wavenumber k the
-  phase velocity c maximising |H(k, ω = k·c)|. For a beam on a Winkler bed this is exactly
-  c(k)² = (EIk⁴ + k_w)/(m k²), whose minimum is v_cr = (4k_wEI/m²)^{1/4}. The speed lines use
-  the cached soil table (no kernel evaluation);
+  dispersion curve is the resonance locus of the rail receptance: the phase velocity c
+  maximising |H(k, ω = k·c)|. For a beam on a Winkler bed this is exactly
+  c(k)² = (EIk⁴ + k_w)/(m k²), whose minimum is v_cr = (4k_wEI/m²)^{1/4}. On a soil profile it
+  is read per frequency on the rays of the cached soil table (no kernel evaluation,
+  :func:`track_soil_resonance`), and the same value seeds the sweep's grid;
 - ``soil_rayleigh_min`` — the minimum phase velocity of the soil's first Rayleigh mode
   (Madshus & Kaynia 2000) from :func:`rail_dyn.soil.modes.modal_dispersion`, over the
   wavenumbers the embankment excites (k ≤ 2/σ; NaN for Winkler).
@@ -132,6 +133,27 @@ def _min_curve(soil: SoilProfile | WinklerFoundation, track: Any, coupling: str)
     return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
 
 
+def track_soil_resonance(soil: SoilProfile | WinklerFoundation, track: Any,
+                         coupling: str = "bell", soil_table: str = "full") -> float:
+    """The ``track_soil_dispersion`` estimate (m/s; NaN if no resonance): the lowest phase
+    velocity of the coupled track–soil dispersion curve.
+
+    On a soil profile it is :func:`rail_dyn.solvers.moving.resonance_speed` over
+    0.1·min c_R … 1.3·max c_R of the layers — the default range of :func:`critical_speed`'s
+    sweep, whose resonance seeds are this same value (passed on, not found twice). It reads the
+    resonance locus per frequency on the moving soil table's own rays (no kernel call), and
+    agrees with the per-wavenumber curve of :func:`track_soil_dispersion_curve` within 1 %
+    (tests/solvers/test_moving_resonance.py). On a Winkler bed, which has no soil table, it is
+    the minimum of that curve (closed-form receptance, (4k_wEI/m²)^¼ for a beam)."""
+    if isinstance(soil, WinklerFoundation):
+        return _min_curve(soil, track, coupling)
+    from .solvers.moving import resonance_speed
+
+    crs = [lay.cr for lay in soil.layers]
+    return resonance_speed(soil, track, 0.1 * min(crs), 1.3 * max(crs), coupling=coupling,
+                           soil_table=soil_table)
+
+
 def soil_rayleigh_min(soil: SoilProfile | WinklerFoundation, frequencies: ArrayLike | None = None,
                       k_max: float | None = None) -> float:
     """Minimum phase velocity (m/s) of the soil's first Rayleigh mode over ``frequencies`` (Hz;
@@ -177,7 +199,8 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
 
     _soil(soil)
     train = Train((0.0,), (1.0,)) if train is None else train
-    c_disp = _min_curve(soil, track, coupling)
+    c_disp = track_soil_resonance(soil, track, coupling,
+                                  solver_options.get("soil_table", "full"))
     c_ray = soil_rayleigh_min(soil, k_max=2.0 / track.bell_sigma)
     if speed_range is None:
         if isinstance(soil, SoilProfile):
@@ -197,6 +220,8 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
         _warnings.simplefilter("ignore", MovingSolverWarning)
         frame = speed_sweep(soil, track, train, np.linspace(lo, hi, int(n_speeds)), refine=True,
                             refine_tol=refine_tol, coupling=coupling, f_max=f_max,
+                            resonance_speed=(c_disp if isinstance(soil, SoilProfile)
+                                             else None),
                             **solver_options)
     if frame.attrs["maxima"]:
         best_v, best_daf = frame.attrs["maxima"][0]
@@ -300,4 +325,4 @@ def dispersion_map(soil: SoilProfile | WinklerFoundation, track: Any = None,
 
 
 __all__ = ["CriticalSpeed", "DispersionMap", "LayerLines", "critical_speed", "dispersion_map",
-           "soil_rayleigh_min", "track_soil_dispersion_curve"]
+           "soil_rayleigh_min", "track_soil_dispersion_curve", "track_soil_resonance"]

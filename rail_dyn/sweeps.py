@@ -159,6 +159,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
                 method: str = "moving", *, refine: bool = False,
                 refine_tol: float = REFINE_TOL,
                 progress: Callable[[int, int], None] | None = None,
+                resonance_speed: float | None = None,
                 **solver_options: Any) -> pd.DataFrame:
     """Peaks and DAF of ``train`` on ``track`` over ``soil`` for every speed in ``speeds`` (m/s).
 
@@ -174,6 +175,11 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     end interval (one solve); if the probe is higher it brackets a peak, which is refined. Else
     the maximum stays at the end speed and cannot be bracketed: it is not in ``maxima`` and
     ``attrs["warnings"]`` says so.
+
+    ``resonance_speed`` (m/s): the track–soil resonance speed of the seeds when the caller has
+    already computed it (:func:`rail_dyn.critical_speed` does, for its estimate), so that it is
+    not found twice; None (default): :func:`rail_dyn.solvers.moving.resonance_speed` over the
+    sweep's range. NaN: no seeds.
 
     ``progress(done, total)`` is called after each solve (``total`` grows by the refinement's
     estimate once the grid is done). Messages of the solver (supersonic speed, coarse grid) are
@@ -201,7 +207,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
         run(float(v[0]))  # the solver checks its inputs (and builds the soil table) first
         run.prepare = _ray_preparer(soil, track, method, solver_options)
         # the speeds near the track-soil resonance join the grid (no solve to find them)
-        seeds = (_resonance_seeds(soil, track, method, v, solver_options)
+        seeds = (_resonance_seeds(soil, track, method, v, solver_options, resonance_speed)
                  if refine and v.size >= 3 else np.empty(0))
         run.total += seeds.size
         grid = np.union1d(v, seeds)
@@ -279,20 +285,24 @@ def _ray_preparer(soil: Any, track: Any, method: str,
 
 
 def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,
-                     options: dict[str, Any]) -> np.ndarray:
+                     options: dict[str, Any], known: float | None = None) -> np.ndarray:
     """The SEED_STEPS multiples of the track–soil resonance speed inside (v[0], v[-1]) (m/s)
     for a moving-solver sweep over a layered soil; empty otherwise (a Winkler bed's single broad
-    peak is resolved by the grid; a strain-compatible ``soil_model`` solves another soil)."""
+    peak is resolved by the grid; a strain-compatible ``soil_model`` solves another soil).
+    ``known``: that speed as the caller computed it (m/s), else found over (v[0], v[-1])."""
     from .soil.layers import SoilProfile
 
     if (method != "moving" or not isinstance(soil, SoilProfile)
             or options.get("soil_model") is not None):
         return np.empty(0)
-    from .solvers.moving import resonance_speed
+    if known is None:
+        from .solvers.moving import resonance_speed
 
-    c = resonance_speed(soil, track, float(v[0]), float(v[-1]),
-                        coupling=options.get("coupling", "bell"),
-                        soil_table=options.get("soil_table", "full"))
+        c = resonance_speed(soil, track, float(v[0]), float(v[-1]),
+                            coupling=options.get("coupling", "bell"),
+                            soil_table=options.get("soil_table", "full"))
+    else:
+        c = float(known)
     if not math.isfinite(c):
         return np.empty(0)
     seeds = c * np.asarray(SEED_STEPS)
