@@ -118,3 +118,35 @@ def test_ledsgaard_default_critical_speed_is_the_global_maximum_of_a_fine_scan()
     best = int(scan.daf.idxmax())
     assert abs(ms_to_kmh(res.sweep) - ms_to_kmh(scan.speed[best])) <= 1.0
     assert res.sweep_daf >= scan.daf[best] * (1 - 1e-3)
+
+
+@pytest.mark.parametrize("site", ["ledsgaard", "peat_over_sand", "homogeneous_clay"])
+def test_map_strip_flexibility_equals_the_weight_matrix_sums(site):
+    """The map's strip flexibility (compiled strip sums over the live columns only) equals the
+    product integration written out with the weight matrices of ``segment_weights`` on the whole
+    slowness grid, within 1e-12 of each component's largest value (rounding; a dropped
+    segment, a wrong reused root/arccos or a wrong end column differs by ≫ 1e-6). k_x = 0
+    (σ = 0) and a σ on a grid node are included."""
+    from rail_dyn.soil import green
+    from rail_dyn.soil.table_grids import cutoff_wavenumber, default_rel
+
+    soil, sig = rd.presets.site(site), 1.5
+    f = np.linspace(0.5, 30.0, 12)
+    w = 2 * np.pi * f
+    k_max = cutoff_wavenumber("bell", sig)
+    s = green._grid(soil, np.unique(w), "bell", sig, k_max, default_rel(soil))
+    k = np.append(np.linspace(0.0, 5.0, 41), s[s.size // 3] * w[4])
+    K, W = np.meshgrid(k, w)
+    got = green.strip_flexibility(soil, K, W, coupling="bell", sigma=sig)
+    tab = green.kernel_table(soil, w, s, "bell", sig, k_max)
+    ref = np.empty((3,) + K.shape, complex)
+    for m, wm in enumerate(w):
+        a, b, c, d = green.segment_weights(s, np.abs(k) / wm)
+        pre = wm / np.pi
+        ref[0, m] = pre * (a @ tab.zz[m])
+        ref[1, m] = pre * (b @ tab.rr[m] + c @ tab.tt[m])
+        ref[2, m] = 1j * pre * (d @ tab.rz[m])
+    for i, name in enumerate(("zz", "xx", "xz")):
+        scale = np.abs(ref[i]).max()
+        assert scale > 0
+        np.testing.assert_allclose(getattr(got, name), ref[i], rtol=0, atol=1e-12 * scale)

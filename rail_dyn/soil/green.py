@@ -53,6 +53,7 @@ from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
 from .ray_spline import not_a_knot_spline
+from .strip_sums import strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -418,16 +419,17 @@ class RayValues:
         """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
         if name not in self._splines:
             t = self.table
-            if self._weights is None:
-                self._weights = segment_weights(t.s, 1.0 / self.speed)
-            w_zz, w_rr, w_tt, w_rz = self._weights
             # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
             m, j = self._rows, self._col0
 
-            def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
+            def dot(tab: np.ndarray, i: int) -> np.ndarray:
                 for c in ("zz", "rr", "tt", "rz"):
                     if tab is getattr(t, c) and c in self._products:
                         return self._products[c]
+                # the weights only when a product was not prepared (ray_values_batch)
+                if self._weights is None:
+                    self._weights = segment_weights(t.s, 1.0 / self.speed)
+                w = self._weights[i]
                 out = np.zeros(t.omega.size, complex)
                 # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
                 # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
@@ -436,11 +438,11 @@ class RayValues:
                 return out
 
             if name == "zz":
-                vals = self._pre * dot(t.zz, w_zz)
+                vals = self._pre * dot(t.zz, 0)
             elif name == "xx":
-                vals = self._pre * (dot(t.rr, w_rr) + dot(t.tt, w_tt))
+                vals = self._pre * (dot(t.rr, 1) + dot(t.tt, 2))
             else:
-                vals = 1j * self._pre * dot(t.rz, w_rz)
+                vals = 1j * self._pre * dot(t.rz, 3)
             kv = self.kr * vals
             # cubic spline of k_x·F in log k_x (error ∝ step⁴, against step² for linear
             # interpolation): what lets the ω grid of the table be twice as coarse (1.5 %)
@@ -591,14 +593,6 @@ def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,
     return ray_values(profile, speed, coupling, sigma, soil_table).strip(kx, f_max)
 
 
-def _real_dot(a: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """a @ z for real ``a`` (n, m) and complex ``z`` (m,) as one real product with the (m, 2)
-    view of z: numpy would copy ``a`` to complex first (and took 100× longer on a loaded
-    machine)."""
-    z = np.ascontiguousarray(z)
-    return (a @ z.view(float).reshape(-1, 2)).view(complex)[:, 0]
-
-
 def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
                       coupling: str = "bell",
                       sigma: float = 1.5, rel: float | None = None) -> StripFlexibility:
@@ -631,11 +625,19 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
         if idx.size == 0:
             continue
         akx = np.abs(kx[idx])
-        a, b, c, d = segment_weights(s, akx / wu[m])
+        # only the columns that contribute: s ≥ the smallest σ = |k_x|/ω of this ω (the weights
+        # are 0 below it) up to the first s with k = ω·s beyond the cut-off (the table is 0 from
+        # there on; that node still closes the last live segment)
+        j0 = max(int(np.searchsorted(s, akx.min() / wu[m], side="right")) - 1, 0)
+        j1 = min(int(np.searchsorted(s, k_max / wu[m], side="right")) + 1, s.size)
+        cols = slice(j0, j1)
+        # the segment_weights sums, compiled and without the weight matrices (strip_sums)
+        a, b, c, d = strip_sums(s[cols], akx / wu[m], tab.zz[m, cols], tab.rr[m, cols],
+                                tab.tt[m, cols], tab.rz[m, cols])
         pre = wu[m] / np.pi * coupling_post_factor(coupling, akx, sigma)
-        zz[idx] = pre * _real_dot(a, tab.zz[m])
-        xx[idx] = pre * (_real_dot(b, tab.rr[m]) + _real_dot(c, tab.tt[m]))
-        xz[idx] = 1j * pre * _real_dot(d, tab.rz[m]) * np.where(kx[idx] < 0, -1.0, 1.0)
+        zz[idx] = pre * a
+        xx[idx] = pre * (b + c)
+        xz[idx] = 1j * pre * d * np.where(kx[idx] < 0, -1.0, 1.0)
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))

@@ -1,0 +1,95 @@
+"""Compiled strip sums of one frequency: F_c(σ_p) = Σ_j w_c,j(σ_p)·g_c,j for many slownesses σ_p.
+
+The same product-integration weights as :func:`rail_dyn.soil.green.segment_weights` (its
+docstring has the kernels and moments), summed against one row of a kernel table without
+forming the (n_σ, n_s) weight matrices. Why by hand: the dispersion map evaluates 100 σ per
+frequency on ~500 slownesses; NumPy's version builds ~20 temporaries of that size per frequency
+(≈ 100 ns per weight), while here each segment costs one square root, one logarithm and one
+arccos, the right end's root and arccos are reused as the next segment's left end, and only the
+segments with s > σ are visited (the weights vanish below σ). No library forms these
+closed-form weights.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def _strip_sums(s: np.ndarray, sig: np.ndarray, gzz: np.ndarray, grr: np.ndarray,
+                gtt: np.ndarray, grz: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    n_s = s.size
+    for p in range(sig.size):
+        sg = sig[p]
+        s2 = sg * sg
+        # first segment [s_j, s_j+1] with s_j+1 > σ (segments below have zero weight)
+        j = np.searchsorted(s, sg, side="right") - 1
+        if j < 0:
+            j = 0
+        a = max(s[j], sg)
+        ra = math.sqrt(max(a * a - s2, 0.0))
+        acos_a = math.acos(min(max(sg / a, -1.0), 1.0)) if (sg > 0 and a > 0) else 0.0
+        zz = 0j
+        rr = 0j
+        tt = 0j
+        rz = 0j
+        for i in range(j, n_s - 1):
+            s0 = s[i]
+            s1 = s[i + 1]
+            b = max(s1, sg)
+            if not b > a:
+                continue
+            rb = math.sqrt(max(b * b - s2, 0.0))
+            if sg > 0:
+                dL = math.log((b + rb) / (a + ra))
+                acos_b = math.acos(min(max(sg / b, -1.0), 1.0))
+                dA = acos_b - acos_a
+            else:
+                dL = 0.0
+                acos_b = 0.0
+                dA = 0.0
+            zz0 = rb - ra
+            zz1 = 0.5 * (b * rb - a * ra + s2 * dL)
+            rr0 = sg * dA
+            rr1 = s2 * dL
+            rz0 = sg * dL
+            rz1 = sg * (rb - ra)
+            h = s1 - s0
+            g0 = gzz[i]
+            g1 = gzz[i + 1]
+            zz += ((s1 * zz0 - zz1) * g0 + (zz1 - s0 * zz0) * g1) / h
+            g0 = grr[i]
+            g1 = grr[i + 1]
+            rr += ((s1 * rr0 - rr1) * g0 + (rr1 - s0 * rr0) * g1) / h
+            t0 = zz0 - rr0
+            t1 = zz1 - rr1
+            g0 = gtt[i]
+            g1 = gtt[i + 1]
+            tt += ((s1 * t0 - t1) * g0 + (t1 - s0 * t0) * g1) / h
+            g0 = grz[i]
+            g1 = grz[i + 1]
+            rz += ((s1 * rz0 - rz1) * g0 + (rz1 - s0 * rz0) * g1) / h
+            a = b
+            ra = rb
+            acos_a = acos_b
+        out[0, p] = zz
+        out[1, p] = rr
+        out[2, p] = tt
+        out[3, p] = rz
+
+
+def strip_sums(s: np.ndarray, sigma: np.ndarray, zz: np.ndarray, rr: np.ndarray,
+               tt: np.ndarray, rz: np.ndarray) -> np.ndarray:
+    """(4, n_σ) complex: Σ_j w_c,j(σ_p)·g_c,j for c = zz, rr, tt, rz, with the weights of
+    :func:`rail_dyn.soil.green.segment_weights` on the slowness grid ``s`` (s/m, increasing)
+    at the slownesses ``sigma`` (s/m, ≥ 0) and ``zz`` … ``rz`` one kernel-table row each on
+    ``s`` (g linear between samples; the grid ends where the row does)."""
+    s = np.ascontiguousarray(s, dtype=float)
+    sig = np.ascontiguousarray(np.atleast_1d(sigma), dtype=float)
+    out = np.empty((4, sig.size), dtype=complex)
+    rows = [np.ascontiguousarray(r, dtype=complex) for r in (zz, rr, tt, rz)]
+    _strip_sums(s, sig, *rows, out)
+    return out
