@@ -167,13 +167,11 @@ def soil_rayleigh_min(soil: SoilProfile | WinklerFoundation, frequencies: ArrayL
     """
     if isinstance(soil, WinklerFoundation):
         return math.nan
-    from .soil.modes import modal_dispersion
+    from .soil.modes import fundamental_minimum
 
     f = np.geomspace(0.5, 60.0, 120) if frequencies is None else np.asarray(frequencies, float)
-    c = np.asarray(modal_dispersion(soil, f, n_modes=1), dtype=float)
-    if k_max is not None:
-        c = np.where(2 * np.pi * f / c <= k_max, c, np.nan)
-    return float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
+    # the scan stops at the lowest counted root (the same minimum as the whole curve's)
+    return float(fundamental_minimum(soil, f, k_max=k_max))
 
 
 def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any = None, *,

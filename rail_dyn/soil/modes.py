@@ -64,11 +64,39 @@ def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int 
     f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     if np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ValueError("frequencies must be finite and > 0 Hz")
-    prof = undamped(profile)
+    out = _search(undamped(profile), f, n_modes, n_scan)
+    return out if n_modes > 1 else out[0]
+
+
+def fundamental_minimum(profile: SoilProfile, frequencies: ArrayLike,
+                        k_max: float | None = None, n_scan: int = 3000) -> float:
+    """min over ``frequencies`` (Hz) of the fundamental mode's phase velocity (m/s) of
+    :func:`modal_dispersion`, counting only frequencies whose fundamental-mode wavenumber
+    2πf/c is ≤ ``k_max`` (rad/m) when given; NaN if none.
+
+    The same roots as ``nanmin(modal_dispersion(...))`` with the same filter: the scan rises in
+    c for every frequency together, so once a chunk has produced a counted root, every frequency
+    without a root yet has its fundamental above that chunk and above the roots found — the scan
+    stops there instead of running to the half-space shear speed for the low frequencies.
+    """
+    f = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    if np.any(~np.isfinite(f)) or np.any(f <= 0):
+        raise ValueError("frequencies must be finite and > 0 Hz")
+    c = _search(undamped(profile), f, 1, n_scan, k_max=k_max, minimum=True)[0]
+    if k_max is not None:
+        c = np.where(2 * np.pi * f / c <= k_max, c, np.nan)
+    return float(np.nanmin(c)) if np.any(np.isfinite(c)) else np.nan
+
+
+def _search(prof: SoilProfile, f: np.ndarray, n_modes: int, n_scan: int,
+            k_max: float | None = None, minimum: bool = False) -> np.ndarray:
+    """(n_modes, n_f) roots of the undamped ``prof`` (the scan of :func:`modal_dispersion`);
+    ``minimum``: stop once a chunk has found a fundamental root with 2πf/c ≤ ``k_max`` (the
+    other frequencies' roots are then NaN: see :func:`fundamental_minimum`)."""
     c_hi = prof.layers[-1].cs * (1 - 1e-9)
     c_lo = 0.6 * min(la.cr for la in prof.layers)
     if c_hi <= c_lo:
-        return np.full((n_modes, f.size), np.nan) if n_modes > 1 else np.full(f.size, np.nan)
+        return np.full((n_modes, f.size), np.nan)
     c_scan = np.linspace(c_lo, c_hi, n_scan)
     w = 2 * np.pi * f
     out = np.full((n_modes, f.size), np.nan)
@@ -94,4 +122,10 @@ def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int 
                     found[col] += 1
         active = active[found[active] < n_modes]
         start = stop
-    return out if n_modes > 1 else out[0]
+        if minimum:
+            counted = found > 0
+            if k_max is not None:
+                counted &= w / np.where(counted, out[0], 1.0) <= k_max
+            if counted.any():
+                break
+    return out

@@ -96,3 +96,19 @@ def test_chunked_vectorised_search_finds_the_roots_of_the_full_scan(site):
     assert np.array_equal(np.isnan(ours), np.isnan(ref))
     assert np.isfinite(ref).sum() > 40      # the comparison covers the higher modes too
     np.testing.assert_allclose(ours, ref, rtol=1e-9)
+
+
+@pytest.mark.parametrize("site", ["ledsgaard", "peat_over_sand", "peat_over_clay", "normal"])
+@pytest.mark.parametrize("k_max", [None, 2.0 / 1.5, 0.5])
+def test_fundamental_minimum_equals_the_minimum_of_the_whole_curve(site, k_max):
+    """The scan that stops at the first counted root gives the minimum of the whole fundamental
+    curve with the same wavenumber filter (rd.soil_rayleigh_min's estimate), to 1e-12."""
+    from rail_dyn.soil.modes import fundamental_minimum
+
+    profile = NORMAL if site == "normal" else rd.presets.site(site)
+    f = np.geomspace(0.5, 60.0, 120)
+    c = modal_dispersion(profile, f)
+    if k_max is not None:
+        c = np.where(2 * np.pi * f / c <= k_max, c, np.nan)
+    assert np.isfinite(c).any()
+    assert fundamental_minimum(profile, f, k_max=k_max) == pytest.approx(np.nanmin(c), rel=1e-12)
