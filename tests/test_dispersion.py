@@ -150,3 +150,41 @@ def test_map_strip_flexibility_equals_the_weight_matrix_sums(site):
         scale = np.abs(ref[i]).max()
         assert scale > 0
         np.testing.assert_allclose(getattr(got, name), ref[i], rtol=0, atol=1e-12 * scale)
+
+
+def test_critical_speed_finds_the_track_soil_resonance_once(monkeypatch):
+    """Issue 10: one mechanism, one place. On a soil profile rd.critical_speed finds the
+    track–soil resonance once (resonance_speed on the soil table's rays) and its sweep is seeded
+    with that value; the per-wavenumber curve is not traced again. The estimate stays within
+    1 % of that independent curve's minimum, and the sweep equals a sweep that finds its seeds
+    itself over the same range."""
+    import rail_dyn.solvers.moving as moving
+    from rail_dyn import dispersion
+    from rail_dyn.sweeps import speed_sweep
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    calls = {"ray": 0, "curve": 0}
+    real_ray, real_curve = moving.resonance_speed, dispersion.track_soil_dispersion_curve
+
+    def counted_ray(*a, **kw):
+        calls["ray"] += 1
+        return real_ray(*a, **kw)
+
+    def counted_curve(*a, **kw):
+        calls["curve"] += 1
+        return real_curve(*a, **kw)
+
+    monkeypatch.setattr(moving, "resonance_speed", counted_ray)
+    monkeypatch.setattr(dispersion, "track_soil_dispersion_curve", counted_curve)
+    est = critical_speed(soil, track, train, f_max=30.0, n_speeds=30)
+    assert calls == {"ray": 1, "curve": 0}
+    monkeypatch.undo()
+    c_curve = np.nanmin(track_soil_dispersion_curve(soil, track)[1])
+    assert abs(est.track_soil_dispersion / c_curve - 1) < 0.01
+    crs = [lay.cr for lay in soil.layers]
+    speeds = np.linspace(0.1 * min(crs), 1.3 * max(crs), 30)
+    own = speed_sweep(soil, track, train, speeds, refine=True, f_max=30.0)
+    assert est.track_soil_dispersion < min(crs) * 1.3  # the default range is the sweep's
+    np.testing.assert_array_equal(own["speed"].to_numpy(), est.sweep_table["speed"].to_numpy())
+    np.testing.assert_array_equal(own["daf"].to_numpy(), est.sweep_table["daf"].to_numpy())
