@@ -197,9 +197,32 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
 
     _soil(soil)
     train = Train((0.0,), (1.0,)) if train is None else train
+    if isinstance(soil, SoilProfile):
+        # the soil's first-mode minimum is independent of the rest and nearly all compiled
+        # kernel work (which releases the GIL): computed on a worker thread beside the sweep
+        from concurrent.futures import ThreadPoolExecutor
+
+        side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rail_dyn-rayleigh")
+        ray_future = side.submit(soil_rayleigh_min, soil, k_max=2.0 / track.bell_sigma)
+        side.shutdown(wait=False)
+    else:
+        ray_future = None
+    try:
+        return _critical_speed(soil, track, train, coupling, speed_range, n_speeds, refine_tol,
+                               f_max, ray_future, solver_options)
+    finally:
+        if ray_future is not None:
+            ray_future.cancel()
+
+
+def _critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any, coupling: str,
+                    speed_range: tuple[float, float] | None, n_speeds: int, refine_tol: float,
+                    f_max: float | None, ray_future: Any,
+                    solver_options: dict[str, Any]) -> CriticalSpeed:
+    """:func:`critical_speed` after its checks; ``ray_future`` holds the soil_rayleigh_min
+    being computed (None: a Winkler bed, NaN)."""
     c_disp = track_soil_resonance(soil, track, coupling,
                                   solver_options.get("soil_table", "full"))
-    c_ray = soil_rayleigh_min(soil, k_max=2.0 / track.bell_sigma)
     if speed_range is None:
         if isinstance(soil, SoilProfile):
             crs = [lay.cr for lay in soil.layers]
@@ -226,6 +249,7 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
     else:  # the maximum is at an end of the range (attrs["warnings"] says so)
         i = int(frame.daf.idxmax())
         best_v, best_daf = float(frame.speed[i]), float(frame.daf[i])
+    c_ray = math.nan if ray_future is None else ray_future.result()
     return CriticalSpeed(sweep=best_v, track_soil_dispersion=c_disp,
                          soil_rayleigh_min=c_ray, sweep_daf=best_daf,
                          reference_speed=float(lo), sweep_table=frame)
