@@ -407,27 +407,51 @@ def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: Ar
 def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
                      spectrum: np.ndarray, by_ratio: bool, k_max: float,
                      depths: np.ndarray) -> CentrelineStrains:
-    """The row values of :func:`_ray_strips` interpolated (linearly in log k_x; the ratios
-    S/F are smooth) onto ``grid.k``, times ``spectrum`` (ŵ if ``by_ratio``, else q̂), and one
-    inverse FFT per component."""
+    """The row values of :func:`_ray_strips` interpolated onto ``grid.k`` (a cubic spline in
+    log k_x, :data:`STRAIN_INTERPOLATION`; the ratios S/F are smooth), times ``spectrum`` (ŵ
+    if ``by_ratio``, else q̂), and one inverse FFT for all components and depths."""
+    from scipy.interpolate import CubicSpline
+
     from ..solvers.grids import transform_profile
 
     strips = dict(strips)
     F = strips.pop("F")
+    names = list(strips)
+    S = np.stack([strips[c] for c in names])                      # (n_c, n_z, n_rows)
+    if by_ratio:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            S = np.where(F != 0, S / F, 0.0)
     k = grid.k
     lk, lrows = np.log(np.clip(k, rows[0], rows[-1])), np.log(rows)
-    beyond = k > k_max
-    out = {}
-    for name, S in strips.items():
-        with np.errstate(divide="ignore", invalid="ignore"):
-            R = np.where(F[None, :] != 0, S / F[None, :], 0.0) if by_ratio else S
-        on = np.array([np.interp(lk, lrows, r.real) + 1j * np.interp(lk, lrows, r.imag)
-                       for r in R])
-        # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
-        on = np.conj(on) * (-1.0 if name == "gxz" else 1.0)
-        on[:, beyond] = 0.0
-        out[name] = transform_profile(grid, on * spectrum[None, :])
-    return CentrelineStrains(x=grid.x, depth=depths, **out)
+    if STRAIN_INTERPOLATION == "cubic" and rows.size >= 4:
+        # not-a-knot cubic spline through the rows, all components at once (complex values)
+        on = CubicSpline(lrows, S, axis=-1)(lk)
+    else:
+        # linear in log k_x: the weights of np.interp, computed once for every component
+        j = np.clip(np.searchsorted(lrows, lk, side="right") - 1, 0, max(rows.size - 2, 0))
+        if rows.size > 1:
+            t = (lk - lrows[j]) / (lrows[j + 1] - lrows[j])
+            on = S[..., j] * (1.0 - t) + S[..., np.minimum(j + 1, rows.size - 1)] * t
+        else:
+            on = np.broadcast_to(S[..., :1], S.shape[:-1] + lk.shape)
+    # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
+    sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
+    on = np.conj(on) * sign
+    on[..., k > k_max] = 0.0
+    x_fields = transform_profile(grid, on * spectrum)
+    return CentrelineStrains(x=grid.x, depth=depths,
+                             **{c: x_fields[i] for i, c in enumerate(names)})
+
+
+STRAIN_INTERPOLATION = "cubic"
+"""How :func:`_strains_on_grid` carries the strain strips' ratios S/F from their rows to the
+moving grid: ``"cubic"`` (SciPy's not-a-knot ``CubicSpline`` in log k_x, the default since
+session 11) or ``"linear"`` (in log k_x, sessions 8–10). The ratio is smooth, so the cubic
+spline is the more accurate on the same rows: on Ledsgaard's strain-compatible profiles
+(coarse steps; the peak shear-strain amplitude against every row) every fourth row with the
+spline is within 0.01 / 0.11 / 0.26 % at 70 / 185 / 200 km/h, where every third row linearly
+was within 0.11 / 0.99 / 0.57 % (tests/soil/test_equivalent_linear.py::
+test_cubic_strain_rows_match_every_row)."""
 
 
 RAY_MARGIN_ROWS = 6
@@ -447,11 +471,12 @@ all log rows from the lowest frequency, as in session 9 (the benchmark's same-ru
 ROW_MERGE_REL = 1e-3
 """A requested row within this relative distance of a row already evaluated is not added."""
 
-STRAIN_ROW_STRIDE = 3
-"""The strain integrals of :func:`ray_moving_solution` are evaluated on every third row of the
-F ray (a relative step of ≈ 12 % for the coarse resolution, 4.5 % for the full one): the ratios
-S/F are smooth. Its effect on the strain-compatible result is measured in
-benchmarks/bench_equivalent_linear.py (``--check``)."""
+STRAIN_ROW_STRIDE = 4
+"""The strain integrals of :func:`ray_moving_solution` are evaluated on every fourth row of the
+F ray (a relative step of ≈ 16 % for the coarse resolution, 6 % for the full one) and carried to
+the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`): the ratios S/F are smooth. (Every
+third row with linear interpolation until session 10.) Its effect on the strain-compatible
+result is measured in benchmarks/bench_equivalent_linear.py (``--check``)."""
 
 
 class RayReceptance:

@@ -400,3 +400,35 @@ def test_two_strain_compatible_states_are_flagged():
     assert lows[-1] > 1.2 * lows[0]
     for s in (sol,) + sol.alternatives:
         assert s.distance_history[-1] < model.tolerance
+
+
+def test_cubic_strain_rows_match_every_row(monkeypatch):
+    """The strain strips on every fourth row carried to the grid by the cubic spline in log k_x
+    (the default) against every row: Ledsgaard's strain-compatible profile at 185 km/h (X2000,
+    Model 1, coarse steps, where the interpolation errs most), the peak shear-strain amplitude
+    of every sublayer within 0.5 %; the linear interpolation on the same rows is not (> 1 %),
+    so the tolerance tells the two apart."""
+    import rail_dyn.soil.equivalent_linear as el
+    from rail_dyn.solvers.moving import load_spectrum_on_grid, solve_moving
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    v = kmh_to_ms_(185.0)
+    sol = el.ledsgaard_model(track).solve(soil, track, train, v)
+    rec = el.RayReceptance(sol.profile, track, v, soil_table="coarse")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ms = solve_moving(rec, train, v)
+    k = ms.grid.k
+    w_z = el.vertical_contact_deflection(track, k, v, rec.strip(k),
+                                         ms.H * load_spectrum_on_grid(train, ms.grid))
+
+    def amplitude(stride):
+        st = rec.strains(w_z, ms.grid, sol.depth, stride=stride)
+        return st.peak_shear_strain("max_shear", "half_range")
+
+    every = amplitude(1)
+    assert el.STRAIN_ROW_STRIDE == 4 and el.STRAIN_INTERPOLATION == "cubic"
+    assert np.max(np.abs(amplitude(4) / every - 1)) < 5e-3
+    monkeypatch.setattr(el, "STRAIN_INTERPOLATION", "linear")
+    assert np.max(np.abs(amplitude(4) / every - 1)) > 1e-2
