@@ -1311,19 +1311,13 @@ class EquivalentLinear:
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
         """Loss factors consistent with the starting G/G_max ``ratio`` (the strain each curve
-        maps to that ratio, found by bisection in log γ; η_site where the ratio is 1)."""
+        maps to that ratio, the curve's ``strain_at``: the closed-form inverse of the hyperbolic
+        and Darendeli curves, bisection in log γ for a table; η_site where the ratio is 1)."""
         eta = eta_site.copy()
         for j, c in enumerate(sub_curves):
             if c is None or ratio[j] >= 1.0:
                 continue
-            lo, hi = math.log(1e-9), math.log(1.0)
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if float(c.modulus_ratio(math.exp(mid), sigma_m[j])) > ratio[j]:
-                    lo = mid
-                else:
-                    hi = mid
-            xi = float(c.damping(math.exp(0.5 * (lo + hi)), sigma_m[j]))
+            xi = float(c.damping(c.strain_at(float(ratio[j]), sigma_m[j]), sigma_m[j]))
             eta[j] = eta_site[j] + 2.0 * (xi - xi0[j]) if self.damping == "increment" \
                 else 2.0 * xi
         return eta

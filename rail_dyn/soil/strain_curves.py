@@ -69,6 +69,30 @@ def _strain(gamma: ArrayLike) -> np.ndarray:
     return np.abs(np.asarray(gamma, dtype=float))
 
 
+STRAIN_SEARCH_RANGE = (1e-9, 1.0)
+"""The strains (–) that :meth:`strain_at` (G/G_max → γ) returns: outside them the curves are
+flat to the moduli of interest (1e-9: G/G_max ≥ 1 − 1e-5 for γ_r ≥ 1e-4)."""
+
+
+def _clip_strain(gamma: float) -> float:
+    lo, hi = STRAIN_SEARCH_RANGE
+    return min(max(float(gamma), lo), hi)
+
+
+def bisect_strain(curve: Any, ratio: float, mean_stress: float | None = None) -> float:
+    """The strain γ (–) where ``curve``'s G/G_max falls through ``ratio``, by 60 bisections in
+    log γ over :data:`STRAIN_SEARCH_RANGE` (for any non-increasing curve; the reference of the
+    closed-form inverses)."""
+    lo, hi = (math.log(x) for x in STRAIN_SEARCH_RANGE)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if float(curve.modulus_ratio(math.exp(mid), mean_stress)) > ratio:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(0.5 * (lo + hi))
+
+
 @dataclass(frozen=True)
 class HyperbolicCurve:
     """Hardin–Drnevich hyperbola G/G_max = 1/(1 + γ/γ_r), ξ = ξ_max(1 − G/G_max) + ξ_min.
@@ -108,6 +132,11 @@ class HyperbolicCurve:
     def damping(self, gamma: ArrayLike, mean_stress: float | None = None) -> np.ndarray:
         """ξ (–) at ``gamma`` (–): Hardin & Drnevich's ξ_max(1 − G/G_max) + ξ_min."""
         return self.damping_max * (1.0 - self.modulus_ratio(gamma)) + self.damping_min
+
+    def strain_at(self, ratio: float, mean_stress: float | None = None) -> float:
+        """The strain γ (–) where G/G_max = ``ratio`` (in (0, 1)): γ_r·(1/ratio − 1), the
+        hyperbola inverted, clipped to :data:`STRAIN_SEARCH_RANGE`."""
+        return _clip_strain(self.reference_strain * (1.0 / float(ratio) - 1.0))
 
 
 def masing_damping_hyperbolic(ratio: ArrayLike) -> np.ndarray:
@@ -182,6 +211,13 @@ class DarendeliCurve:
         """G/G_max (–) = 1/(1 + (γ/γ_r)^a), a = φ5."""
         return 1.0 / (1.0 + (_strain(gamma) / self.reference_strain(mean_stress))
                       ** DARENDELI_PHI[4])
+
+    def strain_at(self, ratio: float, mean_stress: float | None = None) -> float:
+        """The strain γ (–) where G/G_max = ``ratio`` (in (0, 1)): γ_r·(1/ratio − 1)^(1/a),
+        the curve inverted, clipped to :data:`STRAIN_SEARCH_RANGE`."""
+        x = 1.0 / float(ratio) - 1.0
+        return _clip_strain(self.reference_strain(mean_stress) * x ** (1.0 / DARENDELI_PHI[4])
+                            if x > 0 else 0.0)
 
     def damping_min(self, mean_stress: float | None = None) -> float:
         """D_min (–) = (φ6 + φ7·PI·OCR^φ8)·(σ'_m/p_a)^φ9·(1 + φ10·ln f) / 100."""
@@ -266,6 +302,11 @@ class TableCurve:
     def damping(self, gamma: ArrayLike, mean_stress: float | None = None) -> np.ndarray:
         """ξ (–) interpolated at ``gamma`` (–)."""
         return self._interp(gamma, self.damping_values)
+
+    def strain_at(self, ratio: float, mean_stress: float | None = None) -> float:
+        """A strain γ (–) where G/G_max = ``ratio``: bisection in log γ over
+        :data:`STRAIN_SEARCH_RANGE` (a table may be flat, so γ need not be unique)."""
+        return bisect_strain(self, ratio, mean_stress)
 
 
 StrainCurve = HyperbolicCurve | DarendeliCurve | TableCurve

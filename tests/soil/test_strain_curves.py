@@ -152,3 +152,25 @@ def test_mean_effective_stress_bad_input():
         mean_effective_stress(prof, [1.0], water_table=-1.0)
     with pytest.raises(SoilInputError, match="K0"):
         mean_effective_stress(prof, [1.0], water_table=0.0, K0=0.0)
+
+
+def test_strain_at_inverts_the_curves():
+    """``strain_at`` (G/G_max → γ) of the hyperbolic and Darendeli curves (closed form) equals
+    the bisection of the curve itself, and maps back to the ratio; a table's is the bisection."""
+    from rail_dyn.soil.strain_curves import (
+        STRAIN_SEARCH_RANGE,
+        DarendeliCurve,
+        HyperbolicCurve,
+        TableCurve,
+        bisect_strain,
+    )
+
+    curves = [(HyperbolicCurve(reference_strain=1e-3), None),
+              (DarendeliCurve(PI=60.0, OCR=1.5), 25e3), (DarendeliCurve(PI=30.0, OCR=4.0), 8e3),
+              (TableCurve([1e-5, 1e-3, 1e-2], [1.0, 0.5, 0.1], [0.01, 0.1, 0.2]), None)]
+    for curve, sm in curves:
+        for r in (0.999, 0.9, 0.5, 0.245, 0.11, 0.02):
+            g = curve.strain_at(r, sm)
+            assert g == pytest.approx(bisect_strain(curve, r, sm), rel=1e-12)
+            if STRAIN_SEARCH_RANGE[0] < g < STRAIN_SEARCH_RANGE[1]:
+                assert float(curve.modulus_ratio(g, sm)) == pytest.approx(r, rel=1e-12)
