@@ -460,9 +460,14 @@ k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-
 (tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
 
 PARALLEL_STRAINS = True
-""":func:`ray_moving_solution` computes the strain strips in a second thread beside the moving
-solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False: one after the
-other."""
+""":func:`ray_moving_solution` computes the strain strips in :data:`STRAIN_THREADS` threads
+beside the moving solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False:
+one after the other."""
+
+STRAIN_THREADS = 2
+"""Batches of strain-strip rows, each on its own thread beside the moving solve (the machine's
+two cores: the strips cost about twice the moving solve, so one thread left the main thread
+waiting for them); the batches are the same without threads (the same strips, to the bit)."""
 
 RAY_ROWS_FROM_GRID = True
 """:func:`ray_moving_solution` evaluates its ray lazily (:meth:`RayReceptance._cover`); False:
@@ -642,23 +647,51 @@ class RayReceptance:
     def strain_strips(self, idx: np.ndarray, depths: np.ndarray) -> dict[str, np.ndarray]:
         """The strips of :func:`_ray_strips` (``F`` (n,), ``exx``… (n_z, n)) on the log rows
         ``idx`` at ``depths``; rows computed before for the same depths are reused (the
-        prefetch of :func:`ray_moving_solution`), the others computed now."""
+        prefetch of :func:`ray_moving_solution`), the others computed now, in the batches of
+        :meth:`_missing_parts`."""
+        for part in self._missing_parts(idx, depths):
+            self._compute_strips(part, depths)
+        cols = [self._strip_rows[int(i)] for i in idx]
+        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+
+    def _missing_parts(self, idx: np.ndarray, depths: np.ndarray) -> list[np.ndarray]:
+        """The rows of ``idx`` not computed yet for ``depths``, dealt into
+        :data:`STRAIN_THREADS` batches (every n-th row: the low rows, which hold the most
+        slowness points, spread evenly). The batches do not depend on whether they run in
+        threads, so that the strips are the same either way."""
         depths = np.asarray(depths, dtype=float)
         if self._strip_depths is None or not np.array_equal(self._strip_depths, depths):
             self._strip_depths, self._strip_rows = depths.copy(), {}
         missing = np.array([i for i in idx if int(i) not in self._strip_rows], dtype=int)
-        if missing.size:
-            got = _ray_strips(self.soil, self.speed, self._kr[missing], depths, self.coupling,
-                              self.sigma, self.resolution)
-            for j, i in enumerate(missing):
-                self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
-        cols = [self._strip_rows[int(i)] for i in idx]
-        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+        n = max(int(STRAIN_THREADS), 1)
+        return [part for part in (missing[i::n] for i in range(n)) if part.size]
 
-    def prefetch_strains(self, depths: np.ndarray, k_first: float) -> None:
+    def _compute_strips(self, rows: np.ndarray, depths: np.ndarray,
+                        worker: bool = False) -> None:
+        """:func:`_ray_strips` on the log rows ``rows`` (one batch), stored per row. On a
+        ``worker`` thread of the prefetch the kernel runs on that thread alone (the workers are
+        the parallelism)."""
+        if worker:
+            from .kernel import use_one_kernel_thread
+
+            use_one_kernel_thread()
+        got = _ray_strips(self.soil, self.speed, self._kr[rows], np.asarray(depths, dtype=float),
+                          self.coupling, self.sigma, self.resolution)
+        for j, i in enumerate(rows):
+            self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
+
+    def prefetch_strains(self, depths: np.ndarray, k_first: float,
+                         pool: ThreadPoolExecutor | None = None) -> list[Any]:
         """Compute the strain strips for a grid whose first wavenumber is ``k_first`` ahead of
-        :meth:`strains` (they do not depend on the deflection: run beside the moving solve)."""
-        self.strain_strips(self.strain_rows(k_first), depths)
+        :meth:`strains` (they do not depend on the deflection: run beside the moving solve):
+        with a ``pool``, its futures (one per batch of rows), else computed now."""
+        idx = self.strain_rows(k_first)
+        parts = self._missing_parts(idx, depths)
+        if pool is None:
+            for part in parts:
+                self._compute_strips(part, depths)
+            return []
+        return [pool.submit(self._compute_strips, part, depths, True) for part in parts]
 
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
                 stride: int | None = None) -> CentrelineStrains:
@@ -752,19 +785,19 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
         from ..solvers.grids import MIN_MARGIN_SOIL
 
         length = float(max(train.positions) - min(train.positions))
-        pool = ThreadPoolExecutor(max_workers=1)
-        prefetch = pool.submit(rec.prefetch_strains, depths,
-                               math.pi / (length + 2.0 * MIN_MARGIN_SOIL))
+        pool = ThreadPoolExecutor(max_workers=max(int(STRAIN_THREADS), 1))
+        prefetch = rec.prefetch_strains(depths, math.pi / (length + 2.0 * MIN_MARGIN_SOIL),
+                                        pool)
         pool.shutdown(wait=False)
     try:
         with _warnings.catch_warnings():
             _warnings.simplefilter("ignore")
             sol = solve_moving(rec, train, speed)
     finally:
-        if prefetch is not None:
-            wait([prefetch])      # never leave the worker running; its error is raised below
-    if prefetch is not None:
-        prefetch.result()
+        if prefetch:
+            wait(prefetch)        # never leave a worker running; its error is raised below
+    for f in prefetch or ():
+        f.result()
     if depths.size == 0:
         return sol, None
     k = sol.grid.k
