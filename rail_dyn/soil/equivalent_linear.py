@@ -128,6 +128,14 @@ JUMP_LOG = 0.3
 """|Δ ln G| (≈ 35 %) between a warm start and its result, or between two neighbouring speeds,
 above which a speed is checked for a second strain-compatible state
 (:meth:`EquivalentLinear._check_branch`)."""
+PROBE_UNTIL_FOUND = True
+"""The probes of :meth:`EquivalentLinear._check_branch` stop at the first state found that
+differs from the warm-started one (two states show the ambiguity; False: every probe runs, as
+until session 10)."""
+PROBE_CONTINUATION = True
+"""The probe from the small-strain moduli starts from the state that probe reached at a
+neighbouring speed, when there is one (:meth:`EquivalentLinear._probe`; False: always from the
+small-strain moduli, as until session 10)."""
 BRANCH_LOG = 0.1
 """|Δ ln G| (≈ 10 %, ten times the tolerance) above which two converged states are different
 strain-compatible states."""
@@ -1006,6 +1014,7 @@ class EquivalentLinear:
         # the fields (and any fingerprint made of them) stay those of the settings
         object.__setattr__(self, "_memo", {})
         object.__setattr__(self, "_ambiguous", {})
+        object.__setattr__(self, "_cold", {})
         object.__setattr__(self, "_lock", threading.Lock())
         specs = self.curves
         if isinstance(specs, Mapping) or not isinstance(specs, Sequence):
@@ -1154,12 +1163,14 @@ class EquivalentLinear:
         """A warm-started ``sol`` near a jump of the strain-compatible state between speeds —
         its converged moduli differ from its start, or its two solved neighbours differ from
         each other, by more than :data:`JUMP_LOG` in ln G somewhere, or a neighbour was
-        ambiguous — is iterated again from the small-strain moduli and from either
-        neighbour's state (unless within :data:`BRANCH_LOG` of the start or the result); the
-        states found that differ (ln G by more than
-        :data:`BRANCH_LOG`) from the warm-started one and each other go to ``alternatives``
-        (``ambiguous``); the result and the memo keep the warm-started state. Ledsgaard (X2000) has
-        two states between about 84.8 and 88 km/h."""
+        ambiguous — is iterated again from either neighbour's state (unless within
+        :data:`BRANCH_LOG` of the start or the result) and from the small-strain moduli
+        (:meth:`_probe`: continued from a neighbour's probe when there is one), in that order
+        (until session 10 the small-strain moduli first), until a state is
+        found that differs (ln G by more than :data:`BRANCH_LOG`) from the warm-started one
+        (:data:`PROBE_UNTIL_FOUND`); it goes to ``alternatives`` (``ambiguous``); the result
+        and the memo keep the warm-started state. Ledsgaard (X2000) has two states between
+        about 84.8 and 88 km/h."""
         v = float(speed)
         key = (soil, track, train, kw["coupling"], kw["f_max"])
         lo = [u for u in solved if u < v]
@@ -1178,8 +1189,12 @@ class EquivalentLinear:
             return sol
         # every start that can lead to another state: the small-strain moduli (from above:
         # the stiffest state) and the states of the neighbours on either side
-        starts = [None] + [solved[u] for u in (max(lo, default=None), min(hi, default=None))
-                           if u is not None]
+        neighbours = [u for u in (max(lo, default=None), min(hi, default=None)) if u is not None]
+        with self._lock:
+            cold = dict(self._cold.get(key, {}))
+        # the neighbours first: one on the other branch converges to its state in a few
+        # iterations, the small-strain moduli need many (and often reach the result's state)
+        starts: list[np.ndarray | None] = [solved[u] for u in neighbours] + [None]
         found: list[EquivalentLinearSolution] = []
         for st in starts:
             # a neighbour's state on the branch of the result (or the start itself) only
@@ -1188,12 +1203,15 @@ class EquivalentLinear:
                                       (x, np.log(start))) < BRANCH_LOG:
                 continue
             try:
-                other = self._solve_from(soil, track, train, speed, start=st, **kw)
+                other = self._probe(soil, track, train, speed, st, neighbours, cold,
+                                    (x, np.log(start)), kw)
             except EquivalentLinearError:
                 continue
             xs = [x] + [np.log(f.modulus_ratio) for f in found]
             if all(np.max(np.abs(np.log(other.modulus_ratio) - y)) > BRANCH_LOG for y in xs):
                 found.append(other)
+                if PROBE_UNTIL_FOUND:
+                    break     # two states at this speed: the ambiguity is shown
         with self._lock:   # the memo keeps the warm-started state (the sweep's continuity)
             self._memo.setdefault(key, {})[v] = sol.modulus_ratio.copy()
             if found:
@@ -1201,6 +1219,37 @@ class EquivalentLinear:
                 return replace(sol, alternatives=tuple(found))
             self._ambiguous.get(key, set()).discard(v)
         return sol
+
+    def _probe(self, soil: SoilProfile, track: Any, train: Any, speed: float,
+               start: np.ndarray | None, neighbours: Sequence[float],
+               cold: Mapping[float, np.ndarray], avoid: Sequence[np.ndarray],
+               kw: Mapping[str, Any]) -> EquivalentLinearSolution:
+        """One probe of :meth:`_check_branch` from ``start``. The probe from the small-strain
+        moduli (``start`` None) starts instead from the state such a probe converged to at the
+        nearer of the ``neighbours`` (the branch reached from the small-strain moduli,
+        continued in speed: ``cold``, :data:`PROBE_CONTINUATION`), and from the small-strain
+        moduli themselves when there is none, when it lies within :data:`BRANCH_LOG` of a
+        state in ``avoid`` (ln G: the result and its start, to which it would lead back) or
+        when it does not converge; the state it converges to is remembered for the next
+        probe."""
+        key = (soil, track, train, kw["coupling"], kw["f_max"])
+        if start is not None:
+            return self._solve_from(soil, track, train, speed, start=start, **kw)
+        v = float(speed)
+        near = sorted((u for u in neighbours if u in cold and min(
+            np.max(np.abs(np.log(cold[u]) - y)) for y in avoid) >= BRANCH_LOG),
+            key=lambda u: abs(u - v))
+        other = None
+        if near and PROBE_CONTINUATION:
+            try:
+                other = self._solve_from(soil, track, train, speed, start=cold[near[0]], **kw)
+            except EquivalentLinearError:
+                other = None
+        if other is None:
+            other = self._solve_from(soil, track, train, speed, start=None, **kw)
+        with self._lock:
+            self._cold.setdefault(key, {})[v] = other.modulus_ratio.copy()
+        return other
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
