@@ -941,8 +941,9 @@ class EquivalentLinearSolution:
 def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.ndarray | None:
     """Starting G/G_max at ``speed`` from the converged moduli of the speeds already solved:
     linear in speed (in ln G/G_max) through the two nearest, when they bracket ``speed`` or it
-    lies at most their spacing beyond them; else the nearest one's (a refinement goes back to
-    speeds between far ones); None when nothing was solved."""
+    lies at most their spacing beyond them and their states differ by at most :data:`JUMP_LOG`
+    (ln G); else the nearest one's (a refinement goes back to speeds between far ones); None
+    when nothing was solved."""
     if not solved:
         return None
     near = sorted(solved, key=lambda s: abs(s - speed))[:2]
@@ -950,6 +951,11 @@ def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.nda
         return solved[near[0]]
     s1, s2 = near
     if abs(speed - s1) > abs(s1 - s2) or s1 == s2:
+        return solved[s1]
+    if np.max(np.abs(np.log(solved[s1] / solved[s2]))) > JUMP_LOG:
+        # a jump of the state between them: a blend of two branches is a start on neither
+        # (Ledsgaard 85.6 km/h between 82.9 and 87.2: 15 iterations without converging, then
+        # 3 from the nearest)
         return solved[s1]
     w = (speed - s1) / (s2 - s1)
     x = (1 - w) * np.log(solved[s1]) + w * np.log(solved[s2])
