@@ -7,8 +7,8 @@ previous speed's moduli), Ledsgaard site, Model 1, X2000 axles, speeds 20–300 
 maxima); target for 50 speeds ≤ 10 s. Each iteration is a new soil (new moduli) used at one
 speed: the soil is evaluated on that speed's ray only (``RayReceptance``, the coarse table's
 steps inside the iteration; its rows only where the moving grid needs them), the strains on
-every third log row, computed beside the moving solve in a second thread; the final solution
-per speed on the ray at the sweep's ``soil_table`` ("full" by default; ``--final coarse`` for
+every fourth log row with a cubic spline, computed beside the moving solve in two threads; the
+final solution per speed on the ray at the sweep's ``soil_table`` ("full" by default; ``--final coarse`` for
 the coarse steps). Prints the sweep, its wall and CPU time (``time.process_time``, all
 threads), the iterations, the kernel points, ``uptime`` and the machine load.
 
@@ -16,7 +16,7 @@ threads), the iterations, the kernel points, ``uptime`` and the machine load.
 G/G_max in the organic clay, the longitudinal contact force) with the default (EA-set) Model 1 and
 vertical-only, the time of one speed's iteration through the ray against the site table, and the
 effect of the iteration's shortcuts at 70, 185 and 200 km/h — the
-strain-compatible peak-to-peak with the coarse steps and the strain rows at every third row
+strain-compatible peak-to-peak with the coarse steps and the strain rows at every fourth row
 (the defaults) against the full steps with strains on every row.
 
 ``--vertical``: the sweep with Model 1 vertical only (EA None) instead of the preset's default
@@ -251,8 +251,8 @@ def main(argv: list[str]) -> None:
           f"{KERNEL_COUNTER.value - points0:,} kernel points")
     phases.report(cpu)
     flagged = sorted(v for speeds_ in model._ambiguous.values() for v in speeds_)
-    print("speeds with two strain-compatible states (the warm-started one in the table, the "
-          "one from the small-strain moduli differs): "
+    print("speeds with two strain-compatible states (the warm-started one in the table, "
+          "another from a neighbour's state or the small-strain moduli): "
           + (", ".join(f"{ms_to_kmh(v):.1f}" for v in flagged) or "none") + " km/h")
     print(f"load after: {os.getloadavg()}")
     if "--compare" in argv:

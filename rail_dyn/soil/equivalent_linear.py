@@ -37,7 +37,9 @@ Iteration (:meth:`EquivalentLinear.solve`)
 5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
    and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
    peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
-   small-strain moduli and from either neighbour's state; a different state found is kept in
+   small-strain moduli and from either neighbour's state (the neighbours first, then the
+   small-strain moduli, continued from a neighbour's probe of them when there is one; until the
+   first different state); a different state found is kept in
    :attr:`EquivalentLinearSolution.alternatives` and the speed flagged ``ambiguous``
    (:meth:`EquivalentLinear._check_branch`); which one a sweep reports depends on its order.
 
@@ -52,9 +54,11 @@ steps, without the site-wide table for all speeds), at the coarse steps inside t
 (``iteration_table``) and the caller's ``soil_table`` (default "full") for the final solution;
 the ray's rows only where the moving grid needs them (below k_x ≈ Δk/omega_rel the grid's own
 wavenumbers, none below its first: 40–50 % of the points of all log rows, the same result to
-1e-8); the strain integrals on every third log row (:data:`STRAIN_ROW_STRIDE`; every row
-instead changes G by ≤ 0.48 % and the peak-to-peak by ≤ 0.11 % on Ledsgaard, 70–250 km/h),
-computed in a second thread beside the moving solve (:data:`PARALLEL_STRAINS`). Measured per
+1e-8); the strain integrals on every fourth log row (:data:`STRAIN_ROW_STRIDE`), carried to
+the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`: within 0.3 % of every row in the
+strain amplitude on Ledsgaard at 70–200 km/h, where every third row linearly, until session
+10, was within 1 %), computed in two threads beside the moving solve
+(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`). Measured per
 iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
 ≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
 directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
@@ -417,7 +421,7 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
                      depths: np.ndarray) -> CentrelineStrains:
     """The row values of :func:`_ray_strips` interpolated onto ``grid.k`` (a cubic spline in
     log k_x, :data:`STRAIN_INTERPOLATION`; the ratios S/F are smooth), times ``spectrum`` (ŵ
-    if ``by_ratio``, else q̂), and one inverse FFT for all components and depths."""
+    if ``by_ratio``, else q̂), and one inverse FFT per component."""
     from scipy.interpolate import CubicSpline
 
     from ..solvers.grids import transform_profile
@@ -446,9 +450,11 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
     on = np.conj(on) * sign
     on[..., k > k_max] = 0.0
-    x_fields = transform_profile(grid, on * spectrum)
+    # one inverse FFT per component (all depths): one batch of all four is slower (its
+    # (4, n_z, n) work arrays fall out of the cache)
     return CentrelineStrains(x=grid.x, depth=depths,
-                             **{c: x_fields[i] for i, c in enumerate(names)})
+                             **{c: transform_profile(grid, on[i] * spectrum)
+                                for i, c in enumerate(names)})
 
 
 STRAIN_INTERPOLATION = "cubic"
@@ -909,10 +915,10 @@ class EquivalentLinearSolution:
 
     @property
     def ambiguous(self) -> bool:
-        """Two strain-compatible states at this speed: the iteration from the small-strain
-        moduli converged to another state (``alternatives``) than this one, warm-started from
-        a neighbouring speed (:meth:`EquivalentLinear.solve`). The result then depends on the
-        order of a sweep; both are strain-compatible."""
+        """Two strain-compatible states at this speed: an iteration from a neighbouring
+        speed's state or from the small-strain moduli converged to another state
+        (``alternatives``) than this one, warm-started (:meth:`EquivalentLinear.solve`). The
+        result then depends on the order of a sweep; both are strain-compatible."""
         return bool(self.alternatives)
 
     @property
@@ -1519,8 +1525,9 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
         if sol.ambiguous:
             other = sol.alternatives[0]
             notes.append(f"two strain-compatible states at {v:.4g} m/s: this sweep's (warm "
-                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and the one from "
-                         f"the small-strain moduli (min G/G_max {other.modulus_ratio.min():.3f})"
+                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and another, from "
+                         f"a neighbour's state or the small-strain moduli (min G/G_max "
+                         f"{other.modulus_ratio.min():.3f})"
                          "; the result depends on the sweep's order")
         rows.append((v, res.peak_up, res.peak_down, res.peak_to_peak, True,
                      float(sol.effective_strain.max()), float(sol.modulus_ratio.min()),
