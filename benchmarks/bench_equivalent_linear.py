@@ -9,8 +9,9 @@ speed: the soil is evaluated on that speed's ray only (``RayReceptance``, the co
 steps inside the iteration; its rows only where the moving grid needs them), the strains on
 every fourth log row with a cubic spline, computed beside the moving solve in two threads; the
 final solution per speed on the ray at the sweep's ``soil_table`` ("full" by default;
-``--final coarse`` for the coarse steps). Prints the sweep, its wall and CPU time (``time.process_time``, all
-threads), the iterations, the kernel points, ``uptime`` and the machine load.
+``--final coarse`` for the coarse steps). Prints the sweep, its wall and CPU time
+(``time.process_time``, all threads), the iterations, the kernel points, ``uptime`` and the
+machine load.
 
 ``--check``: also the Ledsgaard figures at 70, 185 and 200 km/h (peaks, ratio 200/70, strain and
 G/G_max in the organic clay, the longitudinal contact force) with the default (EA-set) Model 1 and
