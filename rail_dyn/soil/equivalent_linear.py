@@ -107,6 +107,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from .layers import Layer, SoilInputError, SoilProfile
@@ -228,7 +229,8 @@ class CentrelineStrains:
                                  f"{STRAIN_MEASURES}", field="strain_measure")
         q = self._coordinates()                                   # (3, n_z, n_x)
         if measure == "max_shear":
-            return np.array([_max_shear_half_range(q[:, i].T) for i in range(self.depth.size)])
+            return _max_shear_half_ranges(np.ascontiguousarray(q, dtype=float),
+                                          HALF_RANGE_RTOL, HALF_RANGE_START)
         from scipy.spatial import ConvexHull, QhullError
 
         A = _half_range_functionals(measure)                      # (3, n_f)
@@ -263,49 +265,102 @@ the in-plane family over [0, π), 30° for the other over [0, 2π))."""
 def _max_shear_half_range(pts: np.ndarray, rtol: float | None = None) -> float:
     """½·max over pairs x′₁, x′₂ of γ_max(ε(x′₁) − ε(x′₂)) for the samples ``pts`` (n, 3) of
     (a, b, c) (:meth:`CentrelineStrains._coordinates`), to relative error ≤ ``rtol`` (default
-    :data:`HALF_RANGE_RTOL`), never above the true value.
+    :data:`HALF_RANGE_RTOL`), never above the true value: :func:`_max_shear_half_ranges` on one
+    depth."""
+    q = np.ascontiguousarray(np.asarray(pts, dtype=float).T[:, None, :])
+    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
+    return float(_max_shear_half_ranges(q, rtol, HALF_RANGE_START)[0])
+
+
+@njit(cache=True, nogil=True)
+def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
+    """Per depth i of ``q`` (3, n_z, n) of (a, b, c): ½·max over pairs of samples of γ_max of
+    their difference, to relative error ≤ ``rtol``, never above the true value (compiled:
+    the loops over directions and samples of the branch-and-bound below, without numpy's
+    temporaries and a Python call per depth and level).
 
     With p = (a, b): γ_max(Δ) = max(2|Δp|, |Δp| + |Δc|), so the quantity is ½·max over θ of the
     widths w(θ) (max − min over the samples) of f₁ = 2 p·u_θ (θ ∈ [0, π)) and f₂ = p·u_θ + c
-    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ). Bound: if the best pair's Δp points within δ of θ_j
-    (ordered so that Δc ≥ 0), w(θ_j) ≥ |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction
-    interval of half-width δ whose centre has w(θ_j) < cos δ·(the best width found) cannot hold
-    the maximum and is dropped, the others are split in four, until 1 − cos δ ≤ ``rtol``. The
-    samples are pruned per level (exactly): within the interval f_θ − f_θj = p·(u_θ − u_θj) is
-    at most s·R·2 sin(δ/2) in size (R the largest |p| about the mean, s = 2 or 1), so only
-    samples within twice that of an extreme of f_θj can be an extreme of f_θ."""
-    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
-    pts = np.asarray(pts, dtype=float).T         # (3, n): reductions along contiguous rows
-    pts = pts - pts.mean(axis=1, keepdims=True)  # widths do not depend on the origin
-    if not np.any(pts):
-        return 0.0
-    R = float(np.sqrt(pts[0] ** 2 + pts[1] ** 2).max())
-    n0 = HALF_RANGE_START
-    # directions: angle, family scale s (2: in-plane f₁, 1: f₂) and c-weight t (0 / 1)
-    theta = np.r_[np.pi * (np.arange(n0) + 0.5) / n0, 2 * np.pi * (np.arange(n0) + 0.5) / n0]
-    scale = np.r_[np.full(n0, 2.0), np.ones(n0)]
-    half = np.r_[np.full(n0, 0.5 * np.pi / n0), np.full(n0, np.pi / n0)]   # δ per direction
-    best = 0.0
-    while True:
-        D = np.stack([scale * np.cos(theta), scale * np.sin(theta), (scale == 1.0) * 1.0])
-        vals = D.T @ pts                                          # (n_dir, n)
-        hi, lo = vals.max(axis=1), vals.min(axis=1)
-        w = hi - lo
-        best = max(best, float(w.max()))
-        keep = w >= np.cos(half) * best
-        if np.all(1.0 - np.cos(half[keep]) <= rtol):
-            return 0.5 * best
-        theta, scale, half = theta[keep], scale[keep], half[keep]
-        margin = 2.0 * scale * R * 2.0 * np.sin(0.5 * half)
-        vk, hk, lk = vals[keep], hi[keep, None], lo[keep, None]
-        m = margin[:, None]
-        near = np.any((vk >= hk - m) | (vk <= lk + m), axis=0)
-        pts = pts[:, near]
-        # split every interval kept into four of half the quarter width
-        off = np.array([-1.5, -0.5, 0.5, 1.5])
-        theta = (theta[:, None] + off[None, :] * (0.5 * half)[:, None]).ravel()
-        scale = np.repeat(scale, 4)
-        half = np.repeat(0.25 * half, 4)
+    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ); ``n0`` directions per family at the first level.
+    Bound: if the best pair's Δp points within δ of θ_j (ordered so that Δc ≥ 0), w(θ_j) ≥
+    |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction interval of half-width δ whose centre
+    has w(θ_j) < cos δ·(the best width found) cannot hold the maximum and is dropped, the others
+    are split in four, until 1 − cos δ ≤ ``rtol``. The samples are pruned per level (exactly):
+    within the interval f_θ − f_θj = p·(u_θ − u_θj) is at most s·R·2 sin(δ/2) in size (R the
+    largest |p| about the mean, s = 2 or 1), so only samples within twice that of an extreme of
+    f_θj can be an extreme of f_θ."""
+    n_z, n = q.shape[1], q.shape[2]
+    out = np.zeros(n_z)
+    for iz in range(n_z):
+        p = np.empty((3, n))
+        for c in range(3):
+            mean = 0.0
+            for j in range(n):
+                mean += q[c, iz, j]
+            mean /= n
+            for j in range(n):
+                p[c, j] = q[c, iz, j] - mean       # widths do not depend on the origin
+        R2 = 0.0
+        nonzero = False
+        for j in range(n):
+            R2 = max(R2, p[0, j] ** 2 + p[1, j] ** 2)
+            nonzero = nonzero or p[0, j] != 0.0 or p[1, j] != 0.0 or p[2, j] != 0.0
+        if not nonzero:
+            continue
+        R = math.sqrt(R2)
+        nd = 2 * n0
+        theta, scale, half = np.empty(nd), np.empty(nd), np.empty(nd)
+        for d in range(n0):
+            theta[d], scale[d], half[d] = np.pi * (d + 0.5) / n0, 2.0, 0.5 * np.pi / n0
+            theta[n0 + d], scale[n0 + d], half[n0 + d] = 2 * np.pi * (d + 0.5) / n0, 1.0, \
+                np.pi / n0
+        act = np.arange(n)
+        best = 0.0
+        while True:
+            na = act.size
+            vals = np.empty((nd, na))
+            hi, lo = np.empty(nd), np.empty(nd)
+            for d in range(nd):
+                cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
+                t = 1.0 if scale[d] == 1.0 else 0.0
+                h, lw = -np.inf, np.inf
+                for m in range(na):
+                    j = act[m]
+                    v = cx * p[0, j] + sy * p[1, j] + t * p[2, j]
+                    vals[d, m] = v
+                    h, lw = max(h, v), min(lw, v)
+                hi[d], lo[d] = h, lw
+                best = max(best, h - lw)
+            keep = np.zeros(nd, dtype=np.bool_)
+            done = True
+            nk = 0
+            for d in range(nd):
+                if hi[d] - lo[d] >= math.cos(half[d]) * best:
+                    keep[d] = True
+                    nk += 1
+                    done = done and 1.0 - math.cos(half[d]) <= rtol
+            if done:
+                out[iz] = 0.5 * best
+                break
+            near = np.zeros(na, dtype=np.bool_)
+            for d in range(nd):
+                if keep[d]:
+                    margin = 2.0 * scale[d] * R * 2.0 * math.sin(0.5 * half[d])
+                    for m in range(na):
+                        near[m] = near[m] or vals[d, m] >= hi[d] - margin \
+                            or vals[d, m] <= lo[d] + margin
+            act = act[near]
+            # split every interval kept into four of half the quarter width
+            nt, ns, nh = np.empty(4 * nk), np.empty(4 * nk), np.empty(4 * nk)
+            i = 0
+            for d in range(nd):
+                if keep[d]:
+                    for off in (-1.5, -0.5, 0.5, 1.5):
+                        nt[i], ns[i], nh[i] = theta[d] + off * 0.5 * half[d], scale[d], \
+                            0.25 * half[d]
+                        i += 1
+            theta, scale, half, nd = nt, ns, nh, 4 * nk
+    return out
 
 
 HALF_RANGE_DIRECTIONS = 180
