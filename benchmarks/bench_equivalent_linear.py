@@ -240,7 +240,8 @@ def main(argv: list[str]) -> None:
     for v, r in runs:
         if isinstance(r, el.EquivalentLinearError):
             n_it += len(r.history)
-            print(f"  {ms_to_kmh(v):6.1f} km/h: FAILED after {len(r.history)}")
+            print(f"  {ms_to_kmh(v):6.1f} km/h: FAILED after {len(r.history)} (largest change "
+                  "of G called for: " + " ".join(f"{x:.0%}" for x in r.history) + ")")
             continue
         d = [it.distance for it in r.iterations]
         n_it += len(d)
