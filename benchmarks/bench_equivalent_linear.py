@@ -221,6 +221,11 @@ def main(argv: list[str]) -> None:
         return sol
 
     el.EquivalentLinear._solve_from = logged
+    # numba's compile (or cache load) of the compiled half range outside the timing, as the
+    # kernel's (a new checkout compiles once, then the cache serves)
+    compiled = getattr(el, "_max_shear_half_ranges", None)
+    if compiled is not None:
+        compiled(np.zeros((3, 1, 4)), el.HALF_RANGE_RTOL, el.HALF_RANGE_START)
     phases = Phases()
     points0 = KERNEL_COUNTER.value
     t0, c0 = time.perf_counter(), time.process_time()
