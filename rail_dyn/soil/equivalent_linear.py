@@ -37,7 +37,9 @@ Iteration (:meth:`EquivalentLinear.solve`)
 5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
    and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
    peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
-   small-strain moduli and from either neighbour's state; a different state found is kept in
+   small-strain moduli and from either neighbour's state (the neighbours first, then the
+   small-strain moduli, continued from a neighbour's probe of them when there is one; until the
+   first different state); a different state found is kept in
    :attr:`EquivalentLinearSolution.alternatives` and the speed flagged ``ambiguous``
    (:meth:`EquivalentLinear._check_branch`); which one a sweep reports depends on its order.
 
@@ -52,9 +54,11 @@ steps, without the site-wide table for all speeds), at the coarse steps inside t
 (``iteration_table``) and the caller's ``soil_table`` (default "full") for the final solution;
 the ray's rows only where the moving grid needs them (below k_x ≈ Δk/omega_rel the grid's own
 wavenumbers, none below its first: 40–50 % of the points of all log rows, the same result to
-1e-8); the strain integrals on every third log row (:data:`STRAIN_ROW_STRIDE`; every row
-instead changes G by ≤ 0.48 % and the peak-to-peak by ≤ 0.11 % on Ledsgaard, 70–250 km/h),
-computed in a second thread beside the moving solve (:data:`PARALLEL_STRAINS`). Measured per
+1e-8); the strain integrals on every fourth log row (:data:`STRAIN_ROW_STRIDE`), carried to
+the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`: within 0.3 % of every row in the
+strain amplitude on Ledsgaard at 70–200 km/h, where every third row linearly, until session
+10, was within 1 %), computed in two threads beside the moving solve
+(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`). Measured per
 iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
 ≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
 directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
@@ -103,6 +107,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from .layers import Layer, SoilInputError, SoilProfile
@@ -128,6 +133,14 @@ JUMP_LOG = 0.3
 """|Δ ln G| (≈ 35 %) between a warm start and its result, or between two neighbouring speeds,
 above which a speed is checked for a second strain-compatible state
 (:meth:`EquivalentLinear._check_branch`)."""
+PROBE_UNTIL_FOUND = True
+"""The probes of :meth:`EquivalentLinear._check_branch` stop at the first state found that
+differs from the warm-started one (two states show the ambiguity; False: every probe runs, as
+until session 10)."""
+PROBE_CONTINUATION = True
+"""The probe from the small-strain moduli starts from the state that probe reached at a
+neighbouring speed, when there is one (:meth:`EquivalentLinear._probe`; False: always from the
+small-strain moduli, as until session 10)."""
 BRANCH_LOG = 0.1
 """|Δ ln G| (≈ 10 %, ten times the tolerance) above which two converged states are different
 strain-compatible states."""
@@ -216,7 +229,8 @@ class CentrelineStrains:
                                  f"{STRAIN_MEASURES}", field="strain_measure")
         q = self._coordinates()                                   # (3, n_z, n_x)
         if measure == "max_shear":
-            return np.array([_max_shear_half_range(q[:, i].T) for i in range(self.depth.size)])
+            return _max_shear_half_ranges(np.ascontiguousarray(q, dtype=float),
+                                          HALF_RANGE_RTOL, HALF_RANGE_START)
         from scipy.spatial import ConvexHull, QhullError
 
         A = _half_range_functionals(measure)                      # (3, n_f)
@@ -251,49 +265,102 @@ the in-plane family over [0, π), 30° for the other over [0, 2π))."""
 def _max_shear_half_range(pts: np.ndarray, rtol: float | None = None) -> float:
     """½·max over pairs x′₁, x′₂ of γ_max(ε(x′₁) − ε(x′₂)) for the samples ``pts`` (n, 3) of
     (a, b, c) (:meth:`CentrelineStrains._coordinates`), to relative error ≤ ``rtol`` (default
-    :data:`HALF_RANGE_RTOL`), never above the true value.
+    :data:`HALF_RANGE_RTOL`), never above the true value: :func:`_max_shear_half_ranges` on one
+    depth."""
+    q = np.ascontiguousarray(np.asarray(pts, dtype=float).T[:, None, :])
+    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
+    return float(_max_shear_half_ranges(q, rtol, HALF_RANGE_START)[0])
+
+
+@njit(cache=True, nogil=True)
+def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
+    """Per depth i of ``q`` (3, n_z, n) of (a, b, c): ½·max over pairs of samples of γ_max of
+    their difference, to relative error ≤ ``rtol``, never above the true value (compiled:
+    the loops over directions and samples of the branch-and-bound below, without numpy's
+    temporaries and a Python call per depth and level).
 
     With p = (a, b): γ_max(Δ) = max(2|Δp|, |Δp| + |Δc|), so the quantity is ½·max over θ of the
     widths w(θ) (max − min over the samples) of f₁ = 2 p·u_θ (θ ∈ [0, π)) and f₂ = p·u_θ + c
-    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ). Bound: if the best pair's Δp points within δ of θ_j
-    (ordered so that Δc ≥ 0), w(θ_j) ≥ |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction
-    interval of half-width δ whose centre has w(θ_j) < cos δ·(the best width found) cannot hold
-    the maximum and is dropped, the others are split in four, until 1 − cos δ ≤ ``rtol``. The
-    samples are pruned per level (exactly): within the interval f_θ − f_θj = p·(u_θ − u_θj) is
-    at most s·R·2 sin(δ/2) in size (R the largest |p| about the mean, s = 2 or 1), so only
-    samples within twice that of an extreme of f_θj can be an extreme of f_θ."""
-    rtol = HALF_RANGE_RTOL if rtol is None else float(rtol)
-    pts = np.asarray(pts, dtype=float).T         # (3, n): reductions along contiguous rows
-    pts = pts - pts.mean(axis=1, keepdims=True)  # widths do not depend on the origin
-    if not np.any(pts):
-        return 0.0
-    R = float(np.sqrt(pts[0] ** 2 + pts[1] ** 2).max())
-    n0 = HALF_RANGE_START
-    # directions: angle, family scale s (2: in-plane f₁, 1: f₂) and c-weight t (0 / 1)
-    theta = np.r_[np.pi * (np.arange(n0) + 0.5) / n0, 2 * np.pi * (np.arange(n0) + 0.5) / n0]
-    scale = np.r_[np.full(n0, 2.0), np.ones(n0)]
-    half = np.r_[np.full(n0, 0.5 * np.pi / n0), np.full(n0, np.pi / n0)]   # δ per direction
-    best = 0.0
-    while True:
-        D = np.stack([scale * np.cos(theta), scale * np.sin(theta), (scale == 1.0) * 1.0])
-        vals = D.T @ pts                                          # (n_dir, n)
-        hi, lo = vals.max(axis=1), vals.min(axis=1)
-        w = hi - lo
-        best = max(best, float(w.max()))
-        keep = w >= np.cos(half) * best
-        if np.all(1.0 - np.cos(half[keep]) <= rtol):
-            return 0.5 * best
-        theta, scale, half = theta[keep], scale[keep], half[keep]
-        margin = 2.0 * scale * R * 2.0 * np.sin(0.5 * half)
-        vk, hk, lk = vals[keep], hi[keep, None], lo[keep, None]
-        m = margin[:, None]
-        near = np.any((vk >= hk - m) | (vk <= lk + m), axis=0)
-        pts = pts[:, near]
-        # split every interval kept into four of half the quarter width
-        off = np.array([-1.5, -0.5, 0.5, 1.5])
-        theta = (theta[:, None] + off[None, :] * (0.5 * half)[:, None]).ravel()
-        scale = np.repeat(scale, 4)
-        half = np.repeat(0.25 * half, 4)
+    (θ ∈ [0, 2π)), u_θ = (cos θ, sin θ); ``n0`` directions per family at the first level.
+    Bound: if the best pair's Δp points within δ of θ_j (ordered so that Δc ≥ 0), w(θ_j) ≥
+    |Δp| cos δ + Δc ≥ cos δ·(its value); so a direction interval of half-width δ whose centre
+    has w(θ_j) < cos δ·(the best width found) cannot hold the maximum and is dropped, the others
+    are split in four, until 1 − cos δ ≤ ``rtol``. The samples are pruned per level (exactly):
+    within the interval f_θ − f_θj = p·(u_θ − u_θj) is at most s·R·2 sin(δ/2) in size (R the
+    largest |p| about the mean, s = 2 or 1), so only samples within twice that of an extreme of
+    f_θj can be an extreme of f_θ."""
+    n_z, n = q.shape[1], q.shape[2]
+    out = np.zeros(n_z)
+    for iz in range(n_z):
+        p = np.empty((3, n))
+        for c in range(3):
+            mean = 0.0
+            for j in range(n):
+                mean += q[c, iz, j]
+            mean /= n
+            for j in range(n):
+                p[c, j] = q[c, iz, j] - mean       # widths do not depend on the origin
+        R2 = 0.0
+        nonzero = False
+        for j in range(n):
+            R2 = max(R2, p[0, j] ** 2 + p[1, j] ** 2)
+            nonzero = nonzero or p[0, j] != 0.0 or p[1, j] != 0.0 or p[2, j] != 0.0
+        if not nonzero:
+            continue
+        R = math.sqrt(R2)
+        nd = 2 * n0
+        theta, scale, half = np.empty(nd), np.empty(nd), np.empty(nd)
+        for d in range(n0):
+            theta[d], scale[d], half[d] = np.pi * (d + 0.5) / n0, 2.0, 0.5 * np.pi / n0
+            theta[n0 + d], scale[n0 + d], half[n0 + d] = 2 * np.pi * (d + 0.5) / n0, 1.0, \
+                np.pi / n0
+        act = np.arange(n)
+        best = 0.0
+        while True:
+            na = act.size
+            vals = np.empty((nd, na))
+            hi, lo = np.empty(nd), np.empty(nd)
+            for d in range(nd):
+                cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
+                t = 1.0 if scale[d] == 1.0 else 0.0
+                h, lw = -np.inf, np.inf
+                for m in range(na):
+                    j = act[m]
+                    v = cx * p[0, j] + sy * p[1, j] + t * p[2, j]
+                    vals[d, m] = v
+                    h, lw = max(h, v), min(lw, v)
+                hi[d], lo[d] = h, lw
+                best = max(best, h - lw)
+            keep = np.zeros(nd, dtype=np.bool_)
+            done = True
+            nk = 0
+            for d in range(nd):
+                if hi[d] - lo[d] >= math.cos(half[d]) * best:
+                    keep[d] = True
+                    nk += 1
+                    done = done and 1.0 - math.cos(half[d]) <= rtol
+            if done:
+                out[iz] = 0.5 * best
+                break
+            near = np.zeros(na, dtype=np.bool_)
+            for d in range(nd):
+                if keep[d]:
+                    margin = 2.0 * scale[d] * R * 2.0 * math.sin(0.5 * half[d])
+                    for m in range(na):
+                        near[m] = near[m] or vals[d, m] >= hi[d] - margin \
+                            or vals[d, m] <= lo[d] + margin
+            act = act[near]
+            # split every interval kept into four of half the quarter width
+            nt, ns, nh = np.empty(4 * nk), np.empty(4 * nk), np.empty(4 * nk)
+            i = 0
+            for d in range(nd):
+                if keep[d]:
+                    for off in (-1.5, -0.5, 0.5, 1.5):
+                        nt[i], ns[i], nh[i] = theta[d] + off * 0.5 * half[d], scale[d], \
+                            0.25 * half[d]
+                        i += 1
+            theta, scale, half, nd = nt, ns, nh, 4 * nk
+    return out
 
 
 HALF_RANGE_DIRECTIONS = 180
@@ -407,27 +474,53 @@ def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: Ar
 def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
                      spectrum: np.ndarray, by_ratio: bool, k_max: float,
                      depths: np.ndarray) -> CentrelineStrains:
-    """The row values of :func:`_ray_strips` interpolated (linearly in log k_x; the ratios
-    S/F are smooth) onto ``grid.k``, times ``spectrum`` (ŵ if ``by_ratio``, else q̂), and one
-    inverse FFT per component."""
+    """The row values of :func:`_ray_strips` interpolated onto ``grid.k`` (a cubic spline in
+    log k_x, :data:`STRAIN_INTERPOLATION`; the ratios S/F are smooth), times ``spectrum`` (ŵ
+    if ``by_ratio``, else q̂), and one inverse FFT per component."""
+    from scipy.interpolate import CubicSpline
+
     from ..solvers.grids import transform_profile
 
     strips = dict(strips)
     F = strips.pop("F")
+    names = list(strips)
+    S = np.stack([strips[c] for c in names])                      # (n_c, n_z, n_rows)
+    if by_ratio:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            S = np.where(F != 0, S / F, 0.0)
     k = grid.k
     lk, lrows = np.log(np.clip(k, rows[0], rows[-1])), np.log(rows)
-    beyond = k > k_max
-    out = {}
-    for name, S in strips.items():
-        with np.errstate(divide="ignore", invalid="ignore"):
-            R = np.where(F[None, :] != 0, S / F[None, :], 0.0) if by_ratio else S
-        on = np.array([np.interp(lk, lrows, r.real) + 1j * np.interp(lk, lrows, r.imag)
-                       for r in R])
-        # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
-        on = np.conj(on) * (-1.0 if name == "gxz" else 1.0)
-        on[:, beyond] = 0.0
-        out[name] = transform_profile(grid, on * spectrum[None, :])
-    return CentrelineStrains(x=grid.x, depth=depths, **out)
+    if STRAIN_INTERPOLATION == "cubic" and rows.size >= 4:
+        # not-a-knot cubic spline through the rows, all components at once (complex values)
+        on = CubicSpline(lrows, S, axis=-1)(lk)
+    else:
+        # linear in log k_x: the weights of np.interp, computed once for every component
+        j = np.clip(np.searchsorted(lrows, lk, side="right") - 1, 0, max(rows.size - 2, 0))
+        if rows.size > 1:
+            t = (lk - lrows[j]) / (lrows[j + 1] - lrows[j])
+            on = S[..., j] * (1.0 - t) + S[..., np.minimum(j + 1, rows.size - 1)] * t
+        else:
+            on = np.broadcast_to(S[..., :1], S.shape[:-1] + lk.shape)
+    # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
+    sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
+    on = np.conj(on) * sign
+    on[..., k > k_max] = 0.0
+    # one inverse FFT per component (all depths): one batch of all four is slower (its
+    # (4, n_z, n) work arrays fall out of the cache)
+    return CentrelineStrains(x=grid.x, depth=depths,
+                             **{c: transform_profile(grid, on[i] * spectrum)
+                                for i, c in enumerate(names)})
+
+
+STRAIN_INTERPOLATION = "cubic"
+"""How :func:`_strains_on_grid` carries the strain strips' ratios S/F from their rows to the
+moving grid: ``"cubic"`` (SciPy's not-a-knot ``CubicSpline`` in log k_x, the default since
+session 11) or ``"linear"`` (in log k_x, sessions 8–10). The ratio is smooth, so the cubic
+spline is the more accurate on the same rows: on Ledsgaard's strain-compatible profiles
+(coarse steps; the peak shear-strain amplitude against every row) every fourth row with the
+spline is within 0.01 / 0.11 / 0.26 % at 70 / 185 / 200 km/h, where every third row linearly
+was within 0.11 / 0.99 / 0.57 % (tests/soil/test_equivalent_linear.py::
+test_cubic_strain_rows_match_every_row)."""
 
 
 RAY_MARGIN_ROWS = 6
@@ -436,9 +529,14 @@ k_x·F (not-a-knot ends) is then the one on all rows to ≤ 1e-5 of the peak-to-
 (tests/soil/test_equivalent_linear.py::test_ray_rows_from_the_grid_equal_all_rows)."""
 
 PARALLEL_STRAINS = True
-""":func:`ray_moving_solution` computes the strain strips in a second thread beside the moving
-solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False: one after the
-other."""
+""":func:`ray_moving_solution` computes the strain strips in :data:`STRAIN_THREADS` threads
+beside the moving solve (the kernel is compiled with ``nogil``): wall time, not CPU time; False:
+one after the other."""
+
+STRAIN_THREADS = 2
+"""Batches of strain-strip rows, each on its own thread beside the moving solve (the machine's
+two cores: the strips cost about twice the moving solve, so one thread left the main thread
+waiting for them); the batches are the same without threads (the same strips, to the bit)."""
 
 RAY_ROWS_FROM_GRID = True
 """:func:`ray_moving_solution` evaluates its ray lazily (:meth:`RayReceptance._cover`); False:
@@ -447,11 +545,12 @@ all log rows from the lowest frequency, as in session 9 (the benchmark's same-ru
 ROW_MERGE_REL = 1e-3
 """A requested row within this relative distance of a row already evaluated is not added."""
 
-STRAIN_ROW_STRIDE = 3
-"""The strain integrals of :func:`ray_moving_solution` are evaluated on every third row of the
-F ray (a relative step of ≈ 12 % for the coarse resolution, 4.5 % for the full one): the ratios
-S/F are smooth. Its effect on the strain-compatible result is measured in
-benchmarks/bench_equivalent_linear.py (``--check``)."""
+STRAIN_ROW_STRIDE = 4
+"""The strain integrals of :func:`ray_moving_solution` are evaluated on every fourth row of the
+F ray (a relative step of ≈ 16 % for the coarse resolution, 6 % for the full one) and carried to
+the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`): the ratios S/F are smooth. (Every
+third row with linear interpolation until session 10.) Its effect on the strain-compatible
+result is measured in benchmarks/bench_equivalent_linear.py (``--check``)."""
 
 
 class RayReceptance:
@@ -617,23 +716,51 @@ class RayReceptance:
     def strain_strips(self, idx: np.ndarray, depths: np.ndarray) -> dict[str, np.ndarray]:
         """The strips of :func:`_ray_strips` (``F`` (n,), ``exx``… (n_z, n)) on the log rows
         ``idx`` at ``depths``; rows computed before for the same depths are reused (the
-        prefetch of :func:`ray_moving_solution`), the others computed now."""
+        prefetch of :func:`ray_moving_solution`), the others computed now, in the batches of
+        :meth:`_missing_parts`."""
+        for part in self._missing_parts(idx, depths):
+            self._compute_strips(part, depths)
+        cols = [self._strip_rows[int(i)] for i in idx]
+        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+
+    def _missing_parts(self, idx: np.ndarray, depths: np.ndarray) -> list[np.ndarray]:
+        """The rows of ``idx`` not computed yet for ``depths``, dealt into
+        :data:`STRAIN_THREADS` batches (every n-th row: the low rows, which hold the most
+        slowness points, spread evenly). The batches do not depend on whether they run in
+        threads, so that the strips are the same either way."""
         depths = np.asarray(depths, dtype=float)
         if self._strip_depths is None or not np.array_equal(self._strip_depths, depths):
             self._strip_depths, self._strip_rows = depths.copy(), {}
         missing = np.array([i for i in idx if int(i) not in self._strip_rows], dtype=int)
-        if missing.size:
-            got = _ray_strips(self.soil, self.speed, self._kr[missing], depths, self.coupling,
-                              self.sigma, self.resolution)
-            for j, i in enumerate(missing):
-                self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
-        cols = [self._strip_rows[int(i)] for i in idx]
-        return {c: np.stack([col[c] for col in cols], axis=-1) for c in cols[0]}
+        n = max(int(STRAIN_THREADS), 1)
+        return [part for part in (missing[i::n] for i in range(n)) if part.size]
 
-    def prefetch_strains(self, depths: np.ndarray, k_first: float) -> None:
+    def _compute_strips(self, rows: np.ndarray, depths: np.ndarray,
+                        worker: bool = False) -> None:
+        """:func:`_ray_strips` on the log rows ``rows`` (one batch), stored per row. On a
+        ``worker`` thread of the prefetch the kernel runs on that thread alone (the workers are
+        the parallelism)."""
+        if worker:
+            from .kernel import use_one_kernel_thread
+
+            use_one_kernel_thread()
+        got = _ray_strips(self.soil, self.speed, self._kr[rows], np.asarray(depths, dtype=float),
+                          self.coupling, self.sigma, self.resolution)
+        for j, i in enumerate(rows):
+            self._strip_rows[int(i)] = {c: v[..., j] for c, v in got.items()}
+
+    def prefetch_strains(self, depths: np.ndarray, k_first: float,
+                         pool: ThreadPoolExecutor | None = None) -> list[Any]:
         """Compute the strain strips for a grid whose first wavenumber is ``k_first`` ahead of
-        :meth:`strains` (they do not depend on the deflection: run beside the moving solve)."""
-        self.strain_strips(self.strain_rows(k_first), depths)
+        :meth:`strains` (they do not depend on the deflection: run beside the moving solve):
+        with a ``pool``, its futures (one per batch of rows), else computed now."""
+        idx = self.strain_rows(k_first)
+        parts = self._missing_parts(idx, depths)
+        if pool is None:
+            for part in parts:
+                self._compute_strips(part, depths)
+            return []
+        return [pool.submit(self._compute_strips, part, depths, True) for part in parts]
 
     def strains(self, deflection: np.ndarray, grid: Any, depths: np.ndarray,
                 stride: int | None = None) -> CentrelineStrains:
@@ -727,19 +854,19 @@ def ray_moving_solution(profile: SoilProfile, track: Any, train: Any, speed: flo
         from ..solvers.grids import MIN_MARGIN_SOIL
 
         length = float(max(train.positions) - min(train.positions))
-        pool = ThreadPoolExecutor(max_workers=1)
-        prefetch = pool.submit(rec.prefetch_strains, depths,
-                               math.pi / (length + 2.0 * MIN_MARGIN_SOIL))
+        pool = ThreadPoolExecutor(max_workers=max(int(STRAIN_THREADS), 1))
+        prefetch = rec.prefetch_strains(depths, math.pi / (length + 2.0 * MIN_MARGIN_SOIL),
+                                        pool)
         pool.shutdown(wait=False)
     try:
         with _warnings.catch_warnings():
             _warnings.simplefilter("ignore")
             sol = solve_moving(rec, train, speed)
     finally:
-        if prefetch is not None:
-            wait([prefetch])      # never leave the worker running; its error is raised below
-    if prefetch is not None:
-        prefetch.result()
+        if prefetch:
+            wait(prefetch)        # never leave a worker running; its error is raised below
+    for f in prefetch or ():
+        f.result()
     if depths.size == 0:
         return sol, None
     k = sol.grid.k
@@ -843,10 +970,10 @@ class EquivalentLinearSolution:
 
     @property
     def ambiguous(self) -> bool:
-        """Two strain-compatible states at this speed: the iteration from the small-strain
-        moduli converged to another state (``alternatives``) than this one, warm-started from
-        a neighbouring speed (:meth:`EquivalentLinear.solve`). The result then depends on the
-        order of a sweep; both are strain-compatible."""
+        """Two strain-compatible states at this speed: an iteration from a neighbouring
+        speed's state or from the small-strain moduli converged to another state
+        (``alternatives``) than this one, warm-started (:meth:`EquivalentLinear.solve`). The
+        result then depends on the order of a sweep; both are strain-compatible."""
         return bool(self.alternatives)
 
     @property
@@ -875,8 +1002,9 @@ class EquivalentLinearSolution:
 def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.ndarray | None:
     """Starting G/G_max at ``speed`` from the converged moduli of the speeds already solved:
     linear in speed (in ln G/G_max) through the two nearest, when they bracket ``speed`` or it
-    lies at most their spacing beyond them; else the nearest one's (a refinement goes back to
-    speeds between far ones); None when nothing was solved."""
+    lies at most their spacing beyond them and their states differ by at most :data:`JUMP_LOG`
+    (ln G); else the nearest one's (a refinement goes back to speeds between far ones); None
+    when nothing was solved."""
     if not solved:
         return None
     near = sorted(solved, key=lambda s: abs(s - speed))[:2]
@@ -884,6 +1012,11 @@ def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.nda
         return solved[near[0]]
     s1, s2 = near
     if abs(speed - s1) > abs(s1 - s2) or s1 == s2:
+        return solved[s1]
+    if np.max(np.abs(np.log(solved[s1] / solved[s2]))) > JUMP_LOG:
+        # a jump of the state between them: a blend of two branches is a start on neither
+        # (Ledsgaard 85.6 km/h between 82.9 and 87.2: 15 iterations without converging, then
+        # 3 from the nearest)
         return solved[s1]
     w = (speed - s1) / (s2 - s1)
     x = (1 - w) * np.log(solved[s1]) + w * np.log(solved[s2])
@@ -948,6 +1081,7 @@ class EquivalentLinear:
         # the fields (and any fingerprint made of them) stay those of the settings
         object.__setattr__(self, "_memo", {})
         object.__setattr__(self, "_ambiguous", {})
+        object.__setattr__(self, "_cold", {})
         object.__setattr__(self, "_lock", threading.Lock())
         specs = self.curves
         if isinstance(specs, Mapping) or not isinstance(specs, Sequence):
@@ -1096,12 +1230,14 @@ class EquivalentLinear:
         """A warm-started ``sol`` near a jump of the strain-compatible state between speeds —
         its converged moduli differ from its start, or its two solved neighbours differ from
         each other, by more than :data:`JUMP_LOG` in ln G somewhere, or a neighbour was
-        ambiguous — is iterated again from the small-strain moduli and from either
-        neighbour's state (unless within :data:`BRANCH_LOG` of the start or the result); the
-        states found that differ (ln G by more than
-        :data:`BRANCH_LOG`) from the warm-started one and each other go to ``alternatives``
-        (``ambiguous``); the result and the memo keep the warm-started state. Ledsgaard (X2000) has
-        two states between about 84.8 and 88 km/h."""
+        ambiguous — is iterated again from either neighbour's state (unless within
+        :data:`BRANCH_LOG` of the start or the result) and from the small-strain moduli
+        (:meth:`_probe`: continued from a neighbour's probe when there is one), in that order
+        (until session 10 the small-strain moduli first), until a state is
+        found that differs (ln G by more than :data:`BRANCH_LOG`) from the warm-started one
+        (:data:`PROBE_UNTIL_FOUND`); it goes to ``alternatives`` (``ambiguous``); the result
+        and the memo keep the warm-started state. Ledsgaard (X2000) has two states between
+        about 84.8 and 88 km/h."""
         v = float(speed)
         key = (soil, track, train, kw["coupling"], kw["f_max"])
         lo = [u for u in solved if u < v]
@@ -1120,8 +1256,12 @@ class EquivalentLinear:
             return sol
         # every start that can lead to another state: the small-strain moduli (from above:
         # the stiffest state) and the states of the neighbours on either side
-        starts = [None] + [solved[u] for u in (max(lo, default=None), min(hi, default=None))
-                           if u is not None]
+        neighbours = [u for u in (max(lo, default=None), min(hi, default=None)) if u is not None]
+        with self._lock:
+            cold = dict(self._cold.get(key, {}))
+        # the neighbours first: one on the other branch converges to its state in a few
+        # iterations, the small-strain moduli need many (and often reach the result's state)
+        starts: list[np.ndarray | None] = [solved[u] for u in neighbours] + [None]
         found: list[EquivalentLinearSolution] = []
         for st in starts:
             # a neighbour's state on the branch of the result (or the start itself) only
@@ -1130,12 +1270,15 @@ class EquivalentLinear:
                                       (x, np.log(start))) < BRANCH_LOG:
                 continue
             try:
-                other = self._solve_from(soil, track, train, speed, start=st, **kw)
+                other = self._probe(soil, track, train, speed, st, neighbours, cold,
+                                    (x, np.log(start)), kw)
             except EquivalentLinearError:
                 continue
             xs = [x] + [np.log(f.modulus_ratio) for f in found]
             if all(np.max(np.abs(np.log(other.modulus_ratio) - y)) > BRANCH_LOG for y in xs):
                 found.append(other)
+                if PROBE_UNTIL_FOUND:
+                    break     # two states at this speed: the ambiguity is shown
         with self._lock:   # the memo keeps the warm-started state (the sweep's continuity)
             self._memo.setdefault(key, {})[v] = sol.modulus_ratio.copy()
             if found:
@@ -1143,6 +1286,37 @@ class EquivalentLinear:
                 return replace(sol, alternatives=tuple(found))
             self._ambiguous.get(key, set()).discard(v)
         return sol
+
+    def _probe(self, soil: SoilProfile, track: Any, train: Any, speed: float,
+               start: np.ndarray | None, neighbours: Sequence[float],
+               cold: Mapping[float, np.ndarray], avoid: Sequence[np.ndarray],
+               kw: Mapping[str, Any]) -> EquivalentLinearSolution:
+        """One probe of :meth:`_check_branch` from ``start``. The probe from the small-strain
+        moduli (``start`` None) starts instead from the state such a probe converged to at the
+        nearer of the ``neighbours`` (the branch reached from the small-strain moduli,
+        continued in speed: ``cold``, :data:`PROBE_CONTINUATION`), and from the small-strain
+        moduli themselves when there is none, when it lies within :data:`BRANCH_LOG` of a
+        state in ``avoid`` (ln G: the result and its start, to which it would lead back) or
+        when it does not converge; the state it converges to is remembered for the next
+        probe."""
+        key = (soil, track, train, kw["coupling"], kw["f_max"])
+        if start is not None:
+            return self._solve_from(soil, track, train, speed, start=start, **kw)
+        v = float(speed)
+        near = sorted((u for u in neighbours if u in cold and min(
+            np.max(np.abs(np.log(cold[u]) - y)) for y in avoid) >= BRANCH_LOG),
+            key=lambda u: abs(u - v))
+        other = None
+        if near and PROBE_CONTINUATION:
+            try:
+                other = self._solve_from(soil, track, train, speed, start=cold[near[0]], **kw)
+            except EquivalentLinearError:
+                other = None
+        if other is None:
+            other = self._solve_from(soil, track, train, speed, start=None, **kw)
+        with self._lock:
+            self._cold.setdefault(key, {})[v] = other.modulus_ratio.copy()
+        return other
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
@@ -1286,19 +1460,13 @@ class EquivalentLinear:
     def _eta_for(self, ratio: np.ndarray, sub_curves: Sequence[StrainCurve | None],
                  sigma_m: np.ndarray, eta_site: np.ndarray, xi0: np.ndarray) -> np.ndarray:
         """Loss factors consistent with the starting G/G_max ``ratio`` (the strain each curve
-        maps to that ratio, found by bisection in log γ; η_site where the ratio is 1)."""
+        maps to that ratio, the curve's ``strain_at``: the closed-form inverse of the hyperbolic
+        and Darendeli curves, bisection in log γ for a table; η_site where the ratio is 1)."""
         eta = eta_site.copy()
         for j, c in enumerate(sub_curves):
             if c is None or ratio[j] >= 1.0:
                 continue
-            lo, hi = math.log(1e-9), math.log(1.0)
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if float(c.modulus_ratio(math.exp(mid), sigma_m[j])) > ratio[j]:
-                    lo = mid
-                else:
-                    hi = mid
-            xi = float(c.damping(math.exp(0.5 * (lo + hi)), sigma_m[j]))
+            xi = float(c.damping(c.strain_at(float(ratio[j]), sigma_m[j]), sigma_m[j]))
             eta[j] = eta_site[j] + 2.0 * (xi - xi0[j]) if self.damping == "increment" \
                 else 2.0 * xi
         return eta
@@ -1412,8 +1580,9 @@ def strain_compatible_sweep(soil: SoilProfile, track: Any, train: Any, speeds: A
         if sol.ambiguous:
             other = sol.alternatives[0]
             notes.append(f"two strain-compatible states at {v:.4g} m/s: this sweep's (warm "
-                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and the one from "
-                         f"the small-strain moduli (min G/G_max {other.modulus_ratio.min():.3f})"
+                         f"start, min G/G_max {sol.modulus_ratio.min():.3f}) and another, from "
+                         f"a neighbour's state or the small-strain moduli (min G/G_max "
+                         f"{other.modulus_ratio.min():.3f})"
                          "; the result depends on the sweep's order")
         rows.append((v, res.peak_up, res.peak_down, res.peak_to_peak, True,
                      float(sol.effective_strain.max()), float(sol.modulus_ratio.min()),
