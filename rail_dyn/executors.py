@@ -10,14 +10,16 @@ on the executor: each case is a pure function of its inputs.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import os
 import pickle
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from .soil.kernel import use_one_kernel_thread
 
-__all__ = ["ThreadExecutor", "DaskExecutor", "SchedulerUnreachable", "connect", "resolve"]
+__all__ = ["ThreadExecutor", "DaskExecutor", "SchedulerUnreachable", "connect", "resolve",
+           "small_pages"]
 
 CONNECT_TIMEOUT_S = 3.0
 """Seconds to wait for a Dask scheduler to answer before giving up."""
@@ -25,6 +27,33 @@ CONNECT_TIMEOUT_S = 3.0
 
 class SchedulerUnreachable(ValueError):
     """The Dask scheduler address given does not answer."""
+
+
+@contextlib.contextmanager
+def small_pages() -> Iterator[None]:
+    """NumPy's ``madvise(MADV_HUGEPAGE)`` on new arrays ≥ 4 MiB off while a study runs, then
+    back to what it was (``numpy._core.multiarray._set_madvise_hugepage``: the run-time form of
+    NumPy's ``NUMPY_MADVISE_HUGEPAGE=0``; no effect on any value).
+
+    Why: every case builds its own soil table (4 × 2–5 MiB arrays) and a few MiB of ray
+    products, each written once into fresh memory. With the kernel's transparent-hugepage
+    policy ``madvise`` + ``defrag = madvise`` (this machine's, and a common Linux default) a
+    fault on such an array compacts memory synchronously for a 2 MiB page: measured, 40 cases of
+    the 200-case bench took 1.84 s of *system* time against 0.35 s with 4 KiB pages (9.15 →
+    7.08 CPU-s in all, one thread). A table is read a few hundred times by matrix products that
+    stream it, so what huge pages save in TLB misses is small beside that."""
+    import numpy as np
+
+    core = getattr(np, "_core", None) or np.core  # NumPy 2 / 1.26
+    setter = getattr(core.multiarray, "_set_madvise_hugepage", None)
+    if setter is None:  # a NumPy without the switch: nothing to change
+        yield
+        return
+    previous = setter(False)
+    try:
+        yield
+    finally:
+        setter(previous)
 
 
 class ThreadExecutor:
@@ -45,7 +74,8 @@ class ThreadExecutor:
         n_workers = min(self.max_workers, len(items))
         # the workers are the parallelism: each runs its soil kernel on its own thread
         init = use_one_kernel_thread if n_workers > 1 else None
-        with cf.ThreadPoolExecutor(max_workers=n_workers, initializer=init) as pool:
+        with small_pages(), cf.ThreadPoolExecutor(max_workers=n_workers,
+                                                  initializer=init) as pool:
             futures = {pool.submit(fn, it): it for it in items}
             for fut in cf.as_completed(futures):
                 if fut.cancelled():
@@ -66,7 +96,8 @@ def _call_pickled(fn_blob: bytes, item_blob: bytes) -> Any:
     """Run ``fn(item)`` from their pickles (the Dask task; the soil kernel on the task's own
     thread: the cluster's workers are the parallelism)."""
     use_one_kernel_thread()
-    return pickle.loads(fn_blob)(pickle.loads(item_blob))
+    with small_pages():
+        return pickle.loads(fn_blob)(pickle.loads(item_blob))
 
 
 class DaskExecutor:
