@@ -439,3 +439,28 @@ def test_parallel_study_workers_run_the_soil_kernel_on_their_own_thread():
                           lambda i, n: seen.__setitem__(i, n))
     assert seen == {0: 1, 1: 1, 2: 1, 3: 1}
     assert numba.get_num_threads() == main_threads
+
+
+def test_study_cases_run_without_numpy_hugepage_advice_and_restore_it():
+    """While a study's cases run, NumPy does not madvise huge pages on new arrays (the THP
+    compaction cost, rail_dyn.executors.small_pages); afterwards the setting is what it was,
+    also after a failing case."""
+    from rail_dyn.executors import ThreadExecutor, small_pages
+
+    core = getattr(np, "_core", None) or np.core
+    setter = core.multiarray._set_madvise_hugepage
+    before = setter(True)
+    try:
+        seen: dict[int, bool] = {}
+
+        def probe(i: int) -> bool:
+            return setter(False)  # the current value (and leave it off)
+
+        ThreadExecutor(2).run(probe, [0, 1, 2], lambda i, v: seen.__setitem__(i, v))
+        assert seen == {0: False, 1: False, 2: False}
+        assert setter(True) is True  # restored to on
+        with pytest.raises(RuntimeError), small_pages():
+            raise RuntimeError("case failed")
+        assert setter(True) is True
+    finally:
+        setter(before)
