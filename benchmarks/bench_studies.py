@@ -78,6 +78,82 @@ def _check_against_scans(s: st.Study, table: pd.DataFrame, n: int) -> None:
           f"{time.process_time() - c0:.1f} CPU-s)")
 
 
+def _system_s() -> float:
+    """System CPU seconds of this process so far (all threads)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_stime
+
+
+def _phases(s: st.Study, n: int) -> None:
+    """Where a case's CPU time goes: ``n`` cases of ``s`` on one thread, CPU-s per phase (the
+    table build, the resonance seeds, the batched ray products, the per-speed solves without
+    the table build; the FFT inside them). Timers wrap the module functions for this run only
+    (a phase nested in another is not subtracted: the solves include their FFTs)."""
+    import functools
+    import threading
+
+    import numba
+
+    from rail_dyn import sweeps
+    from rail_dyn.cache import CACHE
+    from rail_dyn.executors import small_pages
+    from rail_dyn.soil import green
+    from rail_dyn.solvers import moving
+
+    spent: dict[str, float] = {}
+    wrapped = [(green, "kernel_table", "soil table (kernel_table)"),
+               (green, "refine_slowness_grid", "soil table's slowness grid"),
+               (sweeps, "_resonance_seeds", "resonance seeds"),
+               (green, "ray_values_batch", "ray products, batched"),
+               (moving, "solve_moving", "per-speed solves (incl. first-speed table)"),
+               (moving, "transform_profile", "  of which inverse FFT")]
+    saved = [(mod, name, getattr(mod, name)) for mod, name, _ in wrapped]
+
+    def timed(fn, label):
+        @functools.wraps(fn)
+        def run(*a, **k):
+            c0 = time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.process_time() - c0
+        return run
+
+    for mod, name, label in wrapped:
+        setattr(mod, name, timed(getattr(mod, name), label))
+    cases = s.cases()[:: max(s.n_cases // n, 1)][:n]
+    CACHE.clear()  # the study above cached these cases' sweeps and tables
+    took: list[float] = []
+
+    def one_worker() -> None:  # a worker thread, as in the study (its own malloc arena)
+        numba.set_num_threads(1)
+        c0, s0 = time.process_time(), _system_s()
+        for case in cases:
+            st.compute_case(case)
+        took.extend((time.process_time() - c0, _system_s() - s0))
+
+    try:
+        with small_pages():
+            worker = threading.Thread(target=one_worker)
+            worker.start()
+            worker.join()
+        total, sys_s = took
+    finally:
+        for mod, name, fn in saved:
+            setattr(mod, name, fn)
+    table = spent.get("soil table (kernel_table)", 0.0) + spent.get("soil table's slowness grid",
+                                                                     0.0)
+    spent["per-speed solves, without the table"] = (
+        spent.pop("per-speed solves (incl. first-speed table)", 0.0) - table)
+    print(f"  phases, {len(cases)} cases on one thread: {1e3 * total / len(cases):.0f} ms CPU "
+          f"per case ({1e3 * sys_s / len(cases):.0f} ms system)")
+    for label in ("soil table (kernel_table)", "soil table's slowness grid", "resonance seeds",
+                  "ray products, batched", "per-speed solves, without the table",
+                  "  of which inverse FFT"):
+        print(f"    {label:38s} {1e3 * spent.get(label, 0.0) / len(cases):6.1f} ms per case")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=200)
@@ -85,6 +161,8 @@ def main() -> None:
     ap.add_argument("--skip-report", action="store_true")
     ap.add_argument("--scan-cases", type=int, default=3,
                     help="cases checked against a 1 km/h scan (~2 CPU-s each)")
+    ap.add_argument("--phase-cases", type=int, default=20,
+                    help="cases run once more on one thread with per-phase timers (0: none)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     from rail_dyn.soil.kernel import warm_up
@@ -93,19 +171,23 @@ def main() -> None:
     tables = {}
     for table in ("full", "coarse"):
         s = study(args.cases, table)
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0, s0 = time.perf_counter(), time.process_time(), _system_s()
         tables[table] = st.run_study(s).table
         dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"in-process threads, soil_table={table!r}: {s.n_cases} soil cases in {dt:.1f} s → "
-              f"{s.n_cases / dt:.1f} cases/s (every case builds its own soil table); "
-              f"{cpu / s.n_cases:.3f} CPU-s per case → {os.cpu_count() * s.n_cases / cpu:.1f} "
-              f"cases/s on {os.cpu_count()} idle cores  [{load()}]")
+              f"{s.n_cases / dt:.1f} cases/s (target ≥ 10; every case builds its own soil "
+              f"table); {cpu / s.n_cases:.3f} CPU-s per case (system "
+              f"{(_system_s() - s0) / s.n_cases:.3f}) → "
+              f"{os.cpu_count() * s.n_cases / cpu:.1f} cases/s on {os.cpu_count()} idle cores; "
+              f"{cpu / dt:.2f} cores busy  [{load()}]")
     f, c = (tables[t].groupby("case_id")["daf"].max() for t in ("full", "coarse"))
     print(f"  coarse vs full: max DAF of each case differs by ≤ {np.abs(c / f - 1).max():.2%}")
     n_rows = tables["full"].groupby("case_id").size()
     print(f"  speeds solved per case (grid + resonance seeds + refinement): mean "
           f"{n_rows.mean():.1f}, max {n_rows.max()}")
     _check_against_scans(study(args.cases, "full"), tables["full"], args.scan_cases)
+    if args.phase_cases:
+        _phases(study(args.cases, "full"), args.phase_cases)
 
     if not args.skip_dask:
         from distributed import Client, LocalCluster
