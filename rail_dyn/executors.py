@@ -16,6 +16,7 @@ import pickle
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from .soil.green import one_blas_thread
 from .soil.kernel import use_one_kernel_thread
 
 __all__ = ["ThreadExecutor", "DaskExecutor", "SchedulerUnreachable", "connect", "resolve",
@@ -74,8 +75,8 @@ class ThreadExecutor:
         n_workers = min(self.max_workers, len(items))
         # the workers are the parallelism: each runs its soil kernel on its own thread
         init = use_one_kernel_thread if n_workers > 1 else None
-        with small_pages(), cf.ThreadPoolExecutor(max_workers=n_workers,
-                                                  initializer=init) as pool:
+        with small_pages(), one_blas_thread(), cf.ThreadPoolExecutor(
+                max_workers=n_workers, initializer=init) as pool:
             futures = {pool.submit(fn, it): it for it in items}
             for fut in cf.as_completed(futures):
                 if fut.cancelled():
@@ -96,7 +97,7 @@ def _call_pickled(fn_blob: bytes, item_blob: bytes) -> Any:
     """Run ``fn(item)`` from their pickles (the Dask task; the soil kernel on the task's own
     thread: the cluster's workers are the parallelism)."""
     use_one_kernel_thread()
-    with small_pages():
+    with small_pages(), one_blas_thread():
         return pickle.loads(fn_blob)(pickle.loads(item_blob))
 
 

@@ -491,3 +491,26 @@ def test_a_study_releases_the_tables_of_soils_only_one_case_uses():
         np.testing.assert_allclose(rows.peak_to_peak, again.peak_to_peak, rtol=1e-12)
     st.run_study(shared, executor=2)
     assert all(ready(c) for c in shared.cases())
+
+
+def test_one_blas_thread_holds_one_limit_across_threads_and_restores_it():
+    """The executors' BLAS limit (rail_dyn.soil.green.one_blas_thread): one thread while any
+    context is open, in every thread; the original count once the last one closes."""
+    from threadpoolctl import threadpool_info
+
+    from rail_dyn.soil.green import one_blas_thread
+
+    def blas_threads() -> list[int]:
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    before = blas_threads()
+    inside: list[list[int]] = []
+    with one_blas_thread():
+        inside.append(blas_threads())
+        worker = threading.Thread(target=lambda: inside.append(blas_threads()))
+        with one_blas_thread():  # nested (a second executor in the same process)
+            worker.start()
+            worker.join()
+        inside.append(blas_threads())
+    assert all(n == 1 for counts in inside for n in counts), inside
+    assert blas_threads() == before

@@ -41,8 +41,9 @@ Time/space convention of the project: fields ∝ exp(+i(ωt + k_x x)); X(−ω) 
 
 from __future__ import annotations
 
+import contextlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -397,15 +398,47 @@ def moving_table_ready(profile: SoilProfile, coupling: str = "bell", sigma: floa
 
 
 _BLAS = None
+_BLAS_HELD: dict = {"open": 0, "limiter": None}
+"""How many :func:`one_blas_thread` contexts are open (BLAS is at one thread while > 0) and
+the threadpoolctl limiter that restores the original thread counts."""
+_BLAS_LOCK = threading.Lock()
 
 
-def _single_thread_blas():
+def _controller():
     global _BLAS
     if _BLAS is None:
         from threadpoolctl import ThreadpoolController
 
         _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
+    return _BLAS
+
+
+def _single_thread_blas():
+    """BLAS on one thread for one product; nothing to do inside :func:`one_blas_thread` (a
+    threadpoolctl limit queries and sets every loaded BLAS library: ~0.15 ms a product, a tenth
+    of a moving solve)."""
+    if _BLAS_HELD["open"]:
+        return contextlib.nullcontext()
+    return _controller().limit(limits=1, user_api="blas")
+
+
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """BLAS on one thread while the context is open (in any thread; nested and concurrent
+    contexts share one limit, restored when the last closes): the study executors hold it
+    around their cases, whose workers are the parallelism."""
+    with _BLAS_LOCK:
+        if _BLAS_HELD["open"] == 0:
+            _BLAS_HELD["limiter"] = _controller().limit(limits=1, user_api="blas")
+        _BLAS_HELD["open"] += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS_HELD["open"] -= 1
+            if _BLAS_HELD["open"] == 0:
+                _BLAS_HELD.pop("limiter").restore_original_limits()
+                _BLAS_HELD["limiter"] = None
 
 
 class RayValues:
