@@ -113,13 +113,6 @@ class BoundedCache:
         with self._lock:
             return key in self._data
 
-    def discard(self, key: Hashable) -> None:
-        """Forget ``key`` (nothing if it is not cached)."""
-        with self._lock:
-            item = self._data.pop(key, None)
-            if item is not None:
-                self._bytes -= item[1]
-
     def clear(self) -> None:
         with self._lock:
             self._data.clear()

@@ -467,52 +467,16 @@ def compute_case(case: Case) -> str:
     return tab.to_csv(index=False)
 
 
-def _table_key(case: Case) -> tuple | None:
-    """What identifies the moving solver's soil table of ``case`` (None: the case builds none:
-    a Winkler bed, the finite solver, a strain-compatible soil model)."""
-    from .soil.layers import SoilProfile
-
-    kwargs = case.scenario.solver.kwargs()
-    if case.method != "moving" or kwargs.get("soil_model") is not None:
-        return None
-    soil, track, _ = case.scenario.build()
-    if not isinstance(soil, SoilProfile) or not hasattr(track, "bell_sigma"):
-        return None
-    return (soil, kwargs.get("coupling", "bell"), float(track.bell_sigma),
-            kwargs.get("soil_table", "full"))
-
-
-def _single_use_tables(cases: list[Case]) -> frozenset[str]:
-    """The ids of the cases whose soil table no other of ``cases`` uses."""
-    keys = {c.case_id: _table_key(c) for c in cases}
-    uses: dict[tuple, int] = {}
-    for k in keys.values():
-        if k is not None:
-            uses[k] = uses.get(k, 0) + 1
-    return frozenset(cid for cid, k in keys.items() if k is not None and uses[k] == 1)
-
-
 class _HookedCase:
-    """Picklable wrapper calling ``hook(case_id)`` before computing (tests inject failures);
-    the cases in ``release`` drop their soil table afterwards (no other case of the study uses
-    it: the next case's table then reuses its memory instead of touching fresh pages, and a
-    200-case study does not fill the cache with tables nobody reads again)."""
+    """Picklable wrapper calling ``hook(case_id)`` before computing (tests inject failures)."""
 
-    def __init__(self, hook: Callable[[str], None] | None,
-                 release: frozenset[str] = frozenset()) -> None:
+    def __init__(self, hook: Callable[[str], None] | None) -> None:
         self.hook = hook
-        self.release = release
 
     def __call__(self, case: Case) -> str:
         if self.hook is not None:
             self.hook(case.case_id)
-        text = compute_case(case)
-        if case.case_id in self.release:
-            from .soil.green import release_moving_table
-
-            soil, coupling, sigma, soil_table = _table_key(case)
-            release_moving_table(soil, coupling, sigma, soil_table)
-        return text
+        return compute_case(case)
 
 
 # --------------------------------------------------------------------------- running a study
@@ -606,7 +570,7 @@ def run_study(study: Study, out: str | Path | None = None, *, executor: Any = No
             bar.update(1)
 
     try:
-        ex.run(_HookedCase(hook, _single_use_tables(todo)), todo, on_done)
+        ex.run(_HookedCase(hook), todo, on_done)
     finally:
         if bar is not None:
             bar.close()

@@ -466,33 +466,6 @@ def test_study_cases_run_without_numpy_hugepage_advice_and_restore_it():
         setter(before)
 
 
-def test_a_study_releases_the_tables_of_soils_only_one_case_uses():
-    """A soil table that no other case of the study uses is dropped after its case (its memory
-    serves the next case); a table two cases share stays cached; the rows do not change."""
-    from rail_dyn.soil.green import moving_table_ready
-
-    layers = (sc.LayerSpec(None, 1900.0, 0.05, E=71.3e6, nu=0.33),)  # a soil no other test uses
-    base = sc.Scenario(site=sc.SiteSpec(layers=layers))
-    speeds = st.StudySpeeds(fractions=(0.2, 0.6, 0.9), relative_to="layer 0")
-    unique = st.Study(base, (st.Vary("layer 0 E", (1.0, 1.3), factors=True),), speeds,
-                      name="unique_soils")
-    shared = st.Study(base, (st.Vary("track EI", (4e7, 16e7)),), speeds, name="shared_soil")
-
-    def ready(case: st.Case) -> bool:
-        soil, track, _ = case.scenario.build()
-        return moving_table_ready(soil, "bell", track.bell_sigma)
-
-    got = st.run_study(unique, executor=2).table
-    assert not any(ready(c) for c in unique.cases())
-    for case in unique.cases():  # a sweep of its own (rebuilds the released table)
-        soil, track, train = case.scenario.build()
-        again = rd.speed_sweep(soil, track, train, list(case.scenario.speeds), refine=True)
-        rows = got[got.case_id == case.case_id]
-        np.testing.assert_allclose(rows.peak_to_peak, again.peak_to_peak, rtol=1e-12)
-    st.run_study(shared, executor=2)
-    assert all(ready(c) for c in shared.cases())
-
-
 def test_one_blas_thread_holds_one_limit_across_threads_and_restores_it():
     """The executors' BLAS limit (rail_dyn.soil.green.one_blas_thread): one thread while any
     context is open, in every thread; the original count once the last one closes."""

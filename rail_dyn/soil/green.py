@@ -370,23 +370,6 @@ def moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.
     return CACHE.get_or_compute(key, build)
 
 
-def release_moving_table(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
-                         soil_table: str | TableResolution = "full") -> None:
-    """Drop this soil's moving table (and the ray products prepared on it) from the caches: a
-    study releases the table of a soil no other of its cases uses, so that the next case's table
-    reuses that memory (a first touch of fresh memory costs a page fault per 4 KiB) and the
-    study does not push everything else out of the 1 GiB cache. Nothing if it is not cached."""
-    sigma = _check(profile, coupling, sigma)
-    key, _ = _moving_key(profile, coupling, sigma, None, table_resolution(soil_table))
-    table = CACHE.peek(key)
-    CACHE.discard(key)
-    if table is not None:
-        with _BATCHED_LOCK:
-            entry = _BATCHED.get(id(table))
-            if entry is not None and entry[0] is table:
-                del _BATCHED[id(table)]
-
-
 def moving_table_ready(profile: SoilProfile, coupling: str = "bell", sigma: float = 1.5,
                        soil_table: str | TableResolution = "full") -> bool:
     """True when the moving solver's table for this soil is already cached (a run is then
