@@ -451,11 +451,13 @@ class RayValues:
         """(spline of k_x·F in log k_x on the ray points, its last abscissa) of ``name``."""
         if name not in self._splines:
             t = self.table
-            if self._weights is None:
-                self._weights = segment_weights(t.s, 1.0 / self.speed)
-            w_zz, w_rr, w_tt, w_rz = self._weights
             # only rows with k_x = ω/v ≤ k_max and columns with s ≥ σ = 1/v contribute
             m, j = self._rows, self._col0
+            if self._weights is None:
+                # the weights from column j on (every segment below it lies under σ: zero
+                # weight, as in table_products); w[k] below is the weight of column j + k
+                self._weights = segment_weights(t.s[j:], 1.0 / self.speed)
+            w_zz, w_rr, w_tt, w_rz = self._weights
 
             def dot(tab: np.ndarray, w: np.ndarray) -> np.ndarray:
                 for c in ("zz", "rr", "tt", "rz"):
@@ -465,7 +467,7 @@ class RayValues:
                 # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
                 # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
                 with _single_thread_blas():
-                    out[:m] = tab[:m, j:] @ w[j:].astype(complex)
+                    out[:m] = tab[:m, j:] @ w.astype(complex)
                 return out
 
             if name == "zz":

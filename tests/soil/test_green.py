@@ -170,3 +170,20 @@ def test_batched_ray_products_equal_the_one_speed_products():
             np.testing.assert_allclose(getattr(sb, c), ref, rtol=1e-11,
                                        atol=1e-11 * np.abs(ref).max())
     assert green.ray_values(soil, float(speeds[1])) is batch[1]
+
+
+def test_ray_weights_from_the_first_live_column_equal_the_full_grid_weights():
+    """RayValues computes the product-integration weights only from the column below σ = 1/v
+    on (as table_products does): every weight below it is exactly zero on the full grid, and the
+    rest are bit-identical, at slow and fast speeds."""
+    from rail_dyn.soil.green import segment_weights
+
+    s = np.geomspace(1 / 400.0, 0.08, 300)
+    for v in (20.0, 57.3, 130.0, 399.0):
+        sigma = 1.0 / v
+        j = max(int(np.searchsorted(s, sigma)) - 1, 0)
+        full = segment_weights(s, sigma)
+        part = segment_weights(s[j:], sigma)
+        for w_full, w_part in zip(full, part, strict=True):
+            assert np.all(w_full[:j] == 0.0)
+            np.testing.assert_array_equal(w_full[j:], w_part)
