@@ -9,7 +9,13 @@
    LocalCluster (processes). Issue 10 target: ≥ 10 cases/s in-process on 2 cores.
 2. ``rail-dyn reproduce article2`` (full, not --quick): wall time (target ≤ 15 s).
 
-Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]``
+Beside each in-process figure: CPU-s and system CPU-s per case and the cores kept busy (cpu/wall;
+≤ 2); then where a case's CPU time goes (``--phase-cases`` cases once more on one worker thread:
+soil table, its slowness grid, resonance seeds, batched ray products, the per-speed solves and
+their inverse FFTs).
+
+Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]
+[--scan-cases N] [--phase-cases N]``
 (N is rounded to a multiple of 10).
 """
 
