@@ -128,9 +128,10 @@ from . import SolverInputError, check_speed
 
 __all__ = ["simulate_finite", "FiniteTrackWarning", "TrackLengthWarning",
            "MeshResolutionWarning", "WrapAroundWarning", "SteadyStateWarning",
-           "WindowGrowthWarning", "SOIL_WINDOW_GAIN", "IMAGE_TOL",
+           "WindowGrowthWarning", "SOIL_WINDOW_GAIN", "SHORT_RUNG_GAIN", "soil_window_gain",
+           "IMAGE_TOL",
            "DEVELOPMENT_LENGTH", "MIN_NODES_PER_WAVELENGTH", "FrequencyPlan", "frequency_plan",
-           "window_decay", "coupled_solve", "load_spectrum", "shortest_wavelength",
+           "window_decay", "finite_window", "coupled_solve", "load_spectrum", "shortest_wavelength",
            "START_CONDITIONS"]
 
 DEVELOPMENT_LENGTH = 60.0
@@ -157,6 +158,16 @@ with the DEFAULT_TAIL and the image check (:func:`_window_image`; one second pas
 doubled window if it fails) this keeps the periodic image < IMAGE_TOL while the non-causal
 error of the soil's hysteretic loss at ω − iε is amplified at most ×3 (module docstring,
 step 2, for the measured figures)."""
+
+SHORT_RUNG_GAIN = 5.0
+"""e^{εT} of the soil's mild window on the 3·2^k rungs of :func:`finite_window` (12 s, 24 s, …).
+Such a window is 3/4 of the power-of-two one it replaces, so less of the free oscillation has
+died out at its end: Ledsgaard, Model 1 preset, 200 km/h, T = 12 s, the window residual is
+0.69 % with e^{εT} = 3 (which would send the run to a second pass on 24 s) and 0.41 % with 5.
+The late-time amplification of the soil's non-causal error (step 2) stays below the ×11 the
+module docstring's table measured as still acceptable; the peaks equal the 16 s window's
+within 6e-4 (200, 250 km/h) and 2e-3 of the smaller uplift (165 km/h), tested in
+tests/solvers/test_finite_window.py."""
 
 DEFAULT_TAIL = 2.0
 """s of padding after the passage on a layered soil at default settings (the mild window,
@@ -284,11 +295,9 @@ def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_ma
     after the last axle has left; ``decay`` ε (1/s; None: :func:`window_decay` of the window,
     or with ``gain`` given ε = ln(gain)/T, e.g. SOIL_WINDOW_GAIN).
     The sampling dt ≤ dx/(4v) (four steps per element) and 2·f_max below Nyquist."""
-    from ..soil.green import ladder_window
-
     front0 = _front0(train, start)
     duration = (length - front0 + train.positions[-1]) / speed
-    T = ladder_window(max(duration + tail, 1e-9))
+    T = finite_window(max(duration + tail, 1e-9))
     m_max = int(math.floor(f_max * T + 1e-9))
     n_fft = 2 ** max(1, math.ceil(math.log2(max(T / (dx / (4 * speed)), 2 * (m_max + 1)))))
     if decay is not None:
@@ -297,6 +306,34 @@ def frequency_plan(length: float, train: Train, speed: float, *, dx: float, f_ma
         eps = window_decay(T) if gain is None else math.log(gain) / T
     return FrequencyPlan(duration=duration, T=T, n_fft=n_fft, dt=T / n_fft, m_max=m_max,
                          omega=2 * math.pi * np.arange(m_max + 1) / T, decay=eps, front0=front0)
+
+
+def finite_window(duration: float) -> float:
+    """FFT window T (s) of the finite solver: the smallest T ≥ ``duration`` on the ladder
+    2^k ∪ 3·2^k s (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 24, 32, … s; at least 1 s).
+
+    Why not :func:`rail_dyn.soil.green.ladder_window` (powers of two only): the rounding up wastes
+    up to half the window, and the cost of a run is proportional to its frequencies (T·f_max).
+    At 200 km/h on the default 335 m model the passage and the 2 s tail take 10.0 s: T = 12 s
+    (361 frequencies) instead of 16 s (481). The rungs within a factor of two of each other
+    still share soil tables (nodal_flexibility serves a window from a cached one 2, 4, … times
+    longer with the same decay), and every rung's frequencies ω_m = 2π m/T lie on the next
+    rung's but one (2T)."""
+    duration = float(duration)
+    if not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be finite and > 0 s, got {duration}")
+    k = max(0, math.ceil(math.log2(duration) - 1e-12))
+    T = float(2.0 ** k)
+    if k >= 1 and 0.75 * T >= duration * (1 - 1e-12):
+        T *= 0.75
+    return T
+
+
+def soil_window_gain(T: float) -> float:
+    """e^{εT} of the mild window on a layered soil for the window T (s) of :func:`finite_window`:
+    SOIL_WINDOW_GAIN on the power-of-two rungs, SHORT_RUNG_GAIN on the 3·2^k ones."""
+    k = math.log2(T)
+    return SOIL_WINDOW_GAIN if abs(k - round(k)) < 1e-9 else SHORT_RUNG_GAIN
 
 
 def _front0(train: Train, start: str) -> float:
@@ -494,8 +531,12 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     options : ``block`` (frequencies per batch, default 16); ``threads`` (BLAS threads
         in the frequency loop, default 1: the many small dense solves run fastest
         single-threaded, and a shared machine is not oversubscribed; None: leave as is);
-        ``workers`` (threads working on different frequency blocks of the soil-coupled loop,
-        default min(2, CPU count)); ``solver`` ("iterative", default, or "direct": the coupling
+        ``workers`` (threads working on different frequencies of the soil-coupled loop;
+        default: 1 for the iterative route — its GMRES iterations are short calls that hold
+        the GIL, and two threads cost more CPU than they save wall time (session 11, quiet
+        2-core machine, Ledsgaard 200 km/h: Model 1 with two workers 7.5 s wall for 8.8 CPU-s,
+        one worker about 3.7 CPU-s) — and min(2, CPU count) for the direct route's batched
+        blocks); ``solver`` ("iterative", default, or "direct": the coupling
         solve of the module docstring, step 3); ``rel`` forwarded to the soil table; unknown
         options raise SolverInputError.
 
@@ -509,7 +550,8 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
                                                        observation, tail, decay, start)
     block = int(options.pop("block", 16))
     threads = options.pop("threads", 1)
-    workers = int(options.pop("workers", min(2, os.cpu_count() or 1)))
+    workers = options.pop("workers", None)
+    workers = None if workers is None else int(workers)
     rel = options.pop("rel", None)
     solver = options.pop("solver", "iterative")
     if solver not in ("iterative", "direct"):
@@ -558,13 +600,17 @@ def simulate_finite(soil: SoilProfile | WinklerFoundation,
     while True:
         plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
                               start=start, gain=SOIL_WINDOW_GAIN if soil_window else None)
+        if soil_window and soil_window_gain(plan.T) != SOIL_WINDOW_GAIN:
+            plan = frequency_plan(L, train, v, dx=dx, f_max=f_max, tail=tail, decay=decay,
+                                  start=start, gain=soil_window_gain(plan.T))
         res = _solve_window(plan, soil, track, train, v, n_el, dx, f_max, coupling, obs, msgs,
                             winkler, start, ramp, rel, report, block, threads, workers, solver)
         passes += 1
         image = _window_image(res, plan, obs)
         if not soil_window or passes == 2 or image <= IMAGE_TOL:
             break
-        tail = 2 * plan.T - plan.duration          # the next window on the ladder: 2T
+        # the next power of two above T: 2T from a power-of-two window, 4T/3 from a 3·2^k one
+        tail = 2.0 ** (math.floor(math.log2(plan.T) + 1e-9) + 1) - plan.duration
     res.meta.update(window_passes=passes, window_image=image)
     diag, found = _diagnostics(res, plan, soil, track, train, v, obs, L, coupling, f_max,
                                steady_state_check)
@@ -580,7 +626,7 @@ def _solve_window(plan: FrequencyPlan, soil: SoilProfile | WinklerFoundation,
                   v: float, n_el: int, dx: float, f_max: float, coupling: str,
                   obs: tuple[float, float], msgs: list[str], winkler: bool, start: str,
                   ramp: float, rel: float | None, report: _Progress,
-                  block: int, threads: int | None, workers: int, solver: str) -> Result:
+                  block: int, threads: int | None, workers: int | None, solver: str) -> Result:
     """One finite run on the window ``plan`` (module docstring, steps 1–4), before the
     self-check."""
     n_w = plan.omega.size
@@ -683,7 +729,7 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
                     Sm: np.ndarray, winkler: WinklerFoundation | None,
                     track: EulerBernoulliTrack | Model2Track | Model3Track,
                     nodal: NodalFlexibility | None, *, progress: Callable[[int, int], None] | None,
-                    block: int, workers: int = 1, solver: str = "iterative",
+                    block: int, workers: int | None = None, solver: str = "iterative",
                     stats: dict | None = None) -> np.ndarray:
     """Rail displacement spectra U (n_omega, n_nodes) at ω_m − iε, m·s, downward positive;
     ``stats`` (dict, optional) receives the coupling solver's figures."""
@@ -710,8 +756,11 @@ def _frequency_loop(structure: FiniteStructure, plan: FrequencyPlan, Sw: np.ndar
                 progress(m + 1, n_w)
         return U
     if solver == "iterative" and plan.decay > 0:
+        workers = 1 if workers is None else workers
         return _iterative_loop(structure, bw, abK, abL, abM, load, wc, nodal,
                                progress=progress, block=block, workers=workers, stats=stats)
+    if workers is None:
+        workers = min(2, os.cpu_count() or 1)
     return _coupled_loop(structure, bw, abK, abL, abM, load, wc, nodal, progress=progress,
                          block=block, workers=workers, regularise=plan.decay == 0)
 
@@ -752,14 +801,13 @@ def _iterative_loop(structure: FiniteStructure, bw: int, abK: np.ndarray, abL: n
     # LAPACK gbtrf band layout: bw workspace rows on top of the (2bw+1)-row band
     lab_K, lab_L, lab_M = (np.concatenate([np.zeros((bw, a.shape[1])), a]) for a in
                            (abK, abL, abM))
+    lab_KL = lab_K + 1j * lab_L        # K + i·K_loss once, not per frequency (Model 3: 49 × 6513)
 
     def one(m: int) -> None:
         sgn = 1.0 if m > 0 else 0.0
         w2 = wc[m] ** 2
         lab = lab_M * (-w2)
-        lab += lab_K
-        if sgn:
-            lab += 1j * lab_L
+        lab += lab_KL if sgn else lab_K
         series = None
         if structure.series_k is not None:
             series = 1.0 / (structure.series_k * (1 + 1j * sgn * structure.series_loss))
