@@ -10,6 +10,7 @@ receptance on ω = −k_x v).
 import math
 import warnings
 
+import numpy as np
 import pytest
 
 import rail_dyn as rd
@@ -106,8 +107,9 @@ def test_bad_window_options_name_the_field():
 def test_frequency_plan_is_a_dataclass_on_the_ladder():
     plan = fin.frequency_plan(335.0, ONE, 30.0, dx=0.67, f_max=30.0, tail=0.0)
     assert isinstance(plan, fin.FrequencyPlan)
-    assert plan.T == 16.0 and plan.duration == pytest.approx(335.0 / 30.0)
-    assert plan.m_max == 480 and plan.omega.size == 481
+    # 11.2 s passage: the 12 s rung of the 2^k ∪ 3·2^k ladder (16 s on the power-of-two one)
+    assert plan.T == 12.0 and plan.duration == pytest.approx(335.0 / 30.0)
+    assert plan.m_max == 360 and plan.omega.size == 361
     assert plan.dt <= 0.67 / (4 * 30.0)
     assert plan.decay * plan.T == pytest.approx(math.log(201))
     assert plan.complex_omega[3] == pytest.approx(plan.omega[3] - 1j * plan.decay)
@@ -253,3 +255,47 @@ def test_default_settings_on_clay_at_0_3_cr_match_the_moving_solver():
     steady = rd.simulate(soil, track, train, v, f_max=30.0)
     assert res.peak_to_peak == pytest.approx(steady.peak_to_peak, rel=0.01)
     assert res.peak_down == pytest.approx(steady.peak_down, rel=0.01)
+
+
+def test_finite_window_ladder():
+    # the smallest rung of 2^k ∪ 3·2^k s (≥ 1 s) that holds the duration
+    for duration, T in ((0.3, 1.0), (1.0, 1.0), (1.2, 1.5), (2.5, 3.0), (3.1, 4.0), (5.0, 6.0),
+                        (7.0, 8.0), (8.1, 12.0), (10.0, 12.0), (12.0, 12.0), (12.1, 16.0),
+                        (17.0, 24.0), (24.5, 32.0)):
+        assert fin.finite_window(duration) == T
+    with pytest.raises(ValueError):
+        fin.finite_window(0.0)
+    assert fin.soil_window_gain(16.0) == fin.SOIL_WINDOW_GAIN
+    assert fin.soil_window_gain(12.0) == fin.SHORT_RUNG_GAIN
+
+
+@pytest.mark.slow
+def test_the_12_s_window_keeps_the_16_s_windows_peaks_at_200_kmh():
+    """The finer window ladder (session 11): at 200 km/h on Ledsgaard (Model 1 preset, every
+    setting at its default) the passage and the 2 s tail take 10.0 s, so the window is T = 12 s
+    (361 frequencies, e^{εT} = SHORT_RUNG_GAIN) instead of 16 s (481, e^{εT} = 3). Against the
+    16 s window (forced by the tail): peak-to-peak, trough and uplift within 0.1 % (measured
+    1.2e-4 with e^{εT} = 3 on both; 6.8e-5 / 2.7e-4 / 6.0e-4 with 5 on the 12 s one), in one
+    pass, with the image check (< IMAGE_TOL) and no warning. A wrap-around of the 12 s window
+    or a wrong decay on its rung would move the uplift first (it follows the ringing)."""
+    soil = rd.presets.site("ledsgaard")
+    track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
+    v = rd.units.kmh_to_ms(200.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fin.FiniteTrackWarning)
+        new = fin.simulate_finite(soil, track, train, v)
+    assert new.meta["T"] == 12.0 and new.meta["n_frequencies"] == 361
+    assert new.meta["window_passes"] == 1 and new.meta["window_image"] < fin.IMAGE_TOL
+    assert new.meta["decay"] * 12.0 == pytest.approx(math.log(fin.SHORT_RUNG_GAIN))
+    old = fin.simulate_finite(soil, track, train, v, tail=16.0 - new.meta["duration"],
+                              steady_state_check=False)
+    assert old.meta["T"] == 16.0 and old.meta["window_passes"] == 1
+    assert new.peak_to_peak == pytest.approx(old.peak_to_peak, rel=1e-3)
+    assert new.peak_down == pytest.approx(old.peak_down, rel=1e-3)
+    assert new.peak_up == pytest.approx(old.peak_up, rel=1e-3)
+    # the whole observed history, not only its extremes: within 0.5 % of the peak
+    node = int(np.argmin(np.abs(new.x - 218.0)))          # the middle of 201–235 m
+    t = np.arange(0.0, new.meta["duration"], 0.01)
+    a = np.interp(t, new.t, new.displacement[:, node])
+    b = np.interp(t, old.t, old.displacement[:, node])
+    assert np.abs(a - b).max() < 5e-3 * np.abs(b).max()
