@@ -54,6 +54,12 @@ CASES = {
     "model3": "rd.presets.track('model3')",
 }
 
+MAIN_S11 = {"model1": (7.47, 8.77), "model1-vertical": (3.94, 4.53), "model2": (8.42, 10.07),
+            "model3": (16.88, 21.05)}
+"""Warm wall s and CPU s per speed of main 7dbdfe7 on the quiet machine at the start of session 11
+(load 1.5, /work/coord/s11/bench_fin_el_quiet.txt): the column 's11 main'. The same-run ratio
+needs ``--baseline`` (a checkout of main)."""
+
 TARGET_S = {"model1": 3.0, "model1-vertical": 3.0, "model2": 10.0, "model3": 10.0}
 """Issue 11 item 6: warm seconds per speed on the 2-core machine (Model 1 ≤ 3 s, Models 2/3
 ≤ 10 s); peak memory ≤ 1 GiB for every model."""
@@ -107,7 +113,8 @@ def main() -> None:
               if "--speed" in args else [200.0])
     print(f"load average before: {os.getloadavg()}")
     print(f"{'case':<16s} {'km/h':>5s} {'target':>7s} {'today':>7s} {'baseline':>9s} "
-          f"{'now':>7s} {'ratio':>6s} {'CPU s':>6s} {'base CPU':>8s} {'1st prog':>8s} "
+          f"{'s11 main':>8s} {'now':>7s} {'ratio':>6s} {'CPU s':>6s} {'base CPU':>8s} "
+          f"{'1st prog':>8s} "
           f"{'cold':>7s} {'peak RSS':>9s} {'T s':>4s} {'freqs':>6s} {'p2p mm':>7s} "
           f"{'vs moving':>9s}", flush=True)
     for kmh in speeds:
@@ -120,13 +127,15 @@ def main() -> None:
             ss = "–" if new["ss"] is None else f"{100 * new['ss']:+.2f} %"
             first = "–" if new["first"] is None else f"{new['first']:7.2f}s"
             print(f"{key:<16s} {kmh:5.0f} {TARGET_S[key]:6.1f}s {TODAY[key]:6.1f}s {b} "
-                  f"{new['warm']:6.2f}s {ratio} {new['cpu']:6.2f} {bc} {first:>8s} "
+                  f"{MAIN_S11[key][0]:7.2f}s {new['warm']:6.2f}s {ratio} {new['cpu']:6.2f} {bc} "
+                  f"{first:>8s} "
                   f"{new['cold']:6.1f}s {new['rss']:5.0f} MiB {new['T']:4.0f} {new['n']:6d} "
                   f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
     print(f"load average after: {os.getloadavg()}")
     print(f"targets: Model 1 <= {TARGET_S['model1']:g} s, Models 2/3 <= {TARGET_S['model2']:g} s "
           f"per speed (warm wall, 2-core machine), peak RSS <= {TARGET_MIB:.0f} MiB; 'ratio' is "
-          f"baseline CPU s / now CPU s in the same run")
+          f"baseline CPU s / now CPU s in the same run; 's11 main' is main's quiet warm wall s "
+          f"at the start of session 11 (200 km/h)")
 
 
 if __name__ == "__main__":
