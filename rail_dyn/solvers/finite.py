@@ -15,9 +15,11 @@ last axle has left the model. Procedure:
    run far along the track: on a Winkler bed with beam loss 0.001 they raise the peak at
    201–235 m by 6 % (0.3 v_cr) and the peak-to-peak by 30 %; with the ramp both agree with the
    steady state to < 0.1 %. The steady state inside the observation range is unchanged.
-2. **Window.** T = :func:`rail_dyn.soil.green.ladder_window` (duration + ``tail``): the smallest
-   power of two seconds ≥ the passage time. Its frequencies ω_m = 2π m/T (m = 0..⌊f_max·T⌋) lie
-   on a fixed ladder, so runs at different speeds share one cached soil table. **Exponential
+2. **Window.** T = :func:`finite_window` (duration + ``tail``): the smallest rung of the ladder
+   2^k ∪ 3·2^k s (…, 8, 12, 16, 24, 32 s) ≥ the passage time (session 11; until then powers of
+   two only, :func:`rail_dyn.soil.green.ladder_window`: at 200 km/h 16 s instead of 12 s, a
+   third more frequencies). Its frequencies ω_m = 2π m/T (m = 0..⌊f_max·T⌋) lie on a fixed
+   ladder, so runs at different speeds share one cached soil table. **Exponential
    window** (Kausel & Roësset 1992): the FFT makes every history periodic in T, so what has not
    died out by T wraps around into the start of the window. The system is therefore solved at
    the complex frequencies ω_m − iε — the transform of the histories multiplied by e^{−εt} —
@@ -26,9 +28,11 @@ last axle has left the model. Procedure:
    (:func:`window_decay`), which keeps the images below 0.5 % of the peak even for an undamped
    free oscillation, so no tail is needed (``tail`` default 0; the closed-form beam tests need
    it: beam loss 0.001 at 0.3/0.5/0.8 v_cr within 2 %). On a layered soil the mild window
-   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T with a DEFAULT_TAIL = 2 s tail, and the image check: if
+   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T (on the 3·2^k rungs ln(SHORT_RUNG_GAIN)/T = ln 5/T:
+   :func:`soil_window_gain`) with a DEFAULT_TAIL = 2 s tail, and the image check: if
    the window residual (what is left over the last 1/16 of the window × e^{−εT}) exceeds
-   IMAGE_TOL = 0.5 %, the run is repeated once on the doubled window. Why: the soil's hysteretic
+   IMAGE_TOL = 0.5 %, the run is repeated once on the next power-of-two window (2T, or 4T/3
+   from a 3·2^k rung). Why: the soil's hysteretic
    loss (1 + iη sign Re ω) has no causal continuation to ω − iε, and the window's e^{εt}
    amplifies that non-causal error late in the window — up to ×201 with the strong window,
    ×3 with the mild one; a soil radiates, so its free response decays and a tail (not a
