@@ -13,7 +13,8 @@ and 3 ≤ 10 s per speed and ≤ 1 GiB.
 
 Prints the machine load (``os.getloadavg``) before and after: on a shared machine compare the
 ratios, not the absolute seconds. "CPU s" is the warm run's process CPU time (all threads): on a
-loaded machine the wall time is that divided by the share of the cores the run gets.
+loaded machine the wall time is that divided by the share of the cores the run gets; "sys s" the
+system part of it (threads spinning or contending for the GIL show up there).
 
 Measured 2026-12-16 on the shared 2-core machine at load average 15–20 (7 helpers), warm s per
 speed, baseline = e57aca2 in the same run: Model 1 (with EA) 10.2 s vs 72.4 s (7.1×), Model 1
@@ -67,7 +68,7 @@ TARGET_S = {"model1": 3.0, "model1-vertical": 3.0, "model2": 10.0, "model3": 10.
 TARGET_MIB = 1024.0
 
 CHILD = """
-import json, resource, time, warnings
+import json, os, resource, time, warnings
 import rail_dyn as rd
 from rail_dyn.solvers.finite import simulate_finite
 warnings.simplefilter('ignore')
@@ -82,18 +83,20 @@ first = []
 def progress(done, total):
     if done > 0 and not first:
         first.append(time.perf_counter())
-t0, c0 = time.perf_counter(), time.process_time()
+t0, c0, o0 = time.perf_counter(), time.process_time(), os.times()
 try:
     res = simulate_finite(soil, track, train, v, progress=progress)
 except TypeError:
     res = simulate_finite(soil, track, train, v)
 warm, cpu = time.perf_counter() - t0, time.process_time() - c0
+o1 = os.times()
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 diag = getattr(res, 'diagnostics', None)
 print(json.dumps({{'cold': cold, 'warm': warm, 'cpu': cpu, 'rss': rss, 'p2p': res.peak_to_peak,
                   'n': res.meta['n_frequencies'], 'T': res.meta['T'],
                   'first': (first[0] - t0) if first else None,
-                  'ss': None if diag is None else diag.steady_state_difference}}))
+                  'ss': None if diag is None else diag.steady_state_difference,
+                  'sys': o1.system - o0.system}}))
 """
 
 
@@ -116,7 +119,7 @@ def main() -> None:
           f"{'s11 main':>8s} {'now':>7s} {'ratio':>6s} {'CPU s':>6s} {'base CPU':>8s} "
           f"{'1st prog':>8s} "
           f"{'cold':>7s} {'peak RSS':>9s} {'T s':>4s} {'freqs':>6s} {'p2p mm':>7s} "
-          f"{'vs moving':>9s}", flush=True)
+          f"{'vs moving':>9s} {'sys s':>6s}", flush=True)
     for kmh in speeds:
         for key in only:
             base = run_case(baseline, key, kmh) if baseline is not None else None
@@ -130,7 +133,7 @@ def main() -> None:
                   f"{MAIN_S11[key][0]:7.2f}s {new['warm']:6.2f}s {ratio} {new['cpu']:6.2f} {bc} "
                   f"{first:>8s} "
                   f"{new['cold']:6.1f}s {new['rss']:5.0f} MiB {new['T']:4.0f} {new['n']:6d} "
-                  f"{1e3 * new['p2p']:7.2f} {ss:>9s}", flush=True)
+                  f"{1e3 * new['p2p']:7.2f} {ss:>9s} {new['sys']:6.2f}", flush=True)
     print(f"load average after: {os.getloadavg()}")
     print(f"targets: Model 1 <= {TARGET_S['model1']:g} s, Models 2/3 <= {TARGET_S['model2']:g} s "
           f"per speed (warm wall, 2-core machine), peak RSS <= {TARGET_MIB:.0f} MiB; 'ratio' is "
