@@ -169,8 +169,15 @@ Such a window is 3/4 of the power-of-two one it replaces, so less of the free os
 died out at its end: Ledsgaard, Model 1 preset, 200 km/h, T = 12 s, the window residual is
 0.69 % with e^{εT} = 3 (which would send the run to a second pass on 24 s) and 0.41 % with 5.
 The late-time amplification of the soil's non-causal error (step 2) stays below the ×11 the
-module docstring's table measured as still acceptable; the peaks equal the 16 s window's
-within 6e-4 (200, 250 km/h) and 2e-3 of the smaller uplift (165 km/h), tested in
+module docstring's table measured as still acceptable. Measured against the power-of-two
+window (same run; first pass only; residual with e^{εT} = 5; peak-to-peak / trough / uplift
+relative differences): 165 km/h (12 vs 16 s) residual 0.19 %, 9e-6 / 6e-4 / 2e-3; 180 km/h
+0.48 %, 1.3e-4 / 1.4e-4 / 5e-4; 200 km/h 0.41 %, 6.8e-5 / 2.7e-4 / 6.0e-4; 250 km/h 0.34 %,
+3e-5 / 2.8e-4 / 3.2e-4; 90 and 110 km/h (24 vs 32 s) 0.06 % and 0.11 %, p2p and trough within
+1.1e-3, the uplift (there < 0.1 % of the peak-to-peak, i.e. noise) by 30 % and 11 % of itself —
+with e^{εT} = 3 on the 24 s window 23 % and 18 %: a tiny uplift depends on the window either
+way. A speed whose 12 s residual exceeds IMAGE_TOL (none found; 180 km/h is the closest) takes
+a second pass on 16 s: 361 + 481 frequencies instead of the former 481. 200 km/h is tested in
 tests/solvers/test_finite_window.py."""
 
 DEFAULT_TAIL = 2.0
