@@ -32,6 +32,15 @@ baseline = main 73d92af in the same run) at load average 8.5 → 13.4, warm wall
 36.5 / 8.07 (8.73), Model 3 154.6 / 22.5 (22.0); T = 16 s, 481 frequencies; first progress
 report 2.4–7.8 s wall (at this load); peak RSS 415–465 MiB. At this load the wall times say
 nothing about the targets, and CPU s vary by ±15 % between identical runs.
+
+Measured 2026-12-16 16:59–17:12 UTC (session 11; baseline = main 7dbdfe7 in the same run,
+``--baseline /work/main``) at load average 9.6 → 14.2 (four helpers), warm wall s / CPU s
+(baseline wall s / CPU s): Model 1 (EA) 19.2 / 3.54 (19.5 / 4.37, 1.24×), vertical-only
+2.84 / 1.26 (8.30 / 2.15, 1.70×), Model 2 15.0 / 4.08 (28.6 / 6.82, 1.67×), Model 3 77.0 / 13.4
+(74.5 / 22.3, 1.66×); T = 12 s, 361 frequencies (main: 16 s, 481); peak RSS 313–315 MiB (main
+368–423 MiB quiet); first progress report 0.2–2.9 s wall at this load. The baseline's two
+worker threads show less CPU under load than on the quiet machine (main quiet: Model 1 8.77 CPU s
+for 7.47 s wall, two threads contending for the GIL), so these ratios understate the quiet one.
 """
 
 from __future__ import annotations
