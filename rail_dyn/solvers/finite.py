@@ -28,7 +28,7 @@ last axle has left the model. Procedure:
    (:func:`window_decay`), which keeps the images below 0.5 % of the peak even for an undamped
    free oscillation, so no tail is needed (``tail`` default 0; the closed-form beam tests need
    it: beam loss 0.001 at 0.3/0.5/0.8 v_cr within 2 %). On a layered soil the mild window
-   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T (on the 3·2^k rungs ln(SHORT_RUNG_GAIN)/T = ln 5/T:
+   ε = ln(SOIL_WINDOW_GAIN)/T = ln 3/T (on the 3·2^k rungs ln(SHORT_RUNG_GAIN)/T = ln 6/T:
    :func:`soil_window_gain`) with a DEFAULT_TAIL = 2 s tail, and the image check: if
    the window residual (what is left over the last 1/16 of the window × e^{−εT}) exceeds
    IMAGE_TOL = 0.5 %, the run is repeated once on the next power-of-two window (2T, or 4T/3
@@ -163,22 +163,23 @@ doubled window if it fails) this keeps the periodic image < IMAGE_TOL while the 
 error of the soil's hysteretic loss at ω − iε is amplified at most ×3 (module docstring,
 step 2, for the measured figures)."""
 
-SHORT_RUNG_GAIN = 5.0
+SHORT_RUNG_GAIN = 6.0
 """e^{εT} of the soil's mild window on the 3·2^k rungs of :func:`finite_window` (12 s, 24 s, …).
 Such a window is 3/4 of the power-of-two one it replaces, so less of the free oscillation has
-died out at its end: Ledsgaard, Model 1 preset, 200 km/h, T = 12 s, the window residual is
-0.69 % with e^{εT} = 3 (which would send the run to a second pass on 24 s) and 0.41 % with 5.
-The late-time amplification of the soil's non-causal error (step 2) stays below the ×11 the
-module docstring's table measured as still acceptable. Measured against the power-of-two
-window (same run; first pass only; residual with e^{εT} = 5; peak-to-peak / trough / uplift
-relative differences): 165 km/h (12 vs 16 s) residual 0.19 %, 9e-6 / 6e-4 / 2e-3; 180 km/h
-0.48 %, 1.3e-4 / 1.4e-4 / 5e-4; 200 km/h 0.41 %, 6.8e-5 / 2.7e-4 / 6.0e-4; 250 km/h 0.34 %,
-3e-5 / 2.8e-4 / 3.2e-4; 90 and 110 km/h (24 vs 32 s) 0.06 % and 0.11 %, p2p and trough within
-1.1e-3, the uplift (there < 0.1 % of the peak-to-peak, i.e. noise) by 30 % and 11 % of itself —
-with e^{εT} = 3 on the 24 s window 23 % and 18 %: a tiny uplift depends on the window either
-way. A speed whose 12 s residual exceeds IMAGE_TOL (none found; 180 km/h is the closest) takes
-a second pass on 16 s: 361 + 481 frequencies instead of the former 481. 200 km/h is tested in
-tests/solvers/test_finite_window.py."""
+died out at its end: Ledsgaard, Model 1 preset, T = 12 s, the window residual with e^{εT} = 3 is
+0.69 % at 200 km/h and 0.79 % at 180 km/h (each would take a second pass); with 5 it is 0.41 %
+and 0.48 %, but 0.50 % at 190 km/h (the edge); with 6: 180 km/h 0.40 %, 190 km/h 0.41 %,
+200 km/h 0.34 %, 165 km/h 0.16 %. The late-time amplification of the soil's non-causal error
+(step 2) stays below the ×11 the module docstring's table found still acceptable. Measured
+against the 16 s window (same run, e^{εT} = 6 on 12 s; peak-to-peak / trough / uplift relative
+differences): 165 km/h 2.6e-5 / 7.2e-4 / 2.5e-3 (uplift 23 % of the p2p), 180 km/h 1.3e-4 /
+2.1e-4 / 6.2e-4, 190 km/h 1.5e-4 / 2.3e-4 / 7.1e-4, 200 km/h 8.0e-5 / 3.4e-4 / 7.5e-4. With 5
+(measured first): 250 km/h residual 0.34 %, 3e-5 / 2.8e-4 / 3.2e-4; 90 and 110 km/h (24 vs
+32 s) 0.06 % and 0.11 %, p2p and trough within 1.1e-3, the uplift (there < 0.1 % of the p2p,
+i.e. noise) by 30 % and 11 % of itself — 23 % and 18 % with e^{εT} = 3 on the 24 s window: so
+tiny an uplift depends on the window either way. A speed whose 12 s residual still exceeds
+IMAGE_TOL takes a second pass on 16 s (361 + 481 frequencies instead of the former 481).
+200 km/h is tested in tests/solvers/test_finite_window.py."""
 
 DEFAULT_TAIL = 2.0
 """s of padding after the passage on a layered soil at default settings (the mild window,

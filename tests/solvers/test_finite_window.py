@@ -275,8 +275,8 @@ def test_the_12_s_window_keeps_the_16_s_windows_peaks_at_200_kmh():
     setting at its default) the passage and the 2 s tail take 10.0 s, so the window is T = 12 s
     (361 frequencies, e^{εT} = SHORT_RUNG_GAIN) instead of 16 s (481, e^{εT} = 3). Against the
     16 s window (forced by the tail): peak-to-peak, trough and uplift within 0.1 % (measured
-    1.2e-4 with e^{εT} = 3 on both; 6.8e-5 / 2.7e-4 / 6.0e-4 with 5 on the 12 s one), in one
-    pass, with the image check (< IMAGE_TOL) and no warning. A wrap-around of the 12 s window
+    8.0e-5 / 3.4e-4 / 7.5e-4 with e^{εT} = 6 on the 12 s window), in one pass, with the image
+    check (< IMAGE_TOL; measured 0.34 %) and no warning. A wrap-around of the 12 s window
     or a wrong decay on its rung would move the uplift first (it follows the ringing)."""
     soil = rd.presets.site("ledsgaard")
     track, train = rd.presets.track("model1"), rd.trains.x2000("axle")
