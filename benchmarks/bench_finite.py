@@ -41,6 +41,14 @@ Measured 2026-12-16 16:59–17:12 UTC (session 11; baseline = main 7dbdfe7 in th
 368–423 MiB quiet); first progress report 0.2–2.9 s wall at this load. The baseline's two
 worker threads show less CPU under load than on the quiet machine (main quiet: Model 1 8.77 CPU s
 for 7.47 s wall, two threads contending for the GIL), so these ratios understate the quiet one.
+(That run used e^{εT} = 5 on the 12 s window; the final 6 changes no cost.)
+
+Measured 17:26–17:31 UTC (session 11, final code, e^{εT} = 6 on the 12 s window; baseline = main
+7dbdfe7 in the same run) at load average 5.9 → 5.0, warm wall s / CPU s / system s (baseline
+wall s / CPU s): Model 1 (EA) 3.31 / 2.48 / 0.19 (7.25 / 3.44, 1.38×), vertical-only
+1.15 / 1.14 / 0.01 (4.00 / 2.01, 1.76×), Model 2 6.82 / 3.97 / 0.15 (8.25 / 6.30, 1.59×),
+Model 3 15.0 / 10.15 / 0.12 (31.9 / 17.8, 1.75×); peak RSS 313–316 MiB; first progress report
+0.08–0.87 s; p2p unchanged to 0.01 mm (20.98, 21.23, 21.65, 6.39 mm).
 """
 
 from __future__ import annotations
