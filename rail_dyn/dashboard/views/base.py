@@ -9,10 +9,11 @@ quick first result of a new case (:attr:`~rail_dyn.dashboard.store.CaseResult.pe
 
 from __future__ import annotations
 
+import contextlib
 import html
 import logging
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import panel as pn
@@ -34,6 +35,43 @@ STATE_TEXT = {"current": "inputs {fp}", "updating": "updating… (shows inputs {
 STATE_COLOR = {"current": "#888", "updating": "#b35900", "invalid": "#b00020",
                "coarse": "#b35900", "empty": "#b35900",
                "pending": "#b35900"}
+
+
+@contextlib.contextmanager
+def graph_freeze(doc: Any) -> Iterator[None]:
+    """Hold back Bokeh's model-graph recomputation of ``doc`` while the body runs, and run it
+    once at the end **only if the model graph changed** (a model property set to a value that
+    references models, which Bokeh reports through ``doc.models.invalidate()``, or a root added
+    or removed).
+
+    ``doc.models.freeze()`` recomputes at every exit whether or not the graph changed: a walk
+    of every model of the page (~650 here, 60–100 ms of server CPU), while a speed change only
+    sets numbers and arrays (ColumnDataSource data, range bounds, HTML text), which reference
+    no models. Inside the body, nested ``freeze()`` blocks (HoloViews wraps each plot update in
+    one) no longer recompute on their own, as with one outer ``freeze()``. Already frozen by
+    someone else: that freeze's exit recomputes, nothing to do here."""
+    models = doc.models
+    if models._freeze_count:  # (Bokeh keeps the freeze depth in this private counter)
+        yield
+        return
+    changed = False
+    invalidate = models.invalidate
+
+    def note_change() -> None:
+        nonlocal changed
+        changed = True
+        invalidate()  # frozen: Bokeh does nothing until the count drops to zero
+
+    roots = list(doc.roots)
+    models.invalidate = note_change
+    models._push_freeze()
+    try:
+        yield
+    finally:
+        del models.invalidate  # back to the class's method
+        models._freeze_count -= 1
+        if models._freeze_count == 0 and (changed or list(doc.roots) != roots):
+            models.recompute()
 
 
 def session_dispatcher() -> Callable[[Callable[[], None]], None]:
@@ -64,11 +102,12 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
         def held() -> None:
             # One publication changes many views; HoloViews freezes the document's model graph
             # around each plot update, and each unfreeze walks every model of the page (about
-            # 100 ms apiece here). One outer freeze leaves one walk per publication. Only the
-            # freeze: ``pn.io.hold`` would also change how the events are dispatched (inside a
+            # 100 ms apiece here). One outer freeze leaves at most one walk per publication,
+            # and none when the graph did not change (a speed change). Only the freeze:
+            # ``pn.io.hold`` would also change how the events are dispatched (inside a
             # widget callback it sends them at once, ``unlocked``), and with it a slider
             # handle could end on another speed than the one computed.
-            with session_doc.models.freeze():
+            with graph_freeze(session_doc):
                 fn()
 
         with set_curdoc(session_doc):
