@@ -107,3 +107,73 @@ def test_a_release_long_after_a_push_is_not_echoed(card, monkeypatch):
     browser.release(162.0)
     assert st.speed_kmh == 162.0
     assert browser.sent[n:] == []
+
+
+class EventLoop:
+    """A served session's document as far as the handle uses it: callbacks scheduled on the
+    event loop run only when :meth:`run` says so (a loop held up by other work)."""
+
+    def __init__(self) -> None:
+        self.timeouts: list = []
+        self.ticks: list = []
+
+    def add_timeout_callback(self, fn, ms):  # noqa: ANN001, ANN201 - Bokeh's signature
+        self.timeouts.append((ms, fn))
+
+    def add_next_tick_callback(self, fn):  # noqa: ANN001, ANN201
+        self.ticks.append(fn)
+
+    def run(self) -> None:
+        """The loop comes back: due timeouts, then the next-tick callbacks they scheduled."""
+        timeouts, self.timeouts = self.timeouts, []
+        for _, fn in timeouts:
+            fn()
+        ticks, self.ticks = self.ticks, []
+        for fn in ticks:
+            fn()
+
+
+def test_served_the_window_stays_open_until_the_loop_ran_its_closing_callback(card,
+                                                                              monkeypatch):
+    """Served, the resend window closes by a callback the push scheduled, not by the clock at
+    the release: a release handled after a server held up for longer than the window (its
+    closing callback not run yet) is still sent back; after the callback it is not."""
+    import rail_dyn.dashboard.views.sidebar as sidebar
+
+    loop = EventLoop()
+    monkeypatch.setattr(sidebar, "served_document", lambda: loop)
+    monkeypatch.setattr(sidebar, "SLIDER_RESYNC_S", 0.0)  # the clock alone would say: closed
+    browser = Browser(card)
+    st = card.store.state
+    st.speed_kmh = 160.0  # the push
+    assert [ms for ms, _ in loop.timeouts] == [0]
+    n = len(browser.sent)
+    browser.release(161.0)  # arrived before the loop ran the closing callback
+    assert st.speed_kmh == 161.0
+    assert browser.sent[-1] == 161.0 and len(browser.sent) > n
+    loop.run()  # the window closes
+    n = len(browser.sent)
+    browser.release(162.0)
+    assert st.speed_kmh == 162.0
+    assert browser.sent[n:] == []
+
+
+def test_served_a_later_push_keeps_its_window_open(card, monkeypatch):
+    """The closing callback of an older push leaves a newer push's window open."""
+    import rail_dyn.dashboard.views.sidebar as sidebar
+
+    loop = EventLoop()
+    monkeypatch.setattr(sidebar, "served_document", lambda: loop)
+    browser = Browser(card)
+    st = card.store.state
+    st.speed_kmh = 160.0
+    first = loop.timeouts.pop()
+    st.speed_kmh = 170.0
+    loop.timeouts.insert(0, first)
+    first[1]()  # the first push's timeout; its next tick is queued
+    for fn in loop.ticks:
+        fn()
+    loop.ticks.clear()
+    n = len(browser.sent)
+    browser.release(171.0)
+    assert browser.sent[n:] and browser.sent[-1] == 171.0

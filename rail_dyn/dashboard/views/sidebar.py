@@ -263,6 +263,13 @@ class TrainCard(StoreView):
         self.alert.param.update(object=f"Train: {msg}" if msg else " ", visible=bool(msg))
 
 
+def served_document() -> Any:
+    """The session's Bokeh document when served (its event loop runs the callbacks), else
+    None."""
+    doc = pn.state.curdoc
+    return doc if doc is not None and doc.session_context is not None else None
+
+
 class SpeedHandle:
     """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
 
@@ -275,7 +282,9 @@ class SpeedHandle:
       then 185 typed: no push, the handle showed 120 while 185 was computed);
     - a value the browser sent before a push reached it is computed, while the browser then
       shows the pushed speed (an arrow key 120 → 121 during an upload to 160: 121 computed,
-      160 shown). For :data:`SLIDER_RESYNC_S` after a push every reported value is sent back,
+      160 shown). For :data:`SLIDER_RESYNC_S` after a push (served: until the closing
+      callback the push scheduled has run, see :meth:`_open_window`) every reported value is
+      sent back,
       so the last word the browser hears is the speed in use. Not always: an echo of the
       handle's own value pulls back a handle the user has moved on since.
     """
@@ -283,7 +292,9 @@ class SpeedHandle:
     def __init__(self, slider: pn.widgets.FloatSlider, state: Any) -> None:
         self.slider, self.state = slider, state
         self._from_handle = False
-        self._pushed_at = -math.inf  # time.monotonic() of the last push to the handle
+        self._pushed_at = -math.inf  # time.monotonic() of the last push (without a server)
+        self._pushes = 0  # pushes so far; a window closes only if no later push reopened it
+        self._window_open = False  # served: open from a push until its closing callback ran
         slider.param.watch(self._on_release, "value_throttled")
         state.param.watch(self._on_speed, "speed_kmh")
 
@@ -295,8 +306,30 @@ class SpeedHandle:
             self.state.speed_kmh = float(event.new)
         finally:
             self._from_handle = False
-        if time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
+        if self._window_open or time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
             self._resend(float(event.new))
+
+    def _open_window(self) -> None:
+        """Open the resend window at a push. Served, it is closed by a callback the push
+        schedules on the session's event loop :data:`SLIDER_RESYNC_S` later, followed by one
+        more turn of the loop: a release that reached the server before the window closes is
+        handled before it, however long the loop was held up (an upload, a publication). A
+        clock read at the release could close it while such a release still waited in the
+        queue. Without a server: the clock."""
+        self._pushes += 1
+        doc = served_document()
+        if doc is None:
+            self._pushed_at = time.monotonic()
+            return
+        self._window_open = True
+        push = self._pushes
+
+        def close() -> None:
+            if self._pushes == push:  # a later push keeps its own window open
+                self._window_open = False
+
+        doc.add_timeout_callback(lambda: doc.add_next_tick_callback(close),
+                                 int(SLIDER_RESYNC_S * 1000))
 
     def _resend(self, value: float) -> None:
         """Send ``value`` to the browser's handle although the server's model holds it already
@@ -312,7 +345,7 @@ class SpeedHandle:
         new = float(np.clip(event.new, self.slider.start, self.slider.end))
         if new != self.slider.value:
             self.slider.value = new
-            self._pushed_at = time.monotonic()
+            self._open_window()
 
 
 class SpeedCard(StoreView):
