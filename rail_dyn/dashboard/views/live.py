@@ -24,6 +24,7 @@ from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView
+from .inplace import drawn_plots, plan_update
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -67,6 +68,8 @@ class LiveView(StoreView):
         self._sent_disp: Any = None
         self._disp_k = (0.1, 1.0)
         self._disp_fmax = 1.0
+        self._case_fns: dict[str, Any] = {}
+        self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self.dm = self._dynamic_maps()
         self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
                       for name, dm in self.dm.items()}
@@ -149,11 +152,19 @@ class LiveView(StoreView):
             return plots.speed_line(speed if np.isfinite(speed) else None, self._disp_k,
                                     self._disp_fmax)
 
+        def drawn(name: str, fn: Any) -> Any:
+            def callback(data: dict | None) -> Any:  # (the Pipe's parameter name)
+                el = fn(data)
+                self._case_drawn[name] = el
+                return el
+            return callback
+
+        self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
         mk = hv.DynamicMap
         dms = {
-            "snapshot": mk(snap, streams=[self.case_pipe]),
-            "history": mk(hist, streams=[self.case_pipe]),
-            "spectrum": mk(spec, streams=[self.case_pipe]),
+            "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
+            "history": mk(drawn("history", hist), streams=[self.case_pipe]),
+            "spectrum": mk(drawn("spectrum", spec), streams=[self.case_pipe]),
             "daf": mk(daf, streams=[self.sweep_pipe]) * mk(marker, streams=[self.speed_stream]),
             "peaks": mk(peaks, streams=[self.sweep_pipe])
             * mk(marker, streams=[self.speed_stream]),
@@ -172,7 +183,9 @@ class LiveView(StoreView):
             # (new sweep or map) draws its mark at this speed, and the others move in place.
             self.speed_stream.update(speed=inputs.speed)
             self._rerendered: set[str] = set()
-            self.case_pipe.send({"result": result.shown, "f_max": inputs.f_max})
+            case = {"result": result.shown, "f_max": inputs.f_max}
+            if not self.update_case_in_place(case):
+                self.case_pipe.send(case)
             # the strain-compatible sweep of this very snapshot (its soil model is part of the
             # fingerprint) beside the linear one; none for a linear soil
             sweeps = (result.sweep, result.soil_model_sweep)
@@ -199,6 +212,30 @@ class LiveView(StoreView):
                 if name == "dispersion" and layered and "dispersion" in result.pending:
                     continue  # the older map stays, marked "updating…"
                 frame.shown = result
+
+    def update_case_in_place(self, case: dict) -> bool:
+        """Show ``case`` (the case pipe's data) in the drawn snapshot, history and spectrum by
+        setting their data, ranges and titles only (:mod:`.inplace`); False, with nothing
+        changed, when a pane is not drawn yet or its new frame differs in structure (then the
+        pipe's event re-renders them through HoloViews). The pipe takes ``case`` silently,
+        so a later full render of these plots draws it too."""
+        plans, new = [], {}
+        for name, fn in self._case_fns.items():
+            drawn = self._case_drawn.get(name)
+            plots_ = drawn_plots(self.panes[name])
+            if drawn is None or not plots_:
+                return False
+            new[name] = fn(case)
+            for plot in plots_:
+                plan = plan_update(plot, new[name], self.case_pipe, drawn)
+                if plan is None:
+                    return False
+                plans.append(plan)
+        for apply in plans:
+            apply()
+        self._case_drawn.update(new)
+        self.case_pipe.update(data=case)
+        return True
 
     def _mark_element(self, name: str, speed: float) -> Any:
         """The speed mark of pane ``name`` at ``speed`` (m/s): what its DynamicMap returns."""

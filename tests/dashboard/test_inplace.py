@@ -1,0 +1,124 @@
+"""A speed change drawn in place (new ColumnDataSource data, framewise ranges and title only)
+gives the page exactly what HoloViews' full update gives: same arrays, same axis ranges, same
+titles, on every drawn subplot, and it creates no Bokeh model.
+
+Two live views drawn into Bokeh documents see the same results in the same order; in one the
+in-place path is switched off."""
+
+from __future__ import annotations
+
+import holoviews as hv
+import numpy as np
+import panel as pn
+import pytest
+from bokeh.document import Document
+from bokeh.models import ColumnDataSource
+
+from rail_dyn.dashboard.state import DashboardState
+from rail_dyn.dashboard.store import Computation
+from rail_dyn.dashboard.views import inplace
+from rail_dyn.dashboard.views.teaching import TeachingLiveView
+
+hv.extension("bokeh")
+
+
+@pytest.fixture(autouse=True)
+def _reset_panel():
+    yield
+    pn.state.reset()
+
+
+def results(speeds_kmh, site="winkler"):
+    st = DashboardState(speed_kmh=speeds_kmh[0])
+    if site == "winkler":
+        st.site.param.update(foundation="winkler", winkler_k=5e7)
+    out = []
+    for v in speeds_kmh:
+        st.speed_kmh = v
+        out.append(Computation(st.inputs).run())
+    return out
+
+
+class Drawn:
+    """A live view (with the teaching overlays, as on the page) drawn into a document."""
+
+    def __init__(self, store_result, *, in_place: bool) -> None:
+        from rail_dyn.dashboard.store import DataStore
+
+        self.store = DataStore(DashboardState(), autostart=False)
+        self.view = TeachingLiveView(store=self.store)
+        self.doc = Document()
+        self.doc.add_root(self.view.__panel__().get_root(self.doc))
+        self.in_place = in_place
+        self.used = []
+        self.show(store_result)
+
+    def show(self, result) -> None:
+        if not self.in_place:
+            self.view.update_case_in_place = lambda case: False
+        else:
+            orig = type(self.view).update_case_in_place
+
+            def spy(case, view=self.view):
+                ok = orig(view, case)
+                self.used.append(ok)
+                return ok
+
+            self.view.update_case_in_place = spy
+        self.view.render(result)
+
+    def panes(self) -> dict:
+        """Per case pane: the data of every source, the x/y ranges and the title."""
+        out = {}
+        for name in ("snapshot", "history", "spectrum"):
+            (plot,) = inplace.drawn_plots(self.view.panes[name])
+            fig = plot.handles["plot"]
+            sources = [s for s in fig.select({"type": ColumnDataSource})]
+            out[name] = {
+                "data": sorted(((tuple(sorted(s.data)), tuple(np.asarray(s.data[c]).tolist()
+                                                               for c in sorted(s.data)))
+                                for s in sources), key=repr),
+                "x": (fig.x_range.start, fig.x_range.end),
+                "y": (fig.y_range.start, fig.y_range.end),
+                "title": fig.title.text}
+        return out
+
+
+@pytest.mark.parametrize("site", ["winkler", "layered"])
+def test_in_place_speed_change_equals_the_full_update(site):
+    speeds = [150.0, 186.0, 120.0, 187.0] if site == "winkler" else [185.0, 186.0, 160.0]
+    res = results(speeds, site)
+    full = Drawn(res[0], in_place=False)
+    fast = Drawn(res[0], in_place=True)
+    models = len(fast.doc.models)
+    before = fast.panes()
+    for r in res[1:]:
+        full.show(r)
+        fast.show(r)
+        a, b = full.panes(), fast.panes()
+        for name in a:
+            assert a[name]["data"] == b[name]["data"], name
+            assert a[name]["title"] == b[name]["title"], name
+            for axis in ("x", "y"):
+                # HoloViews pads in the data's float32; 1e-6 of the span is far below a pixel
+                span = abs(a[name][axis][1] - a[name][axis][0])
+                np.testing.assert_allclose(b[name][axis], a[name][axis], rtol=0,
+                                           atol=1e-6 * span, err_msg=f"{name} {axis} range")
+        assert b != before  # the speed changed what is drawn
+        before = b
+    # the first result replaces the empty placeholders (another structure): full update;
+    # every speed change after it is drawn in place
+    assert fast.used[0] is False and fast.used[1:] and all(fast.used[1:]), fast.used
+    assert len(fast.doc.models) == models  # no new model
+
+
+def test_a_new_structure_falls_back_to_the_full_update():
+    """A frame with other elements (here: other dimensions) is declined, nothing is changed."""
+    res = results([150.0, 160.0])
+    fast = Drawn(res[0], in_place=True)
+    view = fast.view
+    (plot,) = inplace.drawn_plots(view.panes["history"])
+    drawn = view._case_drawn["history"]
+    other = drawn.redim(t="time_s")
+    assert inplace.plan_update(plot, other, view.case_pipe, drawn) is None
+    assert inplace.plan_update(plot, drawn, view.case_pipe, drawn) is not None
