@@ -18,6 +18,7 @@ import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
+from bokeh.models import Span
 
 from ... import plots
 from ...soil.layers import SoilProfile
@@ -273,7 +274,14 @@ class LiveView(StoreView):
                     full = True
                     continue
                 try:
-                    sub.update_frame(sub.current_key, sub.current_ranges, element=el)
+                    span = sub.handles.get("glyph")
+                    if isinstance(span, Span) and isinstance(el, hv.VLine):
+                        # a vertical line is one number: set it (HoloViews' update_frame of the
+                        # subplot re-resolves its options and styles for that, ~10 ms each)
+                        span.location = float(el.data)
+                        sub.current_frame = el
+                    else:
+                        sub.update_frame(sub.current_key, sub.current_ranges, element=el)
                 except Exception:  # the in-place move is an optimisation: the event always works
                     log.exception("moving the speed mark of %s in place failed", name)
                     full = True
