@@ -152,6 +152,7 @@ def main() -> None:
                 loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
+            computed_s, served_s = [], []
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
@@ -169,6 +170,8 @@ def main() -> None:
                 loads.append(os.getloadavg()[0])
                 table_s.append(s["table_ready_s"] if s["table_ready_s"] is not None
                                else float("nan"))
+                computed_s.append(s.get("computed_s") or float("nan"))
+                served_s.append(s["served_s"] or float("nan"))
                 crit_s.append(s["products_s"].get("critical", float("nan")))
                 map_s.append(s["products_s"].get("dispersion", float("nan")))
             gaps = [e - r for e, r in zip(every_s, table_s, strict=True)]
@@ -187,6 +190,14 @@ def main() -> None:
             print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
             print(f"  of which (server wall): critical-speed estimates {stats(crit_s)}; "
                   f"dispersion map {stats(map_s)} (computed beside them)")
+            engine = [c - r for c, r in zip(computed_s, table_s, strict=True)]
+            publication = [v - c for v, c in zip(served_s, computed_s, strict=True)]
+            page_side = [e - v for e, v in zip(every_s, served_s, strict=True)]
+            print(f"  split: engine after the table (complete result computed − table ready) "
+                  f"{stats(engine)}; publication (every view rendered on the server − "
+                  f"computed: queue and views) {stats(publication)}; page (every pane in the "
+                  f"browser − served: the edit's trip to the server, the message, Bokeh "
+                  f"rendering) {stats(page_side)}")
             browser.close()
     finally:
         srv.stop()

@@ -409,6 +409,9 @@ class DataStore(param.Parameterized):
         self.table_ready_seconds = math.nan
         """Seconds from the submission until the moving result (which builds the soil table of
         a new soil) was computed: "the soil table is ready" (the benchmark's reference)."""
+        self.computed_seconds = math.nan
+        """Seconds from the submission until the complete result was computed (queued for
+        publication); ``served_seconds`` minus this is the publication (queue and views)."""
         self.submitted_at = math.nan
         self.published_at = math.nan
         self.state.param.watch(self._on_state_inputs, "inputs")
@@ -486,7 +489,7 @@ class DataStore(param.Parameterized):
             self._token += 1
             self._pending = None  # a queued publication is now superseded
             self._job = (inputs, finite)
-            self.first_seconds = self.table_ready_seconds = math.nan
+            self.first_seconds = self.table_ready_seconds = self.computed_seconds = math.nan
             start = not self._running
             self._running = True
             self.submitted_at = time.perf_counter()
@@ -580,6 +583,7 @@ class DataStore(param.Parameterized):
                 self._job = None
                 self._running = False
                 self._pending = res
+                self.computed_seconds = time.perf_counter() - self.submitted_at
                 self._publish(res, token, final=True)
                 return
 

@@ -448,6 +448,7 @@ class StatusCard(StoreView):
                 if math.isfinite(st.last_seconds) else None,
                 # seconds from the submission of the latest inputs (benchmark, tests)
                 "table_ready_s": _rounded(st.table_ready_seconds),
+                "computed_s": _rounded(st.computed_seconds),
                 "served_s": _rounded(st.served_seconds),
                 "first_result_s": _rounded(st.first_seconds),
                 "products_s": {k: round(v, 3) for k, v in st.result.timings.items()}
