@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from .fields import POSITIVE, field_info, track_field
@@ -73,6 +74,33 @@ def _check_fields(obj: Any) -> None:
 def hysteretic_factor(alpha: float, omega: ArrayLike) -> np.ndarray:
     """1 + iα·sign(ω): the hysteretic (frequency-independent) loss factor on a stiffness."""
     return 1.0 + 1j * alpha * np.sign(np.asarray(omega, dtype=float))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _beam_strip_receptance(kx: np.ndarray, omega: np.ndarray, zz: np.ndarray, xx: np.ndarray,
+                           xz: np.ndarray, EI: float, EA: float, mass: float, loss: float,
+                           axial: bool, out: np.ndarray) -> None:
+    """Model 1 on a strip flexibility, per point (m/N per metre): S₀₀ = EI(1 + iα sign ω)k_x⁴ −
+    mω² + xx/det, S₁₁ = EA(1 + iα sign ω)k_x² − mω² + zz/det, S₀₁ = −S₁₀ = xz/det with det =
+    zz·xx + xz² (:func:`soil_stiffness_matrix`), H = S₁₁/(S₀₀S₁₁ − S₀₁S₁₀); vertical only
+    (``axial`` False): H = 1/(EI(1 + iα sign ω)k_x⁴ − mω² + 1/zz). Division by zero gives
+    inf/NaN as in NumPy (the callers map non-finite H to 0)."""
+    for i in range(kx.size):
+        k2 = kx[i] * kx[i]
+        w = omega[i]
+        sgn = 1.0 if w > 0 else (-1.0 if w < 0 else 0.0)
+        inertia = mass * w * w
+        bend = EI * k2 * k2
+        s00 = complex(bend - inertia, bend * loss * sgn)
+        if not axial:
+            out[i] = 1.0 / (s00 + 1.0 / zz[i])
+            continue
+        det = zz[i] * xx[i] + xz[i] * xz[i]
+        s00 += xx[i] / det
+        stretch = EA * k2
+        s11 = complex(stretch - inertia, stretch * loss * sgn) + zz[i] / det
+        c = xz[i] / det
+        out[i] = s11 / (s00 * s11 + c * c)
 
 
 # ----------------------------------------------------------------------------- soil helpers
@@ -232,10 +260,36 @@ class EulerBernoulliTrack(_SoilContact):
         (strip flexibility) or k (WinklerFoundation / float). With EA the 2×2 inverse, closed form
         H = S₁₁ / (S₀₀S₁₁ − S₀₁S₁₀). Downward displacement per unit downward force.
         """
+        if soil is not None and not _is_winkler(soil):
+            return self._strip_receptance(kx, omega, soil)
         S = self.dynamic_stiffness(kx, omega, soil)
         if S.shape[-1] == 1:
             return 1.0 / S[..., 0, 0]
         return S[..., 1, 1] / (S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0])
+
+    def _strip_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
+        """:meth:`rail_receptance` on a strip flexibility, the closed forms of the docstring
+        evaluated point by point in one compiled loop (:func:`_beam_strip_receptance`; equal to
+        the (..., n, n) stacks of :meth:`dynamic_stiffness` to round-off, tests/track). Why by
+        hand: the moving solver calls this ~70 times per sweep on ~5000 points, and the NumPy
+        form (about twenty passes over complex temporaries, each a GIL round trip) was half of
+        a solve; the loop releases the GIL, so study threads run it in parallel."""
+        kx, omega = _bcast(kx, omega)
+        shape = kx.shape
+
+        def flat(x: Any, dtype: type) -> np.ndarray:
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=dtype), shape)
+                                        ).ravel()
+
+        zz = flat(soil.zz, complex)
+        axial = self.soil_directions == 2
+        xx = flat(soil.xx, complex) if axial else zz
+        xz = flat(soil.xz, complex) if axial else zz
+        out = np.empty(zz.size, dtype=complex)
+        _beam_strip_receptance(flat(kx, float), flat(omega, float), zz, xx, xz,
+                               float(self.EI), float(self.EA) if axial else 0.0,
+                               float(self.mass), float(self.loss), axial, out)
+        return out.reshape(shape)
 
     def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,
                           soil: object | None = None) -> np.ndarray:
