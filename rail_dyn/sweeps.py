@@ -318,8 +318,10 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
     equally spaced interior speeds and each local maximum of that finer grid becomes a bracket
     of its own — two peaks closer than the coarse grid step share one coarse bracket,
     and a search that follows one of them may miss the higher (Ledsgaard under the X2000:
-    173.5 and 176.0 km/h, DAF 6.864 and 6.881). Then Brent's bounded method (golden section +
-    parabolic interpolation) on each bracket; it stops when |x − midpoint| ≤ 2·tol₁ −
+    173.5 and 176.0 km/h, DAF 6.864 and 6.881). Then Brent's method (golden section +
+    parabolic interpolation) on each bracket, started at its best point b when b is strictly
+    above a and c (``minimize_scalar(method="brent", bracket=(a, b, c))``, final bracket ≤
+    2/3·tol + 4e-11), else (a plateau) bounded on [a, c]; the bounded search stops when |x − midpoint| ≤ 2·tol₁ −
     (bracket)/2 with tol₁ = √ε·|x| + xatol/3 (SciPy's ``fminbound``), i.e. a final bracket
     ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol + 4√ε·|x| < tol. Per bracket the best speed
     ever solved in it is returned, so a bracket holding two peaks never returns less than its
@@ -333,8 +335,19 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
             todo = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
     found: list[tuple[float, float]] = []
     for a, b, c in todo:
-        minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
-                        options={"xatol": 0.5 * tol, "maxiter": 200})
+        if run(b) > max(run(a), run(c)):  # (memoised: no solve) a strict bracket
+            # Brent from the bracket's best point b (SciPy's Brent.optimize starts at xb inside
+            # [xa, xc]; the three values are memoised), not from a golden-section point of
+            # [a, c] as the bounded search: 46.8 → 43.2 solves per case of the bench study,
+            # maxima within 4e-5 of the bounded search's. It stops when
+            # |x − midpoint| ≤ 2·tol₁ − (bracket)/2, tol₁ = xtol·|x| + 1e-11, i.e. a final
+            # bracket ≤ 4·tol₁ ≤ tol·2/3 + 4e-11 with xtol = tol/(6c) (x ≤ c): the bounded
+            # search's bound below
+            minimize_scalar(lambda s: -run(s), bracket=(a, b, c), method="brent",
+                            options={"xtol": tol / (6 * c), "maxiter": 200})
+        else:  # a plateau: no strict bracket for the three-point start
+            minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
+                            options={"xatol": 0.5 * tol, "maxiter": 200})
         inside = [(s, r[2]) for s, r in run.rows.items() if a <= s <= c and math.isfinite(r[2])]
         found.append(max(inside, key=lambda sp: sp[1], default=(b, run(b))))
     return found

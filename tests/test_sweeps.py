@@ -157,3 +157,47 @@ def test_local_maxima_follow_scipy_find_peaks_with_plateaus_and_nan():
                 x[rng.integers(0, n)] = np.nan
             expect = find_peaks(np.where(np.isfinite(x), x, -np.inf))[0]
             np.testing.assert_array_equal(local_maxima(x), expect)
+
+
+def _memo_peak(v0: float, width: float):
+    """A _MemoSolver over an analytic resonance p2p(v) = 1/((v − v0)² + width²) (no solver)."""
+    from types import SimpleNamespace
+
+    from rail_dyn.sweeps import _MemoSolver
+
+    def solve(_soil, _track, _train, v):
+        p = 1.0 / ((v - v0) ** 2 + width**2)
+        return SimpleNamespace(peak_up=0.0, peak_down=-p, peak_to_peak=p, warnings=())
+
+    return _MemoSolver(solve, None, None, None, options={}, progress=None)
+
+
+@pytest.mark.parametrize("v0, width", [(51.3, 0.05), (53.9, 2.0), (47.2, 0.3)])
+def test_refine_bracket_reaches_the_peak_within_tol(v0, width):
+    """Brent from the grid maximum's three known values (the strict bracket a < b < c) ends
+    within refine_tol of the true maximum, on narrow and broad peaks, including the zoom of a
+    wide bracket; no speed outside [a, c] is solved; ≤ 14 solves beyond the zoom."""
+    from rail_dyn.sweeps import REFINE_TOL, ZOOM_POINTS, _refine_bracket
+
+    run = _memo_peak(v0, width)
+    a, b, c = 40.0, 50.0, 60.0
+    for s in (a, b, c):
+        run(s)
+    (v_best, p_best), = _refine_bracket(run, a, b, c, tol=REFINE_TOL)
+    assert abs(v_best - v0) < REFINE_TOL
+    assert p_best == max(r[2] for r in run.rows.values())
+    assert all(a <= s <= c for s in run.rows)
+    assert len(run.rows) - 3 <= ZOOM_POINTS + 14
+
+
+def test_refine_bracket_on_a_plateau_falls_back_to_the_bounded_search():
+    """Equal values at b and a neighbour (no strict three-point bracket): the bounded search
+    over [a, c] still finds the peak inside it."""
+    from rail_dyn.sweeps import REFINE_TOL, _refine_bracket
+
+    run = _memo_peak(41.0, 0.5)
+    a, b, c = 40.0, 41.0, 42.0
+    run.rows[b] = run.rows[a] = (0.0, -1.0, 1.0)   # a plateau at a and b
+    run(c)
+    (v_best, _), = _refine_bracket(run, a, b, c, tol=REFINE_TOL)
+    assert abs(v_best - 41.0) < REFINE_TOL
