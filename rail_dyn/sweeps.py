@@ -323,9 +323,9 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
     above a and c (``minimize_scalar(method="brent", bracket=(a, b, c))``, final bracket ≤
     2/3·tol + 4e-11), else (a plateau) bounded on [a, c]; the bounded search stops when
     |x − midpoint| ≤ 2·tol₁ − (bracket)/2 with tol₁ = √ε·|x| + xatol/3 (SciPy's
-    ``fminbound``), i.e. a final bracket ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol + 4√ε·|x| < tol. Per bracket the best speed
-    ever solved in it is returned, so a bracket holding two peaks never returns less than its
-    grid maximum.
+    ``fminbound``), i.e. a final bracket ≤ 4·tol₁; ``xatol = tol/2`` keeps it ≤ 2/3·tol +
+    4√ε·|x| < tol. Per bracket the best speed ever solved in it is returned, so a bracket
+    holding two peaks never returns less than its grid maximum.
     """
     todo = [(a, b, c)]
     if (c - a) > (ZOOM_POINTS + 1) * 2 * tol:
