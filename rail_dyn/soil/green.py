@@ -53,7 +53,7 @@ from scipy.interpolate import PPoly
 from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
-from .ray_spline import not_a_knot_spline
+from .ray_spline import not_a_knot_spline, strip_values
 from .strip_sums import strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
@@ -516,15 +516,11 @@ class _RayStrip:
 
     def _get(self, name: str) -> np.ndarray:
         if name not in self._cache:
-            spline, x_end = self._ray.spline(name)
-            y = spline(np.minimum(self._lk, x_end)) / self._ak
+            spline, _ = self._ray.spline(name)
             # ω = −k_x v: k_x > 0 has ω < 0 → conjugate (X(k_x, −ω) = conj X(−k_x, ω));
             # xz is odd in k_x, which flips its sign on both half-lines.
-            y = np.where(self._pos, np.conj(y), y)
-            if name == "xz":
-                y = -y
-            y[self._beyond] = 0.0
-            self._cache[name] = y
+            self._cache[name] = strip_values(spline, self._lk, self._ak, self._pos,
+                                             self._beyond, negate=name == "xz")
         return self._cache[name]
 
     zz = property(lambda self: self._get("zz"))

@@ -72,4 +72,51 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray) -> PPoly:
     return PPoly.construct_fast(_not_a_knot_coefficients(x, y), x, extrapolate=True)
 
 
-__all__ = ["not_a_knot_spline"]
+@njit(cache=True, nogil=True)
+def _strip_values(c: np.ndarray, x: np.ndarray, lk: np.ndarray, ak: np.ndarray,
+                  pos: np.ndarray, beyond: np.ndarray, negate: bool, out: np.ndarray) -> None:
+    """out = p(min(lk, x[-1]))/ak, conjugated where ``pos``, negated if ``negate``, 0 where
+    ``beyond``; p the cubic PPoly (c (4, n − 1), breakpoints x), evaluated as scipy's PPoly
+    (interval x[j] ≤ t < x[j+1], the end intervals extrapolating; the sum of c[3 − m]·(t −
+    x[j])^m in that order): what :class:`rail_dyn.soil.green._RayStrip` did in six NumPy passes,
+    in one loop without the GIL."""
+    last = x.size - 2
+    x_end = x[x.size - 1]
+    for i in range(lk.size):
+        if beyond[i]:
+            out[i] = 0.0
+            continue
+        t = min(lk[i], x_end)
+        j = min(max(np.searchsorted(x, t, side="right") - 1, 0), last)
+        d = t - x[j]
+        z = d
+        v = c[3, j] + c[2, j] * z
+        z *= d
+        v += c[1, j] * z
+        z *= d
+        v += c[0, j] * z
+        y = v / ak[i]
+        if pos[i]:
+            y = y.conjugate()
+        out[i] = -y if negate else y
+
+
+def strip_values(spline: PPoly, lk: np.ndarray, ak: np.ndarray, pos: np.ndarray,
+                 beyond: np.ndarray, negate: bool = False) -> np.ndarray:
+    """``spline`` (a cubic PPoly in ln k_x) at ``lk`` (clipped to its last breakpoint) over
+    ``ak``, conjugated where ``pos``, negated if ``negate``, zero where ``beyond`` (complex,
+    the shape of ``lk``): the per-component step of :class:`rail_dyn.soil.green._RayStrip`."""
+    c = np.ascontiguousarray(spline.c, dtype=complex)
+    out = np.empty(lk.shape, dtype=complex)
+    if c.ndim != 2 or c.shape[0] != 4:  # (a spline of < 4 points from CubicSpline: generic)
+        y = spline(np.minimum(lk, float(spline.x[-1]))) / ak
+        y = np.where(pos, np.conj(y), y)
+        y = -y if negate else y
+        y[beyond] = 0.0
+        return y
+    _strip_values(c, np.ascontiguousarray(spline.x, dtype=float), lk.ravel(), ak.ravel(),
+                  pos.ravel(), beyond.ravel(), negate, out.reshape(-1))
+    return out
+
+
+__all__ = ["not_a_knot_spline", "strip_values"]

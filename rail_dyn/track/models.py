@@ -76,15 +76,25 @@ def hysteretic_factor(alpha: float, omega: ArrayLike) -> np.ndarray:
     return 1.0 + 1j * alpha * np.sign(np.asarray(omega, dtype=float))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, inline="always")
+def _div(a: complex, b: complex) -> complex:
+    """a/b, NaN for b = 0 (NumPy gives inf/NaN there, numba raises; callers map non-finite H
+    to 0: a rigid soil)."""
+    if b.real == 0.0 and b.imag == 0.0:
+        return complex(np.nan, np.nan)
+    return a / b
+
+
+@njit(cache=True, nogil=True)
 def _beam_strip_receptance(kx: np.ndarray, omega: np.ndarray, zz: np.ndarray, xx: np.ndarray,
                            xz: np.ndarray, EI: float, EA: float, mass: float, loss: float,
                            axial: bool, out: np.ndarray) -> None:
     """Model 1 on a strip flexibility, per point (m/N per metre): S₀₀ = EI(1 + iα sign ω)k_x⁴ −
     mω² + xx/det, S₁₁ = EA(1 + iα sign ω)k_x² − mω² + zz/det, S₀₁ = −S₁₀ = xz/det with det =
     zz·xx + xz² (:func:`soil_stiffness_matrix`), H = S₁₁/(S₀₀S₁₁ − S₀₁S₁₀); vertical only
-    (``axial`` False): H = 1/(EI(1 + iα sign ω)k_x⁴ − mω² + 1/zz). Division by zero gives
-    inf/NaN as in NumPy (the callers map non-finite H to 0)."""
+    (``axial`` False): H = 1/(EI(1 + iα sign ω)k_x⁴ − mω² + 1/zz). A zero divisor gives NaN
+    (NumPy: inf/NaN; the callers map non-finite H to 0)."""
+    one = complex(1.0, 0.0)
     for i in range(kx.size):
         k2 = kx[i] * kx[i]
         w = omega[i]
@@ -93,14 +103,14 @@ def _beam_strip_receptance(kx: np.ndarray, omega: np.ndarray, zz: np.ndarray, xx
         bend = EI * k2 * k2
         s00 = complex(bend - inertia, bend * loss * sgn)
         if not axial:
-            out[i] = 1.0 / (s00 + 1.0 / zz[i])
+            out[i] = _div(one, s00 + _div(one, zz[i]))
             continue
         det = zz[i] * xx[i] + xz[i] * xz[i]
-        s00 += xx[i] / det
+        s00 += _div(xx[i], det)
         stretch = EA * k2
-        s11 = complex(stretch - inertia, stretch * loss * sgn) + zz[i] / det
-        c = xz[i] / det
-        out[i] = s11 / (s00 * s11 + c * c)
+        s11 = complex(stretch - inertia, stretch * loss * sgn) + _div(zz[i], det)
+        c = _div(xz[i], det)
+        out[i] = _div(s11, s00 * s11 + c * c)
 
 
 # ----------------------------------------------------------------------------- soil helpers

@@ -141,3 +141,28 @@ def test_model3_rigid_light_embankment_is_rail_on_soil_at_long_wavelength():
     for v in (0.0, 30.0):
         np.testing.assert_allclose(m3.rail_receptance(kx, -kx * v, soil),
                                    beam.rail_receptance(kx, -kx * v, soil), rtol=5e-3)
+
+
+@pytest.mark.parametrize("EA", [THESIS_EA, None])
+def test_model1_strip_receptance_equals_the_inverse_of_its_dynamic_stiffness(EA):
+    """The compiled Model 1 receptance on a strip flexibility equals (S⁻¹)₀₀ of
+    dynamic_stiffness + soil_stiffness_matrix (numpy.linalg.inv) to 1e-12 relative, for ω of
+    both signs and 0; a zero flexibility (rigid soil) gives a non-finite H as NumPy did."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(7)
+    n = 3000
+    kx = rng.uniform(-5.0, 5.0, n)
+    omega = -kx * rng.uniform(10.0, 120.0, n)
+    omega[:10] = 0.0
+    flex = SimpleNamespace(zz=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
+                           xx=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
+                           xz=(rng.normal(size=n) + 1j * rng.normal(size=n)) * 1e-9)
+    beam = EulerBernoulliTrack(EA=EA)
+    ref = np.linalg.inv(beam.dynamic_stiffness(kx, omega, flex))[..., 0, 0]
+    got = beam.rail_receptance(kx, omega, flex)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0)
+    rigid = SimpleNamespace(zz=np.zeros(4, complex), xx=np.zeros(4, complex),
+                            xz=np.zeros(4, complex))
+    with np.errstate(all="ignore"):
+        assert not np.isfinite(beam.rail_receptance(kx[:4], omega[:4], rigid)).any()
