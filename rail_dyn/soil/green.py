@@ -54,7 +54,7 @@ from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
 from .ray_spline import not_a_knot_spline, strip_values
-from .strip_sums import strip_sums
+from .strip_sums import segment_weight_stack, strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -126,45 +126,16 @@ def segment_weights(s: np.ndarray, sigma: float | np.ndarray) -> tuple[np.ndarra
     ∫_σ^∞ g(s)·K(s) ds = Σ_j w_j g_j with K_zz = s/√(s²−σ²), K_rr = σ²/(s√(s²−σ²)),
     K_tt = K_zz − K_rr, K_rz = σ/√(s²−σ²).
     """
-    sigma = np.asarray(sigma, dtype=float)[..., None]
-    s0, s1 = s[:-1], s[1:]
-    a = np.maximum(s0, sigma)
-    b = np.maximum(s1, sigma)
-    live = b > a
-    ra = np.sqrt(np.maximum(a * a - sigma * sigma, 0.0))
-    rb = np.sqrt(np.maximum(b * b - sigma * sigma, 0.0))
-    pos = live & (sigma > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dL = np.where(pos, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
-        dA = np.where(pos, np.arccos(np.clip(sigma / b, -1, 1))
-                      - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
-    # moments ∫ s^n K ds over [a, b], n = 0, 1
-    zz0 = rb - ra
-    zz1 = 0.5 * (b * rb - a * ra + sigma * sigma * dL)
-    rr0 = sigma * dA
-    rr1 = sigma * sigma * dL
-    rz0 = sigma * dL
-    rz1 = sigma * (rb - ra)
-    h = s1 - s0
-    out = []
-    for m0, m1 in ((zz0, zz1), (rr0, rr1), (zz0 - rr0, zz1 - rr1), (rz0, rz1)):
-        m0 = np.where(live, m0, 0.0)
-        m1 = np.where(live, m1, 0.0)
-        w = np.zeros(sigma.shape[:-1] + s.shape)
-        w[..., :-1] += (s1 * m0 - m1) / h
-        w[..., 1:] += (m1 - s0 * m0) / h
-        out.append(w)
-    return tuple(out)
+    sigma = np.asarray(sigma, dtype=float)
+    # compiled (strip_sums.segment_weight_stack: the same closed forms segment by segment;
+    # tests/soil/test_green.py checks it against these formulas in NumPy)
+    w = segment_weight_stack(s, sigma)
+    return tuple(w[c].reshape(sigma.shape + (s.size,)) for c in range(4))
 
 
 def _weights_matrix(s: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
-    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid), 256 σ at a time (the
-    temporaries are ~20 × n_σ × n_s floats)."""
-    sigmas = np.asarray(sigmas, dtype=float)
-    W = np.empty((4, sigmas.size, s.size))
-    for i in range(0, sigmas.size, 256):
-        W[:, i:i + 256] = segment_weights(s, sigmas[i:i + 256])
-    return W
+    """Stacked weights (4, n_sigma, n_s) for many σ (cached per grid by the caller)."""
+    return segment_weight_stack(s, np.asarray(sigmas, dtype=float))
 
 
 # --------------------------------------------------------------------------- kernel tables

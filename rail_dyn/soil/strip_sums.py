@@ -93,3 +93,70 @@ def strip_sums(s: np.ndarray, sigma: np.ndarray, zz: np.ndarray, rr: np.ndarray,
     rows = [np.ascontiguousarray(r, dtype=complex) for r in (zz, rr, tt, rz)]
     _strip_sums(s, sig, *rows, out)
     return out
+
+
+@njit(cache=True, nogil=True)
+def _segment_weights(s: np.ndarray, sig: np.ndarray, w: np.ndarray) -> None:  # pragma: no cover
+    """w[c, p, :] = the weights of :func:`rail_dyn.soil.green.segment_weights` at σ = sig[p]
+    (c = zz, rr, tt, rz), segment by segment as :func:`_strip_sums`."""
+    n_s = s.size
+    for p in range(sig.size):
+        for c in range(4):
+            for i in range(n_s):
+                w[c, p, i] = 0.0
+        sg = sig[p]
+        s2 = sg * sg
+        j = np.searchsorted(s, sg, side="right") - 1
+        if j < 0:
+            j = 0
+        a = max(s[j], sg)
+        ra = math.sqrt(max(a * a - s2, 0.0))
+        acos_a = math.acos(min(max(sg / a, -1.0), 1.0)) if (sg > 0 and a > 0) else 0.0
+        for i in range(j, n_s - 1):
+            s0 = s[i]
+            s1 = s[i + 1]
+            b = max(s1, sg)
+            if not b > a:
+                continue
+            rb = math.sqrt(max(b * b - s2, 0.0))
+            if sg > 0:
+                dL = math.log((b + rb) / (a + ra))
+                acos_b = math.acos(min(max(sg / b, -1.0), 1.0))
+                dA = acos_b - acos_a
+            else:
+                dL = 0.0
+                acos_b = 0.0
+                dA = 0.0
+            zz0 = rb - ra
+            zz1 = 0.5 * (b * rb - a * ra + s2 * dL)
+            rr0 = sg * dA
+            rr1 = s2 * dL
+            rz0 = sg * dL
+            rz1 = sg * (rb - ra)
+            h = s1 - s0
+            w[0, p, i] += (s1 * zz0 - zz1) / h
+            w[0, p, i + 1] += (zz1 - s0 * zz0) / h
+            w[1, p, i] += (s1 * rr0 - rr1) / h
+            w[1, p, i + 1] += (rr1 - s0 * rr0) / h
+            t0 = zz0 - rr0
+            t1 = zz1 - rr1
+            w[2, p, i] += (s1 * t0 - t1) / h
+            w[2, p, i + 1] += (t1 - s0 * t0) / h
+            w[3, p, i] += (s1 * rz0 - rz1) / h
+            w[3, p, i + 1] += (rz1 - s0 * rz0) / h
+            a = b
+            ra = rb
+            acos_a = acos_b
+
+
+def segment_weight_stack(s: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """(4, n_σ, n_s) float: the product-integration weights of
+    :func:`rail_dyn.soil.green.segment_weights` (zz, rr, tt, rz) on the grid ``s`` (s/m,
+    increasing) at the slownesses ``sigma`` (s/m, ≥ 0; flattened), compiled: only the segments
+    with s > σ are visited, one root, logarithm and arccos per segment, and no temporaries
+    (the NumPy form made ~40 passes over (n_σ, n_s) arrays; a moving solve needs one σ)."""
+    s = np.ascontiguousarray(s, dtype=float)
+    sig = np.ascontiguousarray(np.ravel(sigma), dtype=float)
+    w = np.empty((4, sig.size, s.size))
+    _segment_weights(s, sig, w)
+    return w

@@ -187,3 +187,53 @@ def test_ray_weights_from_the_first_live_column_equal_the_full_grid_weights():
         for w_full, w_part in zip(full, part, strict=True):
             assert np.all(w_full[:j] == 0.0)
             np.testing.assert_array_equal(w_full[j:], w_part)
+
+
+def _segment_weights_numpy(s, sigma):
+    """The NumPy form of segment_weights before it was compiled (the reference)."""
+    sigma = np.asarray(sigma, dtype=float)[..., None]
+    s0, s1 = s[:-1], s[1:]
+    a, b = np.maximum(s0, sigma), np.maximum(s1, sigma)
+    live = b > a
+    ra = np.sqrt(np.maximum(a * a - sigma * sigma, 0.0))
+    rb = np.sqrt(np.maximum(b * b - sigma * sigma, 0.0))
+    pos = live & (sigma > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dL = np.where(pos, np.log((b + rb) / np.where(a > 0, a + ra, 1.0)), 0.0)
+        dA = np.where(pos, np.arccos(np.clip(sigma / b, -1, 1))
+                      - np.arccos(np.clip(sigma / np.where(a > 0, a, sigma), -1, 1)), 0.0)
+    zz0, zz1 = rb - ra, 0.5 * (b * rb - a * ra + sigma * sigma * dL)
+    rr0, rr1 = sigma * dA, sigma * sigma * dL
+    rz0, rz1 = sigma * dL, sigma * (rb - ra)
+    h = s1 - s0
+    out = []
+    for m0, m1 in ((zz0, zz1), (rr0, rr1), (zz0 - rr0, zz1 - rr1), (rz0, rz1)):
+        m0, m1 = np.where(live, m0, 0.0), np.where(live, m1, 0.0)
+        w = np.zeros(sigma.shape[:-1] + s.shape)
+        w[..., :-1] += (s1 * m0 - m1) / h
+        w[..., 1:] += (m1 - s0 * m0) / h
+        out.append(w)
+    return out
+
+
+@pytest.mark.parametrize("sigma", [0.0, 1 / 399.0, 0.0123, np.array([0.0, 1 / 250.0, 0.03, 0.2]),
+                                   np.array([[1 / 60.0, 1 / 90.0], [0.05, 1e-6]])])
+def test_compiled_segment_weights_equal_the_numpy_formulas(sigma):
+    """segment_weights (compiled, segment by segment) equals the NumPy closed forms to 1e-12 of
+    the largest zz weight (the scale of all four: K_rr, K_tt ≤ K_zz; rr's moment σ·Δarccos
+    carries a round-off of ~1e-16, amplified by (s₁m₀ − m₁)/h on 1 % steps, in either form:
+    measured 7e-13 here, libm's arccos against NumPy's): σ = 0,
+    inside the grid, at a node, beyond its end, and arrays of σ."""
+    from rail_dyn.soil.green import segment_weights
+
+    s = np.concatenate([[0.0], np.geomspace(1 / 400.0, 0.08, 300)])
+    s = np.insert(s, 120, 0.0123)   # σ = 0.0123 falls on a node
+    s.sort()
+    got = segment_weights(s, sigma)
+    refs = _segment_weights_numpy(s, sigma)
+    scale = np.abs(refs[0]).max(axis=-1, keepdims=True)
+    for g, ref in zip(got, refs, strict=True):
+        assert g.shape == ref.shape
+        assert np.all(np.abs(g - ref) <= 1e-12 * scale)
+    # a σ inside the grid has weights; one beyond its end has none
+    assert np.array_equal(scale[..., 0] > 0, np.asarray(sigma) < s[-1])
