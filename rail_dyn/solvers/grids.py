@@ -44,6 +44,7 @@ The rule (:func:`choose_grid`), from the receptance itself so it works for every
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -124,10 +125,23 @@ def transform_profile(grid: MovingGrid, Y: np.ndarray) -> np.ndarray:
 
     ``Y`` may be batched: shape (..., N/2) → (..., N)."""
     n = grid.n
+    shift, half_cell = _phase_factors(grid)
     Z = np.zeros(Y.shape[:-1] + (n,), dtype=complex)
-    Z[..., : n // 2] = Y * np.exp(1j * grid.k * grid.x0)
-    out = np.fft.ifft(Z, axis=-1) * np.exp(1j * np.pi * np.arange(n) / n)
+    Z[..., : n // 2] = Y * shift
+    out = np.fft.ifft(Z, axis=-1) * half_cell
     return (2.0 * n / grid.length) * out.real
+
+
+@functools.lru_cache(maxsize=16)
+def _phase_factors(grid: MovingGrid) -> tuple[np.ndarray, np.ndarray]:
+    """exp(i k x₀) on ``grid.k`` and exp(iπj/N) of :func:`transform_profile` (read-only): the
+    speeds of a sweep share a few grids, and these two complex exponentials of N/2 and N
+    points cost more than the FFT between them."""
+    shift = np.exp(1j * grid.k * grid.x0)
+    half_cell = np.exp(1j * np.pi * np.arange(grid.n) / grid.n)
+    shift.setflags(write=False)
+    half_cell.setflags(write=False)
+    return shift, half_cell
 
 
 def tail_cutoff(k: np.ndarray, H_abs: np.ndarray, tol: float = TAIL_TOL) -> float:
