@@ -171,9 +171,18 @@ def main() -> None:
                     help="cases run once more on one thread with per-phase timers (0: none)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
+    from rail_dyn.cache import CACHE
     from rail_dyn.soil.kernel import warm_up
 
-    print(f"machine: {os.cpu_count()} CPUs; {load()}; JIT warm-up {warm_up():.2f} s")
+    t_jit = warm_up()
+    # every compiled kernel a case uses (ray spline, weights, strip values, the Model 1
+    # receptance) loaded, or on a fresh checkout compiled, outside the timing: one case, then
+    # the cache cleared so that the study below computes all of its cases
+    t0 = time.perf_counter()
+    st.compute_case(study(10).cases()[0])
+    CACHE.clear()
+    print(f"machine: {os.cpu_count()} CPUs; {load()}; JIT warm-up {t_jit:.2f} s + one case "
+          f"{time.perf_counter() - t0:.2f} s")
     tables = {}
     for table in ("full", "coarse"):
         s = study(args.cases, table)
