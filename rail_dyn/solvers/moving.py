@@ -25,6 +25,7 @@ relies on soil damping); a user-forced grid too coarse for the speed (points per
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import warnings as _warnings
@@ -170,12 +171,22 @@ class Receptance:
         their rail and sleepers free above it (pads, ballast)."""
         held = self._held.get("held")
         if held is None:
-            n = getattr(self.track, "soil_directions", None)
-            try:
-                dofs = self.track.dynamic_stiffness(np.ones(1), np.ones(1)).shape[-1]
-            except (AttributeError, TypeError):
-                dofs = None
-            held = self._held["held"] = n is not None and dofs == n
+            try:  # per track (a sweep makes a Receptance per speed)
+                held = _HELD_BY_RIGID_SOIL.get(self.track)
+            except TypeError:  # an unhashable track
+                held = None
+            if held is None:
+                n = getattr(self.track, "soil_directions", None)
+                try:
+                    dofs = self.track.dynamic_stiffness(np.ones(1), np.ones(1)).shape[-1]
+                except (AttributeError, TypeError):
+                    dofs = None
+                held = n is not None and dofs == n
+                with contextlib.suppress(TypeError):
+                    if len(_HELD_BY_RIGID_SOIL) >= 64:
+                        _HELD_BY_RIGID_SOIL.clear()
+                    _HELD_BY_RIGID_SOIL[self.track] = held
+            self._held["held"] = held
         return held
 
     @property
@@ -183,6 +194,9 @@ class Receptance:
         soil_undamped = (isinstance(self.soil, WinklerFoundation) or self.soil.is_undamped)
         return soil_undamped and track_is_undamped(self.track)
 
+
+_HELD_BY_RIGID_SOIL: dict = {}
+"""Receptance.held_by_rigid_soil per (hashable, frozen) track."""
 
 RESONANCE_STEP = 1.03
 """Geometric step of the candidate speeds of :func:`resonance_speed` (the coarse pass; a second
