@@ -14,6 +14,10 @@ Beside each in-process figure: CPU-s and system CPU-s per case and the cores kep
 soil table, its slowness grid, resonance seeds, batched ray products, the per-speed solves and
 their inverse FFTs).
 
+Session 11, H10b (same run as the branch's start 0e8b2e0, load 6–8, so wall is meaningless):
+full table 0.179 → 0.131 CPU-s per case, coarse 0.103 → 0.070; 32.2 → 30.1 solves per case;
+5 cases within 0.03 % of their 1 km/h scans.
+
 Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]
 [--scan-cases N] [--phase-cases N]``
 (N is rounded to a multiple of 10).
