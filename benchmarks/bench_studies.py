@@ -14,6 +14,10 @@ Beside each in-process figure: CPU-s and system CPU-s per case and the cores kep
 soil table, its slowness grid, resonance seeds, batched ray products, the per-speed solves and
 their inverse FFTs).
 
+Session 11, H10b (same run as the branch's start 0e8b2e0, load 6–8, so wall is meaningless):
+full table 0.179 → 0.131 CPU-s per case, coarse 0.103 → 0.070; 32.2 → 30.1 solves per case;
+5 cases within 0.03 % of their 1 km/h scans.
+
 Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]
 [--scan-cases N] [--phase-cases N]``
 (N is rounded to a multiple of 10).
@@ -171,9 +175,18 @@ def main() -> None:
                     help="cases run once more on one thread with per-phase timers (0: none)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
+    from rail_dyn.cache import CACHE
     from rail_dyn.soil.kernel import warm_up
 
-    print(f"machine: {os.cpu_count()} CPUs; {load()}; JIT warm-up {warm_up():.2f} s")
+    t_jit = warm_up()
+    # every compiled kernel a case uses (ray spline, weights, strip values, the Model 1
+    # receptance) loaded, or on a fresh checkout compiled, outside the timing: one case, then
+    # the cache cleared so that the study below computes all of its cases
+    t0 = time.perf_counter()
+    st.compute_case(study(10).cases()[0])
+    CACHE.clear()
+    print(f"machine: {os.cpu_count()} CPUs; {load()}; JIT warm-up {t_jit:.2f} s + one case "
+          f"{time.perf_counter() - t0:.2f} s")
     tables = {}
     for table in ("full", "coarse"):
         s = study(args.cases, table)
