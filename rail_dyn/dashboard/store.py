@@ -190,9 +190,10 @@ class CaseResult:
     fingerprint: str = field(default="", compare=False)
     pending: tuple[str, ...] = ()
     """Products of the snapshot not computed yet (:data:`PENDING_PRODUCTS`): the quick first
-    result of a new case has the moving result and a refined sweep, while its critical-speed
-    estimates and dispersion map are still being computed; views whose pane needs a pending
-    product leave that pane "updating…" (with its older data) until the complete result."""
+    result of a new case has the moving result, the critical-speed estimates and their refined
+    sweep (the DAF curve), while its dispersion map (or strain-compatible sweep) is still being
+    computed; views whose pane needs a pending product leave that pane "updating…" (with its
+    older data) until the complete result."""
     timings: dict = field(default_factory=dict, compare=False)
     """Wall seconds of the products (``table``: the moving result, which builds the soil table
     when it is new; ``sweep``, ``critical``, ``dispersion``)."""
@@ -237,8 +238,10 @@ class CaseResult:
         return float(self.critical.soil_rayleigh_min)
 
 
-PENDING_PRODUCTS = ("critical", "dispersion")
-"""What the quick first result of a new case lacks (see :attr:`CaseResult.pending`)."""
+PENDING_PRODUCTS = ("dispersion", "soil_model")
+"""What the quick first result of a new case can lack (see :attr:`CaseResult.pending`): the
+dispersion map, and with a soil model its strain-compatible sweep. ``"critical"`` is never
+pending: the DAF curve is the critical speed's own sweep, so both come together."""
 
 SOIL_MODEL_SPEEDS = 16
 """Speeds of the strain-compatible sweep (each one an iteration of a few linear solutions)."""
@@ -273,31 +276,20 @@ class Computation:
         self.timings[name] = time.perf_counter() - t0
         return out
 
-    def first(self) -> CaseResult:
-        """The quick first result of a new case: the moving result (it builds the soil table)
-        and the DAF sweep refined around its maxima, with the critical-speed estimates and the
-        dispersion map pending (:attr:`CaseResult.pending`). Once the soil table is built the
-        sweep costs milliseconds per speed, while the estimates' dispersion curves and the map
-        take seconds of soil-kernel work."""
-        from . import compute
-
-        t0 = time.perf_counter()
-        inputs = self.inputs
-        self._check()
-        moving = self._timed("table", lambda: compute.run_case(inputs, method="moving"))
-        self._check()
-        sweep = self._timed("sweep", lambda: compute.sweep(inputs, None))
-        self._check()
-        notes = tuple(dict.fromkeys((*moving.warnings, *sweep.attrs.get("warnings", ()))))
-        return CaseResult(inputs, moving, sweep, None, None, seconds=time.perf_counter() - t0,
-                          notes=notes, pending=PENDING_PRODUCTS, timings=dict(self.timings))
-
     def _check(self) -> None:
         if self.cancelled():
             raise Superseded(self.inputs.fingerprint)
 
-    def run(self) -> CaseResult:
-        """Compute moving result, critical speeds, DAF sweep, dispersion data (and finite)."""
+    def run(self, partial: Callable[[CaseResult], None] | None = None) -> CaseResult:
+        """Compute moving result, critical speeds, DAF sweep, dispersion data (and finite).
+
+        The DAF curve is ``rd.critical_speed``'s own refined sweep (``sweep_table``): one sweep
+        per case, never a second one on another grid. ``partial(result)``, when given, is
+        called once the critical speed (with that sweep) is known while the dispersion map
+        (or the strain-compatible sweep) is still being computed: the quick first result of a
+        new case, its missing products named in :attr:`CaseResult.pending`. It is not called
+        when nothing is missing by then (the map is computed beside the critical speed and is
+        usually done first): the complete result follows at once."""
         from . import compute
 
         t0 = time.perf_counter()
@@ -315,9 +307,20 @@ class Computation:
         self._check()
         sweep = compute.sweep(inputs, critical, **extra)
         self._check()
+        with_soil_model = inputs.soil_model is not None and self.soil_table != "coarse"
+        if partial is not None:
+            missing = tuple(name for name, todo in (("dispersion", not disp_future.done()),
+                                                    ("soil_model", with_soil_model)) if todo)
+            if missing:
+                disp_now = None if "dispersion" in missing else disp_future.result()
+                notes = tuple(dict.fromkeys((*moving.warnings,
+                                             *sweep.attrs.get("warnings", ()))))
+                partial(CaseResult(inputs, moving, sweep, critical, disp_now,
+                                   seconds=time.perf_counter() - t0, notes=notes,
+                                   pending=missing, timings=dict(self.timings)))
         disp = disp_future.result()
         soil_model_sweep = None
-        if inputs.soil_model is not None and self.soil_table != "coarse":
+        if with_soil_model:
             from ..soil.equivalent_linear import strain_compatible_sweep
 
             self._check()
@@ -554,11 +557,13 @@ class DataStore(param.Parameterized):
                 self._update(token, progress=min(frac, 1.0), progress_text=text)
 
             try:
-                if not finite:
-                    self._maybe_first(inputs, token, cancelled)
                 t_full = time.perf_counter()
+                partial = None
+                if not finite and self._new_case(inputs):
+                    def partial(res: CaseResult, token: int = token, t0: float = t_full) -> None:
+                        self._publish_first(res, token, t0)
                 res = Computation(inputs, finite=finite, cancelled=cancelled,
-                                  progress=progress).run()
+                                  progress=progress).run(partial)
                 with self._lock:
                     if not math.isfinite(self.table_ready_seconds):
                         self.table_ready_seconds = (t_full - self.submitted_at
@@ -587,27 +592,24 @@ class DataStore(param.Parameterized):
                 self._publish(res, token, final=True)
                 return
 
-    def _maybe_first(self, inputs: Inputs, token: int, cancelled: Callable[[], bool]) -> None:
-        """A new case (its critical speed not computed yet): publish the quick first result
-        (:meth:`Computation.first`: moving result and refined sweep, the critical-speed
-        estimates and dispersion map pending) before the complete one."""
+    @staticmethod
+    def _new_case(inputs: Inputs) -> bool:
+        """A layered soil whose critical speed is not computed yet: its complete result may be
+        preceded by a quick first one (see :meth:`Computation.run`'s ``partial``). A Winkler
+        bed, a speed change or a case seen before is quick anyway."""
         from . import compute
 
-        if not isinstance(inputs.soil, SoilProfile) or compute.critical_known(inputs):
-            return  # a Winkler bed, a speed change or a case seen before: quick anyway
-        t_start = time.perf_counter()
-        try:
-            res = Computation(inputs, cancelled=cancelled).first()
-        except Superseded:
-            raise
-        except Exception:
-            log.exception("first result failed; computing the complete one")
+        return isinstance(inputs.soil, SoilProfile) and not compute.critical_known(inputs)
+
+    def _publish_first(self, res: CaseResult, token: int, t_start: float) -> None:
+        """Publish the quick first result ``res`` of a new case (worker thread) unless
+        superseded; the complete result of the same snapshot follows."""
+        if not self._current(token):
             return
-        if not cancelled():
-            with self._lock:
-                self.first_seconds = time.perf_counter() - self.submitted_at
-                self.table_ready_seconds = t_start - self.submitted_at + res.timings["table"]
-            self._publish(res, token, final=False)
+        with self._lock:
+            self.first_seconds = time.perf_counter() - self.submitted_at
+            self.table_ready_seconds = t_start - self.submitted_at + res.timings["table"]
+        self._publish(res, token, final=False)
 
 
 __all__ = ["CRITICAL_NAMES", "DEFAULT_DESIGN_MARGIN", "PENDING_PRODUCTS", "CaseResult",

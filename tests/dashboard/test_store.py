@@ -14,7 +14,6 @@ import rail_dyn as rd
 from rail_dyn.dashboard import compute
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation, DataStore, Inputs
-from rail_dyn.units import kmh_to_ms
 
 
 def wait(cond, timeout=120.0):
@@ -183,36 +182,100 @@ def test_ledsgaard_verdict_matches_refined_critical_speed():
     assert not v.respects(0.7)  # 185 km/h on a ≈ 180 km/h site
 
 
-def test_new_case_shows_a_first_result_then_the_complete_one():
-    """A new soil: the store first publishes the moving result and a refined sweep with the
-    critical-speed estimates and the dispersion map pending, then the complete result, both for
-    the same snapshot. The first result's moving solution is the complete one's (same soil
-    table) and its sweep maximum is the governing critical speed within 2 km/h (both sweeps are
-    refined to 1 km/h); a speed change afterwards publishes only the complete result."""
+def _count_sweeps(monkeypatch) -> list:
+    """Record every refined speed sweep: rd.critical_speed's (rail_dyn.dispersion) and the
+    dashboard's own (compute.sweep without an estimate)."""
+    import rail_dyn.dispersion as dispersion
+
+    calls = []
+    inner = dispersion.speed_sweep
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs.get("refine"))
+        return inner(*args, **kwargs)
+
+    monkeypatch.setattr(dispersion, "speed_sweep", counted)
+    monkeypatch.setattr(rd, "speed_sweep", counted)
+    return calls
+
+
+def test_new_case_shows_a_first_result_then_the_complete_one(monkeypatch):
+    """A new soil whose dispersion map is still being computed when the critical speed is
+    known: the store first publishes the moving result, the critical-speed estimates and their
+    refined sweep with the map pending, then the complete result, both for the same snapshot.
+    One refined sweep per case: both results draw ``critical.sweep_table`` (the same object),
+    whose maximum is the governing critical speed; a speed change afterwards publishes only the
+    complete result and sweeps nothing."""
+    calls = _count_sweeps(monkeypatch)
+    published = []
+    first_out = threading.Event()
+    inner = compute._dispersion
+
+    def slow_map(inputs):  # the map finishes only after the first result is out
+        assert first_out.wait(120)
+        return inner(inputs)
+
+    monkeypatch.setattr(compute, "_dispersion", slow_map)
     st = DashboardState()
     df = st.site.layers.copy()
     df.loc[1, "cs"] = 43.7  # a soil no other test builds
+    st.site.layers = df
+    store = DataStore(st, autostart=False)
+
+    def seen(e):
+        published.append(e.new)
+        first_out.set()
+
+    store.param.watch(seen, "result")
+    store.submit(st.inputs)
+    wait(lambda: not store.busy, timeout=600)
+    assert [r.pending for r in published] == [("dispersion",), ()]
+    assert {r.fingerprint for r in published} == {st.inputs.fingerprint}
+    first, full = published
+    assert first.dispersion is None and full.dispersion is not None
+    assert first.critical is full.critical and full.critical is not None
+    assert first.sweep is full.sweep is full.critical.sweep_table  # one sweep, drawn twice
+    assert calls == [True]
+    assert first.verdict == full.verdict
+    assert first.moving.peak_to_peak == full.moving.peak_to_peak
+    i = int(np.argmax(full.sweep["daf"]))
+    assert float(full.sweep["speed"].iloc[i]) == full.critical.sweep
+    assert store.result is full
+    assert math.isfinite(store.first_seconds) and store.first_seconds > 0
+    assert math.isfinite(store.table_ready_seconds) and store.table_ready_seconds > 0
+    published.clear()
+    st.speed_kmh = 150.0
+    wait(lambda: not store.busy and store.result.fingerprint == st.inputs.fingerprint)
+    assert [r.pending for r in published] == [()]
+    assert calls == [True]
+
+
+def test_new_case_with_the_map_ready_publishes_once(monkeypatch):
+    """When the dispersion map is done by the time the critical speed is, nothing is missing:
+    the new case publishes its complete result only (no first result to render twice), with
+    one refined sweep."""
+    calls = _count_sweeps(monkeypatch)
+    inner = compute.critical
+
+    def after_the_map(inputs, **options):  # the critical speed ends after the map
+        wait(lambda: ("dashboard.dispersion", inputs.soil, inputs.track, inputs.coupling,
+                      float(inputs.f_max)) in compute.CACHE)
+        return inner(inputs, **options)
+
+    monkeypatch.setattr(compute, "critical", after_the_map)
+    st = DashboardState()
+    df = st.site.layers.copy()
+    df.loc[1, "cs"] = 44.9  # a soil no other test builds
     st.site.layers = df
     store = DataStore(st, autostart=False)
     published = []
     store.param.watch(lambda e: published.append(e.new), "result")
     store.submit(st.inputs)
     wait(lambda: not store.busy, timeout=600)
-    assert [r.pending for r in published] == [("critical", "dispersion"), ()]
-    assert {r.fingerprint for r in published} == {st.inputs.fingerprint}
-    first, full = published
-    assert first.critical is None and first.dispersion is None
-    assert full.critical is not None and full.dispersion is not None
-    assert first.moving.peak_to_peak == full.moving.peak_to_peak
-    i = int(np.argmax(first.sweep["daf"]))
-    assert float(first.sweep["speed"].iloc[i]) == pytest.approx(full.critical.sweep,
-                                                                abs=kmh_to_ms(2.0))
-    assert store.result is full
-    assert math.isfinite(store.table_ready_seconds) and store.table_ready_seconds > 0
-    published.clear()
-    st.speed_kmh = 150.0
-    wait(lambda: not store.busy and store.result.fingerprint == st.inputs.fingerprint)
     assert [r.pending for r in published] == [()]
+    assert published[0].sweep is published[0].critical.sweep_table
+    assert calls == [True]
+    assert math.isnan(store.first_seconds)
 
 
 class SessionQueue:
