@@ -137,6 +137,9 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
+            split_keys = ("worker_start", "moving_done", "computed", "publication_start",
+                          "served")
+            slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
@@ -148,7 +151,11 @@ def main() -> None:
                 slider_s.append(time.perf_counter() - t)
                 settle(page)
                 slider_cpu.append(cpu_seconds(pid) - c)
-                slider_srv.append(status(page)["served_s"] or float("nan"))
+                s = status(page)
+                slider_srv.append(s["served_s"] or float("nan"))
+                for k in split_keys:
+                    v = s.get("split_s", {}).get(k)
+                    slider_split[k].append(float("nan") if v is None else v)
                 loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
@@ -183,6 +190,9 @@ def main() -> None:
             print(f"  of which on the server (submission → every view rendered): "
                   f"{stats(slider_srv, 'ms', 1e3, 0)}; the rest is the page (events, Bokeh "
                   "rendering in Chromium) and the release's trip to the server")
+            print("  server split, median ms after the submission: " + "; ".join(
+                f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
+                for k, v in slider_split.items()))
             print(f"layer edit → soil table ready (server): {stats(table_s)}")
             print(f"layer edit → first pane:  {stats(first_s)}")
             print(f"layer edit → every pane:  {stats(every_s)}; server "

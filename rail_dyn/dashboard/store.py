@@ -415,6 +415,11 @@ class DataStore(param.Parameterized):
         self.computed_seconds = math.nan
         """Seconds from the submission until the complete result was computed (queued for
         publication); ``served_seconds`` minus this is the publication (queue and views)."""
+        self.worker_seconds = math.nan
+        """Seconds from the submission until a worker thread started computing it."""
+        self.publication_seconds = math.nan
+        """Seconds from the submission until its complete result's publication started on the
+        session thread (``computed_seconds`` → this: the hop to the session's event loop)."""
         self.submitted_at = math.nan
         self.published_at = math.nan
         self.state.param.watch(self._on_state_inputs, "inputs")
@@ -445,6 +450,7 @@ class DataStore(param.Parameterized):
                 self.published_at = time.perf_counter()
                 if final:
                     self.last_seconds = res.seconds
+                    self.publication_seconds = self.published_at - self.submitted_at
                 try:
                     # the views render in the result's watchers; only then is the store idle
                     self.param.update(result=res, error="", updates=self.updates + 1,
@@ -493,6 +499,7 @@ class DataStore(param.Parameterized):
             self._pending = None  # a queued publication is now superseded
             self._job = (inputs, finite)
             self.first_seconds = self.table_ready_seconds = self.computed_seconds = math.nan
+            self.worker_seconds = self.publication_seconds = math.nan
             start = not self._running
             self._running = True
             self.submitted_at = time.perf_counter()
@@ -542,7 +549,8 @@ class DataStore(param.Parameterized):
                     return
                 inputs, finite = self._job
                 token = self._token
-            t_start = time.perf_counter()
+                t_start = time.perf_counter()
+                self.worker_seconds = t_start - self.submitted_at
 
             def cancelled(token: int = token) -> bool:
                 return not self._current(token)

@@ -451,6 +451,16 @@ class StatusCard(StoreView):
                 "computed_s": _rounded(st.computed_seconds),
                 "served_s": _rounded(st.served_seconds),
                 "first_result_s": _rounded(st.first_seconds),
+                # the server part of the latest submission, split (seconds after it): a worker
+                # starts; the moving solve is done; the complete result is computed; its
+                # publication starts on the session thread; every view has rendered
+                "split_s": {"worker_start": _rounded(st.worker_seconds),
+                            "moving_done": _rounded(
+                                st.worker_seconds + st.result.timings.get("table", math.nan)
+                                if st.result is not None else math.nan),
+                            "computed": _rounded(st.computed_seconds),
+                            "publication_start": _rounded(st.publication_seconds),
+                            "served": _rounded(st.served_seconds)},
                 "products_s": {k: round(v, 3) for k, v in st.result.timings.items()}
                 if st.result is not None else {},
                 **compute.cache_stats()}
