@@ -12,11 +12,12 @@ import numpy as np
 import panel as pn
 import pytest
 from bokeh.document import Document
-from bokeh.models import ColumnDataSource
+from bokeh.models import ColumnDataSource, Span
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation
 from rail_dyn.dashboard.views import inplace
+from rail_dyn.dashboard.views.live import LEDSGAARD_NAMES
 from rail_dyn.dashboard.views.teaching import TeachingLiveView
 
 hv.extension("bokeh")
@@ -122,3 +123,74 @@ def test_a_new_structure_falls_back_to_the_full_update():
     other = drawn.redim(t="time_s")
     assert inplace.plan_update(plot, other, view.case_pipe, drawn) is None
     assert inplace.plan_update(plot, drawn, view.case_pipe, drawn) is not None
+
+
+def panes_of(drawn, names):
+    """Per pane of ``names``: the data of every source, the x/y ranges and the title."""
+    out = {}
+    for name in names:
+        (plot,) = inplace.drawn_plots(drawn.view.panes[name])
+        fig = plot.handles["plot"]
+        sources = [s for s in fig.select({"type": ColumnDataSource})]
+        spans = sorted(repr(s.location) for s in fig.select({"type": Span}))
+        out[name] = {
+            "data": sorted(((tuple(sorted(s.data)), tuple(np.asarray(s.data[c]).tolist()
+                                                           for c in sorted(s.data)))
+                            for s in sources), key=repr),
+            "spans": spans,
+            "x": (fig.x_range.start, fig.x_range.end),
+            "y": (fig.y_range.start, fig.y_range.end),
+            "title": fig.title.text}
+    return out
+
+
+def test_in_place_new_sweep_equals_the_full_update():
+    """A layer edit gives the DAF and peaks plots a new sweep of the same structure: drawn by
+    data only (new sources, speed marks, ranges), it equals HoloViews' full update, and it
+    creates no Bokeh model."""
+    st = DashboardState()
+    res = [Computation(st.inputs).run()]
+    for cs in (47.3, 36.1):  # softer and stiffer second layers (new soils: new sweeps)
+        df = st.site.layers.copy()
+        df.loc[1, "cs"] = cs
+        st.site.layers = df
+        res.append(Computation(st.inputs).run())
+    full = Drawn(res[0], in_place=False)
+    full.view.update_in_place = lambda fns, pipe, data: False
+    fast = Drawn(res[0], in_place=True)
+    used = []
+    orig = type(fast.view).update_in_place
+
+    def spy(fns, pipe, data, view=fast.view):
+        ok = orig(view, fns, pipe, data)
+        if pipe is view.sweep_pipe:
+            used.append(ok)
+        return ok
+
+    fast.view.update_in_place = spy
+    names = ("daf", "peaks")
+    before = panes_of(fast, names)
+    models = []
+    for r in res[1:]:
+        full.show(r)
+        fast.show(r)
+        models.append({m.id for name in names
+                       for m in inplace.drawn_plots(fast.view.panes[name])[0]
+                       .handles["plot"].references()})
+        a, b = panes_of(full, names), panes_of(fast, names)
+        for name in names:
+            assert a[name]["data"] == b[name]["data"], name
+            assert a[name]["spans"] == b[name]["spans"], name
+            assert a[name]["title"] == b[name]["title"], name
+            for axis in ("x", "y"):
+                span = abs(a[name][axis][1] - a[name][axis][0])
+                np.testing.assert_allclose(b[name][axis], a[name][axis], rtol=0,
+                                           atol=1e-6 * span, err_msg=f"{name} {axis} range")
+        assert b != before
+        before = b
+    # the preset's plots carry the Ledsgaard measurements (their legend entries): the first
+    # edit empties them (another legend: full update); the next edit is drawn in place
+    assert getattr(res[0].inputs.soil, "name", "") in LEDSGAARD_NAMES
+    assert getattr(res[1].inputs.soil, "name", "") not in LEDSGAARD_NAMES
+    assert used == [False, True], used
+    assert models[1] == models[0]  # the in-place update: the same models in both plots

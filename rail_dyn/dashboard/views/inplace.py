@@ -25,6 +25,7 @@ from typing import Any
 
 import holoviews as hv
 import numpy as np
+from bokeh.models import Span
 from holoviews.core.util import dimension_sanitizer
 
 RANGE_RTOL = 1e-6
@@ -123,21 +124,39 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
     if len(fed) != len(new_leaves):
         return None
     updates = []
+    marks = []  # vertical lines: no source, one number (a Bokeh Span's location)
     for sub in fed:
         frame = sub.current_frame
         match = [e for e in new_leaves if frame is not None and _signature(e) == _signature(frame)]
+        if len(match) != 1:
+            return None
+        if isinstance(frame, hv.VLine):
+            span = sub.handles.get("glyph")
+            if not isinstance(span, Span):
+                return None
+            marks.append((sub, match[0], span))
+            continue
         source = sub.handles.get("source")
-        if len(match) != 1 or source is None:
+        if source is None:
             return None
         data = _columns(match[0], source)
         if data is None:
             return None
+        if any((len(v) == 0) != (len(source.data[c]) == 0) for c, v in data.items()):
+            return None  # an empty curve filled (or emptied): its legend entry changes
         updates.append((sub, match[0], source, data))
     # framewise ranges: the extent over every subplot's x and y columns, before and after
+    # (a vertical line adds its x)
     xy_old: tuple[list, list] = ([], [])
     xy_new: tuple[list, list] = ([], [])
     new_data = {id(sub): data for sub, _, _, data in updates}
+    new_mark = {id(sub): el for sub, el, _ in marks}
     for sub in subs:
+        if isinstance(sub.current_frame, hv.VLine):
+            xy_old[0].append(np.atleast_1d(float(sub.current_frame.data)))
+            xy_new[0].append(np.atleast_1d(float(new_mark.get(id(sub),
+                                                              sub.current_frame).data)))
+            continue
         cols = _axis_columns(sub)
         source = sub.handles.get("source")
         if cols is None or source is None:
@@ -164,6 +183,9 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
     def apply() -> None:
         for sub, el, source, data in updates:
             source.data = data
+            sub.current_frame = el
+        for sub, el, span in marks:
+            span.location = float(el.data)  # (as HoloViews sets it, NaN included)
             sub.current_frame = el
         for rng, (lo, hi) in ranges:
             rng.update(start=lo, end=hi)

@@ -70,6 +70,7 @@ class LiveView(StoreView):
         self._disp_k = (0.1, 1.0)
         self._disp_fmax = 1.0
         self._case_fns: dict[str, Any] = {}
+        self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self.dm = self._dynamic_maps()
         self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
@@ -161,13 +162,15 @@ class LiveView(StoreView):
             return callback
 
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
+        self._sweep_fns = {"daf": daf, "peaks": peaks}
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
             "history": mk(drawn("history", hist), streams=[self.case_pipe]),
             "spectrum": mk(drawn("spectrum", spec), streams=[self.case_pipe]),
-            "daf": mk(daf, streams=[self.sweep_pipe]) * mk(marker, streams=[self.speed_stream]),
-            "peaks": mk(peaks, streams=[self.sweep_pipe])
+            "daf": mk(drawn("daf", daf), streams=[self.sweep_pipe])
+            * mk(marker, streams=[self.speed_stream]),
+            "peaks": mk(drawn("peaks", peaks), streams=[self.sweep_pipe])
             * mk(marker, streams=[self.speed_stream]),
             "dispersion": mk(disp, streams=[self.disp_pipe])
             * mk(line, streams=[self.speed_stream]),
@@ -194,10 +197,13 @@ class LiveView(StoreView):
                                                zip(sweeps, self._sent_sweep, strict=True)):
                 ledsgaard = getattr(inputs.soil, "name", "") in LEDSGAARD_NAMES
                 strain = NO_SWEEP if result.soil_model_sweep is None else result.soil_model_sweep
-                self.sweep_pipe.send({"table": result.sweep, "ledsgaard": ledsgaard,
-                                      "strain_compatible": strain})
+                data = {"table": result.sweep, "ledsgaard": ledsgaard,
+                        "strain_compatible": strain}
+                if not self.update_in_place(self._sweep_fns, self.sweep_pipe, data):
+                    self.sweep_pipe.send(data)
+                    # (HoloViews updates only the subplots of the triggering stream: the speed
+                    # marks keep their older location, so they are moved below in any case)
                 self._sent_sweep = sweeps
-                self._rerendered |= {"daf", "peaks"}
             layered = isinstance(inputs.soil, SoilProfile)
             d = result.dispersion
             if d is not None and d is not self._sent_disp:
@@ -205,7 +211,6 @@ class LiveView(StoreView):
                 self._disp_fmax = float(d.f[-1])
                 self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
-                self._rerendered.add("dispersion")
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
             self.move_speed_marks(inputs.speed)
@@ -220,22 +225,31 @@ class LiveView(StoreView):
         changed, when a pane is not drawn yet or its new frame differs in structure (then the
         pipe's event re-renders them through HoloViews). The pipe takes ``case`` silently,
         so a later full render of these plots draws it too."""
+        return self.update_in_place(self._case_fns, self.case_pipe, case)
+
+    def update_in_place(self, fns: dict[str, Any], pipe: Any, data: dict) -> bool:
+        """Show the pipe's new ``data`` in the drawn panes of ``fns`` (pane name → the
+        DynamicMap callback fed by ``pipe``) by data only (:mod:`.inplace`): the case panes on
+        a speed change, the DAF and peaks panes on a new sweep of the same structure (another
+        soil); False, with nothing changed, when a pane is not drawn or its structure differs
+        (then the pipe's event re-renders through HoloViews). The pipe takes ``data``
+        silently, so a later full render draws it too."""
         plans, new = [], {}
-        for name, fn in self._case_fns.items():
+        for name, fn in fns.items():
             drawn = self._case_drawn.get(name)
             plots_ = drawn_plots(self.panes[name])
             if drawn is None or not plots_:
                 return False
-            new[name] = fn(case)
+            new[name] = fn(data)
             for plot in plots_:
-                plan = plan_update(plot, new[name], self.case_pipe, drawn)
+                plan = plan_update(plot, new[name], pipe, drawn)
                 if plan is None:
                     return False
                 plans.append(plan)
         for apply in plans:
             apply()
         self._case_drawn.update(new)
-        self.case_pipe.update(data=case)
+        pipe.update(data=data)
         return True
 
     def _mark_element(self, name: str, speed: float) -> Any:
