@@ -10,8 +10,9 @@ setup script) and drives it with Debian's headless Chromium:
 - layer edit: a new c_S of layer 2 (a soil never seen, so its soil table is built) →
   the soil table ready (server: from the submission of the edit until the moving result, which
   builds the table, is computed; status pane ``table_ready_s``), → the first pane showing the
-  new inputs (the quick first result: moving result and refined sweep), → every pane current
-  with the complete result (critical-speed estimates and dispersion map too). Target: every pane
+  new inputs (a first result, when the dispersion map is still being computed once the
+  critical speed and its refined sweep are known), → every pane current with the complete
+  result (dispersion map too). Target: every pane
   within 0.5 s of the soil table being ready ("every pane − table ready"; measured from the
   key press, so it includes the edit's trip to the server: conservative).
 
