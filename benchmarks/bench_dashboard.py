@@ -10,8 +10,9 @@ setup script) and drives it with Debian's headless Chromium:
 - layer edit: a new c_S of layer 2 (a soil never seen, so its soil table is built) →
   the soil table ready (server: from the submission of the edit until the moving result, which
   builds the table, is computed; status pane ``table_ready_s``), → the first pane showing the
-  new inputs (the quick first result: moving result and refined sweep), → every pane current
-  with the complete result (critical-speed estimates and dispersion map too). Target: every pane
+  new inputs (a first result, when the dispersion map is still being computed once the
+  critical speed and its refined sweep are known), → every pane current with the complete
+  result (dispersion map too). Target: every pane
   within 0.5 s of the soil table being ready ("every pane − table ready"; measured from the
   key press, so it includes the edit's trip to the server: conservative).
 
@@ -137,6 +138,9 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
+            split_keys = ("worker_start", "moving_done", "computed", "publication_start",
+                          "served")
+            slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
@@ -148,7 +152,11 @@ def main() -> None:
                 slider_s.append(time.perf_counter() - t)
                 settle(page)
                 slider_cpu.append(cpu_seconds(pid) - c)
-                slider_srv.append(status(page)["served_s"] or float("nan"))
+                s = status(page)
+                slider_srv.append(s["served_s"] or float("nan"))
+                for k in split_keys:
+                    v = s.get("split_s", {}).get(k)
+                    slider_split[k].append(float("nan") if v is None else v)
                 loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
@@ -183,6 +191,9 @@ def main() -> None:
             print(f"  of which on the server (submission → every view rendered): "
                   f"{stats(slider_srv, 'ms', 1e3, 0)}; the rest is the page (events, Bokeh "
                   "rendering in Chromium) and the release's trip to the server")
+            print("  server split, median ms after the submission: " + "; ".join(
+                f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
+                for k, v in slider_split.items()))
             print(f"layer edit → soil table ready (server): {stats(table_s)}")
             print(f"layer edit → first pane:  {stats(first_s)}")
             print(f"layer edit → every pane:  {stats(every_s)}; server "
