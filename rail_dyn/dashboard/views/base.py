@@ -99,29 +99,16 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
         session_doc = doc_ref()
         if session_doc is None or session_doc.session_context is None:
             return  # the session is gone: nobody to show the change to
-        # Queued from a worker (a publication): every change of the views goes to the page in
-        # one websocket message (``pn.io.hold``, policy "collect": every event kept, in order).
-        # Panel otherwise writes one message per property change (~40 per speed change, each
-        # serialised against the index of all the page's models: ~5 ms apiece), and the page
-        # applies tags and data together. Run at once on the event loop (inside a widget
-        # callback): unchanged, see below.
-        with set_curdoc(session_doc):
-            queued = not pn.state._unblocked(session_doc)  # as ``pn.state.execute`` decides
-
         def held() -> None:
             # One publication changes many views; HoloViews freezes the document's model graph
             # around each plot update, and each unfreeze walks every model of the page (about
             # 100 ms apiece here). One outer freeze leaves at most one walk per publication,
-            # and none when the graph did not change (a speed change). At once (inside a widget
-            # callback) only the freeze: ``pn.io.hold`` would also change how the events are
-            # dispatched there (it sends them at once, ``unlocked``), and with it a slider
+            # and none when the graph did not change (a speed change). Only the freeze:
+            # ``pn.io.hold`` would also change how the events are dispatched (inside a
+            # widget callback it sends them at once, ``unlocked``), and with it a slider
             # handle could end on another speed than the one computed.
             with graph_freeze(session_doc):
-                if queued:
-                    with pn.io.hold(session_doc, policy="collect"):
-                        fn()
-                else:
-                    fn()
+                fn()
 
         with set_curdoc(session_doc):
             pn.state.execute(held, schedule="auto")
