@@ -19,19 +19,45 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def _first_segment(s: np.ndarray, sg: float) -> tuple:  # pragma: no cover
+    """(j, a, √(a²−σ²), arccos(σ/a)): the first segment [s_j, s_j+1] with s_j+1 > σ (the
+    segments below have zero weight), its left end a = max(s_j, σ)."""
+    j = np.searchsorted(s, sg, side="right") - 1
+    if j < 0:
+        j = 0
+    a = max(s[j], sg)
+    ra = math.sqrt(max(a * a - sg * sg, 0.0))
+    acos_a = math.acos(min(max(sg / a, -1.0), 1.0)) if (sg > 0 and a > 0) else 0.0
+    return j, a, ra, acos_a
+
+
+@njit(cache=True, nogil=True)
+def _moments(a: float, ra: float, acos_a: float, b: float, sg: float) -> tuple:  # pragma: no cover
+    """The zeroth and first moments over the segment [a, b] of the zz, rr and rz kernels of
+    :func:`rail_dyn.soil.green.segment_weights` at σ = ``sg``, with the left end's root ``ra``
+    and arccos ``acos_a`` carried over: (√(b²−σ²), arccos(σ/b), zz0, zz1, rr0, rr1, rz0, rz1)."""
+    s2 = sg * sg
+    rb = math.sqrt(max(b * b - s2, 0.0))
+    if sg > 0:
+        dL = math.log((b + rb) / (a + ra))
+        acos_b = math.acos(min(max(sg / b, -1.0), 1.0))
+        dA = acos_b - acos_a
+    else:
+        dL = 0.0
+        acos_b = 0.0
+        dA = 0.0
+    return (rb, acos_b, rb - ra, 0.5 * (b * rb - a * ra + s2 * dL), sg * dA, s2 * dL, sg * dL,
+            sg * (rb - ra))
+
+
+
+@njit(cache=True, nogil=True)
 def _strip_sums(s: np.ndarray, sig: np.ndarray, gzz: np.ndarray, grr: np.ndarray,
                 gtt: np.ndarray, grz: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     n_s = s.size
     for p in range(sig.size):
         sg = sig[p]
-        s2 = sg * sg
-        # first segment [s_j, s_j+1] with s_j+1 > σ (segments below have zero weight)
-        j = np.searchsorted(s, sg, side="right") - 1
-        if j < 0:
-            j = 0
-        a = max(s[j], sg)
-        ra = math.sqrt(max(a * a - s2, 0.0))
-        acos_a = math.acos(min(max(sg / a, -1.0), 1.0)) if (sg > 0 and a > 0) else 0.0
+        j, a, ra, acos_a = _first_segment(s, sg)
         zz = 0j
         rr = 0j
         tt = 0j
@@ -42,21 +68,7 @@ def _strip_sums(s: np.ndarray, sig: np.ndarray, gzz: np.ndarray, grr: np.ndarray
             b = max(s1, sg)
             if not b > a:
                 continue
-            rb = math.sqrt(max(b * b - s2, 0.0))
-            if sg > 0:
-                dL = math.log((b + rb) / (a + ra))
-                acos_b = math.acos(min(max(sg / b, -1.0), 1.0))
-                dA = acos_b - acos_a
-            else:
-                dL = 0.0
-                acos_b = 0.0
-                dA = 0.0
-            zz0 = rb - ra
-            zz1 = 0.5 * (b * rb - a * ra + s2 * dL)
-            rr0 = sg * dA
-            rr1 = s2 * dL
-            rz0 = sg * dL
-            rz1 = sg * (rb - ra)
+            rb, acos_b, zz0, zz1, rr0, rr1, rz0, rz1 = _moments(a, ra, acos_a, b, sg)
             h = s1 - s0
             g0 = gzz[i]
             g1 = gzz[i + 1]
@@ -105,34 +117,14 @@ def _segment_weights(s: np.ndarray, sig: np.ndarray, w: np.ndarray) -> None:  # 
             for i in range(n_s):
                 w[c, p, i] = 0.0
         sg = sig[p]
-        s2 = sg * sg
-        j = np.searchsorted(s, sg, side="right") - 1
-        if j < 0:
-            j = 0
-        a = max(s[j], sg)
-        ra = math.sqrt(max(a * a - s2, 0.0))
-        acos_a = math.acos(min(max(sg / a, -1.0), 1.0)) if (sg > 0 and a > 0) else 0.0
+        j, a, ra, acos_a = _first_segment(s, sg)
         for i in range(j, n_s - 1):
             s0 = s[i]
             s1 = s[i + 1]
             b = max(s1, sg)
             if not b > a:
                 continue
-            rb = math.sqrt(max(b * b - s2, 0.0))
-            if sg > 0:
-                dL = math.log((b + rb) / (a + ra))
-                acos_b = math.acos(min(max(sg / b, -1.0), 1.0))
-                dA = acos_b - acos_a
-            else:
-                dL = 0.0
-                acos_b = 0.0
-                dA = 0.0
-            zz0 = rb - ra
-            zz1 = 0.5 * (b * rb - a * ra + s2 * dL)
-            rr0 = sg * dA
-            rr1 = s2 * dL
-            rz0 = sg * dL
-            rz1 = sg * (rb - ra)
+            rb, acos_b, zz0, zz1, rr0, rr1, rz0, rz1 = _moments(a, ra, acos_a, b, sg)
             h = s1 - s0
             w[0, p, i] += (s1 * zz0 - zz1) / h
             w[0, p, i + 1] += (zz1 - s0 * zz0) / h
