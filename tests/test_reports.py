@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import threading
 import time
 from html.parser import HTMLParser
 from pathlib import Path
@@ -90,28 +91,49 @@ def test_quick_report_is_self_contained_with_pngs(reports, article):
 
 @pytest.mark.ui
 def test_article2_report_renders_in_headless_chromium(reports):
-    playwright = pytest.importorskip("playwright.sync_api")
     if not Path(CHROMIUM).exists():
         pytest.fail("Debian chromium is required for the browser check (make chromium)")
     base, results = reports
     assert results["article2"][0] == 0
     url = (base / "article2" / "article2.html").as_uri()
-    problems: list[str] = []
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM,
-                                    args=["--no-sandbox", "--disable-gpu"])
-        page = browser.new_page()
-        page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
-                if m.type == "error" else None)
-        page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
-        page.on("requestfailed", lambda r: problems.append(f"failed request: {r.url}"))
-        page.on("request", lambda r: problems.append(f"network request: {r.url}")
-                if not r.url.startswith(("file:", "data:", "blob:")) else None)
-        page.goto(url, wait_until="load")
-        page.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0", timeout=60000)
-        n_roots = page.evaluate("() => Bokeh.documents[0].roots().length")
-        n_views = page.evaluate("() => document.querySelectorAll('[data-root-id]').length")
-        browser.close()
+    found: dict = {}
+    # Its own thread: pytest-playwright's session Playwright (tests/ui) leaves its asyncio loop
+    # set as this thread's running loop, and a second sync Playwright refuses to start there.
+    worker = threading.Thread(target=_render_in_chromium, args=(url, found))
+    worker.start()
+    worker.join(timeout=240)
+    assert not worker.is_alive(), "headless Chromium did not finish rendering the report"
+    if "error" in found:
+        raise found["error"]
+    problems, n_roots, n_views = found["problems"], found["n_roots"], found["n_views"]
     assert problems == []
     n_sections = (base / "article2" / "article2.html").read_text().count("<h2>")
     assert n_roots == n_sections and n_views == n_sections
+
+
+def _render_in_chromium(url: str, found: dict) -> None:
+    """Load the report in Debian's headless Chromium; record problems and Bokeh root counts."""
+    from playwright.sync_api import sync_playwright
+
+    problems: list[str] = []
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM,
+                                        args=["--no-sandbox", "--disable-gpu"])
+            page = browser.new_page()
+            page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}")
+                    if m.type == "error" else None)
+            page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+            page.on("requestfailed", lambda r: problems.append(f"failed request: {r.url}"))
+            page.on("request", lambda r: problems.append(f"network request: {r.url}")
+                    if not r.url.startswith(("file:", "data:", "blob:")) else None)
+            page.goto(url, wait_until="load")
+            page.wait_for_function("() => window.Bokeh && Bokeh.documents.length > 0",
+                                   timeout=60000)
+            found["n_roots"] = page.evaluate("() => Bokeh.documents[0].roots().length")
+            found["n_views"] = page.evaluate(
+                "() => document.querySelectorAll('[data-root-id]').length")
+            browser.close()
+    except Exception as exc:  # re-raised in the test's thread
+        found["error"] = exc
+    found["problems"] = problems
