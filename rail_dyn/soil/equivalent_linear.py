@@ -398,6 +398,7 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     are used (the moving table's "full" or "coarse" steps, without the midpoint refinement).
     With no ``depths`` only F is computed (by the surface kernel)."""
     from . import green
+    from .depth_block import depth_fields
     from .kernel import soil_displacement, surface_flexibility
 
     k_max = green.cutoff_wavenumber(coupling, sigma)
@@ -432,12 +433,18 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     if depths.size == 0:
         surface = surface_flexibility(profile, K[live], w_live).zz[:, None]
         return {"F": strip(surface, w_zz)[0]}
-    disp = soil_displacement(profile, K[live], w_live, z)
-    return {"F": strip(disp.uz[:, :1], w_zz)[0],
-            "ezz": strip(disp.ezz[:, 1:], w_zz),
-            "exx": strip(disp.ehh[:, 1:], w_rr),
-            "eyy": strip(disp.ehh[:, 1:], w_tt),
-            "gxz": 1j * strip(disp.grz[:, 1:], w_rz)}
+    if BLOCKED_DEPTH_FIELDS:
+        # the fields of soil_displacement by the blocked evaluation (depth_block), (n_z, n_live)
+        uz, ezz, ehh, grz = depth_fields(profile, K[live], w_live, z)
+        uz, ezz, ehh, grz = uz.T, ezz.T, ehh.T, grz.T
+    else:
+        disp = soil_displacement(profile, K[live], w_live, z)
+        uz, ezz, ehh, grz = disp.uz, disp.ezz, disp.ehh, disp.grz
+    return {"F": strip(uz[:, :1], w_zz)[0],
+            "ezz": strip(ezz[:, 1:], w_zz),
+            "exx": strip(ehh[:, 1:], w_rr),
+            "eyy": strip(ehh[:, 1:], w_tt),
+            "gxz": 1j * strip(grz[:, 1:], w_rz)}
 
 
 def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: ArrayLike, *,
@@ -521,6 +528,13 @@ spline is the more accurate on the same rows: on Ledsgaard's strain-compatible p
 spline is within 0.01 / 0.11 / 0.26 % at 70 / 185 / 200 km/h, where every third row linearly
 was within 0.11 / 0.99 / 0.57 % (tests/soil/test_equivalent_linear.py::
 test_cubic_strain_rows_match_every_row)."""
+
+
+BLOCKED_DEPTH_FIELDS = True
+""":func:`_ray_strips` evaluates the fields at depth by the blocked kernel of
+:mod:`rail_dyn.soil.depth_block` (×4.5 faster per point on Ledsgaard's split profile, the same
+fields to rounding); False: by :func:`rail_dyn.soil.kernel.soil_displacement` (the point
+function, until session 11; the test's and the benchmark's reference)."""
 
 
 RAY_MARGIN_ROWS = 6
