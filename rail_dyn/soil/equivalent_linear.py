@@ -419,32 +419,36 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     wgt = green.coupling_weight(coupling, K[live], sigma)[:, None]
     pre = omega / np.pi * green.coupling_post_factor(coupling, k_rows, sigma)
 
-    from scipy.sparse import csr_matrix
-
-    row_of, col_of = np.nonzero(live)          # the live points in the order of K[live]
+    # the live points in the order of K[live]: row by row, each row's points contiguous
+    row_of, col_of = np.nonzero(live)
+    counts = live.sum(axis=1)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rows_live = counts > 0
+    wgt_live = wgt[:, 0]
 
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
-        # Σ_j w_j g(ω_m s_j) per row m: a sparse (n_rows × n_live) matrix of the weights times
-        # the live values (n_live, n_z) — no dense (n_rows, n_s, n_z) array of zeros
-        M = csr_matrix((w[col_of] * wgt[:, 0], (row_of, np.arange(row_of.size))),
-                       shape=(K.shape[0], row_of.size))
-        return pre[None, :] * np.asarray(M @ values).T
+        # Σ_j w_j g(ω_m s_j) per row m of the live values (n_z, n_live): one sum over each
+        # row's contiguous points (np.add.reduceat), no dense (n_rows, n_s, n_z) array
+        out = np.zeros(values.shape[:-1] + (K.shape[0],), dtype=complex)
+        if row_of.size:
+            out[..., rows_live] = np.add.reduceat(values * (w[col_of] * wgt_live),
+                                                  starts[rows_live], axis=-1)
+        return pre * out
 
     if depths.size == 0:
-        surface = surface_flexibility(profile, K[live], w_live).zz[:, None]
+        surface = surface_flexibility(profile, K[live], w_live).zz[None, :]
         return {"F": strip(surface, w_zz)[0]}
     if BLOCKED_DEPTH_FIELDS:
         # the fields of soil_displacement by the blocked evaluation (depth_block), (n_z, n_live)
         uz, ezz, ehh, grz = depth_fields(profile, K[live], w_live, z)
-        uz, ezz, ehh, grz = uz.T, ezz.T, ehh.T, grz.T
     else:
         disp = soil_displacement(profile, K[live], w_live, z)
-        uz, ezz, ehh, grz = disp.uz, disp.ezz, disp.ehh, disp.grz
-    return {"F": strip(uz[:, :1], w_zz)[0],
-            "ezz": strip(ezz[:, 1:], w_zz),
-            "exx": strip(ehh[:, 1:], w_rr),
-            "eyy": strip(ehh[:, 1:], w_tt),
-            "gxz": 1j * strip(grz[:, 1:], w_rz)}
+        uz, ezz, ehh, grz = disp.uz.T, disp.ezz.T, disp.ehh.T, disp.grz.T
+    return {"F": strip(uz[:1], w_zz)[0],
+            "ezz": strip(ezz[1:], w_zz),
+            "exx": strip(ehh[1:], w_rr),
+            "eyy": strip(ehh[1:], w_tt),
+            "gxz": 1j * strip(grz[1:], w_rz)}
 
 
 def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: ArrayLike, *,
@@ -495,7 +499,11 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     if by_ratio:
         with np.errstate(divide="ignore", invalid="ignore"):
             S = np.where(F != 0, S / F, 0.0)
-    k = grid.k
+    # beyond the coupling cut-off the strains are zero: the spline and the products on the
+    # wavenumbers up to it only (half of the moving grid's), zero-padded for the FFT
+    k_all = grid.k
+    n_live = int(np.searchsorted(k_all, k_max, side="right"))
+    k = k_all[:n_live]
     lk, lrows = np.log(np.clip(k, rows[0], rows[-1])), np.log(rows)
     if STRAIN_INTERPOLATION == "cubic" and rows.size >= 4:
         # not-a-knot cubic spline through the rows, all components at once (complex values)
@@ -511,12 +519,17 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
     sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
     on = np.conj(on) * sign
-    on[..., k > k_max] = 0.0
+    spectrum = np.asarray(spectrum)[..., :n_live]
+    full = np.zeros(on.shape[1:-1] + k_all.shape, dtype=complex)
+
+    def transform(values: np.ndarray) -> np.ndarray:
+        full[..., :n_live] = values * spectrum
+        return transform_profile(grid, full)
+
     # one inverse FFT per component (all depths): one batch of all four is slower (its
     # (4, n_z, n) work arrays fall out of the cache)
     return CentrelineStrains(x=grid.x, depth=depths,
-                             **{c: transform_profile(grid, on[i] * spectrum)
-                                for i, c in enumerate(names)})
+                             **{c: transform(on[i]) for i, c in enumerate(names)})
 
 
 STRAIN_INTERPOLATION = "cubic"
@@ -637,13 +650,20 @@ class RayReceptance:
         # ill-conditioned knot pair to the spline
         omega = np.unique(np.asarray(omega, dtype=float))
         have = np.concatenate([self._w_rows, [math.inf]])
-        keep = []
-        for w in omega:
-            j = int(np.searchsorted(have, w))
-            near = min(abs(have[j] - w), abs(w - have[j - 1]) if j else math.inf)
-            if near > ROW_MERGE_REL * w and not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
-                keep.append(w)
-        omega = np.array(keep)
+        # the distance of each to the nearest row there (vectorised), then the greedy pass
+        # over the sorted candidates (a loop only where two of them are that close)
+        j = np.searchsorted(have, omega)
+        below = np.where(j > 0, omega - have[np.maximum(j - 1, 0)], math.inf)
+        far = np.minimum(np.abs(have[j] - omega), below) > ROW_MERGE_REL * omega
+        cand = omega[far]
+        if np.all(np.diff(cand) > ROW_MERGE_REL * cand[1:]):
+            omega = cand
+        else:
+            keep: list[float] = []
+            for w in cand:
+                if not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
+                    keep.append(float(w))
+            omega = np.array(keep)
         if omega.size == 0 and self.ray is not None:
             return
         t = green.kernel_table(self.soil, omega, self._s, self.coupling, self.sigma, self.k_max)
