@@ -432,3 +432,76 @@ def test_cubic_strain_rows_match_every_row(monkeypatch):
     assert np.max(np.abs(amplitude(4) / every - 1)) < 5e-3
     monkeypatch.setattr(el, "STRAIN_INTERPOLATION", "linear")
     assert np.max(np.abs(amplitude(4) / every - 1)) > 1e-2
+
+
+def test_blocked_depth_fields_equal_the_kernel():
+    """The blocked depth kernel of the strain strips (rail_dyn.soil.depth_block) against
+    rail_dyn.soil.kernel.soil_displacement (the point function), on Ledsgaard's split profile at
+    the points of a strain strip (K = ω·s up to the cut-off, 70 km/h, every slowness of the
+    coarse steps) and at random points, at depths in every sublayer, on interfaces, in the
+    half-space and unsorted; and on a two-layer profile with viscous damping. Every field within
+    1e-7 of its largest value per depth (the point and blocked forms of the kernel itself differ
+    by 2e-8 at k < 0.01 rad/m, where the condensation cancels; 1e-10 above 0.3 rad/m), and at
+    z = 0 the vertical displacement equal to the kernel's blocked surface flexibility to 1e-8
+    (re-synthesised from the top layer's wave amplitudes: 2e-10 found)."""
+    from rail_dyn.soil import green, kernel
+    from rail_dyn.soil.depth_block import depth_fields
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    split, subs = ledsgaard_model(track).split(soil)
+    v = kmh_to_ms_(70.0)
+    k_max = green.cutoff_wavenumber("bell", track.bell_sigma)
+    res = green.table_resolution("coarse")
+    omega = np.geomspace(0.02, k_max, 25) * v
+    s = green.slowness_grid(split, float(omega[0]), k_max, green.default_rel(split),
+                            res.body_rel, res.tail_rel, res.far_rel)
+    K = omega[:, None] * s[None, s >= 1.0 / v]
+    W = np.broadcast_to(omega[:, None], K.shape)
+    live = K <= k_max
+    rng = np.random.default_rng(7)
+    k_rand = rng.uniform(0.005, 6.0, 500)
+    k = np.concatenate([K[live], k_rand])
+    w = np.concatenate([W[live], k_rand * rng.uniform(10.0, 400.0, 500)])
+    depth = np.concatenate([[0.0, 1.1, 4.1, 25.0, 40.0], [sb.mid for sb in subs]])
+    depth = depth[rng.permutation(depth.size)]
+    viscous = rd.SoilProfile([rd.Layer(2.0, 3e7, 0.35, 1800.0, 0.04),
+                              rd.Layer(None, 2e8, 0.3, 2000.0, 0.02)],
+                             damping="hysteretic+viscous")
+    for profile, z in ((split, depth), (viscous, np.array([3.0, 0.0, 1.0, 2.0, 2.5]))):
+        got = depth_fields(profile, k, w, z)
+        ref = kernel.soil_displacement(profile, k, w, z)
+        for name, g in zip(("uz", "ezz", "ehh", "grz"), got, strict=True):
+            r = getattr(ref, name).T                                   # (n_z, n_points)
+            scale = np.abs(r).max(axis=1, keepdims=True)
+            at_surface = z == 0.0
+            if name == "grz":             # zero at the free surface: rounding noise there
+                r, g, scale = r[~at_surface], g[~at_surface], scale[~at_surface]
+            assert np.all(np.abs(g - r) <= 1e-7 * scale), name
+        zz = kernel.surface_flexibility(profile, k, w).zz
+        np.testing.assert_allclose(got[0][z == 0.0][0], zz, rtol=1e-8)
+
+
+def test_blocked_strain_strips_equal_the_point_kernel(monkeypatch):
+    """The strain strips of the iteration by the blocked depth kernel equal those by
+    soil_displacement (BLOCKED_DEPTH_FIELDS False) within 1e-9 of each component's largest
+    value, on Ledsgaard's split profile at 185 km/h; and so the strain amplitudes of one
+    iteration agree to 1e-9."""
+    import rail_dyn.soil.equivalent_linear as el
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    model = el.ledsgaard_model(track)
+    split, subs = model.split(soil)
+    depths = np.array([sb.mid for sb in subs])
+    v = kmh_to_ms_(185.0)
+    out = {}
+    for blocked in (True, False):
+        monkeypatch.setattr(el, "BLOCKED_DEPTH_FIELDS", blocked)
+        rec = el.RayReceptance(split, track, v)
+        strips = rec.strain_strips(rec.strain_rows(0.005), depths)
+        _, st = el.ray_moving_solution(split, track, rd.trains.x2000("axle"), v, depths)
+        out[blocked] = strips, st.peak_shear_strain("max_shear", "half_range")
+    for name, a in out[True][0].items():
+        b = out[False][0][name]
+        assert np.abs(a - b).max() <= 1e-9 * np.abs(b).max(), name
+    np.testing.assert_allclose(out[True][1], out[False][1], rtol=1e-9)
