@@ -519,17 +519,55 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
     sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
     on = np.conj(on) * sign
-    spectrum = np.asarray(spectrum)[..., :n_live]
+    Y = on * np.asarray(spectrum)[..., :n_live]
+    if PAIRED_TRANSFORMS:
+        return CentrelineStrains(x=grid.x, depth=depths,
+                                 **dict(zip(names, _transform_pairs(grid, Y), strict=True)))
     full = np.zeros(on.shape[1:-1] + k_all.shape, dtype=complex)
 
     def transform(values: np.ndarray) -> np.ndarray:
-        full[..., :n_live] = values * spectrum
+        full[..., :n_live] = values
         return transform_profile(grid, full)
 
     # one inverse FFT per component (all depths): one batch of all four is slower (its
     # (4, n_z, n) work arrays fall out of the cache)
     return CentrelineStrains(x=grid.x, depth=depths,
-                             **{c: transform(on[i]) for i, c in enumerate(names)})
+                             **{c: transform(Y[i]) for i, c in enumerate(names)})
+
+
+PAIRED_TRANSFORMS = True
+""":func:`_strains_on_grid` transforms the strain components two at a time, one complex inverse
+FFT for two real profiles (:func:`_transform_pairs`); False: one FFT per component
+(:func:`rail_dyn.solvers.grids.transform_profile`, until session 11)."""
+
+
+def _transform_pairs(grid: Any, Y: np.ndarray) -> list[np.ndarray]:
+    """:func:`rail_dyn.solvers.grids.transform_profile` of each ``Y[c]`` ((n_c, …, n_live) on
+    the first n_live ≤ N/2 wavenumbers of ``grid.k``, zero above), two components per complex
+    inverse FFT: the profile is r_j = (2N/L)·Re(h_j·ifft(Z)_j), Z = Y·e^{ik x₀} on the first N/2
+    bins, h_j = e^{iπj/N}; its bins k_m = (m + ½)Δk and −k_m are the FFT's bins m and N−1−m of
+    the same half-cell shift, so that X_m = ½(Z1_m + i·Z2_m), X_{N−1−m} = ½(Z̄1_m + i·Z̄2_m)
+    gives h·ifft(X)·(2N/L) = r1 + i·r2 (the two real profiles; a standard FFT identity, exact
+    to rounding: tests/soil/test_equivalent_linear.py::test_paired_transforms_equal_one_each)."""
+    from ..solvers.grids import _phase_factors, transform_profile
+
+    n = grid.n
+    shift, half_cell = _phase_factors(grid)
+    n_live = Y.shape[-1]
+    Z = Y * shift[:n_live]
+    scale = half_cell * (2.0 * n / grid.length)
+    out: list[np.ndarray] = []
+    for i in range(0, Y.shape[0] - 1, 2):
+        X = np.zeros(Y.shape[1:-1] + (n,), dtype=complex)
+        X[..., :n_live] = 0.5 * (Z[i] + 1j * Z[i + 1])
+        X[..., n - n_live:] = (0.5 * (np.conj(Z[i]) + 1j * np.conj(Z[i + 1])))[..., ::-1]
+        r = np.fft.ifft(X, axis=-1) * scale
+        out += [r.real, r.imag]
+    if Y.shape[0] % 2:
+        last = np.zeros(Y.shape[1:-1] + (n // 2,), dtype=complex)
+        last[..., :n_live] = Y[-1]
+        out.append(transform_profile(grid, last))
+    return out
 
 
 STRAIN_INTERPOLATION = "cubic"
@@ -671,8 +709,11 @@ class RayReceptance:
         parts = [np.vstack([old, getattr(t, c)]) for old, c in
                  zip(self._parts, ("zz", "rr", "tt", "rz"), strict=True)] if self._parts else \
             [t.zz, t.rr, t.tt, t.rz]
-        order = np.argsort(w)
-        self._w_rows, self._parts = w[order], [c[order] for c in parts]
+        if np.all(np.diff(w) > 0):       # new rows above the old ones: already in order
+            self._w_rows, self._parts = w, parts
+        else:
+            order = np.argsort(w)
+            self._w_rows, self._parts = w[order], [c[order] for c in parts]
         self._table = green.KernelTable(self._w_rows, self._s, *self._parts, k_max=self.k_max)
         self.ray = green.RayValues(self._table, self.speed, self.coupling, self.sigma)
         self.rows = self._w_rows / self.speed

@@ -505,3 +505,34 @@ def test_blocked_strain_strips_equal_the_point_kernel(monkeypatch):
         b = out[False][0][name]
         assert np.abs(a - b).max() <= 1e-9 * np.abs(b).max(), name
     np.testing.assert_allclose(out[True][1], out[False][1], rtol=1e-9)
+
+
+def test_paired_transforms_equal_one_each(monkeypatch):
+    """The strain components transformed two per complex FFT (PAIRED_TRANSFORMS) equal one
+    transform_profile each, to 1e-12 of each component's largest value (Ledsgaard, 185 km/h,
+    the iteration's ray path), and an odd number of components transforms the last one
+    alone."""
+    import rail_dyn.soil.equivalent_linear as el
+    from rail_dyn.solvers.grids import transform_profile
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    split, subs = el.ledsgaard_model(track).split(soil)
+    depths = np.array([sb.mid for sb in subs])
+    v = kmh_to_ms_(185.0)
+    out = {}
+    for paired in (True, False):
+        monkeypatch.setattr(el, "PAIRED_TRANSFORMS", paired)
+        _, out[paired] = el.ray_moving_solution(split, track, rd.trains.x2000("axle"), v,
+                                                depths)
+    for name in ("exx", "eyy", "ezz", "gxz"):
+        a, b = getattr(out[True], name), getattr(out[False], name)
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max(), name
+    grid = centred_grid(50.0, 400.0, 256)
+    rng = np.random.default_rng(3)
+    Y = rng.normal(size=(3, 2, 100)) + 1j * rng.normal(size=(3, 2, 100))
+    got = el._transform_pairs(grid, Y)
+    for c in range(3):
+        full = np.zeros((2, 128), dtype=complex)
+        full[:, :100] = Y[c]
+        ref = transform_profile(grid, full)
+        assert np.abs(got[c] - ref).max() <= 1e-12 * np.abs(ref).max()
