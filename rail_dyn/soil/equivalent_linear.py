@@ -1074,6 +1074,39 @@ class EquivalentLinearSolution:
                                                  self.G, self.damping, strict=True)]
 
 
+CREEP_STOP = True
+"""An attempt that another start follows (a warm start, a probe of
+:meth:`EquivalentLinear._check_branch`) stops when it creeps (:func:`_creeping`); False: every
+attempt runs to ``max_iterations`` (until session 11)."""
+CREEP_MIN_ITERATIONS = 5
+CREEP_RATIO = 0.95
+""":func:`_creeping`: after at least :data:`CREEP_MIN_ITERATIONS`, the change of G called for
+shrank by less than 5 % in each of the last two iterations."""
+
+
+def _creeping(changes: Sequence[float], max_iterations: int, tolerance: float) -> bool:
+    """The iteration creeps: at least :data:`CREEP_MIN_ITERATIONS` done, the largest change of G
+    called for (SHAKE's change, :attr:`Iteration.max_change`) shrank in each of the last two
+    iterations, but by less than 5 % (a factor in [:data:`CREEP_RATIO`, 1]), and at the slower
+    of those two rates it would still exceed ``tolerance`` after the iterations left. Near the
+    fold of the strain-compatible states (Ledsgaard, X2000, 88.6 km/h: the stiff state just
+    vanished) an iteration from the stiff side creeps at 1–3 % per step past its ghost
+    (5.5, 4.8, 3.7, 3.6, 3.5 % …) and did not converge in 15 iterations, nor did the probe from
+    the small-strain moduli (… 5.2, 5.0, 4.8 %); the next start converged in 10."""
+    n = len(changes)
+    if n < max(CREEP_MIN_ITERATIONS, 3):
+        return False
+    c0, c1, c2 = changes[-3], changes[-2], changes[-1]
+    if not (c0 > 0 and c1 > 0):
+        return False
+    # shrinking, but slowly (a growing change is the accelerated step's overshoot, which the
+    # secant restart of _solve_from handles: Ledsgaard 88.6 km/h 3.6 → 12 → 24 % → converged)
+    rates = (c1 / c0, c2 / c1)
+    if not all(CREEP_RATIO <= r <= 1.0 for r in rates):
+        return False
+    return c2 * max(rates) ** (max_iterations - n) > tolerance
+
+
 def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.ndarray | None:
     """Starting G/G_max at ``speed`` from the converged moduli of the speeds already solved:
     linear in speed (in ln G/G_max) through the two nearest, when they bracket ``speed`` or it
@@ -1292,7 +1325,8 @@ class EquivalentLinear:
                 starts.append(nearest)
         for s in starts:
             try:
-                sol = self._solve_from(soil, track, train, speed, start=s, **kw)
+                # another start follows (the small-strain moduli): a creeping attempt gives up
+                sol = self._solve_from(soil, track, train, speed, start=s, give_up=True, **kw)
             except EquivalentLinearError:
                 continue
             return self._check_branch(sol, s, solved, soil, track, train, speed, kw)
@@ -1375,8 +1409,9 @@ class EquivalentLinear:
         when it does not converge; the state it converges to is remembered for the next
         probe."""
         key = (soil, track, train, kw["coupling"], kw["f_max"])
+        # a probe only looks for another state: a creeping one gives up (as one not converged)
         if start is not None:
-            return self._solve_from(soil, track, train, speed, start=start, **kw)
+            return self._solve_from(soil, track, train, speed, start=start, give_up=True, **kw)
         v = float(speed)
         near = sorted((u for u in neighbours if u in cold and min(
             np.max(np.abs(np.log(cold[u]) - y)) for y in avoid) >= BRANCH_LOG),
@@ -1384,19 +1419,23 @@ class EquivalentLinear:
         other = None
         if near and PROBE_CONTINUATION:
             try:
-                other = self._solve_from(soil, track, train, speed, start=cold[near[0]], **kw)
+                other = self._solve_from(soil, track, train, speed, start=cold[near[0]],
+                                         give_up=True, **kw)
             except EquivalentLinearError:
                 other = None
         if other is None:
-            other = self._solve_from(soil, track, train, speed, start=None, **kw)
+            other = self._solve_from(soil, track, train, speed, start=None, give_up=True, **kw)
         with self._lock:
             self._cold.setdefault(key, {})[v] = other.modulus_ratio.copy()
         return other
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
-                    start: Sequence[float] | None) -> EquivalentLinearSolution:
-        """One iteration from ``start`` (None: the small-strain moduli)."""
+                    start: Sequence[float] | None,
+                    give_up: bool = False) -> EquivalentLinearSolution:
+        """One iteration from ``start`` (None: the small-strain moduli). With ``give_up`` (an
+        attempt that another start follows, or a probe) a creeping iteration stops early
+        (:func:`_creeping`), raising :class:`EquivalentLinearError` as one not converged."""
         curves = self.layer_curves(soil)
         base, subs = self.split(soil)
         depth = np.array([s.mid for s in subs])
@@ -1475,6 +1514,14 @@ class EquivalentLinear:
                     peak_strain=peak, effective_strain=gamma, modulus_ratio=ratio.copy(),
                     G=G_max * ratio, G_max=G_max, damping=eta.copy(), mean_stress=sigma_m,
                     iterations=tuple(iterations), strain_measure=self.strain_measure)
+            if give_up and CREEP_STOP and _creeping([it.max_change for it in iterations],
+                                                    self.max_iterations, self.tolerance):
+                hist = [it.max_change for it in iterations]
+                raise EquivalentLinearError(
+                    f"strain-compatible iteration creeping at {speed:.4g} m/s after "
+                    f"{len(hist)} iterations (largest change of G per iteration: "
+                    + ", ".join(f"{h:.1%}" for h in hist) + "): stopped, the next start "
+                    "follows", hist)
             ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
             eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         hist = [it.max_change for it in iterations]

@@ -536,3 +536,58 @@ def test_paired_transforms_equal_one_each(monkeypatch):
         full[:, :100] = Y[c]
         ref = transform_profile(grid, full)
         assert np.abs(got[c] - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def test_creeping_is_detected_only_when_it_creeps():
+    """_creeping: the Ledsgaard 88.6 km/h attempts that did not converge in 15 iterations are
+    caught (after 5 and 7), the one that converged after an overshoot (3.6 → 12 → 24 %) is
+    not, nor a contracting iteration, nor one with too few iterations or already near the
+    tolerance."""
+    from rail_dyn.soil.equivalent_linear import _creeping
+
+    assert _creeping([0.055, 0.048, 0.037, 0.036, 0.035], 15, 0.01)
+    assert _creeping([0.475, 0.290, 0.133, 0.060, 0.052, 0.050, 0.048], 15, 0.01)
+    assert not _creeping([0.475, 0.290, 0.133, 0.060, 0.052, 0.050], 15, 0.01)
+    assert not _creeping([0.068, 0.059, 0.042, 0.036, 0.124, 0.241], 15, 0.01)
+    assert not _creeping([0.2, 0.1, 0.05, 0.04, 0.02], 15, 0.01)
+    assert not _creeping([0.037, 0.036, 0.035], 15, 0.01)
+    # slow, but it would reach the tolerance in the iterations left
+    assert not _creeping([0.02, 0.012, 0.0115, 0.011, 0.0105], 15, 0.01)
+
+
+def test_creeping_attempts_stop_and_reach_the_same_state(monkeypatch):
+    """Ledsgaard (X2000, default Model 1) solved at 77.1, 82.9 and 88.6 km/h as the sweep does
+    (88.6 km/h lies just past the fold: the warm start from the stiff branch creeps): with the
+    creeping attempts stopped (CREEP_STOP) every speed reaches the same state as with every
+    attempt run to 15 iterations (the same attempt succeeds: G within 1e-9), in fewer
+    iterations, and 88.6 km/h still converges within the tolerance."""
+    import rail_dyn.soil.equivalent_linear as el
+    from rail_dyn.units import kmh_to_ms
+
+    soil, track = rd.presets.site("ledsgaard"), rd.presets.track("model1")
+    train = rd.trains.x2000("axle")
+    states, counts = {}, {}
+    for stop in (True, False):
+        monkeypatch.setattr(el, "CREEP_STOP", stop)
+        model = el.ledsgaard_model(track)
+        n = [0]
+        solve_from = el.EquivalentLinear._solve_from
+
+        def counted(self, *a, _f=solve_from, _n=n, **k):
+            try:
+                sol = _f(self, *a, **k)
+            except el.EquivalentLinearError as err:
+                _n[0] += len(err.history)
+                raise
+            _n[0] += len(sol.iterations)
+            return sol
+
+        monkeypatch.setattr(el.EquivalentLinear, "_solve_from", counted)
+        states[stop] = [model.solve(soil, track, train, kmh_to_ms(v))
+                        for v in (77.1, 82.9, 88.6)]
+        counts[stop] = n[0]
+        monkeypatch.setattr(el.EquivalentLinear, "_solve_from", solve_from)
+    for a, b in zip(states[True], states[False], strict=True):
+        np.testing.assert_allclose(a.modulus_ratio, b.modulus_ratio, rtol=1e-9)
+    assert counts[True] <= counts[False] - 10, counts
+    assert states[True][-1].distance_history[-1] < 0.01
