@@ -30,8 +30,14 @@ Also printed: the iteration history of every solve (the estimated distance to th
 after each iteration, the stopping test) and the CPU-s and kernel points per phase (iteration
 rays, strain strips, strain amplitudes, final rays).
 
+``--reference``: the same sweep again in the same run with the session-12 methods switched off
+(:data:`REFERENCE_SWITCHES`: the point depth kernel for the strain strips, one FFT per strain
+component, every attempt run to 15 iterations): CPU-s and wall of both, their ratios, the
+largest difference of the peak-to-peak and whether the flagged speeds agree.
+
 Run: ``.venv/bin/python benchmarks/bench_equivalent_linear.py [n_speeds] [--final coarse]
-[--no-refine] [--check] [--vertical] [--compare]`` (default 50 speeds, final "full", refined).
+[--no-refine] [--check] [--vertical] [--compare] [--reference]`` (default 50 speeds, final
+"full", refined).
 """
 
 from __future__ import annotations
@@ -262,10 +268,55 @@ def main(argv: list[str]) -> None:
           "another from a neighbour's state or the small-strain moduli): "
           + (", ".join(f"{ms_to_kmh(v):.1f}" for v in flagged) or "none") + " km/h")
     print(f"load after: {os.getloadavg()}")
+    if "--reference" in argv:
+        reference_sweep(soil, track, train, speeds, final, refine, table, total, cpu,
+                        sorted(flagged))
     if "--compare" in argv:
         compare_rays(soil, track, train)
     if "--check" in argv:
         check(soil, track, train)
+
+
+REFERENCE_SWITCHES = {"BLOCKED_DEPTH_FIELDS": False, "PAIRED_TRANSFORMS": False,
+                      "CREEP_STOP": False}
+"""The session-12 methods that ``--reference`` switches off (rail_dyn.soil.equivalent_linear):
+the blocked depth kernel of the strain strips, the strain profiles two per FFT, the stop of
+creeping attempts."""
+
+
+def reference_sweep(soil, track, train, speeds, final, refine, table, total, cpu,
+                    flagged) -> None:
+    """Same run: the sweep again with :data:`REFERENCE_SWITCHES` (the point depth kernel, one
+    FFT per strain component, every attempt to 15 iterations) — wall, CPU, their ratios and the
+    largest difference of the peak-to-peak and the flagged speeds between the two tables."""
+    import rail_dyn as rd
+    import rail_dyn.soil.equivalent_linear as el
+    from rail_dyn.soil.equivalent_linear import ledsgaard_model
+    from rail_dyn.units import ms_to_kmh
+
+    saved = {name: getattr(el, name) for name in REFERENCE_SWITCHES}
+    for name, value in REFERENCE_SWITCHES.items():
+        setattr(el, name, value)
+    try:
+        model = ledsgaard_model(track)
+        t0, c0 = time.perf_counter(), time.process_time()
+        ref = rd.speed_sweep(soil, track, train, speeds, soil_model=model, soil_table=final,
+                             refine=refine)
+        wall, used = time.perf_counter() - t0, time.process_time() - c0
+    finally:
+        for name, value in saved.items():
+            setattr(el, name, value)
+    flagged_ref = sorted(v for speeds_ in model._ambiguous.values() for v in speeds_)
+    same_flagged = len(flagged) == len(flagged_ref) and np.allclose(flagged, flagged_ref)
+    same_speeds = len(ref) == len(table) and np.allclose(ref.speed, table.speed, rtol=1e-12)
+    diff = (float(np.max(np.abs(table.peak_to_peak.to_numpy() / ref.peak_to_peak.to_numpy()
+                                - 1))) if same_speeds else float("nan"))
+    print(f"same run, reference ({', '.join(f'{k}={v}' for k, v in REFERENCE_SWITCHES.items())}"
+          f"; load {os.getloadavg()[0]:.2f}): {wall:.1f} s wall, {used:.1f} CPU-s, {len(ref)} "
+          f"solves; this code ×{cpu / used:.2f} CPU, ×{total / wall:.2f} wall; "
+          f"{'same speeds' if same_speeds else 'DIFFERENT speeds'}, max |Δp2p|/p2p "
+          f"{diff:.1e}; flagged speeds {'the same' if same_flagged else 'DIFFER'} "
+          f"({', '.join(f'{ms_to_kmh(v):.1f}' for v in flagged_ref)} km/h)")
 
 
 def compare_rays(soil, track, train) -> None:
