@@ -33,7 +33,10 @@ Iteration (:meth:`EquivalentLinear.solve`)
    extrapolation if larger; after a single iteration, which measures no slope, 5× the step:
    :data:`SECANT_SLOPE_MAX`), so that the accepted moduli are within ``tolerance`` of the
    strain-compatible ones. The result is one more linear solution on the last (fixed-point)
-   moduli.
+   moduli. An attempt that another start follows (a warm start, a probe of step 5) stops
+   early when it creeps — its change of G shrinking by less than 5 % per iteration, too slowly
+   to reach the tolerance in the iterations left (:func:`_creeping`; near the fold of the
+   states, where the iteration passes the ghost of a vanished state) — as one not converged.
 5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
    and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
    peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
@@ -58,11 +61,16 @@ wavenumbers, none below its first: 40–50 % of the points of all log rows, the 
 the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`: within 0.3 % of every row in the
 strain amplitude on Ledsgaard at 70–200 km/h, where every third row linearly, until session
 10, was within 1 %), computed in two threads beside the moving solve
-(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`). Measured per
+(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`) by the blocked depth kernel of
+:mod:`rail_dyn.soil.depth_block` (:data:`BLOCKED_DEPTH_FIELDS`, since session 12: ×4.5 per point
+against the point function of ``soil_displacement``), the strain profiles two per inverse FFT
+(:data:`PAIRED_TRANSFORMS`). Measured per
 iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
 ≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
 directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
-about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
+about one iteration (benchmarks/bench_equivalent_linear.py prints the split; session 12 (same
+run, ``--reference``): the 50-speed sweep ×0.67 CPU-s with the blocked strips, the paired
+transforms and the creep stop, 218 iterations instead of 236, the peak-to-peak within 1e-9).
 
 Contact force and strains at depth
 ----------------------------------
