@@ -232,6 +232,14 @@ def main(argv: list[str]) -> None:
     compiled = getattr(el, "_max_shear_half_ranges", None)
     if compiled is not None:
         compiled(np.zeros((3, 1, 4)), el.HALF_RANGE_RTOL, el.HALF_RANGE_START)
+    # the blocked depth kernel of the strain strips (session 12; absent in older code, which
+    # this benchmark also times: the same-run base comparison)
+    import importlib
+    import importlib.util
+
+    if importlib.util.find_spec("rail_dyn.soil.depth_block") is not None:
+        warm = importlib.import_module("rail_dyn.soil.depth_block").warm_up
+        print(f"depth kernel load/compile outside the timing: {warm():.2f} s")
     phases = Phases()
     points0 = KERNEL_COUNTER.value
     t0, c0 = time.perf_counter(), time.process_time()

@@ -299,4 +299,17 @@ def depth_fields(profile: SoilProfile, k: np.ndarray, omega: np.ndarray,
     return out
 
 
-__all__ = ["depth_fields"]
+def warm_up() -> float:
+    """Load (or, on a checkout's first run, compile and cache: ~5–10 s) the compiled driver by
+    one tiny call, as :func:`rail_dyn.soil.kernel.warm_up`; returns the seconds it took."""
+    import time
+
+    from .layers import Layer
+
+    t0 = time.perf_counter()
+    p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
+    depth_fields(p, np.array([0.1, 0.2]), np.array([10.0, 20.0]), np.array([0.0, 1.5]))
+    return time.perf_counter() - t0
+
+
+__all__ = ["depth_fields", "warm_up"]
