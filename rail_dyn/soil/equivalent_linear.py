@@ -324,19 +324,36 @@ def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
                 np.pi / n0
         act = np.arange(n)
         best = 0.0
+        # the active samples' coordinates, contiguous (the first level reads every sample for
+        # every direction; the values are recomputed in the pruning pass below, the same
+        # arithmetic, rather than stored: a (directions × samples) array leaves the cache)
+        a0, a1, a2 = p[0].copy(), p[1].copy(), p[2].copy()
         while True:
             na = act.size
-            vals = np.empty((nd, na))
             hi, lo = np.empty(nd), np.empty(nd)
             for d in range(nd):
                 cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
                 t = 1.0 if scale[d] == 1.0 else 0.0
-                h, lw = -np.inf, np.inf
-                for m in range(na):
-                    j = act[m]
-                    v = cx * p[0, j] + sy * p[1, j] + t * p[2, j]
-                    vals[d, m] = v
-                    h, lw = max(h, v), min(lw, v)
+                # four independent running extremes (max/min are exact in any order): the
+                # loop is not bound by the latency of one compare chain
+                h0 = h1 = h2 = h3 = -np.inf
+                l0 = l1 = l2 = l3 = np.inf
+                m = 0
+                while m + 4 <= na:
+                    v0 = cx * a0[m] + sy * a1[m] + t * a2[m]
+                    v1 = cx * a0[m + 1] + sy * a1[m + 1] + t * a2[m + 1]
+                    v2 = cx * a0[m + 2] + sy * a1[m + 2] + t * a2[m + 2]
+                    v3 = cx * a0[m + 3] + sy * a1[m + 3] + t * a2[m + 3]
+                    h0, l0 = max(h0, v0), min(l0, v0)
+                    h1, l1 = max(h1, v1), min(l1, v1)
+                    h2, l2 = max(h2, v2), min(l2, v2)
+                    h3, l3 = max(h3, v3), min(l3, v3)
+                    m += 4
+                while m < na:
+                    v0 = cx * a0[m] + sy * a1[m] + t * a2[m]
+                    h0, l0 = max(h0, v0), min(l0, v0)
+                    m += 1
+                h, lw = max(max(h0, h1), max(h2, h3)), min(min(l0, l1), min(l2, l3))
                 hi[d], lo[d] = h, lw
                 best = max(best, h - lw)
             keep = np.zeros(nd, dtype=np.bool_)
@@ -354,10 +371,14 @@ def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
             for d in range(nd):
                 if keep[d]:
                     margin = 2.0 * scale[d] * R * 2.0 * math.sin(0.5 * half[d])
+                    cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
+                    t = 1.0 if scale[d] == 1.0 else 0.0
+                    top, bottom = hi[d] - margin, lo[d] + margin
                     for m in range(na):
-                        near[m] = near[m] or vals[d, m] >= hi[d] - margin \
-                            or vals[d, m] <= lo[d] + margin
+                        v = cx * a0[m] + sy * a1[m] + t * a2[m]
+                        near[m] = near[m] | (v >= top) | (v <= bottom)    # branch-free
             act = act[near]
+            a0, a1, a2 = a0[near], a1[near], a2[near]
             # split every interval kept into four of half the quarter width
             nt, ns, nh = np.empty(4 * nk), np.empty(4 * nk), np.empty(4 * nk)
             i = 0
