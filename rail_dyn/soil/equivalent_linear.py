@@ -68,9 +68,12 @@ against the point function of ``soil_displacement``), the strain profiles two pe
 iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
 ≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
 directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
-about one iteration (benchmarks/bench_equivalent_linear.py prints the split; session 12 (same
-run, ``--reference``): the 50-speed sweep ×0.67 CPU-s with the blocked strips, the paired
-transforms and the creep stop, 218 iterations instead of 236, the peak-to-peak within 1e-9).
+about one iteration (benchmarks/bench_equivalent_linear.py prints the split). Session 12, the
+50-speed sweep at load 3.5–5: ×0.57–0.66 CPU-s and ×0.62–0.76 wall against session 11's code
+run alternately from a second worktree; ×0.67–0.75 CPU-s against this code with the blocked
+strips, the paired transforms and the creep stop switched off in the same process
+(``--reference``); 218 iterations instead of 236, the peak-to-peak within 1e-9, the same
+speeds flagged with two states.
 
 Contact force and strains at depth
 ----------------------------------
