@@ -33,7 +33,10 @@ Iteration (:meth:`EquivalentLinear.solve`)
    extrapolation if larger; after a single iteration, which measures no slope, 5× the step:
    :data:`SECANT_SLOPE_MAX`), so that the accepted moduli are within ``tolerance`` of the
    strain-compatible ones. The result is one more linear solution on the last (fixed-point)
-   moduli.
+   moduli. An attempt that another start follows (a warm start, a probe of step 5) stops
+   early when it creeps — its change of G shrinking by less than 5 % per iteration, too slowly
+   to reach the tolerance in the iterations left (:func:`_creeping`; near the fold of the
+   states, where the iteration passes the ghost of a vanished state) — as one not converged.
 5. Two strain-compatible states can exist at one speed (Ledsgaard, X2000: between about 84.8
    and 88 km/h, a stiff state of ≈ 22 mm and the softened soil's own critical speed, ≈ 103 mm
    peak-to-peak). Near a jump between speeds a warm-started solve is iterated again from the
@@ -58,11 +61,19 @@ wavenumbers, none below its first: 40–50 % of the points of all log rows, the 
 the grid by a cubic spline (:data:`STRAIN_INTERPOLATION`: within 0.3 % of every row in the
 strain amplitude on Ledsgaard at 70–200 km/h, where every third row linearly, until session
 10, was within 1 %), computed in two threads beside the moving solve
-(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`). Measured per
+(:data:`PARALLEL_STRAINS`, :data:`STRAIN_THREADS`) by the blocked depth kernel of
+:mod:`rail_dyn.soil.depth_block` (:data:`BLOCKED_DEPTH_FIELDS`, since session 12: ×4.5 per point
+against the point function of ``soil_displacement``), the strain profiles two per inverse FFT
+(:data:`PAIRED_TRANSFORMS`). Measured per
 iteration (Ledsgaard, 185 km/h, coarse steps, session 9): the ray ≈ 25 %, the strain strips
 ≈ 35 %, the strain amplitudes ≈ 20 % (convex hulls; ≈ 3× less with the branch-and-bound over
 directions of session 10), the moving solve and the rest ≈ 20 %; the final "full" solve costs
-about one iteration (benchmarks/bench_equivalent_linear.py prints the split).
+about one iteration (benchmarks/bench_equivalent_linear.py prints the split). Session 12, the
+50-speed sweep at load 3.5–5: ×0.57–0.66 CPU-s and ×0.62–0.76 wall against session 11's code
+run alternately from a second worktree; ×0.67–0.75 CPU-s against this code with the blocked
+strips, the paired transforms and the creep stop switched off in the same process
+(``--reference``); 218 iterations instead of 236, the peak-to-peak within 1e-9, the same
+speeds flagged with two states.
 
 Contact force and strains at depth
 ----------------------------------
@@ -316,19 +327,36 @@ def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
                 np.pi / n0
         act = np.arange(n)
         best = 0.0
+        # the active samples' coordinates, contiguous (the first level reads every sample for
+        # every direction; the values are recomputed in the pruning pass below, the same
+        # arithmetic, rather than stored: a (directions × samples) array leaves the cache)
+        a0, a1, a2 = p[0].copy(), p[1].copy(), p[2].copy()
         while True:
             na = act.size
-            vals = np.empty((nd, na))
             hi, lo = np.empty(nd), np.empty(nd)
             for d in range(nd):
                 cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
                 t = 1.0 if scale[d] == 1.0 else 0.0
-                h, lw = -np.inf, np.inf
-                for m in range(na):
-                    j = act[m]
-                    v = cx * p[0, j] + sy * p[1, j] + t * p[2, j]
-                    vals[d, m] = v
-                    h, lw = max(h, v), min(lw, v)
+                # four independent running extremes (max/min are exact in any order): the
+                # loop is not bound by the latency of one compare chain
+                h0 = h1 = h2 = h3 = -np.inf
+                l0 = l1 = l2 = l3 = np.inf
+                m = 0
+                while m + 4 <= na:
+                    v0 = cx * a0[m] + sy * a1[m] + t * a2[m]
+                    v1 = cx * a0[m + 1] + sy * a1[m + 1] + t * a2[m + 1]
+                    v2 = cx * a0[m + 2] + sy * a1[m + 2] + t * a2[m + 2]
+                    v3 = cx * a0[m + 3] + sy * a1[m + 3] + t * a2[m + 3]
+                    h0, l0 = max(h0, v0), min(l0, v0)
+                    h1, l1 = max(h1, v1), min(l1, v1)
+                    h2, l2 = max(h2, v2), min(l2, v2)
+                    h3, l3 = max(h3, v3), min(l3, v3)
+                    m += 4
+                while m < na:
+                    v0 = cx * a0[m] + sy * a1[m] + t * a2[m]
+                    h0, l0 = max(h0, v0), min(l0, v0)
+                    m += 1
+                h, lw = max(max(h0, h1), max(h2, h3)), min(min(l0, l1), min(l2, l3))
                 hi[d], lo[d] = h, lw
                 best = max(best, h - lw)
             keep = np.zeros(nd, dtype=np.bool_)
@@ -346,10 +374,14 @@ def _max_shear_half_ranges(q: np.ndarray, rtol: float, n0: int) -> np.ndarray:
             for d in range(nd):
                 if keep[d]:
                     margin = 2.0 * scale[d] * R * 2.0 * math.sin(0.5 * half[d])
+                    cx, sy = scale[d] * math.cos(theta[d]), scale[d] * math.sin(theta[d])
+                    t = 1.0 if scale[d] == 1.0 else 0.0
+                    top, bottom = hi[d] - margin, lo[d] + margin
                     for m in range(na):
-                        near[m] = near[m] or vals[d, m] >= hi[d] - margin \
-                            or vals[d, m] <= lo[d] + margin
+                        v = cx * a0[m] + sy * a1[m] + t * a2[m]
+                        near[m] = near[m] | (v >= top) | (v <= bottom)    # branch-free
             act = act[near]
+            a0, a1, a2 = a0[near], a1[near], a2[near]
             # split every interval kept into four of half the quarter width
             nt, ns, nh = np.empty(4 * nk), np.empty(4 * nk), np.empty(4 * nk)
             i = 0
@@ -398,6 +430,7 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     are used (the moving table's "full" or "coarse" steps, without the midpoint refinement).
     With no ``depths`` only F is computed (by the surface kernel)."""
     from . import green
+    from .depth_block import depth_fields
     from .kernel import soil_displacement, surface_flexibility
 
     k_max = green.cutoff_wavenumber(coupling, sigma)
@@ -418,26 +451,36 @@ def _ray_strips(profile: SoilProfile, speed: float, k_rows: np.ndarray, depths: 
     wgt = green.coupling_weight(coupling, K[live], sigma)[:, None]
     pre = omega / np.pi * green.coupling_post_factor(coupling, k_rows, sigma)
 
-    from scipy.sparse import csr_matrix
-
-    row_of, col_of = np.nonzero(live)          # the live points in the order of K[live]
+    # the live points in the order of K[live]: row by row, each row's points contiguous
+    row_of, col_of = np.nonzero(live)
+    counts = live.sum(axis=1)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rows_live = counts > 0
+    wgt_live = wgt[:, 0]
 
     def strip(values: np.ndarray, w: np.ndarray) -> np.ndarray:
-        # Σ_j w_j g(ω_m s_j) per row m: a sparse (n_rows × n_live) matrix of the weights times
-        # the live values (n_live, n_z) — no dense (n_rows, n_s, n_z) array of zeros
-        M = csr_matrix((w[col_of] * wgt[:, 0], (row_of, np.arange(row_of.size))),
-                       shape=(K.shape[0], row_of.size))
-        return pre[None, :] * np.asarray(M @ values).T
+        # Σ_j w_j g(ω_m s_j) per row m of the live values (n_z, n_live): one sum over each
+        # row's contiguous points (np.add.reduceat), no dense (n_rows, n_s, n_z) array
+        out = np.zeros(values.shape[:-1] + (K.shape[0],), dtype=complex)
+        if row_of.size:
+            out[..., rows_live] = np.add.reduceat(values * (w[col_of] * wgt_live),
+                                                  starts[rows_live], axis=-1)
+        return pre * out
 
     if depths.size == 0:
-        surface = surface_flexibility(profile, K[live], w_live).zz[:, None]
+        surface = surface_flexibility(profile, K[live], w_live).zz[None, :]
         return {"F": strip(surface, w_zz)[0]}
-    disp = soil_displacement(profile, K[live], w_live, z)
-    return {"F": strip(disp.uz[:, :1], w_zz)[0],
-            "ezz": strip(disp.ezz[:, 1:], w_zz),
-            "exx": strip(disp.ehh[:, 1:], w_rr),
-            "eyy": strip(disp.ehh[:, 1:], w_tt),
-            "gxz": 1j * strip(disp.grz[:, 1:], w_rz)}
+    if BLOCKED_DEPTH_FIELDS:
+        # the fields of soil_displacement by the blocked evaluation (depth_block), (n_z, n_live)
+        uz, ezz, ehh, grz = depth_fields(profile, K[live], w_live, z)
+    else:
+        disp = soil_displacement(profile, K[live], w_live, z)
+        uz, ezz, ehh, grz = disp.uz.T, disp.ezz.T, disp.ehh.T, disp.grz.T
+    return {"F": strip(uz[:1], w_zz)[0],
+            "ezz": strip(ezz[1:], w_zz),
+            "exx": strip(ehh[1:], w_rr),
+            "eyy": strip(ehh[1:], w_tt),
+            "gxz": 1j * strip(grz[1:], w_rz)}
 
 
 def centreline_strains(profile: SoilProfile, speed: float, grid: Any, depths: ArrayLike, *,
@@ -488,7 +531,11 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     if by_ratio:
         with np.errstate(divide="ignore", invalid="ignore"):
             S = np.where(F != 0, S / F, 0.0)
-    k = grid.k
+    # beyond the coupling cut-off the strains are zero: the spline and the products on the
+    # wavenumbers up to it only (half of the moving grid's), zero-padded for the FFT
+    k_all = grid.k
+    n_live = int(np.searchsorted(k_all, k_max, side="right"))
+    k = k_all[:n_live]
     lk, lrows = np.log(np.clip(k, rows[0], rows[-1])), np.log(rows)
     if STRAIN_INTERPOLATION == "cubic" and rows.size >= 4:
         # not-a-knot cubic spline through the rows, all components at once (complex values)
@@ -504,12 +551,55 @@ def _strains_on_grid(grid: Any, rows: np.ndarray, strips: dict[str, np.ndarray],
     # speed line ω = −k_x v < 0 for k_x > 0: conjugate; γ_xz is odd in k_x (sign flip)
     sign = np.array([-1.0 if c == "gxz" else 1.0 for c in names])[:, None, None]
     on = np.conj(on) * sign
-    on[..., k > k_max] = 0.0
+    Y = on * np.asarray(spectrum)[..., :n_live]
+    if PAIRED_TRANSFORMS:
+        return CentrelineStrains(x=grid.x, depth=depths,
+                                 **dict(zip(names, _transform_pairs(grid, Y), strict=True)))
+    full = np.zeros(on.shape[1:-1] + k_all.shape, dtype=complex)
+
+    def transform(values: np.ndarray) -> np.ndarray:
+        full[..., :n_live] = values
+        return transform_profile(grid, full)
+
     # one inverse FFT per component (all depths): one batch of all four is slower (its
     # (4, n_z, n) work arrays fall out of the cache)
     return CentrelineStrains(x=grid.x, depth=depths,
-                             **{c: transform_profile(grid, on[i] * spectrum)
-                                for i, c in enumerate(names)})
+                             **{c: transform(Y[i]) for i, c in enumerate(names)})
+
+
+PAIRED_TRANSFORMS = True
+""":func:`_strains_on_grid` transforms the strain components two at a time, one complex inverse
+FFT for two real profiles (:func:`_transform_pairs`); False: one FFT per component
+(:func:`rail_dyn.solvers.grids.transform_profile`, until session 11)."""
+
+
+def _transform_pairs(grid: Any, Y: np.ndarray) -> list[np.ndarray]:
+    """:func:`rail_dyn.solvers.grids.transform_profile` of each ``Y[c]`` ((n_c, …, n_live) on
+    the first n_live ≤ N/2 wavenumbers of ``grid.k``, zero above), two components per complex
+    inverse FFT: the profile is r_j = (2N/L)·Re(h_j·ifft(Z)_j), Z = Y·e^{ik x₀} on the first N/2
+    bins, h_j = e^{iπj/N}; its bins k_m = (m + ½)Δk and −k_m are the FFT's bins m and N−1−m of
+    the same half-cell shift, so that X_m = ½(Z1_m + i·Z2_m), X_{N−1−m} = ½(Z̄1_m + i·Z̄2_m)
+    gives h·ifft(X)·(2N/L) = r1 + i·r2 (the two real profiles; a standard FFT identity, exact
+    to rounding: tests/soil/test_equivalent_linear.py::test_paired_transforms_equal_one_each)."""
+    from ..solvers.grids import _phase_factors, transform_profile
+
+    n = grid.n
+    shift, half_cell = _phase_factors(grid)
+    n_live = Y.shape[-1]
+    Z = Y * shift[:n_live]
+    scale = half_cell * (2.0 * n / grid.length)
+    out: list[np.ndarray] = []
+    for i in range(0, Y.shape[0] - 1, 2):
+        X = np.zeros(Y.shape[1:-1] + (n,), dtype=complex)
+        X[..., :n_live] = 0.5 * (Z[i] + 1j * Z[i + 1])
+        X[..., n - n_live:] = (0.5 * (np.conj(Z[i]) + 1j * np.conj(Z[i + 1])))[..., ::-1]
+        r = np.fft.ifft(X, axis=-1) * scale
+        out += [r.real, r.imag]
+    if Y.shape[0] % 2:
+        last = np.zeros(Y.shape[1:-1] + (n // 2,), dtype=complex)
+        last[..., :n_live] = Y[-1]
+        out.append(transform_profile(grid, last))
+    return out
 
 
 STRAIN_INTERPOLATION = "cubic"
@@ -521,6 +611,13 @@ spline is the more accurate on the same rows: on Ledsgaard's strain-compatible p
 spline is within 0.01 / 0.11 / 0.26 % at 70 / 185 / 200 km/h, where every third row linearly
 was within 0.11 / 0.99 / 0.57 % (tests/soil/test_equivalent_linear.py::
 test_cubic_strain_rows_match_every_row)."""
+
+
+BLOCKED_DEPTH_FIELDS = True
+""":func:`_ray_strips` evaluates the fields at depth by the blocked kernel of
+:mod:`rail_dyn.soil.depth_block` (×4.5 faster per point on Ledsgaard's split profile, the same
+fields to rounding); False: by :func:`rail_dyn.soil.kernel.soil_displacement` (the point
+function, until session 11; the test's and the benchmark's reference)."""
 
 
 RAY_MARGIN_ROWS = 6
@@ -623,13 +720,20 @@ class RayReceptance:
         # ill-conditioned knot pair to the spline
         omega = np.unique(np.asarray(omega, dtype=float))
         have = np.concatenate([self._w_rows, [math.inf]])
-        keep = []
-        for w in omega:
-            j = int(np.searchsorted(have, w))
-            near = min(abs(have[j] - w), abs(w - have[j - 1]) if j else math.inf)
-            if near > ROW_MERGE_REL * w and not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
-                keep.append(w)
-        omega = np.array(keep)
+        # the distance of each to the nearest row there (vectorised), then the greedy pass
+        # over the sorted candidates (a loop only where two of them are that close)
+        j = np.searchsorted(have, omega)
+        below = np.where(j > 0, omega - have[np.maximum(j - 1, 0)], math.inf)
+        far = np.minimum(np.abs(have[j] - omega), below) > ROW_MERGE_REL * omega
+        cand = omega[far]
+        if np.all(np.diff(cand) > ROW_MERGE_REL * cand[1:]):
+            omega = cand
+        else:
+            keep: list[float] = []
+            for w in cand:
+                if not (keep and w - keep[-1] <= ROW_MERGE_REL * w):
+                    keep.append(float(w))
+            omega = np.array(keep)
         if omega.size == 0 and self.ray is not None:
             return
         t = green.kernel_table(self.soil, omega, self._s, self.coupling, self.sigma, self.k_max)
@@ -637,8 +741,11 @@ class RayReceptance:
         parts = [np.vstack([old, getattr(t, c)]) for old, c in
                  zip(self._parts, ("zz", "rr", "tt", "rz"), strict=True)] if self._parts else \
             [t.zz, t.rr, t.tt, t.rz]
-        order = np.argsort(w)
-        self._w_rows, self._parts = w[order], [c[order] for c in parts]
+        if np.all(np.diff(w) > 0):       # new rows above the old ones: already in order
+            self._w_rows, self._parts = w, parts
+        else:
+            order = np.argsort(w)
+            self._w_rows, self._parts = w[order], [c[order] for c in parts]
         self._table = green.KernelTable(self._w_rows, self._s, *self._parts, k_max=self.k_max)
         self.ray = green.RayValues(self._table, self.speed, self.coupling, self.sigma)
         self.rows = self._w_rows / self.speed
@@ -999,6 +1106,39 @@ class EquivalentLinearSolution:
                                                  self.G, self.damping, strict=True)]
 
 
+CREEP_STOP = True
+"""An attempt that another start follows (a warm start, a probe of
+:meth:`EquivalentLinear._check_branch`) stops when it creeps (:func:`_creeping`); False: every
+attempt runs to ``max_iterations`` (until session 11)."""
+CREEP_MIN_ITERATIONS = 5
+CREEP_RATIO = 0.95
+""":func:`_creeping`: after at least :data:`CREEP_MIN_ITERATIONS`, the change of G called for
+shrank by less than 5 % in each of the last two iterations."""
+
+
+def _creeping(changes: Sequence[float], max_iterations: int, tolerance: float) -> bool:
+    """The iteration creeps: at least :data:`CREEP_MIN_ITERATIONS` done, the largest change of G
+    called for (SHAKE's change, :attr:`Iteration.max_change`) shrank in each of the last two
+    iterations, but by less than 5 % (a factor in [:data:`CREEP_RATIO`, 1]), and at the slower
+    of those two rates it would still exceed ``tolerance`` after the iterations left. Near the
+    fold of the strain-compatible states (Ledsgaard, X2000, 88.6 km/h: the stiff state just
+    vanished) an iteration from the stiff side creeps at 1–3 % per step past its ghost
+    (5.5, 4.8, 3.7, 3.6, 3.5 % …) and did not converge in 15 iterations, nor did the probe from
+    the small-strain moduli (… 5.2, 5.0, 4.8 %); the next start converged in 10."""
+    n = len(changes)
+    if n < max(CREEP_MIN_ITERATIONS, 3):
+        return False
+    c0, c1, c2 = changes[-3], changes[-2], changes[-1]
+    if not (c0 > 0 and c1 > 0):
+        return False
+    # shrinking, but slowly (a growing change is the accelerated step's overshoot, which the
+    # secant restart of _solve_from handles: Ledsgaard 88.6 km/h 3.6 → 12 → 24 % → converged)
+    rates = (c1 / c0, c2 / c1)
+    if not all(CREEP_RATIO <= r <= 1.0 for r in rates):
+        return False
+    return c2 * max(rates) ** (max_iterations - n) > tolerance
+
+
 def _predicted_start(solved: Mapping[float, np.ndarray], speed: float) -> np.ndarray | None:
     """Starting G/G_max at ``speed`` from the converged moduli of the speeds already solved:
     linear in speed (in ln G/G_max) through the two nearest, when they bracket ``speed`` or it
@@ -1217,7 +1357,8 @@ class EquivalentLinear:
                 starts.append(nearest)
         for s in starts:
             try:
-                sol = self._solve_from(soil, track, train, speed, start=s, **kw)
+                # another start follows (the small-strain moduli): a creeping attempt gives up
+                sol = self._solve_from(soil, track, train, speed, start=s, give_up=True, **kw)
             except EquivalentLinearError:
                 continue
             return self._check_branch(sol, s, solved, soil, track, train, speed, kw)
@@ -1300,8 +1441,9 @@ class EquivalentLinear:
         when it does not converge; the state it converges to is remembered for the next
         probe."""
         key = (soil, track, train, kw["coupling"], kw["f_max"])
+        # a probe only looks for another state: a creeping one gives up (as one not converged)
         if start is not None:
-            return self._solve_from(soil, track, train, speed, start=start, **kw)
+            return self._solve_from(soil, track, train, speed, start=start, give_up=True, **kw)
         v = float(speed)
         near = sorted((u for u in neighbours if u in cold and min(
             np.max(np.abs(np.log(cold[u]) - y)) for y in avoid) >= BRANCH_LOG),
@@ -1309,19 +1451,23 @@ class EquivalentLinear:
         other = None
         if near and PROBE_CONTINUATION:
             try:
-                other = self._solve_from(soil, track, train, speed, start=cold[near[0]], **kw)
+                other = self._solve_from(soil, track, train, speed, start=cold[near[0]],
+                                         give_up=True, **kw)
             except EquivalentLinearError:
                 other = None
         if other is None:
-            other = self._solve_from(soil, track, train, speed, start=None, **kw)
+            other = self._solve_from(soil, track, train, speed, start=None, give_up=True, **kw)
         with self._lock:
             self._cold.setdefault(key, {})[v] = other.modulus_ratio.copy()
         return other
 
     def _solve_from(self, soil: SoilProfile, track: Any, train: Any, speed: float, *,
                     coupling: str, f_max: float | None,
-                    start: Sequence[float] | None) -> EquivalentLinearSolution:
-        """One iteration from ``start`` (None: the small-strain moduli)."""
+                    start: Sequence[float] | None,
+                    give_up: bool = False) -> EquivalentLinearSolution:
+        """One iteration from ``start`` (None: the small-strain moduli). With ``give_up`` (an
+        attempt that another start follows, or a probe) a creeping iteration stops early
+        (:func:`_creeping`), raising :class:`EquivalentLinearError` as one not converged."""
         curves = self.layer_curves(soil)
         base, subs = self.split(soil)
         depth = np.array([s.mid for s in subs])
@@ -1400,6 +1546,14 @@ class EquivalentLinear:
                     peak_strain=peak, effective_strain=gamma, modulus_ratio=ratio.copy(),
                     G=G_max * ratio, G_max=G_max, damping=eta.copy(), mean_stress=sigma_m,
                     iterations=tuple(iterations), strain_measure=self.strain_measure)
+            if give_up and CREEP_STOP and _creeping([it.max_change for it in iterations],
+                                                    self.max_iterations, self.tolerance):
+                hist = [it.max_change for it in iterations]
+                raise EquivalentLinearError(
+                    f"strain-compatible iteration creeping at {speed:.4g} m/s after "
+                    f"{len(hist)} iterations (largest change of G per iteration: "
+                    + ", ".join(f"{h:.1%}" for h in hist) + "): stopped, the next start "
+                    "follows", hist)
             ratio = np.clip(ratio + step, RATIO_FLOOR, 1.0)
             eta = self._eta_for(ratio, sub_curves, sigma_m, eta_site, xi0)
         hist = [it.max_change for it in iterations]
