@@ -55,6 +55,7 @@ from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibi
 from .layers import SoilProfile
 from .ray_spline import not_a_knot_spline, strip_values
 from .strip_sums import segment_weight_stack, strip_sums
+from .table_ops import fill_table, live_ends, live_wavenumbers, row_sums
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -156,7 +157,10 @@ def coupling_post_factor(coupling: str, kx: ArrayLike, sigma: float) -> np.ndarr
 
 @dataclass(frozen=True)
 class KernelTable:
-    """g_c(s_j, ω_m) = G_c(ω_m s_j, ω_m)·W(ω_m s_j) for c = zz, rr, tt, rz; arrays (n_ω, n_s)."""
+    """g_c(s_j, ω_m) = G_c(ω_m s_j, ω_m)·W(ω_m s_j) for c = zz, rr, tt, rz; arrays (n_ω, n_s).
+
+    ``ends`` (n_ω,) int: row m is 0 from column ``ends[m]`` on (k = ω_m·s_j > k_max there; the
+    live points of a row are a prefix because s increases); None: computed on first use."""
 
     omega: np.ndarray
     s: np.ndarray
@@ -165,27 +169,37 @@ class KernelTable:
     tt: np.ndarray
     rz: np.ndarray
     k_max: float
+    ends: np.ndarray | None = None
+
+    def live_ends(self) -> np.ndarray:
+        """:attr:`ends` (computed from ω, s and k_max, and kept, for a table built without)."""
+        if self.ends is None:
+            ends = live_ends(self.omega, self.s, self.k_max)
+            ends.setflags(write=False)
+            object.__setattr__(self, "ends", ends)  # a derived, immutable field
+        return self.ends
 
 
 def kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, coupling: str,
                  sigma: float, k_max: float,
                  omega_eval: np.ndarray | None = None) -> KernelTable:
     """The table on k = ω_m·s_j (ω_m real, > 0); the kernel is evaluated at ``omega_eval``
-    (default ω_m; complex ω_m − iε for the finite solver's exponential window)."""
-    n_w, n_s = omega.size, s.size
-    K = omega[:, None] * s[None, :]
-    live = K <= k_max
-    kk = K[live]
-    w_at = omega if omega_eval is None else omega_eval
-    ww = np.broadcast_to(w_at[:, None], K.shape)[live]
+    (default ω_m; complex ω_m − iε for the finite solver's exponential window).
+
+    The live points (k ≤ k_max, a prefix of each row) are gathered and the table is filled by
+    the compiled passes of :mod:`rail_dyn.soil.table_ops`: the same values as the NumPy
+    boolean-mask form, bit for bit (tests/soil/test_table_ops.py)."""
+    omega = np.asarray(omega, dtype=float)
+    s = np.asarray(s, dtype=float)
+    ends = live_ends(omega, s, k_max)
+    kk = live_wavenumbers(omega, s, ends)
+    w_at = omega if omega_eval is None else np.asarray(omega_eval)
+    ww = np.repeat(w_at, ends)
     f = surface_flexibility(profile, kk, ww)
     wgt = coupling_weight(coupling, kk, sigma)
-    comps = []
-    for name in ("zz", "rr", "tt", "rz"):
-        arr = np.zeros((n_w, n_s), dtype=complex)
-        arr[live] = getattr(f, name) * wgt
-        comps.append(arr)
-    return KernelTable(omega, s, *comps, k_max=k_max)
+    comps = [fill_table(getattr(f, name), wgt, ends, s.size) for name in ("zz", "rr", "tt", "rz")]
+    ends.setflags(write=False)
+    return KernelTable(omega, s, *comps, k_max=k_max, ends=ends)
 
 
 def refine_slowness_grid(profile: SoilProfile, s: np.ndarray, omegas: np.ndarray, coupling: str,
@@ -435,15 +449,13 @@ class RayValues:
                 for c in ("zz", "rr", "tt", "rz"):
                     if tab is getattr(t, c) and c in self._products:
                         return self._products[c]
-                # the weights only when a product was not prepared (ray_values_batch)
-                if self._weights is None:
-                    self._weights = segment_weights(t.s, 1.0 / self.speed)
-                w = self._weights[i]
+                # a speed not prepared by ray_values_batch: Σ_j g_j w_j row by row, compiled
+                # and GIL-free (NumPy's `@` keeps the GIL for an output this short: < 500
+                # elements), each row only up to its live prefix (table_ops.row_sums)
                 out = np.zeros(t.omega.size, complex)
-                # a ~1e6-element matrix-vector product: a multi-threaded BLAS only adds
-                # scheduling latency here (×10 on a busy 2-core machine), so run it on one thread
-                with _single_thread_blas():
-                    out[:m] = tab[:m, j:] @ w.astype(complex)
+                rows = min(m, t.omega.size)
+                out[:rows] = row_sums(np.ascontiguousarray(tab), t.live_ends(), j,
+                                      self._weights[i], rows)
                 return out
 
             if name == "zz":
