@@ -55,7 +55,6 @@ from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibi
 from .layers import SoilProfile
 from .ray_spline import not_a_knot_spline, strip_values
 from .strip_sums import segment_weight_stack, strip_sums
-from .table_ops import fill_table, live_ends, live_wavenumbers, row_sums
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -65,6 +64,7 @@ from .table_grids import (
     moving_frequency_grid,
     slowness_grid,
 )
+from .table_ops import fill_table, live_ends, live_wavenumbers, row_sums
 
 __all__ = ["StripFlexibility", "NodalFlexibility", "strip_flexibility",
            "strip_flexibility_on_ray", "nodal_flexibility", "nodal_flexibility_hankel",

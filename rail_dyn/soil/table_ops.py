@@ -1,4 +1,4 @@
-"""Compiled, GIL-free passes over a moving-solver kernel table (:class:`rail_dyn.soil.green.KernelTable`).
+"""Compiled, GIL-free passes over a moving-solver kernel table (green.KernelTable).
 
 A table row m holds g_c(s_j, ω_m) on the slowness grid; the points with k = ω_m·s_j > k_max
 (beyond the coupling cut-off) are exact zeros. Because s increases along a row, the live points
@@ -97,9 +97,11 @@ def fill_table(values: np.ndarray, weight: np.ndarray, ends: np.ndarray,
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
 def _row_sums(tab: np.ndarray, ends: np.ndarray, j0: int, w: np.ndarray,
               out: np.ndarray) -> None:  # pragma: no cover - compiled
+    # reassociation lets LLVM split each row's sum over SIMD lanes (as a BLAS kernel does);
+    # no other fast-math assumption (inf and NaN keep their meaning)
     for m in range(out.size):
         stop = min(ends[m] - j0, w.size)
         re = 0.0
