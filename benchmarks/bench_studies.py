@@ -164,6 +164,68 @@ def _phases(s: st.Study, n: int) -> None:
         print(f"    {label:38s} {1e3 * spent.get(label, 0.0) / len(cases):6.1f} ms per case")
 
 
+def _schedstat() -> tuple[float, float] | None:
+    """(seconds on a CPU, seconds runnable but waiting for one) of the calling thread (Linux
+    /proc/self/task/<tid>/schedstat), or None where the kernel does not provide it."""
+    import threading
+
+    try:
+        with open(f"/proc/self/task/{threading.get_native_id()}/schedstat") as f:
+            run_ns, wait_ns, _ = (int(x) for x in f.read().split())
+    except (OSError, ValueError):
+        return None
+    return run_ns / 1e9, wait_ns / 1e9
+
+
+def _thread_split(s: st.Study, n: int, n_threads: int = 2) -> None:
+    """What keeps ``n_threads`` study threads from both computing: ``n`` cases of ``s`` on that
+    many threads set up as the ThreadExecutor sets them up, and per thread its wall time split
+    into on-CPU, runnable-but-waiting (the machine's other load) and *blocked* (sleeping: the
+    GIL held by the other thread, or a lock) — per case."""
+    import threading
+
+    from rail_dyn.cache import CACHE
+    from rail_dyn.executors import small_pages
+    from rail_dyn.soil.green import one_blas_thread
+    from rail_dyn.soil.kernel import use_one_kernel_thread
+
+    if _schedstat() is None:
+        print("  thread split: no /proc/self/task/<tid>/schedstat here")
+        return
+    cases = list(s.cases()[::max(s.n_cases // n, 1)][:n])
+    CACHE.clear()
+    lock = threading.Lock()
+    rows: list[tuple[int, float, float, float]] = []
+
+    def worker() -> None:
+        use_one_kernel_thread()
+        done = 0
+        t0, (r0, q0) = time.perf_counter(), _schedstat()
+        while True:
+            with lock:
+                if not cases:
+                    break
+                case = cases.pop()
+            st.compute_case(case)
+            done += 1
+        wall, (r1, q1) = time.perf_counter() - t0, _schedstat()
+        rows.append((done, wall, r1 - r0, q1 - q0))
+
+    with small_pages(), one_blas_thread():
+        threads = [threading.Thread(target=worker) for _ in range(n_threads)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    print(f"  thread split, {n} cases on {n_threads} threads (ms per case: on-CPU / blocked on "
+          f"the GIL or a lock / runnable, waiting for a core)  [{load()}]")
+    for i, (done, wall, run, queued) in enumerate(rows):
+        blocked = max(wall - run - queued, 0.0)
+        k = max(done, 1)
+        print(f"    thread {i}: {done} cases, {1e3 * run / k:.1f} / {1e3 * blocked / k:.1f} / "
+              f"{1e3 * queued / k:.1f}; blocked {blocked / wall:.0%} of its wall time")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=200)
@@ -173,6 +235,9 @@ def main() -> None:
                     help="cases checked against a 1 km/h scan (~2 CPU-s each)")
     ap.add_argument("--phase-cases", type=int, default=20,
                     help="cases run once more on one thread with per-phase timers (0: none)")
+    ap.add_argument("--thread-cases", type=int, default=40,
+                    help="cases run once more on 2 threads with a per-thread wall-time split "
+                         "(0: none)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     from rail_dyn.cache import CACHE
@@ -207,6 +272,8 @@ def main() -> None:
     _check_against_scans(study(args.cases, "full"), tables["full"], args.scan_cases)
     if args.phase_cases:
         _phases(study(args.cases, "full"), args.phase_cases)
+    if args.thread_cases:
+        _thread_split(study(args.cases, "full"), args.thread_cases)
 
     if not args.skip_dask:
         from distributed import Client, LocalCluster
