@@ -174,9 +174,8 @@ class KernelTable:
     def live_ends(self) -> np.ndarray:
         """:attr:`ends` (computed from ω, s and k_max, and kept, for a table built without)."""
         if self.ends is None:
-            ends = live_ends(self.omega, self.s, self.k_max)
-            ends.setflags(write=False)
-            object.__setattr__(self, "ends", ends)  # a derived, immutable field
+            # a derived field (writable like the table's arrays: one compiled signature)
+            object.__setattr__(self, "ends", live_ends(self.omega, self.s, self.k_max))
         return self.ends
 
 
@@ -198,7 +197,6 @@ def kernel_table(profile: SoilProfile, omega: np.ndarray, s: np.ndarray, couplin
     f = surface_flexibility(profile, kk, ww)
     wgt = coupling_weight(coupling, kk, sigma)
     comps = [fill_table(getattr(f, name), wgt, ends, s.size) for name in ("zz", "rr", "tt", "rz")]
-    ends.setflags(write=False)
     return KernelTable(omega, s, *comps, k_max=k_max, ends=ends)
 
 

@@ -781,15 +781,19 @@ def use_one_kernel_thread() -> None:
 
 def warm_up() -> float:
     """Load (or, on a machine's first run, compile and cache) the kernel's one compiled entry
-    point (:func:`_run`, one signature for every mode) by one tiny call; returns the seconds it
+    point (:func:`_run`, one signature for every mode) by one tiny call, and the table passes
+    of :mod:`rail_dyn.soil.table_ops`; returns the seconds it
     took. The JIT cost is paid once per machine (numba's disk cache next to this module); each
     new process then pays only the cache load (~0.5 s). ``panel serve app.py --warm`` calls it
     once at start-up."""
     import time
 
+    from .table_ops import warm_up as warm_table_ops
+
     t0 = time.perf_counter()
     p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
     surface_flexibility(p, np.linspace(0.01, 1.0, 2), 10.0)
+    warm_table_ops()  # the table's compiled fill and ray sums (rail_dyn.soil.table_ops)
     return time.perf_counter() - t0
 
 

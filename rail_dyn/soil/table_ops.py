@@ -121,3 +121,13 @@ def row_sums(tab: np.ndarray, ends: np.ndarray, j0: int, w: np.ndarray,
     out = np.empty(int(n_rows), dtype=complex)
     _row_sums(tab, ends, int(j0), np.ascontiguousarray(w, dtype=float), out)
     return out
+
+
+def warm_up() -> None:
+    """Load (or on a machine's first run compile and cache) these passes by tiny calls, so that
+    the first table of a process does not pay it (:func:`rail_dyn.soil.kernel.warm_up`)."""
+    omega, s = np.array([1.0, 2.0]), np.array([0.5, 1.0, 1.5])
+    ends = live_ends(omega, s, 2.0)
+    k = live_wavenumbers(omega, s, ends)
+    tab = fill_table(k.astype(complex), np.ones(k.size), ends, s.size)
+    row_sums(tab, ends, 0, np.ones(s.size), omega.size)
