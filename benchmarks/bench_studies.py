@@ -14,12 +14,22 @@ Beside each in-process figure: CPU-s and system CPU-s per case and the cores kep
 soil table, its slowness grid, resonance seeds, batched ray products, the per-speed solves and
 their inverse FFTs).
 
+Then (``--thread-cases``) the parallel efficiency: cases once more on 2 threads, each thread's
+wall time split into on-CPU, blocked (the GIL held by the other thread, or a lock) and waiting
+for a core (the machine's other load), from /proc/self/task/<tid>/schedstat.
+
+Session 12, H10d: NumPy's ``@`` keeps the GIL when its output has < 500 elements, so each
+unprepared speed's four ray sums (one value per table row, ~500 rows) serialised the two
+threads; they and the table fill are now compiled GIL-free loops (rail_dyn.soil.table_ops).
+Load 4–8, alternating runs of the same 40 cases: blocked 7–23 → 1.5–5 ms per case, CPU per
+case on 2 threads 128–130 → 114–120 ms; tables equal to 1e-12 (DAF maxima to 2e-14).
+
 Session 11, H10b (same run as the branch's start 0e8b2e0, load 6–8, so wall is meaningless):
 full table 0.179 → 0.131 CPU-s per case, coarse 0.103 → 0.070; 32.2 → 30.1 solves per case;
 5 cases within 0.03 % of their 1 km/h scans.
 
 Run: ``.venv/bin/python benchmarks/bench_studies.py [--cases N] [--skip-dask] [--skip-report]
-[--scan-cases N] [--phase-cases N]``
+[--scan-cases N] [--phase-cases N] [--thread-cases N]``
 (N is rounded to a multiple of 10).
 """
 
