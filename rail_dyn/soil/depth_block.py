@@ -30,8 +30,6 @@ fields of :class:`rail_dyn.soil.kernel.SoilDisplacement`): ``uz``, ``ezz`` = ∂
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -51,14 +49,12 @@ from .kernel import (
     _NUS,
     _TRIG_ARG_MAX,
     _UB,
-    _W,
-    _W2,
     BLOCK,
     KERNEL_COUNTER,
-    STATIC_RATIO,
     _add,
     _basis,
     _block_halfspace,
+    _block_load,
     _block_medium,
     _coldiag,
     _cos_sin,
@@ -154,6 +150,15 @@ def _amplitudes(nb: np.uint64, last: bool, W: np.ndarray, S: np.ndarray, s0: np.
 
 
 @njit(**_JIT)
+def _decay(nu_re: float, nu_im: float, x: float) -> complex:
+    """exp(−ν·x) for ν = ``nu_re`` + i ``nu_im`` (1/m) and x ≥ 0 (m), by the kernel's
+    branch-free exponential and cos/sin series (valid while |ν_im·x| ≤ ``_TRIG_ARG_MAX``)."""
+    m = _exp_neg(nu_re * x)
+    c, s = _cos_sin(nu_im * x)
+    return complex(m * c, -m * s)
+
+
+@njit(**_JIT)
 def _fields_at(nb: np.uint64, last: bool, zeta: float, rest: float, W: np.ndarray,
                S: np.ndarray, s0: np.uint64, AB: np.ndarray, E: np.ndarray) -> None:
     """The fields (uz, ezz, ehh, grz) at ``zeta`` m below the layer's top (``rest`` = h − ζ
@@ -161,22 +166,14 @@ def _fields_at(nb: np.uint64, last: bool, zeta: float, rest: float, W: np.ndarra
     for p in range(nb):
         nur, nui = S[s0 + _S_NUP + p], S[s0 + _S_NUP + _UB + p]
         nsr, nsi = S[s0 + _S_NUS + p], S[s0 + _S_NUS + _UB + p]
-        m = _exp_neg(nur * zeta)
-        c, s = _cos_sin(nui * zeta)
-        dp = complex(m * c, -m * s) * _get(AB, _A0, p)
-        m = _exp_neg(nsr * zeta)
-        c, s = _cos_sin(nsi * zeta)
-        ds = complex(m * c, -m * s) * _get(AB, _A1, p)
+        dp = _decay(nur, nui, zeta) * _get(AB, _A0, p)
+        ds = _decay(nsr, nsi, zeta) * _get(AB, _A1, p)
         if last:
             up = 0j
             us = 0j
         else:
-            m = _exp_neg(nur * rest)
-            c, s = _cos_sin(nui * rest)
-            up = complex(m * c, -m * s) * _get(AB, _B0, p)
-            m = _exp_neg(nsr * rest)
-            c, s = _cos_sin(nsi * rest)
-            us = complex(m * c, -m * s) * _get(AB, _B1, p)
+            up = _decay(nur, nui, rest) * _get(AB, _B0, p)
+            us = _decay(nsr, nsi, rest) * _get(AB, _B1, p)
         _put(E, np.uint64(0), p, dp)
         _put(E, np.uint64(2 * BLOCK), p, ds)
         _put(E, np.uint64(4 * BLOCK), p, up)
@@ -233,15 +230,7 @@ def _depth_fields(k: np.ndarray, w: np.ndarray, z: np.ndarray, layer_of: np.ndar
     E = np.empty(8 * BLOCK)
     for i0 in range(0, n_points, BLOCK):
         nb = np.uint64(min(BLOCK, n_points - i0))
-        for p in range(nb):          # the kinematic floor of kernel._block
-            kk = k[i0 + np.int64(p)]
-            wc = w[i0 + np.int64(p)]
-            floor = STATIC_RATIO * kk * cs_max
-            aw = math.sqrt(wc.real * wc.real + wc.imag * wc.imag)
-            wk = wc if aw >= floor else (floor * (wc * (1.0 / aw)) if aw > 0 else floor + 0j)
-            W[_K + p] = kk
-            _put(W, _W, p, wc)
-            _put(W, _W2, p, wk * wk)
+        _block_load(k, w, i0, nb, cs_max, W)
         for j in range(n - 1, -1, -1):
             _block_medium(nb, mu0[j], nu[j], rho[j], eta[j], h[j], j < n - 1, viscous, W)
             s0 = np.uint64(j) * _LAYER

@@ -516,13 +516,12 @@ def _block_layer(nb: np.uint64, stiffness: bool, m0: float, W: np.ndarray) -> No
 
 
 @njit(**_JIT)
-def _block(mode: int, k: np.ndarray, w: np.ndarray, i0: int, n_block: int, h: np.ndarray,
-           mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
-           cs_max: float, W: np.ndarray, out: np.ndarray) -> None:
-    """The surface modes (FLEXIBILITY, STIFFNESS) of :func:`_point` for the ``n_block ≤ BLOCK``
-    points ``i0 …``: the same algebra, stage by stage over the block (see :data:`BLOCK`)."""
-    n = h.size
-    nb = np.uint64(n_block)
+def _block_load(k: np.ndarray, w: np.ndarray, i0: int, nb: np.uint64, cs_max: float,
+                W: np.ndarray) -> None:
+    """Load the points ``i0 … i0 + nb − 1`` into the block scratch ``W``: k (rad/m), ω (rad/s)
+    and the ω² of the wave numbers, with ω raised to the kinematic floor
+    ``STATIC_RATIO · k · c_S,max`` in modulus (as :func:`_point`) so that the static limit stays
+    well conditioned."""
     for p in range(nb):
         kk = k[i0 + np.int64(p)]
         wc = w[i0 + np.int64(p)]
@@ -532,6 +531,17 @@ def _block(mode: int, k: np.ndarray, w: np.ndarray, i0: int, n_block: int, h: np
         W[_K + p] = kk
         _put(W, _W, p, wc)
         _put(W, _W2, p, wk * wk)
+
+
+@njit(**_JIT)
+def _block(mode: int, k: np.ndarray, w: np.ndarray, i0: int, n_block: int, h: np.ndarray,
+           mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray, viscous: bool,
+           cs_max: float, W: np.ndarray, out: np.ndarray) -> None:
+    """The surface modes (FLEXIBILITY, STIFFNESS) of :func:`_point` for the ``n_block ≤ BLOCK``
+    points ``i0 …``: the same algebra, stage by stage over the block (see :data:`BLOCK`)."""
+    n = h.size
+    nb = np.uint64(n_block)
+    _block_load(k, w, i0, nb, cs_max, W)
     for j in range(n - 1, -1, -1):
         _block_medium(nb, mu0[j], nu[j], rho[j], eta[j], h[j], j < n - 1, viscous, W)
         if j == n - 1:
