@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import sys
@@ -75,7 +76,9 @@ def load() -> str:
 
 
 def stats(xs: list[float], unit: str = "s", scale: float = 1.0, digits: int = 2) -> str:
-    """'median X, p95 Y' of ``xs``."""
+    """'median X, p95 Y' of ``xs`` ('–' without any, e.g. ``--edits 0``)."""
+    if not xs:
+        return "–"
     return (f"median {statistics.median(xs) * scale:.{digits}f} {unit}, "
             f"p95 {p95(xs) * scale:.{digits}f} {unit}")
 
@@ -197,7 +200,7 @@ def main() -> None:
             print(f"layer edit → soil table ready (server): {stats(table_s)}")
             print(f"layer edit → first pane:  {stats(first_s)}")
             print(f"layer edit → every pane:  {stats(every_s)}; server "
-                  f"{statistics.median(edit_cpu):.1f} CPU-s per edit")
+                  f"{statistics.median(edit_cpu) if edit_cpu else math.nan:.1f} CPU-s per edit")
             print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
             print(f"  of which (server wall): critical-speed estimates {stats(crit_s)}; "
                   f"dispersion map {stats(map_s)} (computed beside them)")

@@ -28,7 +28,7 @@ from . import compute
 from .state import DashboardState
 from .store import DataStore
 from .views.animation import AnimationView
-from .views.base import StoreView, session_dispatcher
+from .views.base import StoreView, session_deferrer, session_dispatcher
 from .views.exports import ExportsCard
 from .views.ground import GroundView
 from .views.headline import HeadlineView
@@ -148,7 +148,7 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     if first:  # fill the shared cache for the default site as soon as the server starts
         compute.EXECUTOR.submit(warm)
     store = DataStore(state or DashboardState(), autostart=False,
-                      dispatch=session_dispatcher())
+                      dispatch=session_dispatcher(), defer=session_deferrer())
     with SESSIONS_LOCK:
         SESSIONS[id(store)] = store
     sidebar = [cls(store=store) for cls in SIDEBAR]

@@ -390,6 +390,7 @@ class DataStore(param.Parameterized):
 
     def __init__(self, state: Any = None, *, executor: Any = None, autostart: bool = True,
                  dispatch: Callable[[Callable[[], None]], None] | None = None,
+                 defer: Callable[[Callable[[], None]], None] | None = None,
                  **params: Any) -> None:
         from .compute import EXECUTOR
         from .state import DashboardState
@@ -398,6 +399,10 @@ class DataStore(param.Parameterized):
         self._executor = executor or EXECUTOR
         self.dispatch = dispatch or run_now
         """``dispatch(fn)``: run ``fn`` on the session thread (views publishing from workers)."""
+        self.defer = defer or run_now
+        """``defer(fn)``: run ``fn`` on the session thread after the event being handled
+        (served: the next turn of its event loop; see :meth:`soon`)."""
+        self._soon: dict[Callable[[], None], None] = {}
         self._lock = threading.RLock()
         self._token = 0
         self._job: tuple[Inputs, bool] | None = None
@@ -427,6 +432,25 @@ class DataStore(param.Parameterized):
             self.submit(self.state.inputs)
 
     # ------------------------------------------------------------------ session thread
+    def soon(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` (called on the session thread) once after the event being handled, with
+        every other ``fn`` asked for meanwhile (an equal one once): the views' "updating…"
+        marks of a new submission. Served, the submission's worker has started by then, so
+        the marks no longer delay its computation; without a server: at once."""
+        first = not self._soon
+        self._soon[fn] = None
+        if first:
+            self.defer(self._run_soon)
+
+    def _run_soon(self) -> None:
+        while self._soon:
+            fns, self._soon = list(self._soon), {}
+            for fn in fns:
+                try:
+                    fn()
+                except Exception:  # one failed mark must not keep the others from the page
+                    log.exception("a deferred view update failed")
+
     def _update(self, token: int | None = None, **values: Any) -> None:
         """Set public parameters on the session thread (``dispatch``); with ``token``, only
         if no newer submission has arrived by the time it runs there."""

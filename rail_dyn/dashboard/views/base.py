@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import html
 import logging
+import threading
 import weakref
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 import panel as pn
 import param
 from panel.io.state import set_curdoc
+from panel.models import HTML as HTMLModel
 
 from ..store import CaseResult, DataStore, run_now
 
@@ -94,26 +96,68 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
     if doc is None or doc.session_context is None:
         return run_now
     doc_ref = weakref.ref(doc)
+    session_thread = threading.get_ident()  # create_app runs on the session's thread
 
     def dispatch(fn: Callable[[], None]) -> None:
         session_doc = doc_ref()
         if session_doc is None or session_doc.session_context is None:
             return  # the session is gone: nobody to show the change to
+
         def held() -> None:
             # One publication changes many views; HoloViews freezes the document's model graph
             # around each plot update, and each unfreeze walks every model of the page (about
             # 100 ms apiece here). One outer freeze leaves at most one walk per publication,
-            # and none when the graph did not change (a speed change). Only the freeze:
-            # ``pn.io.hold`` would also change how the events are dispatched (inside a
-            # widget callback it sends them at once, ``unlocked``), and with it a slider
-            # handle could end on another speed than the one computed.
+            # and none when the graph did not change (a speed change).
             with graph_freeze(session_doc):
                 fn()
 
+        def batched() -> None:
+            # Queued from a worker (a publication): its events go to the page as one message
+            # at the end (``pn.io.hold``, policy "combine"). Without it each pane's change is
+            # a message of its own (~40 per slider move, 3–7 ms of session thread each to
+            # serialise). Not for ``fn`` run at once inside a widget callback: there the
+            # hold would send the events at once (``unlocked``), and with it a slider handle
+            # could end on another speed than the one computed.
+            with pn.io.hold(session_doc):
+                held()
+
         with set_curdoc(session_doc):
-            pn.state.execute(held, schedule="auto")
+            if threading.get_ident() == session_thread:
+                pn.state.execute(held, schedule="auto")
+            else:
+                pn.state.execute(batched, schedule=True)
 
     return dispatch
+
+
+def session_deferrer() -> Callable[[Callable[[], None]], None]:
+    """``defer(fn)``: run ``fn`` on the current session's thread *after* the event being handled
+    (served: the next turn of the document's event loop, ``Document.add_next_tick_callback``;
+    without a session: at once).
+
+    The store hands a submission to its worker before the views mark their panes
+    "updating…" (:meth:`~rail_dyn.dashboard.store.DataStore.soon`): the marks then overlap the
+    computation instead of delaying its start (they cost ~1 ms per pane on the session
+    thread). Like :func:`session_dispatcher` it holds the document weakly, and the marks of
+    one turn go to the page in one message (``pn.io.hold``: they only set text and styles,
+    no new models)."""
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return run_now
+    doc_ref = weakref.ref(doc)
+
+    def defer(fn: Callable[[], None]) -> None:
+        session_doc = doc_ref()
+        if session_doc is None or session_doc.session_context is None:
+            return
+
+        def held() -> None:
+            with set_curdoc(session_doc), graph_freeze(session_doc), pn.io.hold(session_doc):
+                fn()
+
+        session_doc.add_next_tick_callback(held)
+
+    return defer
 
 
 def freshness(store: DataStore, shown: CaseResult | None) -> str:
@@ -129,14 +173,49 @@ def freshness(store: DataStore, shown: CaseResult | None) -> str:
     return "current"
 
 
+class TagPane(pn.viewable.Viewer):
+    """A line of HTML whose Bokeh model (Panel's own ``HTML`` model, the one an HTML pane
+    draws with) has its ``text`` set directly.
+
+    A freshness tag changes twice per slider move on each of a dozen panes. Through Panel's
+    HTML pane every change re-derives the pane's whole property set (design modifiers, new
+    stylesheet models) and goes to the page as its own message with them (2–4 ms of session
+    thread each, more with the message); setting the model's ``text`` sends that one
+    property (~0.02 ms). Panel's model, not Bokeh's ``Div``: in the browser a ``Div``'s new
+    text re-runs the layout of the whole page (BokehJS ``LayoutDOMView.rerender``, ~20 ms
+    each here), Panel's sets the element's ``innerHTML`` only. ``object`` reads and sets the
+    HTML, as on an HTML pane (the model holds it escaped, as Panel's pane sends it)."""
+
+    def __init__(self, text: str, *, css_classes: list[str], margin: Any = (0, 5),
+                 sizing_mode: str = "stretch_width") -> None:
+        super().__init__()
+        self._text = text
+        self.model = HTMLModel(text=html.escape(text), css_classes=list(css_classes),
+                               margin=margin, sizing_mode=sizing_mode)
+        self._pane = pn.pane.Bokeh(self.model, margin=margin, sizing_mode=sizing_mode)
+
+    @property
+    def object(self) -> str:
+        """The HTML shown."""
+        return self._text
+
+    @object.setter
+    def object(self, text: str) -> None:
+        if text != self._text:  # unchanged text sends nothing to the page
+            self._text = text
+            self.model.text = html.escape(text)
+
+    def __panel__(self) -> Any:
+        return self._pane
+
+
 class PaneFrame:
     """A result pane with its freshness tag; ``layout`` goes into the page."""
 
     def __init__(self, name: str, content: Any, **layout: Any) -> None:
         self.name = name
         self.shown: CaseResult | None = None
-        self.tag = pn.pane.HTML(self._tag_html("empty"), margin=(0, 5),
-                                css_classes=["rd-fp-pane"], sizing_mode="stretch_width")
+        self.tag = TagPane(self._tag_html("empty"), css_classes=["rd-fp-pane"])
         self.layout = pn.Column(self.tag, content, css_classes=[f"rd-pane-{name}"], **layout)
 
     def _tag_html(self, state: str) -> str:
@@ -153,9 +232,7 @@ class PaneFrame:
         state = freshness(store, self.shown)
         if not on_screen and state in ("updating", "empty", "coarse"):
             state = "pending"
-        text = self._tag_html(state)
-        if self.tag.object != text:  # unchanged tags send nothing to the page
-            self.tag.object = text
+        self.tag.object = self._tag_html(state)  # (unchanged: nothing sent)
         styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
         if self.layout.styles != styles:
             self.layout.styles = styles
@@ -192,7 +269,8 @@ class StoreView(pn.viewable.Viewer):
         self.mark()
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:
-        self.mark()
+        # after the event being handled (served): the submission reaches the worker first
+        self.store.soon(self.mark)
 
     def render(self, result: CaseResult) -> None:
         """Show ``result`` (every pane of this view: one snapshot)."""

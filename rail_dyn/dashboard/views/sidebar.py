@@ -26,7 +26,7 @@ from ...units import ms_to_kmh
 from .. import compute
 from ..state import CS_CP_COLUMNS, E_NU_COLUMNS, ENTRY_MODES, WAVE_SPEED_TITLES
 from ..store import CaseResult
-from .base import PaneFrame, StoreView
+from .base import PaneFrame, StoreView, TagPane
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -430,7 +430,8 @@ class StatusCard(StoreView):
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
-        self.html = pn.pane.HTML("", css_classes=["rd-status"], styles={"font-size": "0.75em"})
+        # a Bokeh Div set directly: refreshed twice per slider move (see TagPane)
+        self.html = TagPane("", css_classes=["rd-status"])
         self.store.param.watch(lambda *e: self.refresh(), ["busy", "error", "updates"])
         self._layout = card("Server status", self.html)
         self.refresh()
@@ -475,8 +476,8 @@ class StatusCard(StoreView):
                 f"{s['last_compute_s'] if s['last_compute_s'] is not None else '–'} s · "
                 f"cache {cache['hits']} hits / {cache['computations']} computations, "
                 f"{cache['bytes'] / 1e6:.1f} MB · soil kernel {s['kernel_points']:,} points")
-        self.html.object = (f"<div class='rd-status-data' data-status='"
-                            f"{html.escape(json.dumps(s))}'>{text}</div>")
+        self.html.object = (f"<div class='rd-status-data' style='font-size:0.75em' "
+                            f"data-status='{html.escape(json.dumps(s))}'>{text}</div>")
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:
         self.refresh()
