@@ -7,6 +7,8 @@ in-place path is switched off."""
 
 from __future__ import annotations
 
+import re
+
 import holoviews as hv
 import numpy as np
 import panel as pn
@@ -194,3 +196,60 @@ def test_in_place_new_sweep_equals_the_full_update():
     assert getattr(res[1].inputs.soil, "name", "") not in LEDSGAARD_NAMES
     assert used == [False, True], used
     assert models[1] == models[0]  # the in-place update: the same models in both plots
+
+
+def test_speed_only_inputs_bring_the_speed_free_panes_up_to_date_at_once():
+    """New inputs that differ only in the line speed: while their result is computed, the DAF,
+    peaks and dispersion panes (whose data do not depend on the speed) get their speed marks
+    at the new speed and the new inputs' fingerprint, "current"; the speed-dependent panes say
+    "updating…". The result then changes nothing on those three, and the page equals that
+    of a view which was shown the result directly (marks moved with the result)."""
+    res = results([185.0, 186.0, 160.0], site="layered")
+    direct = Drawn(res[0], in_place=True)
+    early = Drawn(res[0], in_place=True)
+    names = ("daf", "peaks", "dispersion")
+    events = []
+    early.doc.on_change(events.append)
+    for r in res[1:]:
+        direct.show(r)  # the result first: its render moves the marks
+        direct.store.param.update(inputs=r.inputs)
+        # the early view: the inputs first (the store's submission), then the result
+        events.clear()
+        prev = panes_of(early, names)
+        early.store.param.update(inputs=r.inputs)
+        for name in names:
+            assert tag(early, name) == (r.fingerprint, "current"), name
+        for name in ("snapshot", "history", "spectrum"):
+            assert tag(early, name)[1] == "updating", name
+        assert any(getattr(e, "attr", None) == "location" for e in events)  # marks moved
+        moved = panes_of(early, names)
+        assert moved != prev  # the speed marks are at the new speed
+        early.show(r)
+        early.view.mark()
+        after = panes_of(early, names)
+        assert after == moved  # the result changed nothing on the speed-free panes
+        assert after == panes_of(direct, names)
+        for name in (*names, "snapshot", "history", "spectrum"):
+            assert tag(early, name) == tag(direct, name) == (r.fingerprint, "current"), name
+
+
+def tag(drawn, name):
+    """(fingerprint, state) of pane ``name``'s freshness tag."""
+    return re.search(r'data-fp="(\w*)" data-state="(\w+)"',
+                     drawn.view.frame[name].tag.object).groups()
+
+
+def test_other_inputs_mark_the_speed_free_panes_updating():
+    """A change that is not only the speed (here f_max, which changes the sweep) leaves the
+    DAF, peaks and dispersion panes on their result, marked "updating…"."""
+    res = results([185.0], site="layered")
+    drawn = Drawn(res[0], in_place=True)
+    st = DashboardState(speed_kmh=185.0)
+    st.f_max = 25.0
+    other = st.inputs
+    assert other.case_key() != res[0].inputs.case_key()
+    assert not drawn.view._only_speed_differs(res[0].inputs, other)
+    assert drawn.view._only_speed_differs(res[0].inputs, res[0].inputs.with_speed(50.0))
+    drawn.store.param.update(inputs=other)
+    for name in ("daf", "peaks", "dispersion", "snapshot"):
+        assert tag(drawn, name) == (res[0].fingerprint, "updating"), name

@@ -5,10 +5,14 @@
 - Lessons: a step changes the inputs on screen (the typed speed, the plotted fingerprint), and
   the clay lesson shows no Ledsgaard measurement markers.
 - Presenter mode hides the sidebar and shows the large speed slider.
-- The screenshot of the README (assets/dashboard.png) is made here, from the served app.
+- The screenshot of the README is made here, from the served app: into the test's temporary
+  directory, and into assets/dashboard.png only when ``RD_REFRESH_SCREENSHOT=1`` asks for it
+  (a test run leaves the tree clean).
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
@@ -192,12 +196,18 @@ def test_presenter_mode_hides_the_sidebar_and_shows_a_large_speed_slider(page, s
     assert errors == []
 
 
-def test_readme_screenshot(page, server):
-    """The README's screenshot, made from the served app (Live tab, default site)."""
+REFRESH_SCREENSHOT = "RD_REFRESH_SCREENSHOT"
+"""Set to 1 to write the README's screenshot, assets/dashboard.png (otherwise: tmp_path)."""
+
+
+def test_readme_screenshot(page, server, tmp_path):
+    """The README's screenshot, made from the served app (Live tab, default site); written to
+    assets/dashboard.png only with ``RD_REFRESH_SCREENSHOT=1``."""
     errors = open_app(page, server)
     settled(page)
     page.wait_for_timeout(1000)
-    out = ROOT / "assets" / "dashboard.png"
+    refresh = os.environ.get(REFRESH_SCREENSHOT, "") == "1"
+    out = (ROOT / "assets" if refresh else tmp_path) / "dashboard.png"
     page.screenshot(path=str(out), full_page=False)
     assert out.stat().st_size > 50_000
     assert errors == []

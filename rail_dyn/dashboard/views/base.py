@@ -218,21 +218,30 @@ class PaneFrame:
         self.tag = TagPane(self._tag_html("empty"), css_classes=["rd-fp-pane"])
         self.layout = pn.Column(self.tag, content, css_classes=[f"rd-pane-{name}"], **layout)
 
-    def _tag_html(self, state: str) -> str:
-        fp = self.shown.fingerprint if self.shown is not None else ""
+    def _tag_html(self, state: str, fp: str | None = None) -> str:
+        if fp is None:
+            fp = self.shown.fingerprint if self.shown is not None else ""
         text = STATE_TEXT[state].format(fp=fp)
         return (f'<div class="rd-fp" data-pane="{html.escape(self.name)}" data-fp="{fp}" '
                 f'data-state="{state}" style="font-size:0.7em;color:{STATE_COLOR[state]}">'
                 f"{html.escape(text)}</div>")
 
-    def mark(self, store: DataStore, *, on_screen: bool = True) -> None:
+    def mark(self, store: DataStore, *, on_screen: bool = True, shows: str | None = None
+             ) -> None:
         """Refresh the tag and the dimming for the store's current inputs (``on_screen``
         False: the pane's tab is hidden and draws only when opened, so a pane behind the inputs
-        says "pending" rather than "updating…")."""
-        state = freshness(store, self.shown)
+        says "pending" rather than "updating…"). ``shows``: the fingerprint of the inputs
+        whose content the pane shows, when its view knows it to be another than that of
+        ``shown`` (a pane that does not depend on the line speed, its speed mark moved to the
+        inputs' speed already: :meth:`~rail_dyn.dashboard.views.live.LiveView.mark`)."""
+        if shows is None:
+            state = freshness(store, self.shown)
+        else:
+            state = "coarse" if self.shown is not None and (self.shown.coarse
+                                                            or self.shown.pending) else "current"
         if not on_screen and state in ("updating", "empty", "coarse"):
             state = "pending"
-        self.tag.object = self._tag_html(state)  # (unchanged: nothing sent)
+        self.tag.object = self._tag_html(state, shows)  # (unchanged: nothing sent)
         styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
         if self.layout.styles != styles:
             self.layout.styles = styles

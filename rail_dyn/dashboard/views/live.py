@@ -72,6 +72,9 @@ class LiveView(StoreView):
         self._case_fns: dict[str, Any] = {}
         self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
+        self._marks_at: float | None = None  # the speed (m/s) the speed marks were moved to
+        self._rerendered: set[str] = set()
+        self._speed_only: dict[tuple[str, str], bool] = {}
         self.dm = self._dynamic_maps()
         self.panes = {name: pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
                       for name, dm in self.dm.items()}
@@ -186,7 +189,8 @@ class LiveView(StoreView):
             # The marks' stream takes the speed silently first: an overlay re-rendered below
             # (new sweep or map) draws its mark at this speed, and the others move in place.
             self.speed_stream.update(speed=inputs.speed)
-            self._rerendered: set[str] = set()
+            self._rerendered = set()
+            redrawn = False  # an overlay with a speed mark got new data
             case = {"result": result.shown, "f_max": inputs.f_max}
             if not self.update_case_in_place(case):
                 self.case_pipe.send(case)
@@ -204,16 +208,20 @@ class LiveView(StoreView):
                     # (HoloViews updates only the subplots of the triggering stream: the speed
                     # marks keep their older location, so they are moved below in any case)
                 self._sent_sweep = sweeps
+                redrawn = True
             layered = isinstance(inputs.soil, SoilProfile)
             d = result.dispersion
             if d is not None and d is not self._sent_disp:
+                redrawn = True
                 self._disp_k = (float(d.k[0]), float(d.k[-1]))
                 self._disp_fmax = float(d.f[-1])
                 self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
-            self.move_speed_marks(inputs.speed)
+            if redrawn or self._marks_at != inputs.speed:
+                # (not again when the inputs' "updating…" marks moved them already: mark())
+                self.move_speed_marks(inputs.speed)
             for name, frame in self.frame.items():
                 if name == "dispersion" and layered and "dispersion" in result.pending:
                     continue  # the older map stays, marked "updating…"
@@ -301,6 +309,44 @@ class LiveView(StoreView):
                     full = True
         if full:
             self.speed_stream.event(speed=speed)
+        self._marks_at = speed
+
+    SPEED_FREE = ("daf", "peaks", "dispersion")
+    """Panes whose data do not depend on the line speed (the sweep and the dispersion map of
+    the case); only their speed marks do."""
+
+    def mark(self) -> None:
+        """Refresh the tags; for new inputs that differ from a pane's result **only in the line
+        speed**, the panes of :data:`SPEED_FREE` are brought up to date at once instead of
+        being marked "updating…": their speed marks move to the new speed here (two numbers
+        and one line to the page), and then they show exactly what the new result will show,
+        so their tags carry the new inputs' fingerprint. The result, when it comes, changes
+        nothing on them (tests/dashboard/test_inplace.py checks both routes give the same
+        page)."""
+        inputs = self.store.inputs
+        ahead: dict[str, str] = {}
+        if inputs is not None and not self.store.state.errors:
+            for name in self.SPEED_FREE:
+                shown = self.frame[name].shown
+                if shown is not None and shown.fingerprint != inputs.fingerprint \
+                        and self._only_speed_differs(shown.inputs, inputs):
+                    ahead[name] = inputs.fingerprint
+        if ahead and self._marks_at != inputs.speed:
+            with self._render_lock:
+                self.speed_stream.update(speed=inputs.speed)
+                self._rerendered = set()
+                self.move_speed_marks(inputs.speed)
+        for name, frame in self.frame.items():
+            frame.mark(self.store, shows=ahead.get(name))
+
+    def _only_speed_differs(self, old: Any, new: Any) -> bool:
+        """True when snapshots ``old`` and ``new`` are equal but for the speed."""
+        key = (old.fingerprint, new.fingerprint)
+        if key not in self._speed_only:
+            if len(self._speed_only) > 64:
+                self._speed_only.clear()
+            self._speed_only[key] = old.with_speed(new.speed).fingerprint == new.fingerprint
+        return self._speed_only[key]
 
     def _mark_subplots(self, name: str) -> list:
         """HoloViews subplots of pane ``name`` (every rendered copy) fed by the speed stream."""
