@@ -19,7 +19,7 @@ import panel as pn
 
 from ...units import m_to_mm, ms_to_kmh
 from ..store import CaseResult
-from .base import PaneFrame, StoreView
+from .base import PaneFrame, StoreView, TagPane
 
 
 def _kmh(v: float) -> str:
@@ -99,7 +99,8 @@ class HeadlineView(StoreView):
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
-        self.html = pn.pane.HTML("", css_classes=["rd-headline"], sizing_mode="stretch_width")
+        # set directly (changes at every slider move; see TagPane)
+        self.html = TagPane("", css_classes=["rd-headline"], margin=(5, 10))
         self.margin = pn.widgets.FloatInput.from_param(
             self.store.param.design_margin, width=230, css_classes=["rd-margin"],
             name="Design margin (× v_cr)",

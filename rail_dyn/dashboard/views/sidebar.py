@@ -364,7 +364,8 @@ class SpeedCard(StoreView):
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
                                                       css_classes=["rd-speed-typed"])
-        self.info = pn.pane.Markdown("", css_classes=["rd-speed-info"], margin=(0, 10))
+        # set directly, as the freshness tags (changes at every slider move; see TagPane)
+        self.info = TagPane("", css_classes=["rd-speed-info"], margin=(0, 10))
         self.frame = PaneFrame("speed_info", self.info, sizing_mode="stretch_width")
         self.frames = [self.frame]
         self.method = pn.widgets.RadioButtonGroup.from_param(st.param.method)
@@ -411,12 +412,12 @@ class SpeedCard(StoreView):
         soil = result.inputs.soil
         if math.isfinite(cmin) and cmin > 0:
             crs = [lay.cr for lay in soil.layers]
-            txt = (f"v = {ms_to_kmh(v):.0f} km/h · **v/c_min = {v / cmin:.2f}** (c_min = "
+            txt = (f"v = {ms_to_kmh(v):.0f} km/h · <b>v/c_min = {v / cmin:.2f}</b> (c_min = "
                    f"{ms_to_kmh(cmin):.0f} km/h: minimum phase velocity of the soil's "
                    f"fundamental mode) · v/c_R of the softest layer {v / min(crs):.2f}")
         else:
             txt = f"v = {ms_to_kmh(v):.0f} km/h (spring bed: no waves, no c_min)"
-        self.info.object = txt
+        self.info.object = f"<p style='margin:0.3em 0'>{txt}</p>"  # (numbers only: no escape)
         self.frame.shown = result
 
 
