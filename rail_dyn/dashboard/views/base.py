@@ -173,6 +173,18 @@ def freshness(store: DataStore, shown: CaseResult | None) -> str:
     return "current"
 
 
+def page_changes(doc: Any) -> contextlib.AbstractContextManager:
+    """Context for setting properties of Bokeh models of ``doc`` directly (not through a Panel
+    object): served, ``pn.io.hold(doc)``, which sends the changes to the page itself, as
+    Panel does for its own models. Bokeh's session accepts a direct change only while it holds
+    the document lock, and Panel runs some widget callbacks without it (a table edit raised
+    "_pending_writes should be non-None when we have a document lock"); inside an outer hold
+    (a publication) the changes join its message. Without a session: nothing to do."""
+    if doc is None or doc.session_context is None:
+        return contextlib.nullcontext()
+    return pn.io.hold(doc)
+
+
 class TagPane(pn.viewable.Viewer):
     """A line of HTML whose Bokeh model (Panel's own ``HTML`` model, the one an HTML pane
     draws with) has its ``text`` set directly.
@@ -203,7 +215,8 @@ class TagPane(pn.viewable.Viewer):
     def object(self, text: str) -> None:
         if text != self._text:  # unchanged text sends nothing to the page
             self._text = text
-            self.model.text = html.escape(text)
+            with page_changes(self.model.document):
+                self.model.text = html.escape(text)
 
     def __panel__(self) -> Any:
         return self._pane

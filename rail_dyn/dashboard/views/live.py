@@ -24,7 +24,7 @@ from ... import plots
 from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
-from .base import PaneFrame, StoreView
+from .base import PaneFrame, StoreView, page_changes
 from .inplace import drawn_plots, plan_update
 
 log = logging.getLogger("rail_dyn.dashboard")
@@ -332,7 +332,7 @@ class LiveView(StoreView):
                         and self._only_speed_differs(shown.inputs, inputs):
                     ahead[name] = inputs.fingerprint
         if ahead and self._marks_at != inputs.speed:
-            with self._render_lock:
+            with self._render_lock, page_changes(pn.state.curdoc):
                 self.speed_stream.update(speed=inputs.speed)
                 self._rerendered = set()
                 self.move_speed_marks(inputs.speed)
