@@ -58,6 +58,19 @@ JS_WAIT = """([old, mode]) => { const out = [];
                                                    && e.dataset.state === 'current'); }"""
 
 
+JS_WAIT_AT = ("(arg) => { const ok = (" + JS_WAIT + ")(arg); "
+              "return ok ? performance.now() : false; }")
+"""JS_WAIT that returns the page's clock (ms) when every pane is current."""
+
+JS_RECORD_MESSAGES = """(() => { window.__rd_msgs = []; const WS = window.WebSocket;
+  window.WebSocket = function(...args) { const ws = new WS(...args);
+    ws.addEventListener('message', () => window.__rd_msgs.push(performance.now()));
+    return ws; };
+  window.WebSocket.prototype = WS.prototype; Object.assign(window.WebSocket, WS); })();"""
+"""Init script: the page's clock at every websocket frame the page receives (the browser's
+split of a move: server trip until the last frame, then the page until every pane shows)."""
+
+
 def p95(xs: list[float]) -> float:
     """95th percentile (nearest rank)."""
     xs = sorted(xs)
@@ -133,6 +146,7 @@ def main() -> None:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1500, "height": 1100})
+            page.add_init_script(JS_RECORD_MESSAGES)
             t0 = time.perf_counter()
             page.goto(srv.url, timeout=300_000)
             page.locator(".rd-verdict").wait_for(timeout=300_000)
@@ -144,15 +158,24 @@ def main() -> None:
             split_keys = ("worker_start", "moving_done", "computed", "publication_start",
                           "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
+            last_msg, after_msg, n_msgs = [], [], []
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
                 c = cpu_seconds(pid)
+                t_page = page.evaluate("() => { window.__rd_msgs = []; "
+                                       "return performance.now(); }")
                 t = time.perf_counter()
                 page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
-                page.wait_for_function(JS_WAIT, arg=[old, "all"], timeout=60_000,
-                                       polling="raf")
+                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=60_000,
+                                              polling="raf")
                 slider_s.append(time.perf_counter() - t)
+                t_done = float(done.json_value())
+                msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
+                n_msgs.append(len(msgs))
+                if msgs:
+                    last_msg.append((msgs[-1] - t_page) / 1e3)
+                    after_msg.append((t_done - msgs[-1]) / 1e3)
                 settle(page)
                 slider_cpu.append(cpu_seconds(pid) - c)
                 s = status(page)
@@ -197,6 +220,10 @@ def main() -> None:
             print("  server split, median ms after the submission: " + "; ".join(
                 f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
                 for k, v in slider_split.items()))
+            print(f"  in the browser (its clock from the key press): last websocket frame "
+                  f"{stats(last_msg, 'ms', 1e3, 0)}; last frame → every pane current "
+                  f"{stats(after_msg, 'ms', 1e3, 0)}; frames per move "
+                  f"{statistics.median(n_msgs) if n_msgs else math.nan:.0f}")
             print(f"layer edit → soil table ready (server): {stats(table_s)}")
             print(f"layer edit → first pane:  {stats(first_s)}")
             print(f"layer edit → every pane:  {stats(every_s)}; server "

@@ -39,6 +39,18 @@ JS_SOURCE_DATA = """(cols) => {
 }"""
 
 
+REFRESH_SCREENSHOT = "RD_REFRESH_SCREENSHOT"
+"""Set to 1 to have the browser tests write the README's screenshot, assets/dashboard.png."""
+
+
+def screenshot_path(tmp_path: Path) -> Path:
+    """Where a browser test writes the dashboard's screenshot: assets/dashboard.png (the
+    README's) only when ``RD_REFRESH_SCREENSHOT=1``; otherwise the test's ``tmp_path``, so a
+    test run leaves the tree clean."""
+    refresh = os.environ.get(REFRESH_SCREENSHOT, "") == "1"
+    return (ROOT / "assets" if refresh else tmp_path) / "dashboard.png"
+
+
 class Server:
     """``python -m panel serve app.py --port 0 …`` as a subprocess; ``url`` once it runs.
 

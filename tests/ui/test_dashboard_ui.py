@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from serving import JS_SOURCE_DATA, ROOT
+from serving import JS_SOURCE_DATA, screenshot_path
 
 pytestmark = [pytest.mark.ui, pytest.mark.timeout(300)]
 
@@ -87,7 +87,7 @@ def edit_cell(page, row: int, field: str, value: str):
     editor.press("Enter")
 
 
-def test_page_loads_without_errors_and_screenshot(page, server):
+def test_page_loads_without_errors_and_screenshot(page, server, tmp_path):
     errors, failed = [], []
     open_app(page, server, errors, failed)
     page.wait_for_timeout(1500)
@@ -97,7 +97,9 @@ def test_page_loads_without_errors_and_screenshot(page, server):
     assert "Traceback" not in page.content()
     settle(page)
     page.wait_for_timeout(1000)
-    page.screenshot(path=str(ROOT / "assets" / "dashboard.png"))
+    out = screenshot_path(tmp_path)  # assets/dashboard.png only with RD_REFRESH_SCREENSHOT=1
+    page.screenshot(path=str(out))
+    assert out.stat().st_size > 50_000
 
 
 def test_speed_slider_changes_plotted_data(page, server):

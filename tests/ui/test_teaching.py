@@ -12,11 +12,9 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
-from serving import JS_SOURCE_DATA, ROOT
+from serving import JS_SOURCE_DATA, screenshot_path
 
 pytestmark = [pytest.mark.ui, pytest.mark.timeout(400)]
 
@@ -196,18 +194,13 @@ def test_presenter_mode_hides_the_sidebar_and_shows_a_large_speed_slider(page, s
     assert errors == []
 
 
-REFRESH_SCREENSHOT = "RD_REFRESH_SCREENSHOT"
-"""Set to 1 to write the README's screenshot, assets/dashboard.png (otherwise: tmp_path)."""
-
-
 def test_readme_screenshot(page, server, tmp_path):
     """The README's screenshot, made from the served app (Live tab, default site); written to
     assets/dashboard.png only with ``RD_REFRESH_SCREENSHOT=1``."""
     errors = open_app(page, server)
     settled(page)
     page.wait_for_timeout(1000)
-    refresh = os.environ.get(REFRESH_SCREENSHOT, "") == "1"
-    out = (ROOT / "assets" if refresh else tmp_path) / "dashboard.png"
+    out = screenshot_path(tmp_path)
     page.screenshot(path=str(out), full_page=False)
     assert out.stat().st_size > 50_000
     assert errors == []
