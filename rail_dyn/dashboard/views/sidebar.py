@@ -433,7 +433,10 @@ class StatusCard(StoreView):
         super().__init__(**params)
         # a Bokeh Div set directly: refreshed twice per slider move (see TagPane)
         self.html = TagPane("", css_classes=["rd-status"])
-        self.store.param.watch(lambda *e: self.refresh(), ["busy", "error", "updates"])
+        # after the event being handled (DataStore.soon): a submission's busy flag and inputs
+        # are not worth delaying its hand-over to the worker
+        self.store.param.watch(lambda *e: self.store.soon(self.refresh),
+                               ["busy", "error", "updates"])
         self._layout = card("Server status", self.html)
         self.refresh()
 
@@ -481,4 +484,4 @@ class StatusCard(StoreView):
                             f"data-status='{html.escape(json.dumps(s))}'>{text}</div>")
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:
-        self.refresh()
+        self.store.soon(self.refresh)
