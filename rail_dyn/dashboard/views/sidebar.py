@@ -433,10 +433,7 @@ class StatusCard(StoreView):
         super().__init__(**params)
         # a Bokeh Div set directly: refreshed twice per slider move (see TagPane)
         self.html = TagPane("", css_classes=["rd-status"])
-        # after the event being handled (DataStore.soon): a submission's busy flag and inputs
-        # are not worth delaying its hand-over to the worker
-        self.store.param.watch(lambda *e: self.store.soon(self.refresh),
-                               ["busy", "error", "updates"])
+        self.store.param.watch(lambda *e: self.refresh(), ["busy", "error", "updates"])
         self._layout = card("Server status", self.html)
         self.refresh()
 
@@ -484,4 +481,4 @@ class StatusCard(StoreView):
                             f"data-status='{html.escape(json.dumps(s))}'>{text}</div>")
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:
-        self.store.soon(self.refresh)
+        self.refresh()
