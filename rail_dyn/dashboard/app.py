@@ -209,12 +209,14 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
 
 
 def warm() -> None:
-    """Load (or compile) the soil kernel and fill the shared cache for the default site
+    """Load (or compile) the soil kernels and fill the shared cache for the default site
     (server start: ``panel serve --setup rail_dyn/dashboard/warm_cache.py``)."""
+    from ..soil.depth_block import warm_up as warm_depth_kernel
     from ..soil.kernel import warm_up
     from .store import Computation
 
     warm_up()
+    warm_depth_kernel()  # the strain-compatible toggle's strain strips (rail_dyn.soil.depth_block)
     st = DashboardState()
     if st.inputs is not None:
         try:
