@@ -14,7 +14,7 @@ setup script) and drives it with Debian's headless Chromium:
   critical speed and its refined sweep are known), → every pane current with the complete
   result (dispersion map too). Target: every pane
   within 0.5 s of the soil table being ready ("every pane − table ready"; measured from the
-  key press, so it includes the edit's trip to the server: conservative).
+  Enter that commits the edit, so it includes the edit's trip to the server: conservative).
 
 Beside each figure: the CPU seconds the server process spent per action (``/proc``) and the
 load average, since the machine is shared. Run:
@@ -112,9 +112,11 @@ def settle(page) -> dict:  # noqa: ANN001
         page.wait_for_timeout(100)
 
 
-def edit_cell(page, row: int, field: str, value: str) -> None:  # noqa: ANN001
+def edit_cell(page, row: int, field: str, value: str) -> float:  # noqa: ANN001
     """Type ``value`` into a cell of the layer table (a click that lands while the table
-    re-renders opens no editor: retried, as in the consistency test)."""
+    re-renders opens no editor: retried, as in the consistency test); returns the
+    ``time.perf_counter()`` just before the key press that commits the edit (Enter), so that a
+    retried click's wait for the editor (3 s) is not counted as the dashboard's time."""
     for _ in range(5):
         cell = page.locator(f".rd-layers .tabulator-row >> nth={row}").locator(
             f'.tabulator-cell[tabulator-field="{field}"]')
@@ -122,12 +124,13 @@ def edit_cell(page, row: int, field: str, value: str) -> None:  # noqa: ANN001
         editor = cell.locator("input")
         try:
             editor.fill(value, timeout=3000)
+            t_enter = time.perf_counter()
             editor.press("Enter")
         except Exception:  # noqa: BLE001 - Playwright's timeout: click again
             continue
         try:
             if float(cell.text_content().strip()) == float(value):  # shown rounded: "41"
-                return
+                return t_enter
         except ValueError:
             continue
     raise RuntimeError(f"could not edit row {row} {field}: the cell shows "
@@ -190,9 +193,9 @@ def main() -> None:
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
-                t = time.perf_counter()
-                # a new soil each time (the offset: one never built by an earlier run)
-                edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
+                # a new soil each time (the offset: one never built by an earlier run); the
+                # clock starts at the Enter that commits the edit
+                t = edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
                 page.wait_for_function(JS_WAIT, arg=[old, "first"], timeout=600_000,
                                        polling=50)
                 first_s.append(time.perf_counter() - t)
