@@ -466,24 +466,39 @@ def test_study_cases_run_without_numpy_hugepage_advice_and_restore_it():
         setter(before)
 
 
+_BLAS_LIMIT_CHECK = """
+import json, threading
+from threadpoolctl import threadpool_info
+from rail_dyn.soil.green import one_blas_thread
+
+def blas_threads():
+    return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+before = blas_threads()
+inside = []
+with one_blas_thread():
+    inside.append(blas_threads())
+    worker = threading.Thread(target=lambda: inside.append(blas_threads()))
+    with one_blas_thread():  # nested (a second executor in the same process)
+        worker.start()
+        worker.join()
+    inside.append(blas_threads())
+print(json.dumps({"before": before, "inside": inside, "after": blas_threads()}))
+"""
+
+
 def test_one_blas_thread_holds_one_limit_across_threads_and_restores_it():
     """The executors' BLAS limit (rail_dyn.soil.green.one_blas_thread): one thread while any
-    context is open, in every thread; the original count once the last one closes."""
-    from threadpoolctl import threadpool_info
+    context is open, in every thread; the original count once the last one closes.
 
-    from rail_dyn.soil.green import one_blas_thread
+    In a process of its own: the limit is process-wide and shared by every open context, so a
+    study still running on a worker thread of an earlier test (its context open there) would
+    decide what this test sees (seen once in CI: [[2, 2], [2, 2], [2, 2]])."""
+    import subprocess
+    import sys
 
-    def blas_threads() -> list[int]:
-        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
-
-    before = blas_threads()
-    inside: list[list[int]] = []
-    with one_blas_thread():
-        inside.append(blas_threads())
-        worker = threading.Thread(target=lambda: inside.append(blas_threads()))
-        with one_blas_thread():  # nested (a second executor in the same process)
-            worker.start()
-            worker.join()
-        inside.append(blas_threads())
-    assert all(n == 1 for counts in inside for n in counts), inside
-    assert blas_threads() == before
+    run = subprocess.run([sys.executable, "-c", _BLAS_LIMIT_CHECK], capture_output=True,
+                         text=True, timeout=120, check=True)
+    seen = json.loads(run.stdout.strip().splitlines()[-1])
+    assert seen["inside"] and all(n == 1 for counts in seen["inside"] for n in counts), seen
+    assert seen["after"] == seen["before"], seen
