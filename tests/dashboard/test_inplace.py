@@ -87,6 +87,18 @@ class Drawn:
         return out
 
 
+def _assert_same_panes(a: dict, b: dict, names, keys: tuple[str, ...]) -> None:
+    """Panes ``names`` of two page captures equal in ``keys`` and in their x/y ranges (HoloViews
+    pads in the data's float32; 1e-6 of the span is far below a pixel)."""
+    for name in names:
+        for key in keys:
+            assert a[name][key] == b[name][key], (name, key)
+        for axis in ("x", "y"):
+            span = abs(a[name][axis][1] - a[name][axis][0])
+            np.testing.assert_allclose(b[name][axis], a[name][axis], rtol=0,
+                                       atol=1e-6 * span, err_msg=f"{name} {axis} range")
+
+
 @pytest.mark.parametrize("site", ["winkler", "layered"])
 def test_in_place_speed_change_equals_the_full_update(site):
     speeds = [150.0, 186.0, 120.0, 187.0] if site == "winkler" else [185.0, 186.0, 160.0]
@@ -99,14 +111,7 @@ def test_in_place_speed_change_equals_the_full_update(site):
         full.show(r)
         fast.show(r)
         a, b = full.panes(), fast.panes()
-        for name in a:
-            assert a[name]["data"] == b[name]["data"], name
-            assert a[name]["title"] == b[name]["title"], name
-            for axis in ("x", "y"):
-                # HoloViews pads in the data's float32; 1e-6 of the span is far below a pixel
-                span = abs(a[name][axis][1] - a[name][axis][0])
-                np.testing.assert_allclose(b[name][axis], a[name][axis], rtol=0,
-                                           atol=1e-6 * span, err_msg=f"{name} {axis} range")
+        _assert_same_panes(a, b, a, ("data", "title"))
         assert b != before  # the speed changed what is drawn
         before = b
     # the first result replaces the empty placeholders (another structure): full update;
@@ -180,14 +185,7 @@ def test_in_place_new_sweep_equals_the_full_update():
                        for m in inplace.drawn_plots(fast.view.panes[name])[0]
                        .handles["plot"].references()})
         a, b = panes_of(full, names), panes_of(fast, names)
-        for name in names:
-            assert a[name]["data"] == b[name]["data"], name
-            assert a[name]["spans"] == b[name]["spans"], name
-            assert a[name]["title"] == b[name]["title"], name
-            for axis in ("x", "y"):
-                span = abs(a[name][axis][1] - a[name][axis][0])
-                np.testing.assert_allclose(b[name][axis], a[name][axis], rtol=0,
-                                           atol=1e-6 * span, err_msg=f"{name} {axis} range")
+        _assert_same_panes(a, b, names, ("data", "spans", "title"))
         assert b != before
         before = b
     # the preset's plots carry the Ledsgaard measurements (their legend entries): the first
