@@ -79,6 +79,18 @@ def hide_empty_legend_items(plot: Any, element: Any) -> None:
                                for r in item.renderers if hasattr(r, "data_source"))
 
 
+def titled(overlay: hv.Overlay, title: str) -> hv.Overlay:
+    """``overlay`` with ``title`` on itself and on its first layer.
+
+    A live plot composes a returned overlay with other maps (``dm * marker``, the pinned case):
+    HoloViews drops the outer overlay's own options when overlays are multiplied, and the
+    composed plot then shows its first layer's title. Setting both keeps the title in every
+    composition."""
+    first = next(iter(overlay.values()))
+    first.opts(title=title)
+    return overlay.opts(title=title)
+
+
 def _f32(a: ArrayLike) -> np.ndarray:
     # Bokeh ships arrays with their dtype: float32 halves the websocket traffic.
     return np.asarray(a, dtype=np.float32)
@@ -127,7 +139,7 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
     ax = np.asarray([] if axles is None else axles, dtype=float)
     marks = hv.Scatter((_f32(ax), np.zeros(ax.size, np.float32)), xd, U_SNAP,
                        label="axles").opts(**AXLE_MARK)
-    return (curve * marks).opts(title=title, show_legend=False)
+    return titled((curve * marks).opts(show_legend=False), title)
 
 
 def snapshot_from_result(result: Any, t: float = 0.0) -> hv.Overlay:
@@ -228,7 +240,8 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
         elements.append(hv.Curve((kk, c * kk / (2 * np.pi)), K, F,
                                  label=f"{name} = {ms_to_kmh(c):.0f} km/h").opts(
             color="lightgray", line_width=1, line_dash="dotted"))
-    return hv.Overlay(elements).opts(title="Dispersion diagram (log colour scale)", **LEGEND)
+    return titled(hv.Overlay(elements).opts(**LEGEND),
+                  "Dispersion diagram (log colour scale; dotted: softest layer)")
 
 
 def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
@@ -241,7 +254,7 @@ def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) 
     # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
     # legend entry) to a live map at each new speed
     return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label="train speed").opts(
-        color="white", line_width=2, line_dash="dashed")
+        color="crimson", line_width=2, line_dash="dashed")  # seen on the map and in the legend
 
 
 def speed_marker(speed: float | None) -> hv.VLine:
@@ -396,13 +409,13 @@ def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
            * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=3,
                                                      hover_tooltips=tips))
     if strain_compatible is None:
-        return (out * marker).opts(title="Dynamic amplification factor", show_legend=False)
+        return titled((out * marker).opts(show_legend=False), "Dynamic amplification factor")
     sv, sd, _, _ = _strain_table(strain_compatible)
     tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF_STRAIN.name, "0.00", ""))
     el = hv.Curve((sv, sd), V, DAF_STRAIN, label="strain-compatible soil").opts(
         color=STRAIN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
-    return (out * el * marker).opts(title="Dynamic amplification factor",
-                                    hooks=[hide_empty_legend_items], **LEGEND)
+    return titled((out * el * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
+                  "Dynamic amplification factor")
 
 
 def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
@@ -448,8 +461,8 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
             color=UP_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
             * hv.Curve((sv, sd), V, PEAK_STRAIN, label="strain-compatible, down").opts(
             color=DOWN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s))
-    return (out * marker).opts(
-        title="Peak displacement versus speed", hooks=[hide_empty_legend_items], **LEGEND)
+    return titled((out * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
+                  "Peak displacement versus speed")
 
 
 def speed_curves(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, daf: ArrayLike,
@@ -501,11 +514,10 @@ def study_family(tables: Mapping[str, pd.DataFrame], *, normalise_by: float | No
 
 def wave_speed_guides(profile: Any) -> dict[str, float]:
     """{'c_P': …, 'c_S': …, 'c_R': …} of the softest layer (lowest c_S), m/s, for the
-    dispersion diagram's guide lines."""
+    dispersion diagram's guide lines (its title names the layer: short legend labels)."""
     speeds = profile.wave_speeds()
     soft = min(speeds, key=lambda w: w.cs)
-    return {"c_P (softest layer)": soft.cp, "c_S (softest layer)": soft.cs,
-            "c_R (softest layer)": soft.cr}
+    return {"c_P": soft.cp, "c_S": soft.cs, "c_R": soft.cr}
 
 
 def pinned_overlay(x: ArrayLike, u: ArrayLike, label: str, *,

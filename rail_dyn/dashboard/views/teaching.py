@@ -175,16 +175,17 @@ class TeachingLiveView(LiveView):
         # empty entries hidden (an unpinned curve lists nothing); no legend on the snapshot
         # and history (the bar names the pinned case).
         legend = {"snapshot": False, "history": False, "daf": True, "peaks": True}
-        # Inside the plot, top left (low speeds: nothing drawn there), not beside it: at the
-        # half-page width a legend on the right (the peaks plot's four long entries) left the
-        # plot itself about 100 px wide; one below it gave Bokeh "cannot find a view for
-        # Legend" console errors on updates.
+        # Above the plot, in columns: inside it the legend covered the peak-up curve and the
+        # modal curves; on the right (the peaks plot's four long entries) it left the plot
+        # itself about 100 px wide at the half-page width.
         for name, fn in extra.items():
             pinned = hv.DynamicMap(fn, streams=[self.pin_pipe])
             dms[name] = (dms[name] * pinned).opts(
                 *live_opts(), hv.opts.Overlay(show_legend=legend[name],
-                                              legend_position="top_left",
+                                              legend_position="top", legend_cols=2,
                                               hooks=[plots.hide_empty_legend_items]))
+        dms["dispersion"] = dms["dispersion"].opts(
+            hv.opts.Overlay(legend_position="top", legend_cols=3))
         return dms
 
     # ------------------------------------------------------------------ pin
