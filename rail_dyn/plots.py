@@ -447,12 +447,11 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
     else:
         dig = thesis = np.empty((0, 2))
     meas1 = hv.Scatter((dig[:, 0], dig[:, 1]), V, U_PEAK,
-                       label="Ledsgaard measured (Madshus & Kaynia 2000)").opts(
+                       label="measured (Madshus & Kaynia)").opts(
         marker="diamond", size=10, color="#8e44ad", hover_tooltips=tips)
     meas2 = hv.Scatter((thesis[:, 0], thesis[:, 1]), V, U_PEAK,
-                       label="Ledsgaard measured (thesis)").opts(marker="square", size=8,
-                                                                 color="#16a085",
-                                                                 hover_tooltips=tips)
+                       label="measured (thesis)").opts(
+        marker="square", size=8, color="#16a085", hover_tooltips=tips)
     out = up * down * meas1 * meas2
     if strain_compatible is not None:
         sv, _, su, sd = _strain_table(strain_compatible)

@@ -104,8 +104,8 @@ def test_speed_curves_mark_current_speed_and_overlay_ledsgaard():
     # no empty "Ledsgaard measured" legend entries on other sites; shown on Ledsgaard
     assert _visible_legend(peak_off) == ["peak up", "peak down"]
     assert _visible_legend(peak_fig) == ["peak up", "peak down",
-                                         "Ledsgaard measured (Madshus & Kaynia 2000)",
-                                         "Ledsgaard measured (thesis)"]
+                                         "measured (Madshus & Kaynia)",
+                                         "measured (thesis)"]
 
 
 def _visible_legend(fig) -> list[str]:

@@ -234,21 +234,21 @@ STUDY_PARAMETERS = {
 }
 """Study parameters offered by the dashboard → (rail_dyn.studies parameter, values are factors)."""
 
-STUDY_FRACTIONS = np.linspace(0.1, 1.3, 61)
-"""Speeds of each study curve as fractions of the reference speed (0.02 apart: smooth curves,
-peaks not snapped to a coarse grid)."""
+STUDY_MIN_SPEEDS = 61
+"""At least this many speeds per study curve (smooth curves; the study refines each maximum)."""
 
 
 def study_speeds(inputs: Inputs) -> np.ndarray:
-    """Speeds (m/s) of every study curve: :data:`STUDY_FRACTIONS` of the softest layer's
-    Rayleigh speed (the sidebar's reference), or of the beam-on-springs critical speed on a
-    Winkler bed (no c_R)."""
-    soil = inputs.soil
-    if isinstance(soil, WinklerFoundation):
-        ref = float(inputs.track.critical_speed_winkler(soil.k))
-    else:
-        ref = min(lay.cr for lay in soil.layers)
-    return STUDY_FRACTIONS * ref
+    """Speeds (m/s) of every study curve: the Live tab's DAF-curve range (:func:`sweep_range`:
+    from the critical-speed estimate's reference speed to 1.3 × the highest layer Rayleigh
+    speed, or 1.5 × the critical speed on a Winkler bed), :data:`SWEEP_STEP` apart (at least
+    :data:`STUDY_MIN_SPEEDS`), so the curve of the unchanged case is the Live tab's curve and
+    its maximum is the verdict's. (A range of 0.1–1.3 × c_R of the softest layer ended at
+    183 km/h on Ledsgaard, before the peaks of the stiffer cases: critical speed 180 km/h.)
+    Computes :func:`critical` when it is not cached: call it on a worker thread."""
+    lo, hi = sweep_range(inputs, critical(inputs))
+    n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, STUDY_MIN_SPEEDS)
+    return np.linspace(lo, hi, n)
 
 
 def run_study(scenario: Any, label: str, values: list[float], speeds: np.ndarray,

@@ -45,8 +45,8 @@ class StudyView(StoreView):
         self.pane = pn.pane.HoloViews(dm, linked_axes=False, sizing_mode="stretch_width")
         self._layout = pn.Column(
             pn.pane.Markdown("Vary one parameter of the current scenario; each value is a speed "
-                             "sweep of 61 speeds from 0.1 to 1.3 × c_R of the softest layer "
-                             "(the sidebar's reference; Article II Figs. 8–12)."),
+                             "sweep over the Live tab's DAF-curve range, 3 km/h apart, every "
+                             "maximum refined to ≤ 1 km/h (Article II Figs. 8–12)."),
             pn.Row(self.parameter, self.values, self.run_button), self.progress, self.msg,
             self.pane, sizing_mode="stretch_width")
 
@@ -73,7 +73,6 @@ class StudyView(StoreView):
             self.msg.param.update(object="Study: a Winkler bed has no layers to vary.",
                                   visible=True)
             return
-        speeds = compute.study_speeds(inputs)
         self.progress.param.update(value=0, visible=True)
 
         dispatch = self.store.dispatch  # the page is changed on the session thread only
@@ -94,7 +93,9 @@ class StudyView(StoreView):
 
         def work() -> None:
             try:
-                fam = compute.run_study(base, label, values, speeds, progress)
+                # the speed range needs the critical speed (cached after the Live tab's result)
+                fam = compute.run_study(base, label, values, compute.study_speeds(inputs),
+                                        progress)
             except Exception as err:  # the message on the page, the detail in the log
                 log.exception("study failed")
                 dispatch(lambda err=err: failed(err))

@@ -96,32 +96,37 @@ def pin_case(result: CaseResult) -> PinnedCase:
                       np.asarray(tab["peak_down"], float))
 
 
+PIN_LEGEND = "pinned case"
+"""The pinned curves' legend entry: short, so the legends above the plots keep to one line per
+entry; the bar above the plots names the pinned inputs in full."""
+
+
 # The callbacks' argument is named ``data``: the stream parameter of ``hv.streams.Pipe``.
 def _pinned_snapshot(data: PinnedCase | None) -> hv.Curve:
     pin = data
     if pin is None:
         return plots.pinned_overlay([], [], "pinned", vdim=plots.U_PINNED)
     dim = plots.X_PRIME if pin.moving_frame else plots.X
-    return plots.pinned_overlay(pin.x, pin.u, pin.label, dim=dim, vdim=plots.U_PINNED)
+    return plots.pinned_overlay(pin.x, pin.u, PIN_LEGEND, dim=dim, vdim=plots.U_PINNED)
 
 
 def _pinned_history(data: PinnedCase | None) -> hv.Curve:
     pin = data
     t, h = ((), ()) if pin is None else (pin.t, pin.history)
-    return plots.pinned_overlay(t, h, pin.label if pin else "pinned", dim=plots.T,
+    return plots.pinned_overlay(t, h, PIN_LEGEND, dim=plots.T,
                                 vdim=plots.U_PINNED)
 
 
 def _pinned_daf(data: PinnedCase | None) -> hv.Curve:
     pin = data
     v, d = ((), ()) if pin is None else (ms_to_kmh(pin.speeds), pin.daf)
-    return plots.pinned_overlay(v, d, pin.label if pin else "pinned", dim=plots.V,
+    return plots.pinned_overlay(v, d, PIN_LEGEND, dim=plots.V,
                                 vdim=plots.DAF_PINNED, scale_mm=False)
 
 
 def _pinned_peaks(data: PinnedCase | None) -> hv.Overlay:
     pin = data
-    label = pin.label if pin else "pinned"
+    label = PIN_LEGEND
     v = () if pin is None else ms_to_kmh(pin.speeds)
     up = plots.pinned_overlay(v, () if pin is None else pin.peak_up, label + " (up)",
                               dim=plots.V, vdim=plots.PEAK_PINNED)
