@@ -300,8 +300,10 @@ def cs_versus_depth(profile: Any, *, half_space_depth: float | None = None) -> h
         hover_tooltips=[("layer", "@{layer}"), ("c_S", "@{c_s}{0.0} m/s"),
                         ("c_P", "@{c_p}{0.0} m/s"), ("depth", "@{depth}{0.00} m")])
     # Given as (depth, c_S): the overlay's invert_axes swaps it like the curve.
-    label = hv.Text(0.5 * (top_hs + bottom), float(cs[-1]), " half-space (no bottom)",
-                    halign="left", fontsize=9)
+    # left of the line: the half-space is usually the stiffest, so a label on its right was
+    # clipped by the plot's edge (nothing is drawn left of it below the last layer)
+    label = hv.Text(0.5 * (top_hs + bottom), float(cs[-1]), "half-space (no bottom) ",
+                    halign="right", fontsize=9)
     # Depth downward: the axes are swapped (depth vertical) and the depth axis inverted.
     flip = dict(invert_axes=True, invert_yaxis=True)
     return (steps.opts(**flip) * mids.opts(**flip) * label).opts(
