@@ -46,6 +46,15 @@ def _uniform(a: np.ndarray) -> bool:
     return a.size > 1 and bool(np.allclose(d, d[0], rtol=1e-6, atol=0.0))
 
 
+def colorbar_title(plot: object, element: hv.Element) -> None:
+    """Bokeh hook: the colour bar's title is the element's value dimension. HoloViews titles a
+    colour bar once, when the plot is made: a live plot's later frames (another quantity, e.g.
+    velocity after displacement) kept the first title."""
+    bar = plot.handles.get("colorbar")
+    if bar is not None:
+        bar.title = element.vdims[0].pprint_label
+
+
 def field_image(response: GroundResponse, soil: object | None = None) -> hv.Overlay:
     """The surface field in the train frame, mirrored to −y … y: an ``hv.Image`` (``QuadMesh``
     for a non-uniform grid) with a diverging colour map whose limits are symmetric about 0,
@@ -64,7 +73,8 @@ def field_image(response: GroundResponse, soil: object | None = None) -> hv.Over
                        bounds=(x[0] - dx, y[0] - dy, x[-1] + dx, y[-1] + dy))
     else:
         img = hv.QuadMesh((x, y, z), kdims=[X_TRAIN, Y_LAT], vdims=[vd])
-    img = img.opts(cmap=FIELD_CMAP, clim=(-scale, scale), colorbar=True, tools=["hover"])
+    img = img.opts(cmap=FIELD_CMAP, clim=(-scale, scale), colorbar=True, tools=["hover"],
+                   hooks=[colorbar_title])
     axles = -np.asarray(response.train.positions, dtype=float)
     marks = hv.Scatter((axles, np.zeros_like(axles)), X_TRAIN, Y_LAT, label="axles").opts(
         color="black", marker="triangle", size=6)

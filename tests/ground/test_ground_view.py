@@ -75,3 +75,28 @@ def test_view_on_a_winkler_bed_shows_the_note():
         assert all(f.shown is store.result for f in view.frames)
     finally:
         store.close()
+
+
+def test_field_has_a_colour_bar_titled_with_the_shown_quantity(clay_store):
+    """Drawn into a document as on the page: the field's colour bar exists (the empty first
+    frame once left the plot without one) and names the quantity shown after a switch."""
+    from bokeh.document import Document
+    from bokeh.models import ColorBar
+
+    from rail_dyn.dashboard.views import inplace
+
+    view = GroundView(store=clay_store)
+    doc = Document()
+    doc.add_root(view.__panel__().get_root(doc))
+    wait(lambda: view.computed is not None
+         and view.computed["fingerprint"] == clay_store.result.fingerprint)
+
+    def bar_titles() -> list[str]:
+        (plot,) = inplace.drawn_plots(view.panes["field"])
+        return [m.title for m in plot.handles["plot"].right if isinstance(m, ColorBar)]
+
+    wait(lambda: any("displacement" in t for t in bar_titles()), timeout=60)
+    view.quantity.value = "velocity"
+    wait(lambda: view.computed["response"].quantity == "velocity")
+    wait(lambda: any("velocity" in t for t in bar_titles()), timeout=60)
+    assert len(bar_titles()) == 1

@@ -46,7 +46,9 @@ WINKLER_TEXT = ("**No ground field on a Winkler bed.** Independent springs carry
 
 def ground_opts() -> tuple:
     """Plot options of the tab (axis ranges follow each new frame)."""
-    return (hv.opts.Image(responsive=True, height=380, framewise=True),
+    # the colour bar on every frame: a plot gets one only if its first frame (the empty
+    # placeholder) has one, and the field's colour scale is unreadable without it
+    return (hv.opts.Image(responsive=True, height=380, framewise=True, colorbar=True),
             hv.opts.Curve(**PLOT_OPTS), hv.opts.Scatter(framewise=True),
             hv.opts.Path(framewise=True), hv.opts.Overlay(framewise=True))
 
