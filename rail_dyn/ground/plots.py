@@ -82,8 +82,10 @@ def field_image(response: GroundResponse, soil: object | None = None) -> hv.Over
     lines = []
     for label, c, theta in (mach_angles(soil, response.speed) if soil is not None else []):
         xe = -y_max / math.tan(theta)
-        lines.append(hv.Path([[(xe, -y_max), (0.0, 0.0), (xe, y_max)]], [X_TRAIN, Y_LAT],
-                             label=f"{label}: arcsin({c:.0f}/v) = {math.degrees(theta):.1f}°")
+        # a Curve drawn in the given point order (not a function of x), not an hv.Path:
+        # HoloViews gives paths no legend entry, and the legend names each line's angle
+        lines.append(hv.Curve(([xe, 0.0, xe], [-y_max, 0.0, y_max]), X_TRAIN, Y_LAT,
+                              label=f"{label}: arcsin({c:.0f}/v) = {math.degrees(theta):.1f}°")
                      .opts(color=MACH_COLORS[label], line_dash="dashed", line_width=1.5))
     title = (f"Ground surface, {response.quantity} at {ms_to_kmh(response.speed):.0f} km/h "
              f"(train moving →)")

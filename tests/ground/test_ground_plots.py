@@ -48,7 +48,7 @@ def test_mach_lines_drawn_for_exceeded_wave_speeds_at_arcsin_c_over_v():
     lay = CLAY.layers[0]
     v = 0.5 * (lay.cs + lay.cp)                       # above c_R and c_S, below c_P
     ov = gp.field_image(_g(v), CLAY)
-    paths = [el for el in ov if isinstance(el, hv.Path)]
+    paths = [el for el in ov if isinstance(el, hv.Curve)]
     assert [p.label[0] for p in paths] == ["R", "S"]
     for p, c in zip(paths, (lay.cr, lay.cs), strict=True):
         xs, ys = p.dimension_values(0), p.dimension_values(1)
@@ -56,6 +56,10 @@ def test_mach_lines_drawn_for_exceeded_wave_speeds_at_arcsin_c_over_v():
         assert xs[2] < 0 and ys[2] == -ys[0] > 0
         angle = math.degrees(math.atan2(ys[2], -xs[2]))
         assert angle == pytest.approx(math.degrees(math.asin(c / v)), abs=1e-6)
+    # each Mach line has a legend entry (an hv.Path had none)
+    fig = hv.renderer("bokeh").get_plot(ov).state
+    labels = [item.label.value for legend in fig.legend for item in legend.items]
+    assert [lab[0] for lab in labels if lab[0] in "RS"] == ["R", "S"]
 
 
 def test_receiver_plots_and_ppv_versus_distance():
