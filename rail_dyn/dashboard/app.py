@@ -188,7 +188,12 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         title="rail_dyn — track deflection at critical speed",
         logo=str(LOGO) if LOGO.exists() else None,
         favicon=str(LOGO) if LOGO.exists() else None,
-        sidebar_width=420, header_background="#1f4e79")
+        sidebar_width=420, header_background="#1f4e79",
+        # No header spinner: Panel's busy indicator turns on and off around every widget event
+        # (two property changes, each a message to the page and ~1 ms of session thread, four
+        # per slider move) while the computations run on worker threads and never set it; the
+        # status card's "computing…" and the panes' "updating…" tags say what is being done.
+        busy_indicator=None)
     template.sidebar.extend([*sidebar, downloads, status])
     tab_bar = pn.Tabs(*tabs.items(), dynamic=True, sizing_mode="stretch_width")
 

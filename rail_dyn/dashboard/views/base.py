@@ -130,21 +130,32 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
     return dispatch
 
 
-def session_deferrer() -> Callable[[Callable[[], None]], None]:
-    """``defer(fn)``: run ``fn`` on the current session's thread *after* the event being handled
-    (served: the next turn of the document's event loop, ``Document.add_next_tick_callback``;
-    without a session: at once).
+MARKS_DELAY_S = 0.05
+"""Served, the "updating…" marks of a submission wait this long (s) after it. A speed move's
+result is usually published sooner: its publication marks every pane itself, the deferred
+marks then find nothing to change and are skipped (:meth:`StoreView._mark_soon`), so the move
+costs the page one message less and the publication does not wait behind the marks on the
+session thread. A later result (a new soil, a loaded machine) is preceded by the marks, so no
+pane stays silently old for longer than this."""
+
+
+def session_deferrer(delay_s: float = MARKS_DELAY_S) -> Callable[[Callable[[], None]], None]:
+    """``defer(fn)``: run ``fn`` on the current session's thread *after* the event being handled,
+    ``delay_s`` later (served: ``Document.add_timeout_callback``; ``delay_s`` 0: the next turn
+    of the document's event loop, ``Document.add_next_tick_callback``; without a session: at
+    once).
 
     The store hands a submission to its worker before the views mark their panes
     "updating…" (:meth:`~rail_dyn.dashboard.store.DataStore.soon`): the marks then overlap the
     computation instead of delaying its start (they cost ~1 ms per pane on the session
-    thread). Like :func:`session_dispatcher` it holds the document weakly, and the marks of
-    one turn go to the page in one message (``pn.io.hold``: they only set text and styles,
-    no new models)."""
+    thread), and with :data:`MARKS_DELAY_S` a quick result needs none. Like
+    :func:`session_dispatcher` it holds the document weakly, and the marks of one turn go to
+    the page in one message (``pn.io.hold``: they only set text and styles, no new models)."""
     doc = pn.state.curdoc
     if doc is None or doc.session_context is None:
         return run_now
     doc_ref = weakref.ref(doc)
+    delay_ms = int(round(delay_s * 1000))
 
     def defer(fn: Callable[[], None]) -> None:
         session_doc = doc_ref()
@@ -152,10 +163,15 @@ def session_deferrer() -> Callable[[Callable[[], None]], None]:
             return
 
         def held() -> None:
+            if session_doc.session_context is None:
+                return  # the session closed meanwhile
             with set_curdoc(session_doc), graph_freeze(session_doc), pn.io.hold(session_doc):
                 fn()
 
-        session_doc.add_next_tick_callback(held)
+        if delay_ms > 0:
+            session_doc.add_timeout_callback(held, delay_ms)
+        else:
+            session_doc.add_next_tick_callback(held)
 
     return defer
 
@@ -255,9 +271,24 @@ class PaneFrame:
         if not on_screen and state in ("updating", "empty", "coarse"):
             state = "pending"
         self.tag.object = self._tag_html(state, shows)  # (unchanged: nothing sent)
-        styles = {"opacity": "1" if state == "current" else STALE_OPACITY}
-        if self.layout.styles != styles:
+        self._dim("1" if state == "current" else STALE_OPACITY)
+
+    def _dim(self, opacity: str) -> None:
+        """Set the pane's opacity. The layout's ``styles`` parameter takes the value silently
+        and each rendered copy's Bokeh model its ``styles`` directly (one property to the page,
+        ~0.05 ms): through Panel, a new ``styles`` re-derives the layout's whole property set
+        (design modifiers, new stylesheet models; 1–2 ms per pane, twice per slider move on
+        each of a dozen panes). A later render of the layout (a tab drawn again) reads the
+        parameter, so it shows the same."""
+        styles = {**self.layout.styles, "opacity": opacity}
+        if self.layout.styles == styles:
+            return
+        with param.parameterized.discard_events(self.layout):
             self.layout.styles = styles
+        for model, _ in list(self.layout._models.values()):
+            if model.styles.get("opacity") != opacity:
+                with page_changes(model.document):
+                    model.styles = {**model.styles, "opacity": opacity}
 
 
 class StoreView(pn.viewable.Viewer):
@@ -268,6 +299,7 @@ class StoreView(pn.viewable.Viewer):
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
+        self._marked: tuple | None = None  # the state of the last result's or deferred marks
         self.frames: list[PaneFrame] = []
         self._layout: Any = pn.Column()
         self.store.param.watch(self._on_result, "result")
@@ -289,10 +321,30 @@ class StoreView(pn.viewable.Viewer):
                                 f"{type(self).__name__.removesuffix('View')} view; its panes "
                                 "keep the older result (details in the server log).")
         self.mark()
+        self._marked = self._mark_state()
+
+    def _mark_state(self) -> tuple:
+        """What the freshness marks depend on: the store's inputs and result (the objects), the
+        input errors and whether the view is on screen."""
+        st = self.store
+        return (st.inputs, st.result, tuple(st.state.errors.items()),
+                bool(getattr(self, "shown", True)))
 
     def _on_inputs(self, event: param.parameterized.Event) -> None:
         # after the event being handled (served): the submission reaches the worker first
-        self.store.soon(self.mark)
+        self.store.soon(self._mark_soon)
+
+    def _mark_soon(self) -> None:
+        """The deferred marks of new inputs; skipped when the view was marked for exactly this
+        state already (the result of these inputs was published first and its publication
+        marked the panes: :data:`MARKS_DELAY_S`)."""
+        now = self._mark_state()
+        last = self._marked
+        if last is not None and last[0] is now[0] and last[1] is now[1] \
+                and last[2:] == now[2:]:
+            return
+        self.mark()
+        self._marked = now
 
     def render(self, result: CaseResult) -> None:
         """Show ``result`` (every pane of this view: one snapshot)."""

@@ -295,7 +295,9 @@ class SpeedHandle:
         self._pushed_at = -math.inf  # time.monotonic() of the last push (without a server)
         self._pushes = 0  # pushes so far; a window closes only if no later push reopened it
         self._window_open = False  # served: open from a push until its closing callback ran
+        self._behind = False  # a speed arrived while the slider was hidden: pushed when shown
         slider.param.watch(self._on_release, "value_throttled")
+        slider.param.watch(self._on_visible, "visible")
         state.param.watch(self._on_speed, "speed_kmh")
 
     def _on_release(self, event: Any) -> None:
@@ -342,7 +344,21 @@ class SpeedHandle:
     def _on_speed(self, event: Any) -> None:
         if self._from_handle:
             return
-        new = float(np.clip(event.new, self.slider.start, self.slider.end))
+        if not self.slider.visible:
+            # a hidden handle (the presenter's large slider while presenter mode is off) cannot
+            # be moved and shows nothing: it takes the speed when shown, not at every move of
+            # the other slider (a message to the page and a timer each)
+            self._behind = True
+            return
+        self._push(event.new)
+
+    def _on_visible(self, event: Any) -> None:
+        if event.new and self._behind:
+            self._behind = False
+            self._push(self.state.speed_kmh)
+
+    def _push(self, speed_kmh: float) -> None:
+        new = float(np.clip(speed_kmh, self.slider.start, self.slider.end))
         if new != self.slider.value:
             self.slider.value = new
             self._open_window()
