@@ -158,8 +158,8 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
-            split_keys = ("worker_start", "moving_done", "computed", "publication_start",
-                          "served")
+            split_keys = ("slider_value", "slider_release", "worker_start", "moving_done",
+                          "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
             for i in range(args.moves):
@@ -220,9 +220,10 @@ def main() -> None:
             print(f"  of which on the server (submission → every view rendered): "
                   f"{stats(slider_srv, 'ms', 1e3, 0)}; the rest is the page (events, Bokeh "
                   "rendering in Chromium) and the release's trip to the server")
-            print("  server split, median ms after the submission: " + "; ".join(
-                f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
-                for k, v in slider_split.items()))
+            print("  server split, median ms after the submission (slider value / release: "
+                  "the slider's events reached the server, before it): " + "; ".join(
+                      f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
+                      for k, v in slider_split.items()))
             print(f"  in the browser (its clock from the key press): last websocket frame "
                   f"{stats(last_msg, 'ms', 1e3, 0)}; last frame → every pane current "
                   f"{stats(after_msg, 'ms', 1e3, 0)}; frames per move "

@@ -497,6 +497,10 @@ class DashboardState(param.Parameterized):
         super().__init__(**params)
         self.site, self.track, self.train = site, track, train
         self._hold = False
+        self.speed_events_at: dict[str, float] = {}
+        """``time.perf_counter()`` when a speed slider's latest ``value`` and ``value_throttled``
+        (release) events reached the server (keys "value", "release"): instrumentation, the
+        status card's split of a move (the time before the submission)."""
         for sub in (site, track, train):
             sub.param.watch(lambda *_: self.validate(), list(sub.param))
         track.param.watch(self._watch_track_params, "params")

@@ -15,7 +15,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -270,6 +270,21 @@ def served_document() -> Any:
     return doc if doc is not None and doc.session_context is not None else None
 
 
+class SpeedSlider(pn.widgets.FloatSlider):
+    """Panel's ``FloatSlider`` whose moves the server handles at once.
+
+    Served, Panel holds every change the browser reports for 50 ms before processing it
+    (``Syncable._debounce``: a timeout callback per batch of changes) unless the property is
+    one of the widget's ``_priority_changes``, which are processed on the next turn of the
+    event loop (Panel's Tabulator lists its ``data`` there for its edit events). A speed move
+    sends ``value`` and ``value_throttled`` together, already throttled by the browser, and the
+    50 ms were the largest single wait between the key press and the submission (measured in
+    the browser: the first reply to a move came 75–85 ms after it, 50 ms of it this hold).
+    Panel has no public setting for it; its own class-level list is the one switch."""
+
+    _priority_changes: ClassVar[list[str]] = ["value", "value_throttled"]
+
+
 class SpeedHandle:
     """Keeps a speed slider's handle and the input model's ``speed_kmh`` one value.
 
@@ -296,13 +311,18 @@ class SpeedHandle:
         self._pushes = 0  # pushes so far; a window closes only if no later push reopened it
         self._window_open = False  # served: open from a push until its closing callback ran
         self._behind = False  # a speed arrived while the slider was hidden: pushed when shown
+        slider.param.watch(self._on_value, "value")
         slider.param.watch(self._on_release, "value_throttled")
         slider.param.watch(self._on_visible, "visible")
         state.param.watch(self._on_speed, "speed_kmh")
 
+    def _on_value(self, event: Any) -> None:
+        self.state.speed_events_at["value"] = time.perf_counter()
+
     def _on_release(self, event: Any) -> None:
         if event.new is None:
             return
+        self.state.speed_events_at["release"] = time.perf_counter()
         self._from_handle = True
         try:
             self.state.speed_kmh = float(event.new)
@@ -372,10 +392,9 @@ class SpeedCard(StoreView):
         super().__init__(**params)
         st = self.store.state
         lo, hi = SLIDER_RANGE_KMH
-        self.slider = pn.widgets.FloatSlider(name="Speed (km/h)", start=lo, end=hi, step=1.0,
-                                             value=float(np.clip(st.speed_kmh, lo, hi)),
-                                             css_classes=["rd-speed"],
-                                             sizing_mode="stretch_width")
+        self.slider = SpeedSlider(name="Speed (km/h)", start=lo, end=hi, step=1.0,
+                                  value=float(np.clip(st.speed_kmh, lo, hi)),
+                                  css_classes=["rd-speed"], sizing_mode="stretch_width")
         self.handle = SpeedHandle(self.slider, st)
         self.typed = pn.widgets.FloatInput.from_param(st.param.speed_kmh, name="Line speed "
                                                       "(km/h)", step=1.0, width=140,
@@ -478,10 +497,26 @@ class StatusCard(StoreView):
                                 if st.result is not None else math.nan),
                             "computed": _rounded(st.computed_seconds),
                             "publication_start": _rounded(st.publication_seconds),
-                            "served": _rounded(st.served_seconds)},
+                            "served": _rounded(st.served_seconds),
+                            # when the submission came from a slider: its value and release
+                            # events' arrival on the server (negative: before the submission)
+                            **self._slider_split()},
                 "products_s": {k: round(v, 3) for k, v in st.result.timings.items()}
                 if st.result is not None else {},
                 **compute.cache_stats()}
+
+    def _slider_split(self) -> dict[str, float | None]:
+        """Seconds from the submission back to the slider events that made it (the latest
+        ``value`` and release events, if the release came at most 1 s before the submission;
+        else None)."""
+        at = self.store.state.speed_events_at
+        sub = self.store.submitted_at
+        release = at.get("release", math.nan)
+        if not (math.isfinite(sub) and 0.0 <= sub - release < 1.0):
+            return {"slider_value": None, "slider_release": None}
+        value = at.get("value", math.nan)
+        return {"slider_value": _rounded(value - sub) if 0.0 <= release - value < 1.0 else None,
+                "slider_release": _rounded(release - sub)}
 
     def refresh(self) -> None:
         """Redraw the status."""
