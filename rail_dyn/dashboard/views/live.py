@@ -44,11 +44,21 @@ NO_SWEEP = pd.DataFrame({"speed": [], "daf": [], "peak_up": [], "peak_down": []}
 """The empty strain-compatible sweep of a linear soil (its curves drawn empty)."""
 
 
+AXIS_BORDER_PX = 72
+"""Fixed minimum left border (px) of the live line plots: room for the y axis's tick labels and
+its label. Bokeh sizes the border to the widest tick label; a speed move that changes the
+labels of a plot (its y range, framewise) otherwise changed the plot's inner width by a few
+pixels (426 ↔ 432 px, measured), and the page re-ran its layout and sent the new width back
+after every move. Bokeh's ``min_border_left`` through HoloViews' ``backend_opts``."""
+
+
 def live_opts() -> tuple:
-    """Options of every live plot: axis ranges follow each new frame (framewise)."""
-    return (hv.opts.Curve(**PLOT_OPTS, **NORM), hv.opts.Scatter(**NORM),
-            hv.opts.Overlay(**NORM), hv.opts.Image(responsive=True, height=380,
-                                                   tools=["hover"], **NORM))
+    """Options of every live plot: axis ranges follow each new frame (framewise); a fixed
+    left border (:data:`AXIS_BORDER_PX`)."""
+    border = {"backend_opts": {"plot.min_border_left": AXIS_BORDER_PX}}
+    return (hv.opts.Curve(**PLOT_OPTS, **NORM, **border), hv.opts.Scatter(**NORM),
+            hv.opts.Overlay(**NORM, **border), hv.opts.Image(responsive=True, height=380,
+                                                             tools=["hover"], **NORM))
 
 
 def _empty_snapshot() -> hv.Overlay:
