@@ -130,16 +130,21 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
     return (curve * marks).opts(title=title, show_legend=False)
 
 
-def snapshot_from_result(result: Any, t: float = 0.0) -> hv.Overlay:
+def snapshot_from_result(result: Any, t: float = 0.0, *, title: str | None = None
+                         ) -> hv.Overlay:
     """:func:`deflection_snapshot` of a :class:`rail_dyn.results.Result` at time ``t`` (s).
 
     Moving solver: drawn in the train frame x′ (the profile at full resolution, axles at
-    x′ = −positions); finite solver: along the model at the stored step nearest to ``t``."""
+    x′ = −positions); finite solver: along the model at the stored step nearest to ``t``.
+    ``title``: the plot's title (default: "Track deflection", with ``t`` for the finite
+    solver); given here rather than by a later ``.opts(title=…)``, which builds the overlay's
+    options a second time (~1 ms)."""
     if getattr(result, "is_moving", False):
         return deflection_snapshot(result.profile_x, result.profile,
-                                   -np.asarray(result.train.positions, float), moving_frame=True)
+                                   -np.asarray(result.train.positions, float), moving_frame=True,
+                                   title=title or "Track deflection")
     return deflection_snapshot(result.x, result.snapshot(t), result.axle_positions(t),
-                               title=f"Track deflection at t = {t:.2f} s")
+                               title=title or f"Track deflection at t = {t:.2f} s")
 
 
 def history(t: ArrayLike, u: ArrayLike, *, x_obs: float | None = None) -> hv.Curve:

@@ -121,7 +121,7 @@ class LiveView(StoreView):
             else:
                 title = (f"Finite track at t = 0 (fixed frame), "
                          f"{ms_to_kmh(res.speed):.0f} km/h")
-            return plots.snapshot_from_result(res).opts(title=title)
+            return plots.snapshot_from_result(res, title=title)
 
         def hist(data: dict | None) -> hv.Curve:
             if data is None:
