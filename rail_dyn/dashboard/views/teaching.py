@@ -28,7 +28,7 @@ from ... import plots
 from ...units import ms_to_kmh, pa_to_mpa
 from ..store import CaseResult, Inputs
 from .live import LiveView, live_opts
-from .sidebar import SpeedHandle
+from .sidebar import SpeedHandle, SpeedSlider
 
 PRESENTER_ZOOM = 1.3
 PRESENTER_CSS = f"""
@@ -151,7 +151,7 @@ class TeachingLiveView(LiveView):
         self.presenter_toggle.link(self, value="presenter")
         state = self.store.state
         lo, hi = state.param.speed_kmh.bounds
-        self.big_speed = pn.widgets.FloatSlider(label="Speed (km/h)", start=20.0,
+        self.big_speed = SpeedSlider(label="Speed (km/h)", start=20.0,
                                                 end=min(hi, 400.0), step=1.0,
                                                 value=float(state.speed_kmh), visible=False,
                                                 css_classes=["rd-presenter-speed"],
