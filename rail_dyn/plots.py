@@ -236,23 +236,35 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
     return hv.Overlay(elements).opts(title="Dispersion diagram (log colour scale)", **LEGEND)
 
 
-def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
-    """The train-speed line f = v·k/(2π) (speed m/s, k rad/m, f Hz) over ``k_range``, cut at
-    ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
+def speed_line_data(speed: float | None, k_range: tuple[float, float], f_max: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(k, f) of :func:`speed_line`: 50 points of f = v·k/(2π) over ``k_range`` cut at
+    ``f_max`` (k rad/m, f Hz); empty for no speed."""
     if speed is None or not np.isfinite(speed) or speed <= 0:
         ks = np.empty(0)
     else:
         ks = np.linspace(k_range[0], min(k_range[1], 2 * np.pi * f_max / speed), 50)
+    return ks, (speed or 0.0) * ks / (2 * np.pi)
+
+
+def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
+    """The train-speed line f = v·k/(2π) (speed m/s, k rad/m, f Hz) over ``k_range``, cut at
+    ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
     # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
     # legend entry) to a live map at each new speed
-    return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label="train speed").opts(
+    return hv.Curve(speed_line_data(speed, k_range, f_max), K, F, label="train speed").opts(
         color="white", line_width=2, line_dash="dashed")
+
+
+def speed_marker_at(speed: float | None) -> float:
+    """Where :func:`speed_marker` draws its line: the speed in km/h (NaN for no speed)."""
+    return float(ms_to_kmh(speed)) if speed else float("nan")
 
 
 def speed_marker(speed: float | None) -> hv.VLine:
     """A dashed vertical line at the current speed (m/s → km/h) for the versus-speed plots."""
-    at = float(ms_to_kmh(speed)) if speed else float("nan")
-    return hv.VLine(at).opts(color="black", line_dash="dashed", line_width=1)
+    return hv.VLine(speed_marker_at(speed)).opts(color="black", line_dash="dashed",
+                                                 line_width=1)
 
 
 # ---------------------------------------------------------------------------------------------

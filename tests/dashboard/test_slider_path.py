@@ -15,10 +15,12 @@ from __future__ import annotations
 import re
 
 import holoviews as hv
+import numpy as np
 import panel as pn
 import param
 import pytest
 from bokeh.document import Document
+from bokeh.models import ColumnDataSource, Span
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation, DataStore
@@ -238,3 +240,63 @@ def test_live_line_plots_have_the_fixed_left_border():
         assert figs, name
         for fig in figs:
             assert fig.min_border_left == live.AXIS_BORDER_PX, name
+
+
+def _speed_free_panes(view, names=("daf", "peaks", "dispersion")) -> dict:
+    """Per pane: every source's data, every Span's location, the axis ranges."""
+    out = {}
+    for name in names:
+        for plot, _ in view.panes[name]._plots.values():
+            fig = plot.handles["plot"]
+            out[name] = {
+                "data": sorted(((tuple(sorted(s.data)), tuple(np.asarray(s.data[c]).tolist()
+                                                               for c in sorted(s.data)))
+                                for s in fig.select({"type": ColumnDataSource})), key=repr),
+                "spans": sorted(repr(s.location) for s in fig.select({"type": Span})),
+                "x": (fig.x_range.start, fig.x_range.end),
+                "y": (fig.y_range.start, fig.y_range.end)}
+    return out
+
+
+def test_speed_marks_moved_by_data_equal_holoviews_update():
+    """The speed marks of the DAF, peaks and dispersion plots moved by data only (Span location,
+    the speed line's source) give the page what HoloViews' ``update_frame`` of their subplots
+    gives, for every speed of a sequence (one outside the sweep's range: the full event)."""
+    st = DashboardState(speed_kmh=185.0)
+    speeds = (186.0, 150.0, 151.0, 320.0, 90.0)
+    res = [Computation(st.inputs).run()]
+    for v in speeds:
+        st.speed_kmh = v
+        res.append(Computation(st.inputs).run())
+    views, moved = [], []
+    for by_data in (True, False):
+        store = DataStore(DashboardState(), autostart=False)
+        view = TeachingLiveView(store=store)
+        doc = Document()
+        doc.add_root(view.__panel__().get_root(doc))
+        if by_data:
+            orig = view._move_mark_in_place
+
+            def spy(*args, orig=orig):
+                ok = orig(*args)
+                moved.append(ok)
+                return ok
+
+            view._move_mark_in_place = spy
+        else:
+            view._move_mark_in_place = lambda *args: False
+        view.render(res[0])
+        views.append(view)
+    for r in res[1:]:
+        for view in views:
+            view.store.param.update(inputs=r.inputs)  # the marks move ahead of the result
+            view.mark()
+        a, b = (_speed_free_panes(v) for v in views)
+        assert a == b, r.inputs.speed
+        for view in views:
+            view.render(r)
+            view.mark()
+        assert _speed_free_panes(views[0]) == _speed_free_panes(views[1]) == a
+    # the data route was taken (the VLines and the speed line) but where the speed line was
+    # still the empty one of the first draw: filling it changes its legend (HoloViews)
+    assert len(moved) >= 3 * len(speeds) - 3 and all(moved[3:]), moved

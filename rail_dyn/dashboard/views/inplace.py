@@ -62,7 +62,7 @@ def title_of(element: Any) -> str | None:
     return hv.Store.lookup_options("bokeh", element, "plot").kwargs.get("title")
 
 
-def _columns(el: Any, source: Any) -> dict | None:
+def source_columns(el: Any, source: Any) -> dict | None:
     """The source's columns filled from ``el`` (None if a column is not one of its dims)."""
     dims = {dimension_sanitizer(d.name): d for d in el.dimensions()}
     data = {}
@@ -139,7 +139,7 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
         source = sub.handles.get("source")
         if source is None:
             return None
-        data = _columns(match[0], source)
+        data = source_columns(match[0], source)
         if data is None:
             return None
         if any((len(v) == 0) != (len(source.data[c]) == 0) for c, v in data.items()):
@@ -195,4 +195,4 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
     return apply
 
 
-__all__ = ["drawn_plots", "leaf_plots", "leaves", "plan_update", "title_of"]
+__all__ = ["drawn_plots", "leaf_plots", "leaves", "plan_update", "source_columns", "title_of"]

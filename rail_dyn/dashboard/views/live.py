@@ -25,7 +25,7 @@ from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, page_changes
-from .inplace import drawn_plots, plan_update
+from .inplace import drawn_plots, plan_update, source_columns
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -294,7 +294,6 @@ class LiveView(StoreView):
             if not subplots:
                 full = full or bool(self.panes[name]._plots)
                 continue
-            el = self._mark_element(name, speed)
             x = float(ms_to_kmh(speed)) if name != "dispersion" else None
             for sub in subplots:
                 xr = sub.handles.get("x_range")
@@ -306,20 +305,49 @@ class LiveView(StoreView):
                     full = True
                     continue
                 try:
-                    span = sub.handles.get("glyph")
-                    if isinstance(span, Span) and isinstance(el, hv.VLine):
-                        # a vertical line is one number: set it (HoloViews' update_frame of the
-                        # subplot re-resolves its options and styles for that, ~10 ms each)
-                        span.location = float(el.data)
-                        sub.current_frame = el
-                    else:
-                        sub.update_frame(sub.current_key, sub.current_ranges, element=el)
+                    if not self._move_mark_in_place(name, sub, speed):
+                        sub.update_frame(sub.current_key, sub.current_ranges,
+                                         element=self._mark_element(name, speed))
                 except Exception:  # the in-place move is an optimisation: the event always works
                     log.exception("moving the speed mark of %s in place failed", name)
                     full = True
         if full:
             self.speed_stream.event(speed=speed)
         self._marks_at = speed
+
+    def _move_mark_in_place(self, name: str, sub: Any, speed: float) -> bool:
+        """Move the speed mark drawn by subplot ``sub`` of pane ``name`` to ``speed`` by data
+        only; False (nothing changed) when it cannot, then HoloViews' ``update_frame`` does.
+
+        A vertical line is one number (its Bokeh Span's ``location``); the dispersion map's
+        speed line is 50 points of one ColumnDataSource (the line is cut at f_max, so no axis
+        range follows it). HoloViews' ``update_frame`` of the subplot re-resolves its options
+        and styles for that (~5–10 ms each), and building the new element with its options
+        (``plots.speed_marker`` / ``speed_line``) another ~1 ms: the new frame is the drawn
+        element cloned with the new data (the same options by identity), the data from the
+        same functions (``plots.speed_marker_at`` / ``speed_line_data``).
+        tests/dashboard/test_slider_path.py checks this equals the ``update_frame`` route."""
+        frame = sub.current_frame
+        glyph = sub.handles.get("glyph")
+        if isinstance(frame, hv.VLine):
+            if not isinstance(glyph, Span):
+                return False
+            at = plots.speed_marker_at(speed)
+            glyph.location = at  # (as HoloViews sets it, NaN included)
+            sub.current_frame = frame.clone(at)
+            return True
+        source = sub.handles.get("source")
+        if name != "dispersion" or not isinstance(frame, hv.Curve) or source is None:
+            return False
+        el = frame.clone(plots.speed_line_data(speed if np.isfinite(speed) else None,
+                                               self._disp_k, self._disp_fmax))
+        data = source_columns(el, source)
+        if data is None or any((len(v) == 0) != (len(source.data[c]) == 0)
+                               for c, v in data.items()):
+            return False  # (an emptied or filled line changes its legend entry: HoloViews)
+        source.data = data
+        sub.current_frame = el
+        return True
 
     SPEED_FREE = ("daf", "peaks", "dispersion")
     """Panes whose data do not depend on the line speed (the sweep and the dispersion map of
