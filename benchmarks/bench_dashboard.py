@@ -17,7 +17,10 @@ setup script) and drives it with Debian's headless Chromium:
   Enter that commits the edit, so it includes the edit's trip to the server: conservative).
 
 Beside each figure: the CPU seconds the server process spent per action (``/proc``) and the
-load average, since the machine is shared. Run:
+load average, since the machine is shared. A slider move's server split starts before the
+submission: when the slider's ``value`` and release (``value_throttled``) events reached the
+server (negative ms; the status card's ``split_s``), then the worker, the computation, the
+publication on the session thread and every view rendered. Run:
 ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_dashboard.py [--moves 20] [--edits 5]``.
 """
 
