@@ -17,7 +17,10 @@ setup script) and drives it with Debian's headless Chromium:
   Enter that commits the edit, so it includes the edit's trip to the server: conservative).
 
 Beside each figure: the CPU seconds the server process spent per action (``/proc``) and the
-load average, since the machine is shared. Run:
+load average, since the machine is shared. A slider move's server split starts before the
+submission: when the slider's ``value`` and release (``value_throttled``) events reached the
+server (negative ms; the status card's ``split_s``), then the worker, the computation, the
+publication on the session thread and every view rendered. Run:
 ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_dashboard.py [--moves 20] [--edits 5]``.
 """
 
@@ -158,8 +161,8 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
-            split_keys = ("worker_start", "moving_done", "computed", "publication_start",
-                          "served")
+            split_keys = ("slider_value", "slider_release", "worker_start", "moving_done",
+                          "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
             for i in range(args.moves):
@@ -220,9 +223,10 @@ def main() -> None:
             print(f"  of which on the server (submission → every view rendered): "
                   f"{stats(slider_srv, 'ms', 1e3, 0)}; the rest is the page (events, Bokeh "
                   "rendering in Chromium) and the release's trip to the server")
-            print("  server split, median ms after the submission: " + "; ".join(
-                f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
-                for k, v in slider_split.items()))
+            print("  server split, median ms after the submission (slider value / release: "
+                  "the slider's events reached the server, before it): " + "; ".join(
+                      f"{k.replace('_', ' ')} {1e3 * statistics.median(v):.0f}"
+                      for k, v in slider_split.items()))
             print(f"  in the browser (its clock from the key press): last websocket frame "
                   f"{stats(last_msg, 'ms', 1e3, 0)}; last frame → every pane current "
                   f"{stats(after_msg, 'ms', 1e3, 0)}; frames per move "

@@ -142,16 +142,21 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
     return titled((curve * marks).opts(show_legend=False), title)
 
 
-def snapshot_from_result(result: Any, t: float = 0.0) -> hv.Overlay:
+def snapshot_from_result(result: Any, t: float = 0.0, *, title: str | None = None
+                         ) -> hv.Overlay:
     """:func:`deflection_snapshot` of a :class:`rail_dyn.results.Result` at time ``t`` (s).
 
     Moving solver: drawn in the train frame x′ (the profile at full resolution, axles at
-    x′ = −positions); finite solver: along the model at the stored step nearest to ``t``."""
+    x′ = −positions); finite solver: along the model at the stored step nearest to ``t``.
+    ``title``: the plot's title (default: "Track deflection", with ``t`` for the finite
+    solver); given here rather than by a later ``.opts(title=…)``, which builds the overlay's
+    options a second time (~1 ms)."""
     if getattr(result, "is_moving", False):
         return deflection_snapshot(result.profile_x, result.profile,
-                                   -np.asarray(result.train.positions, float), moving_frame=True)
+                                   -np.asarray(result.train.positions, float), moving_frame=True,
+                                   title=title or "Track deflection")
     return deflection_snapshot(result.x, result.snapshot(t), result.axle_positions(t),
-                               title=f"Track deflection at t = {t:.2f} s")
+                               title=title or f"Track deflection at t = {t:.2f} s")
 
 
 def history(t: ArrayLike, u: ArrayLike, *, x_obs: float | None = None) -> hv.Curve:
@@ -244,23 +249,35 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
                   "Dispersion diagram (log colour scale; dotted: softest layer)")
 
 
-def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
-    """The train-speed line f = v·k/(2π) (speed m/s, k rad/m, f Hz) over ``k_range``, cut at
-    ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
+def speed_line_data(speed: float | None, k_range: tuple[float, float], f_max: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(k, f) of :func:`speed_line`: 50 points of f = v·k/(2π) over ``k_range`` cut at
+    ``f_max`` (k rad/m, f Hz); empty for no speed."""
     if speed is None or not np.isfinite(speed) or speed <= 0:
         ks = np.empty(0)
     else:
         ks = np.linspace(k_range[0], min(k_range[1], 2 * np.pi * f_max / speed), 50)
+    return ks, (speed or 0.0) * ks / (2 * np.pi)
+
+
+def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) -> hv.Curve:
+    """The train-speed line f = v·k/(2π) (speed m/s, k rad/m, f Hz) over ``k_range``, cut at
+    ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
     # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
     # legend entry) to a live map at each new speed
-    return hv.Curve((ks, (speed or 0.0) * ks / (2 * np.pi)), K, F, label="train speed").opts(
+    return hv.Curve(speed_line_data(speed, k_range, f_max), K, F, label="train speed").opts(
         color="crimson", line_width=2, line_dash="dashed")  # seen on the map and in the legend
+
+
+def speed_marker_at(speed: float | None) -> float:
+    """Where :func:`speed_marker` draws its line: the speed in km/h (NaN for no speed)."""
+    return float(ms_to_kmh(speed)) if speed else float("nan")
 
 
 def speed_marker(speed: float | None) -> hv.VLine:
     """A dashed vertical line at the current speed (m/s → km/h) for the versus-speed plots."""
-    at = float(ms_to_kmh(speed)) if speed else float("nan")
-    return hv.VLine(at).opts(color="black", line_dash="dashed", line_width=1)
+    return hv.VLine(speed_marker_at(speed)).opts(color="black", line_dash="dashed",
+                                                 line_width=1)
 
 
 # ---------------------------------------------------------------------------------------------
