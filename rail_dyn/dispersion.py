@@ -177,7 +177,8 @@ def soil_rayleigh_min(soil: SoilProfile | WinklerFoundation, frequencies: ArrayL
 def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any = None, *,
                    coupling: str = "bell", speed_range: tuple[float, float] | None = None,
                    n_speeds: int = 60, refine_tol: float = REFINE_TOL,
-                   f_max: float | None = None, **solver_options: Any) -> CriticalSpeed:
+                   f_max: float | None = None, fill_tol: float | None = None,
+                   **solver_options: Any) -> CriticalSpeed:
     """Critical-speed estimates of ``track`` on ``soil`` (module docstring), m/s.
 
     The sweep covers ``speed_range`` (m/s; default 0.1·c_low … 1.3·c_high with c_low the lowest of
@@ -185,7 +186,9 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
     speeds and refines every local DAF maximum to ``refine_tol`` (m/s; default 1 km/h) with
     :func:`rail_dyn.sweeps.speed_sweep` (``refine=True``); the highest refined maximum is the
     ``sweep`` estimate and the refined table is ``sweep_table``. ``train=None``: one unit load.
-    ``solver_options`` go to the moving solver (e.g. ``soil_table``).
+    ``solver_options`` go to the moving solver (e.g. ``soil_table``). ``fill_tol``: solve the
+    grid adaptively, skipping speeds where the DAF curve is straight to that fraction of its
+    maximum (:func:`rail_dyn.sweeps.speed_sweep`; None, the default: every speed).
 
     >>> import rail_dyn as rd
     >>> beam = rd.EulerBernoulliTrack(EI=1e8, mass=1e4, width=3.0)
@@ -209,7 +212,7 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
         ray_future = None
     try:
         return _critical_speed(soil, track, train, coupling, speed_range, n_speeds, refine_tol,
-                               f_max, ray_future, solver_options)
+                               f_max, ray_future, solver_options, fill_tol)
     finally:
         if ray_future is not None:
             ray_future.cancel()
@@ -218,7 +221,8 @@ def critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any
 def _critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: Any, coupling: str,
                     speed_range: tuple[float, float] | None, n_speeds: int, refine_tol: float,
                     f_max: float | None, ray_future: Any,
-                    solver_options: dict[str, Any]) -> CriticalSpeed:
+                    solver_options: dict[str, Any],
+                    fill_tol: float | None = None) -> CriticalSpeed:
     """:func:`critical_speed` after its checks; ``ray_future`` holds the soil_rayleigh_min
     being computed (None: a Winkler bed, NaN)."""
     c_disp = track_soil_resonance(soil, track, coupling,
@@ -243,7 +247,7 @@ def _critical_speed(soil: SoilProfile | WinklerFoundation, track: Any, train: An
                             refine_tol=refine_tol, coupling=coupling, f_max=f_max,
                             resonance_speed=(c_disp if isinstance(soil, SoilProfile)
                                              else None),
-                            **solver_options)
+                            fill_tol=fill_tol, **solver_options)
     if frame.attrs["maxima"]:
         best_v, best_daf = frame.attrs["maxima"][0]
     else:  # the maximum is at an end of the range (attrs["warnings"] says so)

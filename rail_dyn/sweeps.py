@@ -64,6 +64,10 @@ that ``refine=True`` adds to a moving-solver sweep over a layered soil: a lightl
 critical-speed peak can be narrower than the grid step (peat over sand: DAF 9.7 at 0.32 c_R,
 half a grid step from the nearest speed, lower than a broad maximum elsewhere), and it lies just
 above the speed where the ray ω = k·v first touches the coupled dispersion curve."""
+FILL_COARSE = 4
+"""With ``fill_tol``, ``speed_sweep`` first solves every FILL_COARSE-th given speed (and the last),
+then bisects each interval, level by level, only where the DAF curve is not locally linear (see
+``_fill_grid``): 2 halvings, so a skipped speed lies in an interval of at most 4 grid steps."""
 ZOOM_POINTS = 6
 """Interior speeds with which ``refine=True`` resamples a bracket wider than
 (ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_bracket``)."""
@@ -160,6 +164,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
                 refine_tol: float = REFINE_TOL,
                 progress: Callable[[int, int], None] | None = None,
                 resonance_speed: float | None = None,
+                fill_tol: float | None = None,
                 **solver_options: Any) -> pd.DataFrame:
     """Peaks and DAF of ``train`` on ``track`` over ``soil`` for every speed in ``speeds`` (m/s).
 
@@ -180,6 +185,18 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     already computed it (:func:`rail_dyn.critical_speed` does, for its estimate), so that it is
     not found twice; None (default): :func:`rail_dyn.solvers.moving.resonance_speed` over the
     sweep's range. NaN: no seeds.
+
+    ``fill_tol`` (–, with ``refine``; None: every given speed is solved): solve the given speeds
+    adaptively — every :data:`FILL_COARSE`-th speed (and the last) first, then the midpoint of an
+    interval of given speeds only where the curve there is not a straight line within
+    ``fill_tol`` × its maximum (the chord's error estimated from the second divided differences
+    of the solved neighbours, max|p''|·Δ²/8) or where a local maximum or minimum of the solved
+    points touches the interval; each solved midpoint's halves are tested again, down to the
+    given grid. Every local maximum is thus bracketed by given-grid neighbours, as without
+    ``fill_tol``; skipped speeds (not rows of the table) lie where the curve is straight to
+    about ``fill_tol`` (an estimate, not a bound: 0.31 % measured with ``fill_tol=1e-3``). The
+    dashboard's critical speed for Ledsgaard: 176 → 116 solves with ``fill_tol=1e-3``, the
+    same refined maxima (tests/test_sweeps_fill.py).
 
     ``progress(done, total)`` is called after each solve (``total`` grows by the refinement's
     estimate once the grid is done). Messages of the solver (supersonic speed, coarse grid) are
@@ -210,7 +227,10 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
         seeds = (_resonance_seeds(soil, track, method, v, solver_options, resonance_speed)
                  if refine and v.size >= 3 else np.empty(0))
         run.total += seeds.size
-        grid = np.union1d(v, seeds)
+        if refine and fill_tol is not None and v.size >= 3:
+            grid = _fill_grid(run, v, seeds, _check_fill_tol(fill_tol))
+        else:
+            grid = np.union1d(v, seeds)
         p2p = run.many(grid)
         if refine and v.size >= 3:
             peaks = local_maxima(p2p)
@@ -260,6 +280,58 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
     if progress and run.last_report != (len(rows), len(rows)):
         progress(len(rows), len(rows))
     return frame
+
+
+def _check_fill_tol(fill_tol: Any) -> float:
+    """``fill_tol`` as a float in (0, 1) (SolverInputError 'fill_tol')."""
+    if not (isinstance(fill_tol, int | float) and not isinstance(fill_tol, bool)
+            and math.isfinite(fill_tol) and 0 < fill_tol < 1):
+        raise SolverInputError(f"must be a number in (0, 1), got {fill_tol!r}", field="fill_tol")
+    return float(fill_tol)
+
+
+def _fill_grid(run: _MemoSolver, v: np.ndarray, seeds: np.ndarray, tol: float) -> np.ndarray:
+    """The speeds of ``v`` (sorted, m/s) worth solving, with ``seeds``: every FILL_COARSE-th and
+    the last first, then level by level the midpoint (in ``v``) of each interval that
+    :func:`_needs_midpoint` flags; returns every solved speed (sorted), seeds included. Each
+    level's new speeds are solved together (``run.many``: one ray-product pass)."""
+    n = v.size
+    idx = sorted(set(range(0, n, FILL_COARSE)) | {n - 1})
+    solved = {float(v[i]) for i in idx} | {float(s) for s in seeds}
+    active = [(a, b) for a, b in zip(idx[:-1], idx[1:], strict=True) if b - a >= 2]
+    while active:
+        xs = np.array(sorted(solved))
+        ys = run.many(xs)
+        scale = float(np.max(np.abs(ys[np.isfinite(ys)]), initial=0.0))
+        nxt = []
+        for a, b in active:
+            if _needs_midpoint(xs, ys, float(v[a]), float(v[b]), tol * scale):
+                m = (a + b) // 2
+                solved.add(float(v[m]))
+                nxt += [(i, j) for i, j in ((a, m), (m, b)) if j - i >= 2]
+        active = nxt
+    out = np.array(sorted(solved))
+    run.many(out)
+    return out
+
+
+def _needs_midpoint(xs: np.ndarray, ys: np.ndarray, a: float, c: float, tol: float) -> bool:
+    """True when the solved curve (``xs`` m/s, ``ys``) on [a, c] (both in ``xs``) may differ
+    from its chord by more than ``tol`` (units of ``ys``): a non-finite value, a local extremum
+    of the solved points at a, c or between them (a peak or trough nearby), or the chord error
+    max|y''|·(c − a)²/8 with y'' the second divided differences of the solved points from one
+    before a to one after c."""
+    i, j = int(np.searchsorted(xs, a)), int(np.searchsorted(xs, c))
+    lo, hi = max(i - 1, 0), min(j + 1, xs.size - 1)
+    x, y = xs[lo:hi + 1], ys[lo:hi + 1]
+    if not np.all(np.isfinite(y)) or x.size < 3:
+        return True
+    dy = np.diff(y) / np.diff(x)
+    turn = dy[1:] * dy[:-1] <= 0  # at x[1:-1]: a maximum, minimum or plateau
+    if turn.any():
+        return True
+    curv = 2.0 * np.diff(dy) / (x[2:] - x[:-2])
+    return float(np.max(np.abs(curv))) * (c - a) ** 2 / 8.0 > tol
 
 
 def _ray_preparer(soil: Any, track: Any, method: str,

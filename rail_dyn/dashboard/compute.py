@@ -56,6 +56,13 @@ SWEEP_STEP = kmh_to_ms(3.0)
 to ≤ 1 km/h by ``rd.speed_sweep(refine=True)``, so the curve's maximum is the refined one. The
 moving solver costs a few milliseconds per speed once the soil table is built."""
 
+FILL_TOL = 1e-3
+"""``fill_tol`` of the critical-speed sweep (``rd.critical_speed``): the 3 km/h grid is solved
+where the DAF curve is not straight to 0.1 % of its maximum (and next to every maximum and
+minimum), every fourth speed elsewhere: 176 → 116 solves for Ledsgaard, the same refined maxima
+(tests/test_sweeps_fill.py). Where speeds are skipped the drawn curve is the chord of the solved
+ones: measured within 0.31 % of the curve's maximum (peat over sand), under a pixel of the plot."""
+
 
 def cached(key: tuple, fn: Callable[[], Any]) -> Any:
     """``CACHE.get_or_compute(key, fn)`` (single-flight, shared by all sessions)."""
@@ -113,14 +120,16 @@ def critical_n_speeds(inputs: Inputs) -> int:
 
 def critical(inputs: Inputs, **options: Any) -> CriticalSpeed | None:
     """Cached ``rd.critical_speed`` of the snapshot's soil, track and train on a fine grid
-    (:func:`critical_n_speeds`), every DAF maximum refined to ≤ 1 km/h: the governing (sweep)
+    (:func:`critical_n_speeds`, solved adaptively: :data:`FILL_TOL`), every DAF maximum refined
+    to ≤ 1 km/h: the governing (sweep)
     estimate, the two dispersion estimates (m/s) and the refined sweep table that draws the DAF
     curve. None when it finds no resonance."""
     def work() -> CriticalSpeed | None:
         try:
             return rd.critical_speed(inputs.soil, inputs.track, inputs.train,
                                      coupling=inputs.coupling, f_max=inputs.f_max,
-                                     n_speeds=critical_n_speeds(inputs), **options)
+                                     n_speeds=critical_n_speeds(inputs), fill_tol=FILL_TOL,
+                                     **options)
         except SolverInputError as err:
             log.info("no critical speed for %s: %s", inputs.fingerprint, err)
             return None
