@@ -10,6 +10,7 @@ dispersion overlays are re-rendered only when their data are other objects (anot
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 from typing import Any
@@ -49,6 +50,45 @@ def live_opts() -> tuple:
     return (hv.opts.Curve(**PLOT_OPTS, **NORM), hv.opts.Scatter(**NORM),
             hv.opts.Overlay(**NORM), hv.opts.Image(responsive=True, height=380,
                                                    tools=["hover"], **NORM))
+
+
+GUIDE_SEPARATOR = " = "
+"""Between a wave-speed guide's name and its value in its legend label ("c_S (softest layer) =
+148 km/h", :func:`rail_dyn.plots.dispersion_diagram`)."""
+
+
+def stable_guide_labels(diagram: hv.Overlay) -> hv.Overlay:
+    """The dispersion diagram with each wave-speed guide labelled by its name only and a hook
+    (:func:`legend_text`) that writes its full label, value included, into its legend entry:
+    the same page as ``diagram``.
+
+    Why: HoloViews matches the curves of a new frame to the drawn ones by (type, group,
+    label). A guide whose value changed (a layer edit) was another curve to it: it added a new
+    renderer, glyph, source and legend item (22 Bokeh models per edit, the older renderers
+    kept hidden) and walked the page's model graph again. With names only, a new site's map
+    updates the drawn models' data (tests/dashboard/test_edit_path.py)."""
+    items, changed = [], False
+    for el in diagram:
+        if isinstance(el, hv.Curve) and GUIDE_SEPARATOR in el.label:
+            hooks = hv.Store.lookup_options("bokeh", el, "plot").kwargs.get("hooks", [])
+            el = el.relabel(el.label.split(GUIDE_SEPARATOR)[0]).opts(
+                hooks=[*hooks, functools.partial(legend_text, el.label)])
+            changed = True
+        items.append(el)
+    return diagram.clone(items) if changed else diagram
+
+
+def legend_text(text: str, plot: Any, element: Any) -> None:
+    """Bokeh hook of one curve (HoloViews runs it after each update of the curve's plot): its
+    legend entry shows ``text``."""
+    renderer = plot.handles.get("glyph_renderer")
+    for legend in plot.state.legend:
+        for item in legend.items:
+            if renderer in item.renderers:
+                shown = item.label.get("value") if isinstance(item.label, dict) else \
+                    getattr(item.label, "value", item.label)
+                if shown != text:
+                    item.label = {"value": text}  # (the form HoloViews sets)
 
 
 def _empty_snapshot() -> hv.Overlay:
@@ -147,8 +187,9 @@ class LiveView(StoreView):
                 f = np.linspace(0.0, 1.0, 3)
                 return plots.dispersion_diagram(k, f, np.ones((3, 4)))
             d = data["disp"]
-            return plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
-                                            wave_speeds=d.guides)
+            return stable_guide_labels(plots.dispersion_diagram(d.k, d.f, d.magnitude,
+                                                                modes=d.modes,
+                                                                wave_speeds=d.guides))
 
         def marker(speed: float) -> hv.VLine:
             return plots.speed_marker(speed)
