@@ -1,7 +1,8 @@
-"""The layer-edit path: a new site's dispersion map updates the drawn Bokeh models (no new
-renderer, no new legend item) and the page equals a view that drew that result afresh — the
-image, every visible curve, the legend texts with their km/h values, the colour range, the axis
-ranges and the title."""
+"""The layer-edit path: a new site's dispersion map is drawn by data only (no new renderer, no
+new legend item, no HoloViews re-render: views/map_update.py) and the page equals a view that
+drew that result afresh through HoloViews — the image, every visible curve, the legend texts
+with their km/h values, the colour range, the axis ranges (and the reset tool's) and the
+title."""
 
 from __future__ import annotations
 
@@ -51,7 +52,9 @@ def map_page(drawn) -> dict:
             "legend": sorted(_text(i.label) for lg in fig.legend for i in lg.items
                              if i.visible and any(r.visible for r in i.renderers)),
             "mappers": mappers, "x": (fig.x_range.start, fig.x_range.end),
-            "y": (fig.y_range.start, fig.y_range.end), "title": fig.title.text}
+            "y": (fig.y_range.start, fig.y_range.end),
+            "reset": (fig.x_range.reset_start, fig.x_range.reset_end, fig.y_range.reset_start,
+                      fig.y_range.reset_end), "title": fig.title.text}
 
 
 def _edits():
@@ -68,6 +71,14 @@ def _edits():
 def test_a_new_sites_map_updates_the_drawn_models_and_equals_a_fresh_render():
     res = _edits()
     live = Drawn(res[0], in_place=True)
+    used = []
+    orig = type(live.view).update_map_in_place
+
+    def spy(data, speed, view=live.view):
+        used.append(orig(view, data, speed))
+        return used[-1]
+
+    live.view.update_map_in_place = spy
     (plot,) = inplace.drawn_plots(live.view.panes["dispersion"])
     models = {m.id for m in plot.handles["plot"].references()}
     for r in res[1:]:
@@ -77,7 +88,7 @@ def test_a_new_sites_map_updates_the_drawn_models_and_equals_a_fresh_render():
         assert a["renderers"] == b["renderers"]
         assert a["legend"] == b["legend"] and a["mappers"] == b["mappers"]
         assert a["title"] == b["title"]
-        for axis in ("x", "y"):
+        for axis in ("x", "y", "reset"):
             np.testing.assert_allclose(a[axis], b[axis], rtol=1e-9)
         # the legend says the new site's wave speeds, in km/h, as plots.dispersion_diagram
         # labels them
@@ -88,6 +99,7 @@ def test_a_new_sites_map_updates_the_drawn_models_and_equals_a_fresh_render():
         (plot,) = inplace.drawn_plots(live.view.panes["dispersion"])
         assert {m.id for m in plot.handles["plot"].references()} == models
     assert map_page(live) != map_page(Drawn(res[0], in_place=True))  # the edits showed
+    assert used == [True] * (len(res) - 1)  # every edit by data only
 
 
 def test_stable_guide_labels_keeps_everything_but_the_guides_labels():

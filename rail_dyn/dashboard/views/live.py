@@ -27,6 +27,7 @@ from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, page_changes
 from .inplace import drawn_plots, plan_update
+from .map_update import plan_map_update
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -206,6 +207,7 @@ class LiveView(StoreView):
             return callback
 
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
+        self._disp_fn = disp
         self._sweep_fns = {"daf": daf, "peaks": peaks}
         mk = hv.DynamicMap
         dms = {
@@ -216,7 +218,7 @@ class LiveView(StoreView):
             * mk(marker, streams=[self.speed_stream]),
             "peaks": mk(drawn("peaks", peaks), streams=[self.sweep_pipe])
             * mk(marker, streams=[self.speed_stream]),
-            "dispersion": mk(disp, streams=[self.disp_pipe])
+            "dispersion": mk(drawn("dispersion", disp), streams=[self.disp_pipe])
             * mk(line, streams=[self.speed_stream]),
         }
         # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
@@ -256,7 +258,8 @@ class LiveView(StoreView):
                 redrawn = True
                 self._disp_k = (float(d.k[0]), float(d.k[-1]))
                 self._disp_fmax = float(d.f[-1])
-                self.disp_pipe.send({"disp": d})
+                if not self.update_map_in_place({"disp": d}, inputs.speed):
+                    self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
@@ -299,6 +302,27 @@ class LiveView(StoreView):
             apply()
         self._case_drawn.update(new)
         pipe.update(data=data)
+        return True
+
+    def update_map_in_place(self, data: dict, speed: float) -> bool:
+        """Show the dispersion pipe's new ``data`` (another site's map, same structure) in the
+        drawn diagram by data only (:mod:`.map_update`), its speed line's extent at ``speed``
+        (m/s) counted in the ranges; False, with nothing changed, when the pane is not drawn or
+        its structure differs (then the pipe's event re-renders through HoloViews). The pipe
+        takes ``data`` silently, so a later full render draws it too."""
+        drawn = self._case_drawn.get("dispersion")
+        plots_ = drawn_plots(self.panes["dispersion"])
+        if drawn is None or not plots_:
+            return False
+        new = self._disp_fn(data)
+        line = self._mark_element("dispersion", speed)
+        plans = [plan_map_update(plot, new, drawn, self.speed_stream, line) for plot in plots_]
+        if any(plan is None for plan in plans):
+            return False
+        for apply in plans:
+            apply()
+        self._case_drawn["dispersion"] = new
+        self.disp_pipe.update(data=data)
         return True
 
     def _mark_element(self, name: str, speed: float) -> Any:
