@@ -13,6 +13,7 @@ import pytest
 from bokeh.models import ColorMapper
 from test_inplace import Drawn
 
+from rail_dyn import plots
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation
 from rail_dyn.dashboard.views import inplace
@@ -92,8 +93,14 @@ def test_a_new_sites_map_updates_the_drawn_models_and_equals_a_fresh_render():
             np.testing.assert_allclose(a[axis], b[axis], rtol=1e-9)
         # the legend says the new site's wave speeds, in km/h, as plots.dispersion_diagram
         # labels them
-        for name, c in r.dispersion.guides.items():
-            assert f"{name}{GUIDE_SEPARATOR}{ms_to_kmh(c):.0f} km/h" in a["legend"]
+        d = r.dispersion
+        labels = [el.label for el in plots.dispersion_diagram(d.k, d.f, d.magnitude,
+                                                              modes=d.modes,
+                                                              wave_speeds=d.guides)
+                  if GUIDE_SEPARATOR in el.label]
+        assert len(labels) == len(d.guides) == 3
+        for label, c in zip(labels, d.guides.values(), strict=True):
+            assert label in a["legend"] and f"{ms_to_kmh(c):.0f} km/h" in label
         # the same Bokeh models: data changed, nothing added (the guides' values changed:
         # before, each such edit added renderers, glyphs, sources and legend items)
         (plot,) = inplace.drawn_plots(live.view.panes["dispersion"])
@@ -104,8 +111,6 @@ def test_a_new_sites_map_updates_the_drawn_models_and_equals_a_fresh_render():
 
 def test_stable_guide_labels_keeps_everything_but_the_guides_labels():
     res = _edits()[0]
-    from rail_dyn import plots
-
     d = res.dispersion
     diagram = plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
                                        wave_speeds=d.guides)
