@@ -116,7 +116,9 @@ def edit_cell(page, row: int, field: str, value: str) -> float:  # noqa: ANN001
     """Type ``value`` into a cell of the layer table (a click that lands while the table
     re-renders opens no editor: retried, as in the consistency test); returns the
     ``time.perf_counter()`` just before the key press that commits the edit (Enter), so that a
-    retried click's wait for the editor (3 s) is not counted as the dashboard's time."""
+    retried click's wait for the editor (3 s) is not counted as the dashboard's time. The page
+    keeps its own clock at that Enter (``window.__rd_enter``) and records the websocket frames
+    from it on (the browser's split of an edit)."""
     for _ in range(5):
         cell = page.locator(f".rd-layers .tabulator-row >> nth={row}").locator(
             f'.tabulator-cell[tabulator-field="{field}"]')
@@ -124,6 +126,8 @@ def edit_cell(page, row: int, field: str, value: str) -> float:  # noqa: ANN001
         editor = cell.locator("input")
         try:
             editor.fill(value, timeout=3000)
+            page.evaluate("() => { window.__rd_msgs = []; "
+                          "window.__rd_enter = performance.now(); }")
             t_enter = time.perf_counter()
             editor.press("Enter")
         except Exception:  # noqa: BLE001 - Playwright's timeout: click again
@@ -190,6 +194,7 @@ def main() -> None:
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
             computed_s, served_s = [], []
+            edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
@@ -199,9 +204,17 @@ def main() -> None:
                 page.wait_for_function(JS_WAIT, arg=[old, "first"], timeout=600_000,
                                        polling=50)
                 first_s.append(time.perf_counter() - t)
-                page.wait_for_function(JS_WAIT, arg=[old, "all"], timeout=600_000,
-                                       polling=50)
+                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=600_000,
+                                              polling=50)
                 every_s.append(time.perf_counter() - t)
+                t_done = float(done.json_value())
+                t_enter = float(page.evaluate("() => window.__rd_enter"))
+                msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
+                edit_msgs.append(len(msgs))
+                if msgs:
+                    edit_first_msg.append((msgs[0] - t_enter) / 1e3)
+                    edit_last_msg.append((msgs[-1] - t_enter) / 1e3)
+                    edit_after_msg.append((t_done - msgs[-1]) / 1e3)
                 s = settle(page)
                 edit_cpu.append(cpu_seconds(pid) - c)
                 loads.append(os.getloadavg()[0])
@@ -242,6 +255,11 @@ def main() -> None:
                   f"computed: queue and views) {stats(publication)}; page (every pane in the "
                   f"browser − served: the edit's trip to the server, the message, Bokeh "
                   f"rendering) {stats(page_side)}")
+            print(f"  in the browser (its clock from the Enter): first websocket frame "
+                  f"{stats(edit_first_msg)}; last frame {stats(edit_last_msg)}; last frame → "
+                  f"every pane current {stats(edit_after_msg)} (the wait polls every 50 ms); "
+                  f"frames per edit "
+                  f"{statistics.median(edit_msgs) if edit_msgs else math.nan:.0f}")
             browser.close()
     finally:
         srv.stop()
