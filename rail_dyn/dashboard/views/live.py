@@ -10,6 +10,7 @@ dispersion overlays are re-rendered only when their data are other objects (anot
 
 from __future__ import annotations
 
+import functools
 import logging
 import threading
 from typing import Any
@@ -26,6 +27,7 @@ from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, page_changes
 from .inplace import drawn_plots, plan_update, source_columns
+from .map_update import plan_map_update
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -59,6 +61,45 @@ def live_opts() -> tuple:
     return (hv.opts.Curve(**PLOT_OPTS, **NORM, **border), hv.opts.Scatter(**NORM),
             hv.opts.Overlay(**NORM, **border), hv.opts.Image(responsive=True, height=380,
                                                              tools=["hover"], **NORM))
+
+
+GUIDE_SEPARATOR = " = "
+"""Between a wave-speed guide's name and its value in its legend label ("c_S (softest layer) =
+148 km/h", :func:`rail_dyn.plots.dispersion_diagram`)."""
+
+
+def stable_guide_labels(diagram: hv.Overlay) -> hv.Overlay:
+    """The dispersion diagram with each wave-speed guide labelled by its name only and a hook
+    (:func:`legend_text`) that writes its full label, value included, into its legend entry:
+    the same page as ``diagram``.
+
+    Why: HoloViews matches the curves of a new frame to the drawn ones by (type, group,
+    label). A guide whose value changed (a layer edit) was another curve to it: it added a new
+    renderer, glyph, source and legend item (22 Bokeh models per edit, the older renderers
+    kept hidden) and walked the page's model graph again. With names only, a new site's map
+    updates the drawn models' data (tests/dashboard/test_edit_path.py)."""
+    items, changed = [], False
+    for el in diagram:
+        if isinstance(el, hv.Curve) and GUIDE_SEPARATOR in el.label:
+            hooks = hv.Store.lookup_options("bokeh", el, "plot").kwargs.get("hooks", [])
+            el = el.relabel(el.label.split(GUIDE_SEPARATOR)[0]).opts(
+                hooks=[*hooks, functools.partial(legend_text, el.label)])
+            changed = True
+        items.append(el)
+    return diagram.clone(items) if changed else diagram
+
+
+def legend_text(text: str, plot: Any, element: Any) -> None:
+    """Bokeh hook of one curve (HoloViews runs it after each update of the curve's plot): its
+    legend entry shows ``text``."""
+    renderer = plot.handles.get("glyph_renderer")
+    for legend in plot.state.legend:
+        for item in legend.items:
+            if renderer in item.renderers:
+                shown = item.label.get("value") if isinstance(item.label, dict) else \
+                    getattr(item.label, "value", item.label)
+                if shown != text:
+                    item.label = {"value": text}  # (the form HoloViews sets)
 
 
 def _empty_snapshot() -> hv.Overlay:
@@ -157,8 +198,9 @@ class LiveView(StoreView):
                 f = np.linspace(0.0, 1.0, 3)
                 return plots.dispersion_diagram(k, f, np.ones((3, 4)))
             d = data["disp"]
-            return plots.dispersion_diagram(d.k, d.f, d.magnitude, modes=d.modes,
-                                            wave_speeds=d.guides)
+            return stable_guide_labels(plots.dispersion_diagram(d.k, d.f, d.magnitude,
+                                                                modes=d.modes,
+                                                                wave_speeds=d.guides))
 
         def marker(speed: float) -> hv.VLine:
             return plots.speed_marker(speed)
@@ -175,6 +217,7 @@ class LiveView(StoreView):
             return callback
 
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
+        self._disp_fn = disp
         self._sweep_fns = {"daf": daf, "peaks": peaks}
         mk = hv.DynamicMap
         dms = {
@@ -185,7 +228,7 @@ class LiveView(StoreView):
             * mk(marker, streams=[self.speed_stream]),
             "peaks": mk(drawn("peaks", peaks), streams=[self.sweep_pipe])
             * mk(marker, streams=[self.speed_stream]),
-            "dispersion": mk(disp, streams=[self.disp_pipe])
+            "dispersion": mk(drawn("dispersion", disp), streams=[self.disp_pipe])
             * mk(line, streams=[self.speed_stream]),
         }
         # DynamicMap.opts returns a new DynamicMap: keep it (norm options: framewise ranges).
@@ -225,7 +268,8 @@ class LiveView(StoreView):
                 redrawn = True
                 self._disp_k = (float(d.k[0]), float(d.k[-1]))
                 self._disp_fmax = float(d.f[-1])
-                self.disp_pipe.send({"disp": d})
+                if not self.update_map_in_place({"disp": d}, inputs.speed):
+                    self.disp_pipe.send({"disp": d})
                 self._sent_disp = d
             self.disp_box.visible = layered
             self.winkler_note.visible = not layered
@@ -268,6 +312,27 @@ class LiveView(StoreView):
             apply()
         self._case_drawn.update(new)
         pipe.update(data=data)
+        return True
+
+    def update_map_in_place(self, data: dict, speed: float) -> bool:
+        """Show the dispersion pipe's new ``data`` (another site's map, same structure) in the
+        drawn diagram by data only (:mod:`.map_update`), its speed line's extent at ``speed``
+        (m/s) counted in the ranges; False, with nothing changed, when the pane is not drawn or
+        its structure differs (then the pipe's event re-renders through HoloViews). The pipe
+        takes ``data`` silently, so a later full render draws it too."""
+        drawn = self._case_drawn.get("dispersion")
+        plots_ = drawn_plots(self.panes["dispersion"])
+        if drawn is None or not plots_:
+            return False
+        new = self._disp_fn(data)
+        line = self._mark_element("dispersion", speed)
+        plans = [plan_map_update(plot, new, drawn, self.speed_stream, line) for plot in plots_]
+        if any(plan is None for plan in plans):
+            return False
+        for apply in plans:
+            apply()
+        self._case_drawn["dispersion"] = new
+        self.disp_pipe.update(data=data)
         return True
 
     def _mark_element(self, name: str, speed: float) -> Any:
