@@ -246,7 +246,7 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
                                  label=f"{name} = {ms_to_kmh(c):.0f} km/h").opts(
             color="lightgray", line_width=1, line_dash="dotted"))
     return titled(hv.Overlay(elements).opts(**LEGEND),
-                  "Dispersion diagram (log colour scale; dotted: softest layer)")
+                  "Dispersion diagram (dotted: softest layer)")
 
 
 def speed_line_data(speed: float | None, k_range: tuple[float, float], f_max: float

@@ -28,7 +28,7 @@ TITLES = {
     "spectrum": "Spectrum at the observation point",
     "daf": "Dynamic amplification factor",
     "peaks": "Peak displacement versus speed",
-    "dispersion": "Dispersion diagram (log colour scale; dotted: softest layer)",
+    "dispersion": "Dispersion diagram (dotted: softest layer)",
 }
 LEGEND_ABOVE = ("daf", "peaks", "dispersion")
 
