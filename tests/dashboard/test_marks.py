@@ -15,6 +15,7 @@ import html
 import panel as pn
 import pytest
 from bokeh.document import Document
+from fakes import Later
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import DataStore
@@ -25,21 +26,6 @@ from rail_dyn.dashboard.views.base import StoreView, TagPane
 def _reset_panel():
     yield
     pn.state.reset()
-
-
-class Later:
-    """A ``defer`` that keeps the functions until :meth:`run` (the next tick)."""
-
-    def __init__(self) -> None:
-        self.queued: list = []
-
-    def __call__(self, fn) -> None:
-        self.queued.append(fn)
-
-    def run(self) -> None:
-        queued, self.queued = self.queued, []
-        for fn in queued:
-            fn()
 
 
 class Executor:

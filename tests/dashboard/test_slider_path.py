@@ -21,6 +21,7 @@ import param
 import pytest
 from bokeh.document import Document
 from bokeh.models import ColumnDataSource, Span
+from fakes import Jobs, Later
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation, DataStore
@@ -37,36 +38,6 @@ hv.extension("bokeh")
 def _reset_panel():
     yield
     pn.state.reset()
-
-
-class Later:
-    """A ``defer`` that keeps the functions until :meth:`run` (the deferred marks' timer)."""
-
-    def __init__(self) -> None:
-        self.queued: list = []
-
-    def __call__(self, fn) -> None:
-        self.queued.append(fn)
-
-    def run(self) -> None:
-        queued, self.queued = self.queued, []
-        for fn in queued:
-            fn()
-
-
-class Jobs:
-    """An executor that keeps the submitted jobs until :meth:`run` (the worker)."""
-
-    def __init__(self) -> None:
-        self.jobs: list = []
-
-    def submit(self, fn) -> None:
-        self.jobs.append(fn)
-
-    def run(self) -> None:
-        jobs, self.jobs = self.jobs, []
-        for fn in jobs:
-            fn()
 
 
 class Counting(HeadlineView):
