@@ -121,9 +121,8 @@ def critical_n_speeds(inputs: Inputs) -> int:
 def critical(inputs: Inputs, **options: Any) -> CriticalSpeed | None:
     """Cached ``rd.critical_speed`` of the snapshot's soil, track and train on a fine grid
     (:func:`critical_n_speeds`, solved adaptively: :data:`FILL_TOL`), every DAF maximum refined
-    to ≤ 1 km/h: the governing (sweep)
-    estimate, the two dispersion estimates (m/s) and the refined sweep table that draws the DAF
-    curve. None when it finds no resonance."""
+    to ≤ 1 km/h: the governing (sweep) estimate, the two dispersion estimates (m/s) and the
+    refined sweep table that draws the DAF curve. None when it finds no resonance."""
     def work() -> CriticalSpeed | None:
         try:
             return rd.critical_speed(inputs.soil, inputs.track, inputs.train,
@@ -166,11 +165,12 @@ def sweep_range(inputs: Inputs, crit: CriticalSpeed | None) -> tuple[float, floa
     return 0.1 * ref, 1.5 * ref
 
 
-def sweep_speeds(inputs: Inputs, crit: CriticalSpeed | None) -> np.ndarray:
-    """Speeds (m/s) of the DAF curve's grid: :data:`SWEEP_STEP` apart over :func:`sweep_range`
-    (the refinement adds points around each maximum)."""
+def sweep_speeds(inputs: Inputs, crit: CriticalSpeed | None, min_speeds: int = 20
+                 ) -> np.ndarray:
+    """Speeds (m/s) of the DAF curve's grid: :data:`SWEEP_STEP` apart over :func:`sweep_range`,
+    at least ``min_speeds`` (the refinement adds points around each maximum)."""
     lo, hi = sweep_range(inputs, crit)
-    n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, 20)
+    n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, min_speeds)
     return np.linspace(lo, hi, n)
 
 
@@ -248,16 +248,14 @@ STUDY_MIN_SPEEDS = 61
 
 
 def study_speeds(inputs: Inputs) -> np.ndarray:
-    """Speeds (m/s) of every study curve: the Live tab's DAF-curve range (:func:`sweep_range`:
-    from the critical-speed estimate's reference speed to 1.3 × the highest layer Rayleigh
-    speed, or 1.5 × the critical speed on a Winkler bed), :data:`SWEEP_STEP` apart (at least
-    :data:`STUDY_MIN_SPEEDS`), so the curve of the unchanged case is the Live tab's curve and
+    """Speeds (m/s) of every study curve: the Live tab's DAF-curve grid (:func:`sweep_speeds`
+    over :func:`sweep_range`: from the critical-speed estimate's reference speed to 1.3 × the
+    highest layer Rayleigh speed, or 1.5 × the critical speed on a Winkler bed), at least
+    :data:`STUDY_MIN_SPEEDS`, so the curve of the unchanged case is the Live tab's curve and
     its maximum is the verdict's. (A range of 0.1–1.3 × c_R of the softest layer ended at
     183 km/h on Ledsgaard, before the peaks of the stiffer cases: critical speed 180 km/h.)
     Computes :func:`critical` when it is not cached: call it on a worker thread."""
-    lo, hi = sweep_range(inputs, critical(inputs))
-    n = max(int(math.ceil((hi - lo) / SWEEP_STEP)) + 1, STUDY_MIN_SPEEDS)
-    return np.linspace(lo, hi, n)
+    return sweep_speeds(inputs, critical(inputs), STUDY_MIN_SPEEDS)
 
 
 def run_study(scenario: Any, label: str, values: list[float], speeds: np.ndarray,
