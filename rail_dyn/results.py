@@ -106,14 +106,24 @@ def _refined_extreme(w: np.ndarray, sign: int) -> float:
     """Max (sign=+1) or min (sign=−1) of a sampled profile, refined by the parabola through the
     extreme sample and its neighbours (error O(Δx³) for a smooth extremum; a parabola never
     overshoots a cusp by more than the sample spacing allows)."""
-    i = int(np.argmax(sign * w))
-    if i == 0 or i == w.size - 1:
-        return float(w[i])
-    a, b, c = w[i - 1], w[i], w[i + 1]
+    return float(refined_extremes(np.asarray(w)[None, :], sign)[0])
+
+
+def refined_extremes(profiles: np.ndarray, sign: int) -> np.ndarray:
+    """The refined extreme of :func:`_refined_extreme` of every row of ``profiles`` (n_rows,
+    n ≥ 3), m: the peaks of a batched moving solve (one speed per row) by the rule of
+    :attr:`Result.peak_up` / :attr:`Result.peak_down`, without a Result per speed."""
+    n = profiles.shape[1]
+    i = np.argmax(sign * profiles, axis=1)
+    rows = np.arange(profiles.shape[0])
+    j = np.clip(i, 1, n - 2)
+    a, b, c = profiles[rows, j - 1], profiles[rows, i], profiles[rows, j + 1]
     den = a - 2 * b + c
-    if den == 0:
-        return float(b)
-    return float(b - 0.125 * (c - a) ** 2 / den)
+    # the end samples and a flat top keep the sample itself
+    use = (i > 0) & (i < n - 1) & (den != 0)
+    out = b.copy()
+    out[use] = b[use] - 0.125 * (c[use] - a[use]) ** 2 / den[use]
+    return out
 
 
 @dataclass(eq=False)

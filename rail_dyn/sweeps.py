@@ -137,13 +137,25 @@ class _MemoSolver:
         self.total = 0
         self.last_report: tuple[int, int] | None = None
         self.prepare: Callable[[np.ndarray], None] | None = None
+        self.batch: Callable[[np.ndarray], Any] | None = None
 
     def many(self, speeds: np.ndarray) -> np.ndarray:
         """Peak-to-peak displacements (m) at ``speeds`` (m/s); the speeds not solved yet are
-        prepared together first (``prepare``: the moving solver's ray products in one pass)."""
-        new = np.array([s for s in map(float, speeds) if s not in self.rows])
+        prepared together first (``prepare``: the moving solver's ray products in one pass) and
+        solved together (``batch``: :func:`rail_dyn.solvers.moving.simulate_moving_peaks`, the
+        rows, notes and progress reports those of one solve per speed in the same order)."""
+        new = np.array(list(dict.fromkeys(s for s in map(float, speeds) if s not in self.rows)))
         if self.prepare is not None and new.size > 1:
             self.prepare(new)
+        if self.batch is not None and new.size > 1:
+            peaks = self.batch(new)
+            for i, s in enumerate(new.tolist()):
+                self.rows[s] = (float(peaks.peak_up[i]), float(peaks.peak_down[i]),
+                                float(peaks.peak_to_peak[i]))
+                self.notes.extend(peaks.warnings[i])
+                if self.progress:
+                    self.last_report = (len(self.rows), max(self.total, len(self.rows)))
+                    self.progress(*self.last_report)
         return np.array([self(float(s)) for s in speeds])
 
     def __call__(self, speed: float) -> float:
@@ -223,6 +235,7 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
         _warnings.simplefilter("ignore", UserWarning)
         run(float(v[0]))  # the solver checks its inputs (and builds the soil table) first
         run.prepare = _ray_preparer(soil, track, method, solver_options)
+        run.batch = _batch_solver(soil, track, train, method, solver_options)
         # the speeds near the track-soil resonance join the grid (no solve to find them)
         seeds = (_resonance_seeds(soil, track, method, v, solver_options, resonance_speed)
                  if refine and v.size >= 3 else np.empty(0))
@@ -354,6 +367,20 @@ def _ray_preparer(soil: Any, track: Any, method: str,
                          options.get("soil_table", "full"), names)
 
     return prepare
+
+
+def _batch_solver(soil: Any, track: Any, train: Any, method: str,
+                  options: dict[str, Any]) -> Callable[[np.ndarray], Any] | None:
+    """For a moving-solver sweep: the batched solve of many speeds,
+    :func:`rail_dyn.solvers.moving.simulate_moving_peaks` with the sweep's options (the same
+    peaks as one ``simulate`` per speed); None otherwise (the finite solver, a strain-compatible
+    ``soil_model``, which solves another soil per speed)."""
+    if method != "moving" or options.get("soil_model") is not None:
+        return None
+    from .solvers.moving import simulate_moving_peaks
+
+    opts = {k: val for k, val in options.items() if k != "soil_model"}
+    return partial(simulate_moving_peaks, soil, track, train, **opts)
 
 
 def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,

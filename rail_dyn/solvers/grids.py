@@ -147,36 +147,54 @@ def _phase_factors(grid: MovingGrid) -> tuple[np.ndarray, np.ndarray]:
 def tail_cutoff(k: np.ndarray, H_abs: np.ndarray, tol: float = TAIL_TOL) -> float:
     """Smallest k_c (rad/m) of the log-spaced probe ``k`` beyond which
     |H(k)|·k/3 ≤ tol·∫₀^∞|H|dk everywhere (rule 1 of the module docstring)."""
-    total = np.trapezoid(H_abs, k) + H_abs[0] * k[0]  # the segment [0, k0] with H ≈ H(k0)
-    bad = np.flatnonzero(H_abs * k / 3.0 > tol * total)
-    if bad.size == 0:
-        return float(k[0])
-    i = min(bad[-1] + 1, k.size - 1)
-    return float(k[i])
+    return float(tail_cutoffs(k, np.asarray(H_abs)[None, :], tol)[0])
+
+
+def tail_cutoffs(k: np.ndarray, H_abs: np.ndarray, tol: float = TAIL_TOL) -> np.ndarray:
+    """:func:`tail_cutoff` of every row of ``H_abs`` (n_rows, k.size) on the common ``k``, rad/m
+    (a batched moving solve: one speed per row)."""
+    total = np.trapezoid(H_abs, k, axis=-1) + H_abs[:, 0] * k[0]  # [0, k0] with H ≈ H(k0)
+    bad = H_abs * k / 3.0 > tol * total[:, None]
+    last = k.size - 1 - np.argmax(bad[:, ::-1], axis=1)
+    i = np.minimum(last + 1, k.size - 1)
+    return np.where(bad.any(axis=1), k[i], k[0])
 
 
 def resonance_width(k: np.ndarray, H_abs: np.ndarray) -> tuple[float, float]:
     """(k_peak, FWHM) of the largest peak of |H(k)| on the uniform grid ``k`` (rad/m): the full
     width at half power, |H| ≥ max/√2. A peak at the first sample (quasi-static response) is
     treated as an even function of k (width = 2 × the right half-width)."""
-    i = int(np.argmax(H_abs))
-    level = H_abs[i] / math.sqrt(2.0)
-    right = i
-    while right + 1 < k.size and H_abs[right + 1] >= level:
-        right += 1
-    left = i
-    while left - 1 >= 0 and H_abs[left - 1] >= level:
-        left -= 1
+    k_pk, width = resonance_widths(k, np.asarray(H_abs)[None, :])
+    return float(k_pk[0]), float(width[0])
+
+
+def resonance_widths(k: np.ndarray, H_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`resonance_width` of every row of ``H_abs`` (n_rows, k.size): arrays (k_peak,
+    FWHM), rad/m. The half-power run is the contiguous run of samples ≥ max/√2 around the
+    maximum (it ends at the first sample below the level on either side)."""
+    n = k.size
+    i = np.argmax(H_abs, axis=1)
+    level = H_abs[np.arange(H_abs.shape[0]), i] / math.sqrt(2.0)
+    below = H_abs < level[:, None]
+    cols = np.arange(n)[None, :]
+    after = below & (cols > i[:, None])
+    right = np.where(after.any(axis=1), np.argmax(after, axis=1) - 1, n - 1)
+    before = below & (cols < i[:, None])
+    left = np.where(before.any(axis=1), n - np.argmax(before[:, ::-1], axis=1), 0)
     dk = k[1] - k[0]
-    if left == 0 and i <= 1:
-        width = 2.0 * (k[right] - 0.0 + 0.5 * dk)
-    else:
-        width = (right - left + 1) * dk
-    return float(k[i]), float(width)
+    width = np.where((left == 0) & (i <= 1), 2.0 * (k[right] - 0.0 + 0.5 * dk),
+                     (right - left + 1) * dk)
+    return k[i], width
 
 
 def relevant_wavelength(k: np.ndarray, H_abs: np.ndarray, level: float = 0.01) -> float:
     """2π/k_rel, m: k_rel is the largest k at which |H| is still ≥ ``level``·max|H| — the
     shortest wavelength carrying a noticeable part of the response."""
-    above = np.flatnonzero(H_abs >= level * H_abs.max())
-    return float(2.0 * math.pi / k[above[-1]])
+    return float(relevant_wavelengths(k, np.asarray(H_abs)[None, :], level)[0])
+
+
+def relevant_wavelengths(k: np.ndarray, H_abs: np.ndarray, level: float = 0.01) -> np.ndarray:
+    """:func:`relevant_wavelength` of every row of ``H_abs`` (n_rows, k.size), m."""
+    above = H_abs >= level * H_abs.max(axis=1, keepdims=True)
+    last = k.size - 1 - np.argmax(above[:, ::-1], axis=1)
+    return 2.0 * math.pi / k[last]

@@ -54,8 +54,9 @@ from .grids import (
     centred_grid,
     power_of_two_at_least,
     relevant_wavelength,
-    resonance_width,
-    tail_cutoff,
+    relevant_wavelengths,
+    resonance_widths,
+    tail_cutoffs,
     transform_profile,
     window_wavenumbers,
 )
@@ -102,6 +103,25 @@ class _RigidStrip:
         self.k_max = k_max
 
 
+class _StackedStrip:
+    """The strip flexibilities of several speeds on common wavenumbers, one row per speed:
+    the ``zz``/``xx``/``xz`` of each speed's ``_RayStrip`` stacked on first access (Model 1
+    without EA reads ``zz`` only)."""
+
+    def __init__(self, strips: list, k_max: float) -> None:
+        self._strips, self.k_max = strips, k_max
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _get(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            self._cache[name] = np.stack([getattr(s, name) for s in self._strips])
+        return self._cache[name]
+
+    zz = property(lambda self: self._get("zz"))
+    xx = property(lambda self: self._get("xx"))
+    xz = property(lambda self: self._get("xz"))
+
+
 @dataclass(frozen=True)
 class Receptance:
     """H(k; v) = rail receptance on the speed line ω = −k v for one soil/track/coupling.
@@ -129,15 +149,7 @@ class Receptance:
             if isinstance(self.soil, WinklerFoundation):
                 flex = self.soil
             else:
-                from ..soil import green
-
-                ray = self._rays.get(speed)
-                if ray is None:
-                    if len(self._rays) >= _RAYS_KEPT:
-                        self._rays.pop(next(iter(self._rays)))
-                    ray = self._rays[speed] = green.ray_values(
-                        self.soil, speed, coupling=self.coupling, sigma=self.track.bell_sigma,
-                        soil_table=self.soil_table)
+                ray = self._ray(speed)
                 inside = np.abs(k) <= ray.table.k_max
                 if not inside.all() and self.held_by_rigid_soil:
                     # beyond the cut-off the soil is rigid and holds every DOF of this track:
@@ -163,6 +175,51 @@ class Receptance:
         # Beyond the coupling cut-off (or f_max) the soil table returns F = 0, i.e. an infinitely
         # stiff soil under the bell: the rail cannot move there, H = 0 (1/∞ or ∞/∞ → NaN).
         return np.where(np.isfinite(H), H, 0.0)
+
+    def many(self, k: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+        """H(k, −k·v) for every speed v of ``speeds`` (m/s) on the common wavenumbers ``k``:
+        shape (n_speeds, k.size), row i equal to ``self(k, speeds[i])`` (the same elementwise
+        evaluation, one track call for all rows; the strip flexibility per speed from its own
+        ray splines)."""
+        v = np.asarray(speeds, dtype=float)
+        K = np.broadcast_to(k, (v.size, k.size))
+        omega = -K * v[:, None]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            if isinstance(self.soil, WinklerFoundation):
+                H = np.asarray(self.track.rail_receptance(K, omega, self.soil), dtype=complex)
+                return np.where(np.isfinite(H), H, 0.0)
+            rays = [self._ray(float(s), keep=max(_RAYS_KEPT, v.size)) for s in v]
+            k_max = rays[0].table.k_max
+            inside = np.abs(k) <= k_max
+            if inside.all():
+                strip = _StackedStrip([ray.strip(k, self.f_max) for ray in rays], k_max)
+                H = np.asarray(self.track.rail_receptance(K, omega, strip), dtype=complex)
+                return np.where(np.isfinite(H), H, 0.0)
+            # as in __call__: the splines inside the cut-off, a rigid soil beyond it
+            k_in = k[inside]
+            strip = _StackedStrip([ray.strip(k_in, self.f_max) for ray in rays], k_max)
+            held = self.held_by_rigid_soil
+            H = np.zeros(K.shape, dtype=complex) if held else np.empty(K.shape, dtype=complex)
+            H[:, inside] = self.track.rail_receptance(K[:, inside], omega[:, inside], strip)
+            if not held:
+                K_out = K[:, ~inside]
+                H[:, ~inside] = self.track.rail_receptance(K_out, omega[:, ~inside],
+                                                           _RigidStrip(K_out, k_max))
+        return np.where(np.isfinite(H), H, 0.0)
+
+    def _ray(self, speed: float, keep: int = _RAYS_KEPT) -> Any:
+        """The :class:`~rail_dyn.soil.green.RayValues` of ``speed`` (the last ``keep`` kept:
+        a solve asks for several k grids at one speed)."""
+        from ..soil import green
+
+        ray = self._rays.get(speed)
+        if ray is None:
+            while len(self._rays) >= keep:
+                self._rays.pop(next(iter(self._rays)))
+            ray = self._rays[speed] = green.ray_values(
+                self.soil, speed, coupling=self.coupling, sigma=self.track.bell_sigma,
+                soil_table=self.soil_table)
+        return ray
 
     @property
     def held_by_rigid_soil(self) -> bool:
@@ -367,12 +424,25 @@ def _check_not_singular(rec: Receptance, speed: float, H: np.ndarray) -> None:
             field="speed")
 
 
-def _resolve_grid(rec: Receptance, speed: float, train_length: float, *,
+def _receptance_rows(rec: Any, k: np.ndarray, speeds: np.ndarray) -> np.ndarray:
+    """H on ``k`` for every speed, shape (n_speeds, k.size): ``rec.many`` where the receptance
+    has it (:class:`Receptance`), else one ``rec(k, v)`` per speed (e.g. the strain-compatible
+    soil's receptance of :mod:`rail_dyn.soil.equivalent_linear`)."""
+    if hasattr(rec, "many"):
+        return rec.many(k, speeds)
+    return np.stack([np.asarray(rec(k, float(v)), dtype=complex) for v in speeds])
+
+
+def _resolve_grid(rec: Any, speed: float, train_length: float, *,
                   n_k: int | None = None, window: float | None = None,
                   dx: float | None = None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
-    """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides)."""
-    notes: list[str] = []
-    min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
+    """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides) to one
+    speed: :func:`_resolve_grids` of ``[speed]``."""
+    return _resolve_grids(rec, [speed], train_length, n_k=n_k, window=window, dx=dx)[0]
+
+
+def _check_grid_overrides(train_length: float, n_k: Any, window: Any,
+                          dx: Any) -> tuple[int | None, float | None, float | None]:
     if window is not None:
         window = float(window)
         if not (math.isfinite(window) and window > train_length):
@@ -386,57 +456,203 @@ def _resolve_grid(rec: Receptance, speed: float, train_length: float, *,
         if isinstance(n_k, bool) or int(n_k) != n_k or int(n_k) < 8:
             raise SolverInputError(f"must be an integer >= 8, got {n_k!r}", field="n_k")
         n_k = int(n_k)
-    length = window if window is not None else train_length + 2.0 * min_margin
-    k_cap = math.pi / DX_MIN
+    return n_k, window, dx
+
+
+def _resolve_grids(rec: Any, speeds: Any, train_length: float, *,
+                   n_k: int | None = None, window: float | None = None,
+                   dx: float | None = None) -> list[tuple[MovingGrid, np.ndarray, float,
+                                                          list[str]]]:
+    """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides) to every
+    speed of ``speeds`` (m/s): per speed (grid, H on grid.k, decay length m, notes).
+
+    The rule is the one-speed rule applied per speed; only the evaluation is shared. Every speed
+    starts on the same window, so the first receptance evaluation is one (n_speeds × n_k) call;
+    each later attempt (a longer window) evaluates together the speeds that need the same
+    window and the same wavenumber cap (the same k), and the grid quantities (tail cut-off,
+    relevant wavelength, resonance width) are computed row by row on those arrays
+    (:func:`~rail_dyn.solvers.grids.tail_cutoffs` and its siblings, which the one-speed
+    functions call too), so each speed's grid and H are those of a solve on its own."""
+    v = [float(s) for s in speeds]
+    min_margin = MIN_MARGIN_WINKLER if isinstance(rec.soil, WinklerFoundation) else MIN_MARGIN_SOIL
+    n_k, window, dx = _check_grid_overrides(train_length, n_k, window, dx)
+    auto = n_k is None and dx is None
+    length = [window if window is not None else train_length + 2.0 * min_margin] * len(v)
+    k_cap = [math.pi / DX_MIN] * len(v)
+    # per speed: (grid, H, k_peak, fwhm) of its latest attempt
+    state: list[tuple[MovingGrid, np.ndarray, float, float] | None] = [None] * len(v)
+    undamped = rec.undamped
+    todo = list(range(len(v)))
     for attempt in range(MAX_DOUBLINGS + 1):
-        if n_k is None and dx is None:
-            k_all = window_wavenumbers(length, k_cap)
-            H_all = rec(k_all, speed)
-            a = np.abs(H_all)
-            dx_rule = min(math.pi / tail_cutoff(k_all, a, TAIL_TOL),
-                          relevant_wavelength(k_all, a) / PPW_AUTO)
-            n = min(power_of_two_at_least(length / dx_rule), 2 * k_all.size)
-            grid = centred_grid(train_length, length, n)
-            H = H_all[: n // 2]
-            k_cap = 1.01 * grid.k_max  # a longer window keeps this spacing: evaluate no further
-        else:
-            n = n_k if n_k is not None else power_of_two_at_least(length / dx)
-            grid = centred_grid(train_length, length, n)
-            H = rec(grid.k, speed)
-        if attempt == 0 and rec.undamped:
-            _check_not_singular(rec, speed, H)
-        k_pk, fwhm = resonance_width(grid.k, np.abs(H))
+        if not todo:
+            break
+        groups: dict[tuple[float, float], list[int]] = {}
+        for j in todo:
+            groups.setdefault((length[j], k_cap[j]), []).append(j)
+        todo = []
+        for (L, cap), idx in groups.items():
+            sp = np.array([v[j] for j in idx])
+            if auto:
+                k_all = window_wavenumbers(L, cap)
+                H_all = _receptance_rows(rec, k_all, sp)
+                a = np.abs(H_all)
+                dx_rule = np.minimum(math.pi / tail_cutoffs(k_all, a, TAIL_TOL),
+                                     relevant_wavelengths(k_all, a) / PPW_AUTO)
+                ns = [min(power_of_two_at_least(L / float(d)), 2 * k_all.size) for d in dx_rule]
+                rows_H = [H_all[r, : n // 2] for r, n in enumerate(ns)]
+            else:
+                n = n_k if n_k is not None else power_of_two_at_least(L / dx)
+                ns = [n] * len(idx)
+                H_all = _receptance_rows(rec, centred_grid(train_length, L, n).k, sp)
+                rows_H = list(H_all)
+            if attempt == 0 and undamped:
+                for j, H in zip(idx, rows_H, strict=True):
+                    _check_not_singular(rec, v[j], H)
+            by_n: dict[int, list[int]] = {}
+            for r, n in enumerate(ns):
+                by_n.setdefault(n, []).append(r)
+            for n, rows in by_n.items():
+                grid = centred_grid(train_length, L, n)
+                A = (np.abs(H_all[rows, : n // 2]) if auto else np.abs(H_all[rows]))
+                k_pks, fwhms = resonance_widths(grid.k, A)
+                for r, k_pk, fwhm in zip(rows, k_pks.tolist(), fwhms.tolist(), strict=True):
+                    j = idx[r]
+                    state[j] = (grid, rows_H[r], k_pk, fwhm)
+                    if auto:  # a longer window keeps this spacing: evaluate no further
+                        k_cap[j] = 1.01 * grid.k_max
+                    if window is not None or L >= MAX_WINDOW:
+                        continue
+                    need = max(min_margin, N_DECAY * 2.0 / fwhm)
+                    resolved = fwhm >= 4.0 * grid.dk
+                    if resolved and L >= train_length + 2.0 * need - 1e-9:
+                        continue
+                    length[j] = min(max(train_length + 2.0 * need,
+                                        2.0 * L if not resolved else 0.0), MAX_WINDOW)
+                    todo.append(j)
+    out = []
+    for speed, st in zip(v, state, strict=True):
+        grid, H, k_pk, fwhm = st
         decay = 2.0 / fwhm
-        if window is not None or length >= MAX_WINDOW:
-            break
-        need = max(min_margin, N_DECAY * decay)
-        resolved = fwhm >= 4.0 * grid.dk
-        if resolved and length >= train_length + 2.0 * need - 1e-9:
-            break
-        length = min(max(train_length + 2.0 * need, 2.0 * length if not resolved else 0.0),
-                     MAX_WINDOW)
-    lam = relevant_wavelength(grid.k, np.abs(H))
-    ppw = lam / grid.dx
-    if ppw < PPW_MIN:
-        notes.append(f"wavenumber grid too coarse for {speed:.4g} m/s: {ppw:.1f} points per "
-                     f"wavelength (λ = {lam:.3g} m, Δx = {grid.dx:.3g} m); use a smaller dx or a "
-                     f"larger n_k")
-    if fwhm < 4.0 * grid.dk:
-        notes.append(f"wavenumber step too coarse for {speed:.4g} m/s: the response peak at "
-                     f"k = {k_pk:.3g} rad/m is {fwhm / grid.dk:.1f} steps wide (Δk = "
-                     f"{grid.dk:.3g} rad/m); decay length ≈ {decay:.3g} m exceeds the window "
-                     f"{grid.length:.4g} m — enlarge the window")
-    return grid, H, decay, notes
+        notes: list[str] = []
+        lam = relevant_wavelength(grid.k, np.abs(H))
+        ppw = lam / grid.dx
+        if ppw < PPW_MIN:
+            notes.append(f"wavenumber grid too coarse for {speed:.4g} m/s: {ppw:.1f} points per "
+                         f"wavelength (λ = {lam:.3g} m, Δx = {grid.dx:.3g} m); use a smaller dx "
+                         f"or a larger n_k")
+        if fwhm < 4.0 * grid.dk:
+            notes.append(f"wavenumber step too coarse for {speed:.4g} m/s: the response peak at "
+                         f"k = {k_pk:.3g} rad/m is {fwhm / grid.dk:.1f} steps wide (Δk = "
+                         f"{grid.dk:.3g} rad/m); decay length ≈ {decay:.3g} m exceeds the "
+                         f"window {grid.length:.4g} m — enlarge the window")
+        out.append((grid, H, decay, notes))
+    return out
+
+
+def _solve_groups(rec: Any, train: Train, speeds: Any, *, n_k: int | None = None,
+                  window: float | None = None, dx: float | None = None
+                  ) -> tuple[list[tuple[MovingGrid, np.ndarray, float, list[str]]],
+                             dict[MovingGrid, tuple[list[int], np.ndarray]]]:
+    """The grids of :func:`_resolve_grids` and, per distinct grid, (the speeds' indices, their
+    upward profiles w(x′) as rows, m): one load spectrum, one product and one batched inverse
+    FFT per grid."""
+    length = float(max(train.positions) - min(train.positions))
+    resolved = _resolve_grids(rec, speeds, length, n_k=n_k, window=window, dx=dx)
+    by_grid: dict[MovingGrid, list[int]] = {}
+    for j, (grid, *_rest) in enumerate(resolved):
+        by_grid.setdefault(grid, []).append(j)
+    profiles = {}
+    for grid, idx in by_grid.items():
+        H = np.stack([resolved[j][1] for j in idx])
+        Y = -H * load_spectrum_on_grid(train, grid)  # upward displacement
+        profiles[grid] = (idx, transform_profile(grid, Y))
+    return resolved, profiles
+
+
+def solve_moving_many(rec: Any, train: Train, speeds: Any, *, n_k: int | None = None,
+                      window: float | None = None,
+                      dx: float | None = None) -> list[MovingSolution]:
+    """:func:`solve_moving` for every speed of ``speeds`` (m/s), solved together: the same grid
+    rule per speed (:func:`_resolve_grids`), the receptance of all speeds on a common window as
+    one array, one inverse FFT per distinct grid. Solution i equals ``solve_moving(rec, train,
+    speeds[i])`` (tests/solvers/test_moving_batch.py)."""
+    resolved, profiles = _solve_groups(rec, train, speeds, n_k=n_k, window=window, dx=dx)
+    out: list[MovingSolution | None] = [None] * len(resolved)
+    for idx, w in profiles.values():
+        for r, j in enumerate(idx):
+            grid, H, decay, notes = resolved[j]
+            out[j] = MovingSolution(grid=grid, H=H, profile=w[r], decay_length=decay,
+                                    warnings=tuple(notes))
+    return out
 
 
 def solve_moving(rec: Receptance, train: Train, speed: float, *, n_k: int | None = None,
                  window: float | None = None, dx: float | None = None) -> MovingSolution:
     """The moving-frame profile of ``train`` at ``speed`` (m/s) for the receptance ``rec``."""
-    length = float(max(train.positions) - min(train.positions))
-    grid, H, decay, notes = _resolve_grid(rec, speed, length, n_k=n_k, window=window, dx=dx)
-    Y = -H * load_spectrum_on_grid(train, grid)  # upward displacement
-    w = transform_profile(grid, Y)
-    return MovingSolution(grid=grid, H=H, profile=w, decay_length=decay, warnings=tuple(notes))
+    return solve_moving_many(rec, train, [speed], n_k=n_k, window=window, dx=dx)[0]
+
+
+def _check_moving_options(soil: Any, coupling: str, f_max: float | None,
+                          soil_table: str) -> None:
+    _check_soil(soil)
+    if coupling not in COUPLINGS:
+        raise SolverInputError(f"unknown coupling {coupling!r}; use one of {COUPLINGS}",
+                               field="coupling")
+    if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
+        raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
+    if soil_table not in SOIL_TABLES:
+        raise SolverInputError(f"unknown soil table resolution {soil_table!r}; use one of "
+                               f"{SOIL_TABLES}", field="soil_table")
+
+
+def _supersonic_note(soil: Any, v: float) -> list[str]:
+    if isinstance(soil, SoilProfile) and v >= soil.cp_min:
+        return [f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
+                f"{soil.cp_min:.4g} m/s; the steady-state solution exists only thanks to "
+                f"soil damping (loss factor eta)"]
+    return []
+
+
+@dataclass(frozen=True)
+class MovingPeaks:
+    """Peaks of many moving-solver runs (:func:`simulate_moving_peaks`), one entry per speed:
+    ``speed`` (m/s), ``peak_up``, ``peak_down``, ``peak_to_peak`` (m, upward positive, as
+    :class:`~rail_dyn.results.Result`), ``warnings`` (per speed, the Result's messages)."""
+
+    speed: np.ndarray
+    peak_up: np.ndarray
+    peak_down: np.ndarray
+    peak_to_peak: np.ndarray
+    warnings: tuple[tuple[str, ...], ...]
+
+
+def simulate_moving_peaks(soil: SoilProfile | WinklerFoundation, track: Any, train: Train,
+                          speeds: Any, *, coupling: str = "bell", f_max: float | None = None,
+                          n_k: int | None = None, window: float | None = None,
+                          dx: float | None = None, soil_table: str = "full") -> MovingPeaks:
+    """The peaks of :func:`simulate_moving` at every speed of ``speeds`` (m/s) from one batched
+    solve (:func:`solve_moving_many`) and the peak rule of the Result
+    (:func:`rail_dyn.results.refined_extremes`), without a Result per speed: what a speed sweep
+    needs. Entry i equals ``simulate_moving(soil, track, train, speeds[i], ...)``'s peak_up,
+    peak_down, peak_to_peak and warnings (tests/solvers/test_moving_batch.py); the same inputs
+    are checked and the same MovingSolverWarnings issued."""
+    from ..results import refined_extremes
+
+    v = np.array([check_speed(s) for s in np.atleast_1d(np.asarray(speeds, dtype=float))])
+    _check_moving_options(soil, coupling, f_max, soil_table)
+    rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max), soil_table)
+    resolved, profiles = _solve_groups(rec, train, v, n_k=n_k, window=window, dx=dx)
+    up, down = np.empty(v.size), np.empty(v.size)
+    for idx, w in profiles.values():
+        up[idx] = refined_extremes(w, +1)
+        down[idx] = refined_extremes(w, -1)
+    notes = tuple(tuple(_supersonic_note(soil, float(s)) + res[3])
+                  for s, res in zip(v, resolved, strict=True))
+    for speed_notes in notes:
+        for note in speed_notes:
+            _warnings.warn(note, MovingSolverWarning, stacklevel=2)
+    return MovingPeaks(speed=v, peak_up=up, peak_down=down, peak_to_peak=up - down,
+                       warnings=notes)
 
 
 def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Train,
@@ -465,23 +681,11 @@ def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Tr
     progress : callable(done, total) or None.
     """
     v = check_speed(speed)
-    _check_soil(soil)
-    if coupling not in COUPLINGS:
-        raise SolverInputError(f"unknown coupling {coupling!r}; use one of {COUPLINGS}",
-                               field="coupling")
-    if f_max is not None and not (math.isfinite(float(f_max)) and float(f_max) > 0):
-        raise SolverInputError(f"must be finite and > 0 Hz, got {f_max}", field="f_max")
-    if soil_table not in SOIL_TABLES:
-        raise SolverInputError(f"unknown soil table resolution {soil_table!r}; use one of "
-                               f"{SOIL_TABLES}", field="soil_table")
+    _check_moving_options(soil, coupling, f_max, soil_table)
     if progress:
         progress(0, 1)
     rec = Receptance(soil, track, coupling, None if f_max is None else float(f_max), soil_table)
-    notes = []
-    if isinstance(soil, SoilProfile) and v >= soil.cp_min:
-        notes.append(f"supersonic: {v:.4g} m/s is at or above the lowest P-wave speed "
-                     f"{soil.cp_min:.4g} m/s; the steady-state solution exists only thanks to "
-                     f"soil damping (loss factor eta)")
+    notes = _supersonic_note(soil, v)
     sol = solve_moving(rec, train, v, n_k=n_k, window=window, dx=dx)
     notes.extend(sol.warnings)
     for note in notes:
@@ -498,6 +702,7 @@ def simulate_moving(soil: SoilProfile | WinklerFoundation, track: Any, train: Tr
     return res
 
 
-__all__ = ["MovingSolverWarning", "MovingSolution", "Receptance", "load_spectrum",
-           "load_spectrum_on_grid", "ray_receptance", "resonance_speed",
-           "simulate_moving", "solve_moving", "track_is_undamped"]
+__all__ = ["MovingPeaks", "MovingSolverWarning", "MovingSolution", "Receptance",
+           "load_spectrum", "load_spectrum_on_grid", "ray_receptance", "resonance_speed",
+           "simulate_moving", "simulate_moving_peaks", "solve_moving", "solve_moving_many",
+           "track_is_undamped"]
