@@ -70,7 +70,7 @@ then bisects each interval, level by level, only where the DAF curve is not loca
 ``_fill_grid``): 2 halvings, so a skipped speed lies in an interval of at most 4 grid steps."""
 ZOOM_POINTS = 6
 """Interior speeds with which ``refine=True`` resamples a bracket wider than
-(ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_bracket``)."""
+(ZOOM_POINTS + 1)·2·refine_tol before the Brent search (close peaks; see ``_refine_brackets``)."""
 
 __all__ = ["COLUMNS", "REFINE_TOL", "check_speeds", "daf", "local_maxima", "speed_sweep"]
 
@@ -255,9 +255,9 @@ def speed_sweep(soil: Any, track: Any, train: Any, speeds: Sequence[float] | np.
             per_peak = (ZOOM_POINTS * zoom
                         + math.ceil(math.log(max(last / refine_tol, 1.0)) / math.log(1.618)) + 3)
             run.total += per_peak * len(peaks)
-            for i in peaks:
-                maxima.extend(_refine_bracket(run, float(grid[i - 1]), float(grid[i]),
-                                              float(grid[i + 1]), tol=refine_tol))
+            maxima.extend(_refine_brackets(run, [(float(grid[i - 1]), float(grid[i]),
+                                                  float(grid[i + 1])) for i in peaks],
+                                           tol=refine_tol))
             maxima = list(dict(maxima).items())     # a speed found from two brackets: once
             g = int(np.nanargmax(np.where(np.isfinite(p2p), p2p, -np.inf)))
             if g in (0, grid.size - 1):
@@ -411,7 +411,16 @@ def _resonance_seeds(soil: Any, track: Any, method: str, v: np.ndarray,
 
 def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
                     tol: float) -> list[tuple[float, float]]:
-    """Every maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there.
+    """Every maximum (speed m/s, peak-to-peak m) in [a, c], given that b is a grid maximum there:
+    :func:`_refine_brackets` of this one bracket."""
+    return _refine_brackets(run, [(a, b, c)], tol=tol)
+
+
+def _refine_brackets(run: _MemoSolver, brackets: Sequence[tuple[float, float, float]], *,
+                     tol: float) -> list[tuple[float, float]]:
+    """Every maximum (speed m/s, peak-to-peak m) in each bracket [a, c], given that b is a grid
+    maximum there; the brackets are searched side by side (:func:`_in_lockstep`: each search's
+    next speeds solved together, one batched solve per step), each exactly as on its own.
 
     Zoom first: a bracket wider than (ZOOM_POINTS + 1)·2·tol is sampled once on ZOOM_POINTS
     equally spaced interior speeds and each local maximum of that finer grid becomes a bracket
@@ -426,14 +435,22 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
     4√ε·|x| < tol. Per bracket the best speed ever solved in it is returned, so a bracket
     holding two peaks never returns less than its grid maximum.
     """
-    todo = [(a, b, c)]
-    if (c - a) > (ZOOM_POINTS + 1) * 2 * tol:
-        xs = np.unique(np.append(np.linspace(a, c, ZOOM_POINTS + 2), b))
-        peaks = local_maxima(run.many(xs))
-        if peaks.size:
-            todo = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
-    found: list[tuple[float, float]] = []
-    for a, b, c in todo:
+    wide = [(a, b, c) for a, b, c in brackets if (c - a) > (ZOOM_POINTS + 1) * 2 * tol]
+    zoom = {br: np.unique(np.append(np.linspace(br[0], br[2], ZOOM_POINTS + 2), br[1]))
+            for br in wide}
+    if zoom:  # every wide bracket's zoom in one batched solve
+        run.many(np.concatenate(list(zoom.values())))
+    todo: list[tuple[float, float, float]] = []
+    for br in brackets:
+        sub = [br]
+        if br in zoom:
+            xs = zoom[br]
+            peaks = local_maxima(run.many(xs))
+            if peaks.size:
+                sub = [(float(xs[i - 1]), float(xs[i]), float(xs[i + 1])) for i in peaks]
+        todo.extend(sub)
+
+    def search(a: float, b: float, c: float) -> Callable[[Callable[[float], float]], Any]:
         if run(b) > max(run(a), run(c)):  # (memoised: no solve) a strict bracket
             # Brent from the bracket's best point b (SciPy's Brent.optimize starts at xb inside
             # [xa, xc]; the three values are memoised), not from a golden-section point of
@@ -442,11 +459,96 @@ def _refine_bracket(run: _MemoSolver, a: float, b: float, c: float, *,
             # |x − midpoint| ≤ 2·tol₁ − (bracket)/2, tol₁ = xtol·|x| + 1e-11, i.e. a final
             # bracket ≤ 4·tol₁ ≤ tol·2/3 + 4e-11 with xtol = tol/(6c) (x ≤ c): the bounded
             # search's bound below
-            minimize_scalar(lambda s: -run(s), bracket=(a, b, c), method="brent",
-                            options={"xtol": tol / (6 * c), "maxiter": 200})
-        else:  # a plateau: no strict bracket for the three-point start
-            minimize_scalar(lambda s: -run(s), bounds=(a, c), method="bounded",
-                            options={"xatol": 0.5 * tol, "maxiter": 200})
+            return lambda p2p: minimize_scalar(lambda s: -p2p(s), bracket=(a, b, c),
+                                               method="brent",
+                                               options={"xtol": tol / (6 * c), "maxiter": 200})
+        # a plateau: no strict bracket for the three-point start
+        return lambda p2p: minimize_scalar(lambda s: -p2p(s), bounds=(a, c), method="bounded",
+                                           options={"xatol": 0.5 * tol, "maxiter": 200})
+
+    _in_lockstep(run, [search(*br) for br in todo])
+    found: list[tuple[float, float]] = []
+    for a, b, c in todo:
         inside = [(s, r[2]) for s, r in run.rows.items() if a <= s <= c and math.isfinite(r[2])]
         found.append(max(inside, key=lambda sp: sp[1], default=(b, run(b))))
     return found
+
+
+class _Aborted(Exception):
+    """Ends a lockstep search whose sibling or batched solve failed."""
+
+
+def _in_lockstep(run: _MemoSolver, searches: Sequence[Callable[[Callable[[float], float]],
+                                                               Any]]) -> None:
+    """Run the sequential ``searches`` (each a function of the objective p2p(speed)) side by side:
+    each in its own thread, its objective blocking until every live search has asked for its
+    next speed (or finished); those speeds are then solved in one batched ``run.many`` (a
+    memoised speed is answered at once). Each search sees exactly the values it would see alone,
+    so it takes the same steps; only the solves are grouped. Why threads: SciPy's scalar
+    minimisers call their objective and offer no ask/tell interface; a thread per search keeps
+    them unchanged. At most one thread runs at a time (the others wait on the condition), so
+    ``run`` is never used concurrently. An error in a solve or a search ends every search and is
+    raised here."""
+    if len(searches) <= 1:
+        for go in searches:
+            go(run)
+        return
+    import threading
+
+    cond = threading.Condition()
+    asked: dict[int, float] = {}
+    answers: dict[int, float] = {}
+    live = set(range(len(searches)))
+    failure: list[BaseException] = []
+
+    def objective(i: int) -> Callable[[float], float]:
+        def p2p(speed: float) -> float:
+            speed = float(speed)
+            if speed in run.rows:
+                return run.rows[speed][2]
+            with cond:
+                asked[i] = speed
+                cond.notify_all()
+                cond.wait_for(lambda: i in answers or bool(failure))
+                if failure:
+                    raise _Aborted
+                return answers.pop(i)
+        return p2p
+
+    def worker(i: int) -> None:
+        try:
+            searches[i](objective(i))
+        except _Aborted:
+            pass
+        except BaseException as err:  # noqa: BLE001 - raised again in the calling thread
+            with cond:
+                failure.append(err)
+        finally:
+            with cond:
+                live.discard(i)
+                cond.notify_all()
+
+    threads = [threading.Thread(target=worker, args=(i,), daemon=True,
+                                name=f"rail_dyn-refine-{i}") for i in range(len(searches))]
+    for t in threads:
+        t.start()
+    with cond:
+        while True:
+            cond.wait_for(lambda: bool(failure) or not live or set(asked) == live)
+            if failure or not live:
+                break
+            step = dict(asked)
+            asked.clear()
+            try:  # every live search waits: run is ours
+                run.many(np.array(list(step.values())))
+            except BaseException as err:  # noqa: BLE001 - raised below, after the threads end
+                failure.append(err)
+                cond.notify_all()
+                break
+            for i, speed in step.items():
+                answers[i] = run.rows[speed][2]
+            cond.notify_all()
+    for t in threads:
+        t.join()
+    if failure:
+        raise failure[0]

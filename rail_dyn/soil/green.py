@@ -552,11 +552,36 @@ def table_products(table: KernelTable, speeds: np.ndarray,
     out = {}
     with _single_thread_blas():
         for c in names:
+            # the weights are real: Re and Im of the table times them, two real products (half
+            # the flops of the complex product of the table with complex-cast weights)
+            re, im = _real_parts(table, c)
+            wt = np.ascontiguousarray(weights[c])
             prod = np.zeros((v.size, table.omega.size), complex)
-            prod[:, :m] = (getattr(table, c)[:m, j:] @ weights[c].T.astype(complex)).T
+            prod.real[:, :m] = wt @ re[:m, j:].T
+            prod.imag[:, :m] = wt @ im[:m, j:].T
             prod[:, :m][beyond] = 0.0
             out[c] = prod
     return out
+
+
+_REAL_PARTS: dict[int, tuple[KernelTable, dict[str, tuple[np.ndarray, np.ndarray]]]] = {}
+"""Per table (id → (table, {component: (Re, Im)})): C-contiguous real and imaginary parts of
+its components for :func:`table_products`, for the last _BATCHED_TABLES tables."""
+
+
+def _real_parts(table: KernelTable, c: str) -> tuple[np.ndarray, np.ndarray]:
+    """(Re, Im) of ``table``'s component ``c`` as C-contiguous float arrays (kept)."""
+    entry = _REAL_PARTS.get(id(table))
+    if entry is None or entry[0] is not table:
+        with _BATCHED_LOCK:
+            while len(_REAL_PARTS) >= _BATCHED_TABLES:
+                _REAL_PARTS.pop(next(iter(_REAL_PARTS)), None)
+            entry = _REAL_PARTS[id(table)] = (table, {})
+    parts = entry[1].get(c)
+    if parts is None:
+        tab = getattr(table, c)
+        parts = entry[1][c] = (np.ascontiguousarray(tab.real), np.ascontiguousarray(tab.imag))
+    return parts
 
 
 def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "bell",

@@ -20,43 +20,51 @@ from numba import njit
 from scipy.interpolate import CubicSpline, PPoly
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _over(z: complex, a: float) -> complex:
+    """z/a for a real divisor a: two real divisions (numba's complex ÷ real goes through the
+    general complex division)."""
+    return complex(z.real / a, z.imag / a)
+
+
 @njit(cache=True, nogil=True)
 def _not_a_knot_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """PPoly coefficients (4, n − 1) of the not-a-knot cubic spline through (x, y), n ≥ 4."""
+    """PPoly coefficients (4, n − 1) of the not-a-knot cubic spline through (x, y), n ≥ 4 (y
+    complex)."""
     n = x.size
     dx = np.empty(n - 1)
     slope = np.empty(n - 1, dtype=y.dtype)
     for i in range(n - 1):
         dx[i] = x[i + 1] - x[i]
-        slope[i] = (y[i + 1] - y[i]) / dx[i]
+        slope[i] = _over(y[i + 1] - y[i], dx[i])
     sub = np.empty(n)
     diag = np.empty(n)
     sup = np.empty(n)
     b = np.empty(n, dtype=y.dtype)
     d0 = x[2] - x[0]
     diag[0], sup[0] = dx[1], d0
-    b[0] = ((dx[0] + 2 * d0) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d0
+    b[0] = _over((dx[0] + 2 * d0) * dx[1] * slope[0] + dx[0] ** 2 * slope[1], d0)
     for i in range(1, n - 1):
         sub[i], diag[i], sup[i] = dx[i], 2 * (dx[i - 1] + dx[i]), dx[i - 1]
         b[i] = 3 * (dx[i] * slope[i - 1] + dx[i - 1] * slope[i])
     d1 = x[n - 1] - x[n - 3]
     sub[n - 1], diag[n - 1] = d1, dx[n - 3]
-    b[n - 1] = (dx[n - 2] ** 2 * slope[n - 3]
-                + (2 * d1 + dx[n - 2]) * dx[n - 3] * slope[n - 2]) / d1
+    b[n - 1] = _over(dx[n - 2] ** 2 * slope[n - 3]
+                     + (2 * d1 + dx[n - 2]) * dx[n - 3] * slope[n - 2], d1)
     # Thomas algorithm: forward elimination, back substitution
     for i in range(1, n):
         f = sub[i] / diag[i - 1]
         diag[i] -= f * sup[i - 1]
         b[i] -= f * b[i - 1]
     s = np.empty(n, dtype=y.dtype)
-    s[n - 1] = b[n - 1] / diag[n - 1]
+    s[n - 1] = _over(b[n - 1], diag[n - 1])
     for i in range(n - 2, -1, -1):
-        s[i] = (b[i] - sup[i] * s[i + 1]) / diag[i]
+        s[i] = _over(b[i] - sup[i] * s[i + 1], diag[i])
     c = np.empty((4, n - 1), dtype=y.dtype)
     for i in range(n - 1):
-        t = (s[i] + s[i + 1] - 2 * slope[i]) / dx[i]
-        c[0, i] = t / dx[i]
-        c[1, i] = (slope[i] - s[i]) / dx[i] - t
+        t = _over(s[i] + s[i + 1] - 2 * slope[i], dx[i])
+        c[0, i] = _over(t, dx[i])
+        c[1, i] = _over(slope[i] - s[i], dx[i]) - t
         c[2, i] = s[i]
         c[3, i] = y[i]
     return c
@@ -82,12 +90,22 @@ def _strip_values(c: np.ndarray, x: np.ndarray, lk: np.ndarray, ak: np.ndarray,
     in one loop without the GIL."""
     last = x.size - 2
     x_end = x[x.size - 1]
+    j = 0
+    t_prev = -np.inf
     for i in range(lk.size):
         if beyond[i]:
             out[i] = 0.0
             continue
         t = min(lk[i], x_end)
-        j = min(max(np.searchsorted(x, t, side="right") - 1, 0), last)
+        # j = the last breakpoint ≤ t, in [0, last] (np.searchsorted(x, t, "right") − 1,
+        # clipped): walked forward from the previous point's interval while the points ascend
+        # (the solver's wavenumbers do), searched afresh otherwise
+        if t >= t_prev:
+            while j < last and x[j + 1] <= t:
+                j += 1
+        else:
+            j = min(max(np.searchsorted(x, t, side="right") - 1, 0), last)
+        t_prev = t
         d = t - x[j]
         z = d
         v = c[3, j] + c[2, j] * z
@@ -95,7 +113,8 @@ def _strip_values(c: np.ndarray, x: np.ndarray, lk: np.ndarray, ak: np.ndarray,
         v += c[1, j] * z
         z *= d
         v += c[0, j] * z
-        y = v / ak[i]
+        a = ak[i]
+        y = complex(v.real / a, v.imag / a)  # (a real divisor: two real divisions)
         if pos[i]:
             y = y.conjugate()
         out[i] = -y if negate else y

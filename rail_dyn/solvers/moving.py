@@ -183,11 +183,12 @@ class Receptance:
         ray splines)."""
         v = np.asarray(speeds, dtype=float)
         K = np.broadcast_to(k, (v.size, k.size))
-        omega = -K * v[:, None]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if isinstance(self.soil, WinklerFoundation):
-                H = np.asarray(self.track.rail_receptance(K, omega, self.soil), dtype=complex)
+                H = np.asarray(self.track.rail_receptance(K, -K * v[:, None], self.soil),
+                               dtype=complex)
                 return np.where(np.isfinite(H), H, 0.0)
+            omega = -K * v[:, None]
             rays = [self._ray(float(s), keep=max(_RAYS_KEPT, v.size)) for s in v]
             k_max = rays[0].table.k_max
             inside = np.abs(k) <= k_max
@@ -199,6 +200,15 @@ class Receptance:
             k_in = k[inside]
             strip = _StackedStrip([ray.strip(k_in, self.f_max) for ray in rays], k_max)
             held = self.held_by_rigid_soil
+            n_in = k_in.size
+            if held and inside[:n_in].all():
+                # (the usual case: k ascending, the inside a prefix) H = 0 beyond it exactly:
+                # evaluate and clean only the prefix
+                H = np.zeros(K.shape, dtype=complex)
+                K_in = K[:, :n_in]
+                H_in = self.track.rail_receptance(K_in, -K_in * v[:, None], strip)
+                H[:, :n_in] = np.where(np.isfinite(H_in), H_in, 0.0)
+                return H
             H = np.zeros(K.shape, dtype=complex) if held else np.empty(K.shape, dtype=complex)
             H[:, inside] = self.track.rail_receptance(K[:, inside], omega[:, inside], strip)
             if not held:
