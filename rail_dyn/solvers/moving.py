@@ -62,6 +62,9 @@ from .grids import (
 )
 
 COUPLINGS = ("bell", "width")
+TRACK_BLOCK = 8192
+"""Most wavenumber points per call of a track's receptance in a batched solve
+(:meth:`Receptance.many`)."""
 SOIL_TABLES = ("full", "coarse")
 SINGULAR_TOL = 1e-3
 _RAYS_KEPT = 4
@@ -116,6 +119,12 @@ class _StackedStrip:
         if name not in self._cache:
             self._cache[name] = np.stack([getattr(s, name) for s in self._strips])
         return self._cache[name]
+
+    def rows(self, r0: int, r1: int) -> _StackedStrip:
+        """The strips of rows r0 … r1 − 1 (this object for all rows)."""
+        if r0 == 0 and r1 == len(self._strips):
+            return self
+        return _StackedStrip(self._strips[r0:r1], self.k_max)
 
     zz = property(lambda self: self._get("zz"))
     xx = property(lambda self: self._get("xx"))
@@ -179,22 +188,20 @@ class Receptance:
     def many(self, k: np.ndarray, speeds: np.ndarray) -> np.ndarray:
         """H(k, −k·v) for every speed v of ``speeds`` (m/s) on the common wavenumbers ``k``:
         shape (n_speeds, k.size), row i equal to ``self(k, speeds[i])`` (the same elementwise
-        evaluation, one track call for all rows; the strip flexibility per speed from its own
-        ray splines)."""
+        evaluation, the track called on many rows at once; the strip flexibility per speed from
+        its own ray splines)."""
         v = np.asarray(speeds, dtype=float)
         K = np.broadcast_to(k, (v.size, k.size))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if isinstance(self.soil, WinklerFoundation):
-                H = np.asarray(self.track.rail_receptance(K, -K * v[:, None], self.soil),
-                               dtype=complex)
+                H = self._track_rows(K, -K * v[:, None], lambda r0, r1: self.soil)
                 return np.where(np.isfinite(H), H, 0.0)
-            omega = -K * v[:, None]
             rays = [self._ray(float(s), keep=max(_RAYS_KEPT, v.size)) for s in v]
             k_max = rays[0].table.k_max
             inside = np.abs(k) <= k_max
             if inside.all():
                 strip = _StackedStrip([ray.strip(k, self.f_max) for ray in rays], k_max)
-                H = np.asarray(self.track.rail_receptance(K, omega, strip), dtype=complex)
+                H = self._track_rows(K, -K * v[:, None], strip.rows)
                 return np.where(np.isfinite(H), H, 0.0)
             # as in __call__: the splines inside the cut-off, a rigid soil beyond it
             k_in = k[inside]
@@ -206,16 +213,35 @@ class Receptance:
                 # evaluate and clean only the prefix
                 H = np.zeros(K.shape, dtype=complex)
                 K_in = K[:, :n_in]
-                H_in = self.track.rail_receptance(K_in, -K_in * v[:, None], strip)
+                H_in = self._track_rows(K_in, -K_in * v[:, None], strip.rows)
                 H[:, :n_in] = np.where(np.isfinite(H_in), H_in, 0.0)
                 return H
+            omega = -K * v[:, None]
             H = np.zeros(K.shape, dtype=complex) if held else np.empty(K.shape, dtype=complex)
-            H[:, inside] = self.track.rail_receptance(K[:, inside], omega[:, inside], strip)
+            H[:, inside] = self._track_rows(K[:, inside], omega[:, inside], strip.rows)
             if not held:
-                K_out = K[:, ~inside]
-                H[:, ~inside] = self.track.rail_receptance(K_out, omega[:, ~inside],
-                                                           _RigidStrip(K_out, k_max))
+                K_out = np.ascontiguousarray(K[:, ~inside])
+                H[:, ~inside] = self._track_rows(K_out, omega[:, ~inside],
+                                                 lambda r0, r1: _RigidStrip(K_out[r0:r1], k_max))
         return np.where(np.isfinite(H), H, 0.0)
+
+    def _track_rows(self, K: np.ndarray, omega: np.ndarray,
+                    soil_rows: Callable[[int, int], Any]) -> np.ndarray:
+        """``track.rail_receptance`` on the rows of (K, ω), complex, shape of K; ``soil_rows(r0,
+        r1)`` is the soil of rows r0…r1−1. Evaluated in blocks of rows of at most
+        TRACK_BLOCK points: Models 2 and 3 build an n×n matrix per point (7×7 and more), and
+        one stack for tens of speeds × thousands of wavenumbers (hundreds of MB) runs several
+        times slower than blocks that stay in cache."""
+        n_rows, n_k = K.shape
+        step = max(1, TRACK_BLOCK // max(n_k, 1))
+        if step >= n_rows:
+            return np.asarray(self.track.rail_receptance(K, omega, soil_rows(0, n_rows)),
+                              dtype=complex)
+        out = np.empty(K.shape, dtype=complex)
+        for r0 in range(0, n_rows, step):
+            r1 = min(r0 + step, n_rows)
+            out[r0:r1] = self.track.rail_receptance(K[r0:r1], omega[r0:r1], soil_rows(r0, r1))
+        return out
 
     def _ray(self, speed: float, keep: int = _RAYS_KEPT) -> Any:
         """The :class:`~rail_dyn.soil.green.RayValues` of ``speed`` (the last ``keep`` kept:
