@@ -45,6 +45,7 @@ import contextlib
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,7 +54,7 @@ from scipy.interpolate import PPoly
 from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
-from .ray_spline import not_a_knot_spline, strip_values
+from .ray_spline import not_a_knot_spline, strip_rows, strip_values
 from .strip_sums import segment_weight_stack, strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
@@ -613,6 +614,101 @@ def ray_values_batch(profile: SoilProfile, speeds: ArrayLike, coupling: str = "b
                 kept.pop(next(iter(kept)), None)
             kept[(rv.speed, coupling, float(sigma))] = rv
     return out
+
+
+class RayStrips:
+    """The strip flexibilities of many speeds on the common wavenumbers ``kx`` (rad/m), one row
+    per speed: row i equals ``ray_values(profile, speeds[i], ...).strip(kx, f_max)`` (the same
+    table products, splines in ln k_x and clipping), each component computed on first access
+    for all rows in one compiled call (:func:`rail_dyn.soil.ray_spline.strip_rows`) instead of
+    a spline object per speed and component. The products come from :func:`ray_values_batch`
+    (speeds not prepared yet are prepared here, together)."""
+
+    def __init__(self, profile: SoilProfile, speeds: ArrayLike, kx: ArrayLike,
+                 coupling: str = "bell", sigma: float = 1.5, f_max: float | None = None,
+                 soil_table: str | TableResolution = "full") -> None:
+        v = np.asarray(speeds, dtype=float)
+        self._args = (profile, coupling, float(sigma), soil_table)
+        table = moving_table(profile, coupling, sigma, soil_table=soil_table)
+        self.table, self.speeds, self.k_max = table, v, table.k_max
+        kx = np.asarray(kx, dtype=float)
+        ak = np.abs(kx)
+        kr = table.omega[None, :] / v[:, None]
+        self._kr, self._lkr = kr, np.log(kr)
+        self._n = np.minimum(np.searchsorted(table.omega, table.k_max * v, side="right") + 3,
+                             table.omega.size)
+        self._ak = np.maximum(ak[None, :], kr[:, :1])
+        self._lk = np.log(self._ak)
+        beyond = (ak[None, :] > table.k_max) | (ak[None, :] > kr[:, -1:])
+        if f_max is not None:
+            beyond |= ak[None, :] * v[:, None] > 2 * np.pi * float(f_max)
+        self._beyond, self._pos = beyond, kx > 0
+        self._pre = table.omega / np.pi * coupling_post_factor(coupling, kr, sigma)
+        self._products: dict[str, np.ndarray] = {}
+        self._cache: dict[str, np.ndarray] = {}
+        self._rays: list[RayValues | None] | None = None
+
+    @property
+    def splined(self) -> bool:
+        """True when every speed's ray has ≥ 4 points (a not-a-knot cubic; fewer: only the
+        per-speed :class:`RayValues`, through SciPy's CubicSpline, handles them)."""
+        return bool(np.all(self._n >= 4))
+
+    def _product(self, c: str) -> np.ndarray:
+        """(n_speeds, n_ω) table products of component ``c`` (prepared, else prepared now)."""
+        if c not in self._products:
+            profile, coupling, sigma, soil_table = self._args
+            if self._rays is None:
+                entry = _BATCHED.get(id(self.table))
+                kept = entry[1] if entry is not None and entry[0] is self.table else {}
+                self._rays = [kept.get((float(s), coupling, sigma)) for s in self.speeds]
+            rays = self._rays
+            missing = [i for i, r in enumerate(rays) if r is None or c not in r._products]
+            if missing:
+                names = ("zz", "rr", "tt", "rz") if c != "zz" else ("zz",)
+                fresh = ray_values_batch(profile, self.speeds[missing], coupling, sigma,
+                                         soil_table, names)
+                by_speed = {r.speed: r for r in fresh}
+                for i in missing:
+                    rays[i] = by_speed[float(self.speeds[i])]
+            self._products[c] = np.stack([r._products[c] for r in rays])
+        return self._products[c]
+
+    def _get(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            if name == "zz":
+                vals = self._pre * self._product("zz")
+            elif name == "xx":
+                vals = self._pre * (self._product("rr") + self._product("tt"))
+            else:
+                vals = 1j * self._pre * self._product("rz")
+            # ω = −k_x v: k_x > 0 has ω < 0 → conjugate; xz is odd in k_x (as _RayStrip)
+            self._cache[name] = strip_rows(self._lkr, self._kr * vals, self._n, self._lk,
+                                           self._ak, self._pos, self._beyond,
+                                           negate=name == "xz")
+        return self._cache[name]
+
+    def rows(self, r0: int, r1: int) -> Any:
+        """The strips of rows r0 … r1 − 1 (attributes zz, xx, xz, k_max; this object for all)."""
+        if r0 == 0 and r1 == self.speeds.size:
+            return self
+        return _RowsOf(self, r0, r1)
+
+    zz = property(lambda self: self._get("zz"))
+    xx = property(lambda self: self._get("xx"))
+    xz = property(lambda self: self._get("xz"))
+
+
+class _RowsOf:
+    """Rows r0 … r1 − 1 of a :class:`RayStrips` (components sliced on access)."""
+
+    def __init__(self, strips: RayStrips, r0: int, r1: int) -> None:
+        self._strips, self._r = strips, slice(r0, r1)
+        self.k_max = strips.k_max
+
+    zz = property(lambda self: self._strips.zz[self._r])
+    xx = property(lambda self: self._strips.xx[self._r])
+    xz = property(lambda self: self._strips.xz[self._r])
 
 
 def strip_flexibility_on_ray(profile: SoilProfile, speed: float, kx: ArrayLike,

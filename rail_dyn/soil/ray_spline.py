@@ -120,6 +120,35 @@ def _strip_values(c: np.ndarray, x: np.ndarray, lk: np.ndarray, ak: np.ndarray,
         out[i] = -y if negate else y
 
 
+@njit(cache=True, nogil=True)
+def _strip_rows(lkr: np.ndarray, kv: np.ndarray, n: np.ndarray, lk: np.ndarray, ak: np.ndarray,
+                pos: np.ndarray, beyond: np.ndarray, negate: bool, out: np.ndarray) -> None:
+    """Row i of ``out`` = :func:`strip_values` of the not-a-knot spline through (lkr[i, :n[i]],
+    kv[i, :n[i]]) at (lk[i], ak[i], pos, beyond[i]): the fit and the evaluation of many speeds'
+    ray splines in one compiled call (every n[i] ≥ 4)."""
+    for i in range(lkr.shape[0]):
+        m = n[i]
+        x = np.ascontiguousarray(lkr[i, :m])
+        c = _not_a_knot_coefficients(x, np.ascontiguousarray(kv[i, :m]))
+        _strip_values(c, x, lk[i], ak[i], pos, beyond[i], negate, out[i])
+
+
+def strip_rows(lkr: np.ndarray, kv: np.ndarray, n: np.ndarray, lk: np.ndarray, ak: np.ndarray,
+               pos: np.ndarray, beyond: np.ndarray, negate: bool = False) -> np.ndarray:
+    """Per row i (one speed): the not-a-knot spline through (lkr[i, :n[i]], kv[i, :n[i]]) (ln
+    k_x, complex values; n[i] ≥ 4) evaluated as :func:`strip_values` at ``lk[i]`` over ``ak[i]``,
+    conjugated where ``pos``, negated if ``negate``, zero where ``beyond[i]``: complex, the
+    shape of ``lk`` (n_rows, n_points). The same spline and evaluation as
+    :func:`not_a_knot_spline` + :func:`strip_values` row by row (tests/soil/test_ray_spline.py),
+    without their per-row calls."""
+    out = np.empty(lk.shape, dtype=complex)
+    _strip_rows(np.ascontiguousarray(lkr, dtype=float), np.ascontiguousarray(kv, dtype=complex),
+                np.ascontiguousarray(n, dtype=np.int64), np.ascontiguousarray(lk, dtype=float),
+                np.ascontiguousarray(ak, dtype=float), np.ascontiguousarray(pos, dtype=np.bool_),
+                np.ascontiguousarray(beyond, dtype=np.bool_), negate, out)
+    return out
+
+
 def strip_values(spline: PPoly, lk: np.ndarray, ak: np.ndarray, pos: np.ndarray,
                  beyond: np.ndarray, negate: bool = False) -> np.ndarray:
     """``spline`` (a cubic PPoly in ln k_x) at ``lk`` (clipped to its last breakpoint) over
@@ -138,4 +167,4 @@ def strip_values(spline: PPoly, lk: np.ndarray, ak: np.ndarray, pos: np.ndarray,
     return out
 
 
-__all__ = ["not_a_knot_spline", "strip_values"]
+__all__ = ["not_a_knot_spline", "strip_rows", "strip_values"]

@@ -196,16 +196,15 @@ class Receptance:
             if isinstance(self.soil, WinklerFoundation):
                 H = self._track_rows(K, -K * v[:, None], lambda r0, r1: self.soil)
                 return np.where(np.isfinite(H), H, 0.0)
-            rays = [self._ray(float(s), keep=max(_RAYS_KEPT, v.size)) for s in v]
-            k_max = rays[0].table.k_max
+            k_max = self._table().k_max
             inside = np.abs(k) <= k_max
             if inside.all():
-                strip = _StackedStrip([ray.strip(k, self.f_max) for ray in rays], k_max)
+                strip = self._strips(v, k)
                 H = self._track_rows(K, -K * v[:, None], strip.rows)
                 return np.where(np.isfinite(H), H, 0.0)
             # as in __call__: the splines inside the cut-off, a rigid soil beyond it
             k_in = k[inside]
-            strip = _StackedStrip([ray.strip(k_in, self.f_max) for ray in rays], k_max)
+            strip = self._strips(v, k_in)
             held = self.held_by_rigid_soil
             n_in = k_in.size
             if held and inside[:n_in].all():
@@ -224,6 +223,25 @@ class Receptance:
                 H[:, ~inside] = self._track_rows(K_out, omega[:, ~inside],
                                                  lambda r0, r1: _RigidStrip(K_out[r0:r1], k_max))
         return np.where(np.isfinite(H), H, 0.0)
+
+    def _table(self) -> Any:
+        from ..soil import green
+
+        return green.moving_table(self.soil, self.coupling, self.track.bell_sigma,
+                                  soil_table=self.soil_table)
+
+    def _strips(self, v: np.ndarray, k: np.ndarray) -> Any:
+        """The strip flexibilities of the speeds ``v`` on ``k``, one row per speed:
+        :class:`~rail_dyn.soil.green.RayStrips` (all speeds' splines in one compiled call), or
+        one RayValues strip per speed where a ray is too short for the cubic."""
+        from ..soil import green
+
+        strips = green.RayStrips(self.soil, v, k, self.coupling, self.track.bell_sigma,
+                                 self.f_max, self.soil_table)
+        if strips.splined:
+            return strips
+        rays = [self._ray(float(s), keep=max(_RAYS_KEPT, v.size)) for s in v]
+        return _StackedStrip([ray.strip(k, self.f_max) for ray in rays], strips.k_max)
 
     def _track_rows(self, K: np.ndarray, omega: np.ndarray,
                     soil_rows: Callable[[int, int], Any]) -> np.ndarray:

@@ -158,3 +158,53 @@ def test_memo_solver_batch_rows_notes_and_progress_as_one_solve_per_speed(ledsga
     np.testing.assert_allclose(pb, ps, rtol=RTOL, atol=0)
     assert b.notes == s.notes and any(n.startswith("supersonic") for n in b.notes)
     assert reports["batch"] == reports["single"] == [(1, 4), (2, 4), (3, 4), (4, 4)]
+
+
+@pytest.mark.parametrize("ascending", [True, False])
+def test_strip_rows_equal_the_per_speed_spline_and_evaluation(ascending):
+    """The fused fit + evaluation of many rays (ray_spline.strip_rows) equals, row by row,
+    not_a_knot_spline + strip_values bit for bit: ascending points (the forward-walked interval
+    search) and shuffled ones (the binary search), rays of different lengths."""
+    from rail_dyn.soil.ray_spline import not_a_knot_spline, strip_rows, strip_values
+
+    rng = np.random.default_rng(7)
+    rows, n_pts = 6, 900
+    base = np.sort(rng.uniform(-4.0, 2.0, 300))
+    lkr = base[None, :] - np.log(np.linspace(10.0, 90.0, rows))[:, None]
+    kv = rng.normal(size=(rows, 300)) + 1j * rng.normal(size=(rows, 300))
+    n = np.array([300, 250, 4, 17, 299, 120])
+    kx = np.linspace(-6.0, 6.0, n_pts)
+    if not ascending:
+        kx = rng.permutation(kx)
+    ak = np.maximum(np.abs(kx)[None, :], np.exp(lkr[:, :1]))
+    lk = np.log(ak)
+    pos = kx > 0
+    beyond = np.abs(kx)[None, :] > np.linspace(3.0, 5.5, rows)[:, None]
+    for negate in (False, True):
+        got = strip_rows(lkr, kv, n, lk, ak, pos, beyond, negate)
+        for i in range(rows):
+            spline = not_a_knot_spline(lkr[i, :n[i]], kv[i, :n[i]])
+            want = strip_values(spline, lk[i], ak[i], pos, beyond[i], negate)
+            np.testing.assert_array_equal(got[i], want)
+
+
+@pytest.mark.parametrize("f_max", [None, 12.0])
+def test_ray_strips_equal_ray_values_strips(ledsgaard, f_max):
+    """RayStrips (all speeds' strip flexibilities at once) against RayValues.strip per speed,
+    prepared and not: every component, both signs of k_x, a low-pass f_max, a speed above the
+    table's V_MAX_TABLE (its top frequency cuts the ray off)."""
+    from rail_dyn.soil import green
+
+    speeds = np.array([7.5, 33.0, 51.0, 140.0, 450.0])
+    kx = np.concatenate([-np.geomspace(6.0, 1e-3, 300), np.geomspace(1e-3, 6.0, 700)])
+    strips = green.RayStrips(ledsgaard, speeds, kx, f_max=f_max)
+    assert strips.splined
+    for i, v in enumerate(speeds):
+        ref = green.RayValues(green.moving_table(ledsgaard), float(v), "bell", 1.5).strip(
+            kx, f_max)
+        for name in ("zz", "xx", "xz"):
+            want = getattr(ref, name)
+            np.testing.assert_allclose(getattr(strips, name)[i], want, rtol=0,
+                                       atol=1e-13 * np.abs(want).max(), err_msg=name)
+    sub = strips.rows(1, 3)
+    np.testing.assert_array_equal(sub.xz, strips.xz[1:3])
