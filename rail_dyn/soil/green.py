@@ -54,7 +54,7 @@ from scipy.interpolate import PPoly
 from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
-from .ray_spline import not_a_knot_spline, strip_rows, strip_values
+from .ray_spline import not_a_knot_spline, strip_values
 from .strip_sums import segment_weight_stack, strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
@@ -675,6 +675,8 @@ class RayStrips:
         return self._products[c]
 
     def _get(self, name: str) -> np.ndarray:
+        from .ray_spline import strip_rows
+
         if name not in self._cache:
             if name == "zz":
                 vals = self._pre * self._product("zz")

@@ -547,7 +547,57 @@ def _add_spring(S: np.ndarray, dofs: tuple[int, ...], coef: tuple[float, ...],
 
 
 def _first_receptance(S: np.ndarray) -> np.ndarray:
-    """(S⁻¹)[0, 0] for a batch of matrices: solve S x = e₀ (batched)."""
-    rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
-    rhs[..., 0, 0] = 1.0
-    return np.linalg.solve(S, rhs)[..., 0, 0]
+    """(S⁻¹)[0, 0] for a batch of matrices: solve S x = e₀ (batched), by Gaussian elimination
+    with partial pivoting in one compiled loop over the matrices (:func:`_first_solve`; equal
+    to ``np.linalg.solve`` to round-off, tests/track). Why by hand: NumPy's batched solve
+    costs ~1.6 µs per 7×7 matrix in its per-matrix LAPACK calls, as much as building the
+    matrices, and the moving solver evaluates Models 2 and 3 on ~10⁶ points per critical-speed
+    sweep. Raises ``np.linalg.LinAlgError`` for an exactly singular matrix, as NumPy does."""
+    shape = S.shape[:-2]
+    n = S.shape[-1]
+    flat = np.ascontiguousarray(S, dtype=complex).reshape(-1, n, n)
+    out = np.empty(flat.shape[0], dtype=complex)
+    if not _first_solve(flat, out):
+        raise np.linalg.LinAlgError("Singular matrix")
+    return out.reshape(shape)
+
+
+@njit(cache=True, nogil=True)
+def _first_solve(S: np.ndarray, out: np.ndarray) -> bool:
+    """out[p] = x[0] of S[p] x = e₀ for every p (partial pivoting on |Re| + |Im|, as LAPACK's
+    izamax); False if a pivot is exactly zero (a singular matrix)."""
+    n = S.shape[1]
+    A = np.empty((n, n), dtype=np.complex128)
+    b = np.empty(n, dtype=np.complex128)
+    for p in range(S.shape[0]):
+        A[:, :] = S[p]
+        b[:] = 0.0
+        b[0] = 1.0
+        for col in range(n):
+            piv = col
+            best = abs(A[col, col].real) + abs(A[col, col].imag)
+            for r in range(col + 1, n):
+                mag = abs(A[r, col].real) + abs(A[r, col].imag)
+                if mag > best:
+                    piv, best = r, mag
+            if best == 0.0:
+                return False
+            if piv != col:
+                for c in range(col, n):
+                    A[col, c], A[piv, c] = A[piv, c], A[col, c]
+                b[col], b[piv] = b[piv], b[col]
+            inv = 1.0 / A[col, col]
+            for r in range(col + 1, n):
+                f = A[r, col] * inv
+                if f != 0:
+                    for c in range(col + 1, n):
+                        A[r, c] -= f * A[col, c]
+                    b[r] -= f * b[col]
+        # back substitution (x overwrites b)
+        for r in range(n - 1, -1, -1):
+            acc = b[r]
+            for c in range(r + 1, n):
+                acc -= A[r, c] * b[c]
+            b[r] = acc / A[r, r]
+        out[p] = b[0]
+    return True

@@ -208,3 +208,38 @@ def test_ray_strips_equal_ray_values_strips(ledsgaard, f_max):
                                        atol=1e-13 * np.abs(want).max(), err_msg=name)
     sub = strips.rows(1, 3)
     np.testing.assert_array_equal(sub.xz, strips.xz[1:3])
+
+
+@pytest.mark.parametrize("model", ["model2", "model3"])
+def test_compiled_first_receptance_equals_numpy_solve(ledsgaard, model):
+    """Models 2/3: (S⁻¹)₀₀ by the compiled elimination equals np.linalg.solve on the stiffness
+    stacks of the moving solver (Ledsgaard's strip flexibility on two speed lines, and the rigid
+    strip beyond the cut-off, where both give NaN); a singular matrix raises LinAlgError."""
+    from rail_dyn.soil import green
+    from rail_dyn.solvers.moving import _RigidStrip
+    from rail_dyn.track.models import _first_receptance
+
+    track = presets.track(model)
+    speeds = np.array([30.0, 70.0])
+    kx = np.geomspace(1e-3, 4.5, 600)
+    strips = green.RayStrips(ledsgaard, speeds, kx, sigma=track.bell_sigma)
+    K = np.broadcast_to(kx, (2, kx.size))
+    for soil in (strips, _RigidStrip(K, 4.9)):
+        with np.errstate(all="ignore"):
+            S = track.dynamic_stiffness(K, -K * speeds[:, None], soil)
+            rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
+            rhs[..., 0, 0] = 1.0
+            want = np.linalg.solve(S, rhs)[..., 0, 0]
+            got = _first_receptance(S)
+        assert got.shape == want.shape
+        np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
+        ok = np.isfinite(want)
+        # (the stacks' condition numbers reach ~1e9: two elimination orders differ ~1e-11)
+        np.testing.assert_allclose(got[ok], want[ok], rtol=1e-9)
+    singular = np.zeros((3, 4, 4), dtype=complex)
+    singular[:] = np.eye(4)
+    singular[1, 2, 2] = 0.0
+    with pytest.raises(np.linalg.LinAlgError):
+        _first_receptance(singular)
+    pivoted = np.array([[[0.0, 1.0], [2.0, 3.0]]], dtype=complex)  # a zero leading entry
+    assert _first_receptance(pivoted)[0] == pytest.approx(np.linalg.inv(pivoted[0])[0, 0])
