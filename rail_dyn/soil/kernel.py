@@ -599,6 +599,37 @@ def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
                (c + 1) * n_points // n_chunks, out)
 
 
+@njit(**_JIT)
+def _determinants(k: np.ndarray, w: np.ndarray, i0: int, i1: int, h: np.ndarray,
+                  mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray,
+                  viscous: bool, cs_max: float, W: np.ndarray, scratch: np.ndarray,
+                  det: np.ndarray) -> None:
+    """det[i] for the points i0 … i1 − 1 (k > 0 rad/m, Re ω ≥ 0 rad/s): the real part of
+    :func:`surface_stiffness_determinant` from the same block-driver stiffness and pivot
+    product, det K_top/(μ_hs k)² · Π pivots in the same order (equal to the wrapper's to the
+    last bits: NumPy's SIMD complex products may round differently, measured ≤ 2e-14
+    relative). For compiled callers (the modal search, :mod:`rail_dyn.soil.modes`): no GIL, no
+    Python per call. ``W`` is a block work array
+    (:data:`_N_SLOTS` · :data:`BLOCK`), ``scratch`` complex (5, ≥ i1, 1)."""
+    mu_hs = mu0[h.size - 1]
+    for b0 in range(i0, i1, BLOCK):
+        _block(STIFFNESS, k, w, b0, min(BLOCK, i1 - b0), h, mu0, nu, rho, eta, viscous, cs_max,
+               W, scratch)
+    for i in range(i0, i1):
+        d = scratch[0, i, 0] * scratch[3, i, 0] - scratch[1, i, 0] * scratch[2, i, 0]
+        sk = mu_hs * k[i]
+        scl = 1.0 / (sk * sk)
+        re = d.real * scl
+        im = d.imag * scl
+        p = scratch[4, i, 0]
+        det[i] = re * p.real - im * p.imag
+
+
+def block_work() -> np.ndarray:
+    """A work array for :func:`_block` / :func:`_determinants` (one per calling thread)."""
+    return np.empty(_N_SLOTS * BLOCK)
+
+
 # --------------------------------------------------------------------------- Python wrappers
 def _layer_arrays(profile: SoilProfile) -> tuple:
     """(h, μ, ν, ρ, η) per layer as float arrays (the half-space's h is 0, unused)."""
