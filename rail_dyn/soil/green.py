@@ -54,7 +54,7 @@ from ..cache import CACHE
 from .kernel import KERNEL_COUNTER, as_frequency, positive_half, surface_flexibility
 from .layers import SoilProfile
 from .ray_spline import not_a_knot_spline, strip_values
-from .strip_sums import segment_weight_stack, strip_sums
+from .strip_sums import segment_weight_stack, table_strip_sums
 from .table_grids import (
     MIDPOINT_TOL,
     cutoff_wavenumber,
@@ -622,9 +622,6 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     kx, omega = kx.ravel(), omega.ravel()
     k_max = cutoff_wavenumber(coupling, sigma)
     rel = default_rel(profile) if rel is None else rel
-    zz = np.zeros(kx.size, complex)
-    xx = np.zeros(kx.size, complex)
-    xz = np.zeros(kx.size, complex)
     # complex ω = ω_r − iε: slownesses (and k = ω_r·s) from ω_r, the kernel at ω_r − iε
     w_pos, neg = positive_half(omega)
     w_eff = np.maximum(w_pos.real, 1e-6) + 1j * w_pos.imag
@@ -633,26 +630,14 @@ def strip_flexibility(profile: SoilProfile, kx: ArrayLike, omega: ArrayLike,
     tab = kernel_table(profile, wu.real, s, coupling, sigma, k_max,
                         omega_eval=wu if np.iscomplexobj(omega) else None)
     wu = wu.real
-    order = np.argsort(row, kind="stable")
-    bounds = np.searchsorted(row[order], np.arange(wu.size + 1))
-    for m in range(wu.size):        # the points of one ω together: weights (n_points, n_s)
-        idx = order[bounds[m]:bounds[m + 1]]
-        if idx.size == 0:
-            continue
-        akx = np.abs(kx[idx])
-        # only the columns that contribute: s ≥ the smallest σ = |k_x|/ω of this ω (the weights
-        # are 0 below it) up to the first s with k = ω·s beyond the cut-off (the table is 0 from
-        # there on; that node still closes the last live segment)
-        j0 = max(int(np.searchsorted(s, akx.min() / wu[m], side="right")) - 1, 0)
-        j1 = min(int(np.searchsorted(s, k_max / wu[m], side="right")) + 1, s.size)
-        cols = slice(j0, j1)
-        # the segment_weights sums, compiled and without the weight matrices (strip_sums)
-        a, b, c, d = strip_sums(s[cols], akx / wu[m], tab.zz[m, cols], tab.rr[m, cols],
-                                tab.tt[m, cols], tab.rz[m, cols])
-        pre = wu[m] / np.pi * coupling_post_factor(coupling, akx, sigma)
-        zz[idx] = pre * a
-        xx[idx] = pre * (b + c)
-        xz[idx] = 1j * pre * d * np.where(kx[idx] < 0, -1.0, 1.0)
+    akx = np.abs(kx)
+    # every ω's strip sums over the columns that contribute, in one compiled call without the
+    # GIL (strip_sums.table_strip_sums: the segment_weights sums without the weight matrices)
+    a, b, c, d = table_strip_sums(s, wu, row, akx, k_max, tab.zz, tab.rr, tab.tt, tab.rz)
+    pre = wu[row] / np.pi * coupling_post_factor(coupling, akx, sigma)
+    zz = pre * a
+    xx = pre * (b + c)
+    xz = 1j * pre * d * np.where(kx < 0, -1.0, 1.0)
     zz[neg], xx[neg] = np.conj(zz[neg]), np.conj(xx[neg])
     xz[neg] = -np.conj(xz[neg])
     # with ω ↦ −ω and the odd k_x dependence, xz(k_x, −ω) = conj(xz(−k_x, ω)) = −conj(xz(k_x, ω))

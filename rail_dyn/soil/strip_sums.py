@@ -54,14 +54,15 @@ def _moments(a: float, ra: float, acos_a: float, b: float, sg: float) -> tuple: 
 @njit(cache=True, nogil=True)
 def _strip_sums(s: np.ndarray, sig: np.ndarray, gzz: np.ndarray, grr: np.ndarray,
                 gtt: np.ndarray, grz: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """out[:, p] = the sums at σ = sig[p]. Each term is ((w₀ g₀ + w₁ g₁)/h) with real w and h,
+    written on the real and imaginary parts: the values of the complex form (numba turns a
+    real operand into a complex one, and its complex division by h + 0i divides both parts by
+    h), without its complex products by zero and the branches of the complex division."""
     n_s = s.size
     for p in range(sig.size):
         sg = sig[p]
         j, a, ra, acos_a = _first_segment(s, sg)
-        zz = 0j
-        rr = 0j
-        tt = 0j
-        rz = 0j
+        zr = zi = rr_r = rr_i = tr = ti = xr = xi = 0.0
         for i in range(j, n_s - 1):
             s0 = s[i]
             s1 = s[i + 1]
@@ -70,27 +71,39 @@ def _strip_sums(s: np.ndarray, sig: np.ndarray, gzz: np.ndarray, grr: np.ndarray
                 continue
             rb, acos_b, zz0, zz1, rr0, rr1, rz0, rz1 = _moments(a, ra, acos_a, b, sg)
             h = s1 - s0
+            w0 = s1 * zz0 - zz1
+            w1 = zz1 - s0 * zz0
             g0 = gzz[i]
             g1 = gzz[i + 1]
-            zz += ((s1 * zz0 - zz1) * g0 + (zz1 - s0 * zz0) * g1) / h
+            zr += (w0 * g0.real + w1 * g1.real) / h
+            zi += (w0 * g0.imag + w1 * g1.imag) / h
+            w0 = s1 * rr0 - rr1
+            w1 = rr1 - s0 * rr0
             g0 = grr[i]
             g1 = grr[i + 1]
-            rr += ((s1 * rr0 - rr1) * g0 + (rr1 - s0 * rr0) * g1) / h
+            rr_r += (w0 * g0.real + w1 * g1.real) / h
+            rr_i += (w0 * g0.imag + w1 * g1.imag) / h
             t0 = zz0 - rr0
             t1 = zz1 - rr1
+            w0 = s1 * t0 - t1
+            w1 = t1 - s0 * t0
             g0 = gtt[i]
             g1 = gtt[i + 1]
-            tt += ((s1 * t0 - t1) * g0 + (t1 - s0 * t0) * g1) / h
+            tr += (w0 * g0.real + w1 * g1.real) / h
+            ti += (w0 * g0.imag + w1 * g1.imag) / h
+            w0 = s1 * rz0 - rz1
+            w1 = rz1 - s0 * rz0
             g0 = grz[i]
             g1 = grz[i + 1]
-            rz += ((s1 * rz0 - rz1) * g0 + (rz1 - s0 * rz0) * g1) / h
+            xr += (w0 * g0.real + w1 * g1.real) / h
+            xi += (w0 * g0.imag + w1 * g1.imag) / h
             a = b
             ra = rb
             acos_a = acos_b
-        out[0, p] = zz
-        out[1, p] = rr
-        out[2, p] = tt
-        out[3, p] = rz
+        out[0, p] = complex(zr, zi)
+        out[1, p] = complex(rr_r, rr_i)
+        out[2, p] = complex(tr, ti)
+        out[3, p] = complex(xr, xi)
 
 
 def strip_sums(s: np.ndarray, sigma: np.ndarray, zz: np.ndarray, rr: np.ndarray,
@@ -104,6 +117,56 @@ def strip_sums(s: np.ndarray, sigma: np.ndarray, zz: np.ndarray, rr: np.ndarray,
     out = np.empty((4, sig.size), dtype=complex)
     rows = [np.ascontiguousarray(r, dtype=complex) for r in (zz, rr, tt, rz)]
     _strip_sums(s, sig, *rows, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _table_strip_sums(s: np.ndarray, omega: np.ndarray, akx: np.ndarray, order: np.ndarray,
+                      bounds: np.ndarray, k_max: float, zz: np.ndarray, rr: np.ndarray,
+                      tt: np.ndarray, rz: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
+    """:func:`_strip_sums` of every table row m at the points ``order[bounds[m]:bounds[m+1]]``
+    (σ = akx/ω_m), on the columns that contribute: from the last s at or below the row's
+    smallest σ to the first s with ω_m·s beyond ``k_max`` (the table is 0 from there on; that
+    node still closes the last live segment)."""
+    n_s = s.size
+    for m in range(omega.size):
+        b0 = bounds[m]
+        b1 = bounds[m + 1]
+        if b1 == b0:
+            continue
+        wm = omega[m]
+        amin = akx[order[b0]]
+        for q in range(b0, b1):
+            amin = min(amin, akx[order[q]])
+        j0 = max(np.searchsorted(s, amin / wm, side="right") - 1, 0)
+        j1 = min(np.searchsorted(s, k_max / wm, side="right") + 1, n_s)
+        sig = np.empty(b1 - b0)
+        for q in range(b0, b1):
+            sig[q - b0] = akx[order[q]] / wm
+        part = np.empty((4, b1 - b0), dtype=np.complex128)
+        _strip_sums(s[j0:j1], sig, zz[m, j0:j1], rr[m, j0:j1], tt[m, j0:j1], rz[m, j0:j1],
+                    part)
+        for q in range(b0, b1):
+            for c in range(4):
+                out[c, order[q]] = part[c, q - b0]
+
+
+def table_strip_sums(s: np.ndarray, omega: np.ndarray, row: np.ndarray, akx: np.ndarray,
+                     k_max: float, zz: np.ndarray, rr: np.ndarray, tt: np.ndarray,
+                     rz: np.ndarray) -> np.ndarray:
+    """(4, n_points) complex: :func:`strip_sums` of every point at σ = ``akx``/ω of its table
+    row ``row`` (``omega`` (n_ω,) rad/s > 0, ``zz`` … ``rz`` (n_ω, n_s) on ``s``), in one
+    compiled call that releases the GIL (a dispersion map: 60 rows of 100 points; per-row
+    calls from Python took the GIL back 60 times, waiting for it each time beside a busy
+    thread)."""
+    order = np.argsort(row, kind="stable")
+    bounds = np.searchsorted(row[order], np.arange(np.asarray(omega).size + 1))
+    out = np.zeros((4, akx.size), dtype=complex)
+    tabs = [np.ascontiguousarray(t, dtype=complex) for t in (zz, rr, tt, rz)]
+    _table_strip_sums(np.ascontiguousarray(s, dtype=float),
+                      np.ascontiguousarray(omega, dtype=float),
+                      np.ascontiguousarray(akx, dtype=float), order, bounds, float(k_max),
+                      *tabs, out)
     return out
 
 
