@@ -310,7 +310,9 @@ def dispersion_map(soil: SoilProfile | WinklerFoundation, track: Any = None,
     ``k``: wavenumbers, rad/m (default 0.01–2 rad/m, 160 points); ``f``: frequencies, Hz
     (default 0.25–30 Hz, 120 points); ``sigma``: coupling width (m; default the track's
     ``bell_sigma``, else 1.5 m). The soil part is the direct evaluation
-    :func:`rail_dyn.soil.green.strip_flexibility` (kernel calls: a map costs seconds)."""
+    :func:`rail_dyn.soil.green.strip_flexibility` (kernel calls and compiled strip sums); the
+    modal curves (:func:`rail_dyn.soil.modes.modal_dispersion`, 60 frequencies over ``f``) are
+    searched on a worker thread beside it — both are compiled calls that release the GIL."""
     _soil(soil)
     k = np.linspace(0.01, 2.0, 160) if k is None else np.asarray(k, dtype=float)
     f = np.linspace(0.25, 30.0, 120) if f is None else np.asarray(f, dtype=float)
@@ -328,15 +330,21 @@ def dispersion_map(soil: SoilProfile | WinklerFoundation, track: Any = None,
         mode_f = np.geomspace(0.5, float(f.max()), 2)
         mode_c = np.full((n_modes, mode_f.size), np.nan)
     else:
+        from concurrent.futures import ThreadPoolExecutor
+
         from .soil.green import strip_flexibility
         from .soil.modes import modal_dispersion
 
+        mode_f = np.linspace(max(float(f.min()), 0.25), float(f.max()), 60)
+        # the modal search and the strip flexibility are independent and both compiled work
+        # that releases the GIL (one call each): the modes on a worker thread beside the map
+        side = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rail_dyn-modes")
+        modes_future = side.submit(modal_dispersion, soil, mode_f, n_modes=n_modes)
+        side.shutdown(wait=False)
         flex = strip_flexibility(soil, K, W, coupling=coupling, sigma=sigma)
         soil_mag = np.abs(flex.zz)
         lines = tuple(LayerLines(w.cp, w.cs, w.cr) for w in soil.wave_speeds())
-        mode_f = np.linspace(max(float(f.min()), 0.25), float(f.max()), 60)
-        mode_c = np.asarray(modal_dispersion(soil, mode_f, n_modes=n_modes), dtype=float)
-        mode_c = mode_c.reshape(n_modes, mode_f.size)
+        mode_c = np.asarray(modes_future.result(), dtype=float).reshape(n_modes, mode_f.size)
     if track is None:
         mag, quantity = soil_mag, "soil strip flexibility |F_zz|"
     else:

@@ -7,7 +7,8 @@ frequency on ~500 slownesses; NumPy's version builds ~20 temporaries of that siz
 (≈ 100 ns per weight), while here each segment costs one square root, one logarithm and one
 arccos, the right end's root and arccos are reused as the next segment's left end, and only the
 segments with s > σ are visited (the weights vanish below σ). No library forms these
-closed-form weights.
+closed-form weights. :func:`table_strip_sums` runs them for every row of a table in one call
+(the GIL released throughout: the dashboard computes its map beside a GIL-bound sweep).
 """
 
 from __future__ import annotations

@@ -60,3 +60,24 @@ def test_strip_sums_equal_the_weight_matrices():
         ref = w[c] @ g
         scale = (np.abs(w[c]) * np.abs(g)).sum(axis=1)
         assert np.all(np.abs(got[c] - ref) <= 1e-12 * scale)
+
+
+def test_dispersion_map_equals_its_parts_computed_in_turn():
+    """rd.dispersion_map (modes on a worker thread beside the one-call strip sums) against
+    its parts called one after the other on this thread: the same magnitude and modal curves,
+    bit for bit, on the dashboard's grid and Model 1 (EA: zz, xx and xz all enter |H|)."""
+    from rail_dyn.soil.modes import modal_dispersion
+
+    soil = rd.presets.site("ledsgaard")
+    track = rd.EulerBernoulliTrack()
+    k = np.linspace(0.04, 4.0, 100)
+    f = np.linspace(0.5, 30.0, 60)
+    m = rd.dispersion_map(soil, track, k=k, f=f)
+    K, W = np.meshgrid(k, 2 * np.pi * f)
+    flex = green.strip_flexibility(soil, K, W, sigma=track.bell_sigma)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = track.rail_receptance(K, W, flex)
+    assert np.array_equal(m.magnitude, np.abs(np.where(np.isfinite(H), H, 0.0)))
+    ref_modes = modal_dispersion(soil, np.linspace(0.5, 30.0, 60), n_modes=3)
+    assert np.array_equal(m.mode_c, ref_modes, equal_nan=True)
+    assert np.isfinite(ref_modes).sum() > 100
