@@ -822,19 +822,27 @@ def use_one_kernel_thread() -> None:
 
 def warm_up() -> float:
     """Load (or, on a machine's first run, compile and cache) the kernel's one compiled entry
-    point (:func:`_run`, one signature for every mode) by one tiny call, and the table passes
-    of :mod:`rail_dyn.soil.table_ops`; returns the seconds it
+    point (:func:`_run`, one signature for every mode) by one tiny call, the table passes
+    of :mod:`rail_dyn.soil.table_ops` and the dispersion map's compiled modal search
+    (:mod:`rail_dyn.soil.modes`) and strip sums; returns the seconds it
     took. The JIT cost is paid once per machine (numba's disk cache next to this module); each
     new process then pays only the cache load (~0.5 s). ``panel serve app.py --warm`` calls it
     once at start-up."""
     import time
 
+    from .modes import modal_dispersion
+    from .strip_sums import table_strip_sums
     from .table_ops import warm_up as warm_table_ops
 
     t0 = time.perf_counter()
     p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
     surface_flexibility(p, np.linspace(0.01, 1.0, 2), 10.0)
     warm_table_ops()  # the table's compiled fill and ray sums (rail_dyn.soil.table_ops)
+    # the dispersion map's compiled modal search and strip sums (each ~10 ms to load)
+    modal_dispersion(p, [10.0], n_scan=8)
+    row = np.ones((1, 3), dtype=complex)
+    table_strip_sums(np.array([0.0, 0.01, 0.02]), np.array([1.0]), np.zeros(1, np.int64),
+                     np.array([0.001]), 1.0, row, row, row, row)
     return time.perf_counter() - t0
 
 

@@ -30,7 +30,6 @@ from .kernel import (
     KERNEL_COUNTER,
     _determinants,
     _layer_arrays,
-    surface_stiffness_determinant,
 )
 from .layers import Layer, SoilProfile
 
@@ -41,17 +40,11 @@ def undamped(profile: SoilProfile) -> SoilProfile:
                        damping=profile.damping, name=profile.name)
 
 
-def _secular(profile: SoilProfile, omega: ArrayLike, c: ArrayLike) -> np.ndarray:
-    """The real secular function at phase velocities ``c`` (m/s) and ``omega`` (rad/s),
-    broadcast together."""
-    omega = np.asarray(omega, dtype=float)
-    return surface_stiffness_determinant(profile, omega / np.asarray(c), omega).real
-
-
 SCAN_CHUNK = 256
-"""Scan points per frequency evaluated at a time by :func:`modal_dispersion`: the scan stops at
-the chunk in which a frequency's ``n_modes``-th root is found (the fundamental mode usually
-lies in the first chunk or two of 3000)."""
+"""Scan steps per frequency in one pass of :func:`modal_dispersion`'s scan over the frequencies
+still short of roots (a frequency stops at its ``n_modes``-th root; :func:`fundamental_minimum`
+stops after the first pass with a counted root). The secular function is evaluated 64 points
+at a time (the kernel's block), only as far as a frequency needs."""
 
 
 def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int = 1,
@@ -63,10 +56,10 @@ def modal_dispersion(profile: SoilProfile, frequencies: ArrayLike, n_modes: int 
     The damping of the profile is ignored (undamped secular function).
 
     Roots are bracketed by the sign changes of the secular function on ``n_scan`` phase
-    velocities from 0.6·min c_R to the half-space shear speed, in increasing c. The scan runs
-    :data:`SCAN_CHUNK` points at a time for every frequency still short of ``n_modes`` roots in
-    one kernel call, and stops for a frequency once it has them (the points past them cannot
-    change the lowest roots). Each bracket is refined by Chandrupatla's method to 1e-11
+    velocities from 0.6·min c_R to the half-space shear speed, in increasing c (the secular
+    function of :func:`rail_dyn.soil.kernel.surface_stiffness_determinant`), and stops for a
+    frequency once it has ``n_modes`` roots (the points past them cannot change the lowest
+    roots). Each bracket is refined by Chandrupatla's method to 1e-11
     relative — SciPy's :func:`scipy.optimize.elementwise.find_root` iteration, compiled with the
     scan in one call without the GIL (:func:`_search_compiled`; SciPy has no compiled bracketing
     root finder callable with a numba function).
@@ -154,9 +147,10 @@ def _sqrt(x: float) -> float:  # pragma: no cover
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _termination(x1: float, f1: float, x2: float, f2: float, frtol: float) -> tuple:
+def _termination(x1: float, f1: float, x2: float, f2: float,
+                 frtol: float) -> tuple:  # pragma: no cover
     """find_root's check_termination for one bracket: (stop, status, x_min, f_min, dx, tol)
-    with status 0 converged, −1 sign error, −3 non-finite value, 1 in progress."""  # noqa: D401
+    with status 0 converged, −1 sign error, −3 non-finite value, 1 in progress."""
     if abs(f1) < abs(f2):
         xmin, fmin = x1, f1
     else:
