@@ -830,7 +830,7 @@ def warm_up() -> float:
     once at start-up."""
     import time
 
-    from .modes import modal_dispersion
+    from .modes import warm_up as warm_modes
     from .strip_sums import table_strip_sums
     from .table_ops import warm_up as warm_table_ops
 
@@ -839,7 +839,7 @@ def warm_up() -> float:
     surface_flexibility(p, np.linspace(0.01, 1.0, 2), 10.0)
     warm_table_ops()  # the table's compiled fill and ray sums (rail_dyn.soil.table_ops)
     # the dispersion map's compiled modal search and strip sums (each ~10 ms to load)
-    modal_dispersion(p, [10.0], n_scan=8)
+    warm_modes(p)
     row = np.ones((1, 3), dtype=complex)
     table_strip_sums(np.array([0.0, 0.01, 0.02]), np.array([1.0]), np.zeros(1, np.int64),
                      np.array([0.001]), 1.0, row, row, row, row)

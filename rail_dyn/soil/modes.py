@@ -113,6 +113,17 @@ def _search(prof: SoilProfile, f: np.ndarray, n_modes: int, n_scan: int,
     return out
 
 
+def warm_up(profile: SoilProfile) -> None:
+    """Load (or compile) :func:`_search_compiled` by a tiny search on ``profile`` (8 scan
+    points, one frequency; not counted in ``KERNEL_COUNTER``: a warm-up, not a result)."""
+    prof = undamped(profile)
+    h, mu0, nu, rho, eta = _layer_arrays(prof)
+    c = np.linspace(0.6 * min(la.cr for la in prof.layers), prof.layers[-1].cs, 8)
+    _search_compiled(h, mu0, nu, rho, eta, prof.damping == "hysteretic+viscous", prof.cs_max,
+                     np.array([2 * np.pi * 10.0]), c, 1, SCAN_CHUNK, np.inf, False,
+                     np.full((1, 1), np.nan))
+
+
 # --------------------------------------------------------------------------- compiled search
 # Why by hand: SciPy's bracketing root finders take Python callables (find_root iterates in
 # Python around a vectorised call; brentq & co. call back per point) — none is callable with a
