@@ -9,8 +9,8 @@ holds the GIL for, the sweep waits, and the map waits for the sweep each time it
 back. So this prints, per rail_dyn tree, medians over edits of the edited Ledsgaard default
 (layer 2's c_S changed, a new soil each time: no cache hits):
 
-- the map alone in process: wall and CPU seconds of the calling thread (``time.thread_time``;
-  the map's compiled parts run on it, except the kernel table's parallel chunks);
+- the map alone in process: wall and CPU seconds (``time.process_time``: every thread of the
+  process — the map's own, its modal-search worker, numba's kernel threads);
 - the critical-speed estimate alone (wall);
 - both beside each other as the store runs them: the estimate's wall, the map's wall, and the
   estimate's slowdown beside the map (beside − alone: the map's GIL-held share, as the sweep
@@ -57,9 +57,9 @@ def _worker(edits: int) -> dict:
         return inp
 
     def timed(fn):
-        t, c = time.perf_counter(), time.thread_time()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        return time.perf_counter() - t, time.thread_time() - c
+        return time.perf_counter() - t, time.process_time() - c
 
     first = edited()                      # loads every compiled function once
     compute.critical(first)
