@@ -81,3 +81,12 @@ def test_dispersion_map_equals_its_parts_computed_in_turn():
     ref_modes = modal_dispersion(soil, np.linspace(0.5, 30.0, 60), n_modes=3)
     assert np.array_equal(m.mode_c, ref_modes, equal_nan=True)
     assert np.isfinite(ref_modes).sum() > 100
+
+
+def test_the_maps_compiled_calls_release_the_gil():
+    """The map's compiled entry points are nogil (the dashboard computes the map beside the
+    GIL-bound sweep: a call that kept the GIL would stall it for the call's whole length)."""
+    from rail_dyn.soil import kernel, modes, strip_sums
+
+    for fn in (strip_sums._table_strip_sums, modes._search_compiled, kernel._run):
+        assert fn.targetoptions.get("nogil") is True, fn
