@@ -599,6 +599,37 @@ def _run(mode: int, k: np.ndarray, w: np.ndarray, z: np.ndarray, h: np.ndarray,
                (c + 1) * n_points // n_chunks, out)
 
 
+@njit(**_JIT)
+def _determinants(k: np.ndarray, w: np.ndarray, i0: int, i1: int, h: np.ndarray,
+                  mu0: np.ndarray, nu: np.ndarray, rho: np.ndarray, eta: np.ndarray,
+                  viscous: bool, cs_max: float, W: np.ndarray, scratch: np.ndarray,
+                  det: np.ndarray) -> None:
+    """det[i] for the points i0 … i1 − 1 (k > 0 rad/m, Re ω ≥ 0 rad/s): the real part of
+    :func:`surface_stiffness_determinant` from the same block-driver stiffness and pivot
+    product, det K_top/(μ_hs k)² · Π pivots in the same order (equal to the wrapper's to the
+    last bits: NumPy's SIMD complex products may round differently, measured ≤ 2e-14
+    relative). For compiled callers (the modal search, :mod:`rail_dyn.soil.modes`): no GIL, no
+    Python per call. ``W`` is a block work array
+    (:data:`_N_SLOTS` · :data:`BLOCK`), ``scratch`` complex (5, ≥ i1, 1)."""
+    mu_hs = mu0[h.size - 1]
+    for b0 in range(i0, i1, BLOCK):
+        _block(STIFFNESS, k, w, b0, min(BLOCK, i1 - b0), h, mu0, nu, rho, eta, viscous, cs_max,
+               W, scratch)
+    for i in range(i0, i1):
+        d = scratch[0, i, 0] * scratch[3, i, 0] - scratch[1, i, 0] * scratch[2, i, 0]
+        sk = mu_hs * k[i]
+        scl = 1.0 / (sk * sk)
+        re = d.real * scl
+        im = d.imag * scl
+        p = scratch[4, i, 0]
+        det[i] = re * p.real - im * p.imag
+
+
+def block_work() -> np.ndarray:
+    """A work array for :func:`_block` / :func:`_determinants` (one per calling thread)."""
+    return np.empty(_N_SLOTS * BLOCK)
+
+
 # --------------------------------------------------------------------------- Python wrappers
 def _layer_arrays(profile: SoilProfile) -> tuple:
     """(h, μ, ν, ρ, η) per layer as float arrays (the half-space's h is 0, unused)."""
@@ -791,19 +822,27 @@ def use_one_kernel_thread() -> None:
 
 def warm_up() -> float:
     """Load (or, on a machine's first run, compile and cache) the kernel's one compiled entry
-    point (:func:`_run`, one signature for every mode) by one tiny call, and the table passes
-    of :mod:`rail_dyn.soil.table_ops`; returns the seconds it
+    point (:func:`_run`, one signature for every mode) by one tiny call, the table passes
+    of :mod:`rail_dyn.soil.table_ops` and the dispersion map's compiled modal search
+    (:mod:`rail_dyn.soil.modes`) and strip sums; returns the seconds it
     took. The JIT cost is paid once per machine (numba's disk cache next to this module); each
     new process then pays only the cache load (~0.5 s). ``panel serve app.py --warm`` calls it
     once at start-up."""
     import time
 
+    from .modes import warm_up as warm_modes
+    from .strip_sums import table_strip_sums
     from .table_ops import warm_up as warm_table_ops
 
     t0 = time.perf_counter()
     p = SoilProfile([Layer(1.0, 1e7, 0.3, 1800.0, 0.05), Layer(None, 1e8, 0.3, 2000.0, 0.05)])
     surface_flexibility(p, np.linspace(0.01, 1.0, 2), 10.0)
     warm_table_ops()  # the table's compiled fill and ray sums (rail_dyn.soil.table_ops)
+    # the dispersion map's compiled modal search and strip sums (each ~10 ms to load)
+    warm_modes(p)
+    row = np.ones((1, 3), dtype=complex)
+    table_strip_sums(np.array([0.0, 0.01, 0.02]), np.array([1.0]), np.zeros(1, np.int64),
+                     np.array([0.001]), 1.0, row, row, row, row)
     return time.perf_counter() - t0
 
 
