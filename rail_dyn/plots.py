@@ -409,6 +409,27 @@ def _strain_table(table: pd.DataFrame | None) -> tuple[np.ndarray, ...]:
             _f32(_mm(table["peak_down"])))
 
 
+def daf_vs_speed_data(speeds: ArrayLike, daf: ArrayLike, *,
+                      current_speed: float | None = None,
+                      strain_compatible: pd.DataFrame | None = None) -> list[tuple]:
+    """The data of :func:`daf_vs_speed`, layer by layer in its overlay's order: a tuple of
+    arrays per curve or scatter (its dimensions' values: v km/h, DAF), the VLine's x (km/h,
+    NaN for no speed) as a 1-tuple. ``strain_compatible`` None: no strain-compatible layer.
+
+    Why apart from the elements: a drawn plot of the same structure takes new numbers from
+    this alone (the dashboard's in-place update clones its drawn elements with these data,
+    ``rail_dyn.dashboard.views.inplace.with_layer_data``); building the elements with their
+    options costs ~10 ms, the data ~0.1 ms."""
+    v = _f32(ms_to_kmh(np.asarray(speeds, float)))
+    vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
+    d = _f32(daf)
+    layers: list[tuple] = [(v, d), (v, d)]
+    if strain_compatible is not None:
+        sv, sd, _, _ = _strain_table(strain_compatible)
+        layers.append((sv, sd))
+    return [*layers, (vline_at,)]
+
+
 def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
                  current_speed: float | None = None,
                  strain_compatible: pd.DataFrame | None = None) -> hv.Overlay:
@@ -418,23 +439,47 @@ def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
     to its own lowest speed, DESIGN §2.5) drawn beside the linear curve, orange dashed; an
     empty table draws an empty curve (one overlay structure for a DynamicMap) with no legend
     entry (:func:`hide_empty_legend_items`). Returns Overlay[Curve, Scatter, VLine] or, with
-    ``strain_compatible``, Overlay[Curve, Scatter, Curve, VLine]."""
-    v = _f32(ms_to_kmh(np.asarray(speeds, float)))
-    vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
-    marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
+    ``strain_compatible``, Overlay[Curve, Scatter, Curve, VLine]; its data are
+    :func:`daf_vs_speed_data`'s."""
+    layers = daf_vs_speed_data(speeds, daf, current_speed=current_speed,
+                               strain_compatible=strain_compatible)
+    marker = hv.VLine(layers[-1][0]).opts(color="black", line_dash="dashed", line_width=1)
     tips = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF.name, "0.00", ""))
-    out = (hv.Curve((v, _f32(daf)), V, DAF, label="DAF").opts(color="black", line_width=2,
-                                                              hover_tooltips=tips)
-           * hv.Scatter((v, _f32(daf)), V, DAF).opts(color="black", size=3,
-                                                     hover_tooltips=tips))
+    out = (hv.Curve(layers[0], V, DAF, label="DAF").opts(color="black", line_width=2,
+                                                         hover_tooltips=tips)
+           * hv.Scatter(layers[1], V, DAF).opts(color="black", size=3,
+                                                hover_tooltips=tips))
     if strain_compatible is None:
         return titled((out * marker).opts(show_legend=False), "Dynamic amplification factor")
-    sv, sd, _, _ = _strain_table(strain_compatible)
     tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF_STRAIN.name, "0.00", ""))
-    el = hv.Curve((sv, sd), V, DAF_STRAIN, label="strain-compatible soil").opts(
+    el = hv.Curve(layers[2], V, DAF_STRAIN, label="strain-compatible soil").opts(
         color=STRAIN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
     return titled((out * el * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
                   "Dynamic amplification factor")
+
+
+def peaks_vs_speed_data(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
+                        current_speed: float | None = None, ledsgaard: bool = False,
+                        strain_compatible: pd.DataFrame | None = None) -> list[tuple]:
+    """The data of :func:`peaks_vs_speed`, layer by layer in its overlay's order (as
+    :func:`daf_vs_speed_data`): (v km/h, peak mm) of peak up, peak down, the two measurement
+    scatters (empty unless ``ledsgaard``), the two strain-compatible curves (only with
+    ``strain_compatible``), then the VLine's x (km/h, NaN for no speed) as a 1-tuple."""
+    v = _f32(ms_to_kmh(np.asarray(speeds, float)))
+    vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
+    if ledsgaard:
+        dig = np.array([(s, lo) for s, lo, _ in LEDSGAARD_DIGITISED_EXTREMES]
+                       + [(s, hi) for s, _, hi in LEDSGAARD_DIGITISED_EXTREMES])
+        thesis = np.array([(s, lo) for s, lo, _ in LEDSGAARD_THESIS_RANGES]
+                          + [(s, hi) for s, _, hi in LEDSGAARD_THESIS_RANGES])
+    else:
+        dig = thesis = np.empty((0, 2))
+    layers: list[tuple] = [(v, _f32(_mm(peak_up))), (v, _f32(_mm(peak_down))),
+                           (dig[:, 0], dig[:, 1]), (thesis[:, 0], thesis[:, 1])]
+    if strain_compatible is not None:
+        sv, _, su, sd = _strain_table(strain_compatible)
+        layers += [(sv, su), (sv, sd)]
+    return [*layers, (vline_at,)]
 
 
 def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, *,
@@ -449,35 +494,27 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
     ``strain_compatible``: a strain-compatible sweep table (speed m/s, peak_up, peak_down m)
     drawn beside the linear curves, dashed (empty: no legend entries, as above).
     Returns Overlay[Curve up, Curve down, Scatter, Scatter, VLine], with ``strain_compatible``
-    two more curves before the VLine."""
-    v = _f32(ms_to_kmh(np.asarray(speeds, float)))
-    vline_at = float(ms_to_kmh(current_speed)) if current_speed else float("nan")
-    marker = hv.VLine(vline_at).opts(color="black", line_dash="dashed", line_width=1)
+    two more curves before the VLine; its data are :func:`peaks_vs_speed_data`'s."""
+    layers = peaks_vs_speed_data(speeds, peak_up, peak_down, current_speed=current_speed,
+                                 ledsgaard=ledsgaard, strain_compatible=strain_compatible)
+    marker = hv.VLine(layers[-1][0]).opts(color="black", line_dash="dashed", line_width=1)
     tips = _tips(("speed", V.name, "0.0", "km/h"), ("peak", U_PEAK.name, "0.00", "mm"))
-    up = hv.Curve((v, _f32(_mm(peak_up))), V, U_PEAK, label="peak up").opts(
+    up = hv.Curve(layers[0], V, U_PEAK, label="peak up").opts(
         color=UP_COLOR, line_width=2, hover_tooltips=tips)
-    down = hv.Curve((v, _f32(_mm(peak_down))), V, U_PEAK, label="peak down").opts(
+    down = hv.Curve(layers[1], V, U_PEAK, label="peak down").opts(
         color=DOWN_COLOR, line_width=2, hover_tooltips=tips)
-    if ledsgaard:
-        dig = np.array([(s, lo) for s, lo, _ in LEDSGAARD_DIGITISED_EXTREMES]
-                       + [(s, hi) for s, _, hi in LEDSGAARD_DIGITISED_EXTREMES])
-        thesis = np.array([(s, lo) for s, lo, _ in LEDSGAARD_THESIS_RANGES]
-                          + [(s, hi) for s, _, hi in LEDSGAARD_THESIS_RANGES])
-    else:
-        dig = thesis = np.empty((0, 2))
-    meas1 = hv.Scatter((dig[:, 0], dig[:, 1]), V, U_PEAK,
+    meas1 = hv.Scatter(layers[2], V, U_PEAK,
                        label="measured (Madshus & Kaynia)").opts(
         marker="diamond", size=10, color="#8e44ad", hover_tooltips=tips)
-    meas2 = hv.Scatter((thesis[:, 0], thesis[:, 1]), V, U_PEAK,
+    meas2 = hv.Scatter(layers[3], V, U_PEAK,
                        label="measured (thesis)").opts(
         marker="square", size=8, color="#16a085", hover_tooltips=tips)
     out = up * down * meas1 * meas2
     if strain_compatible is not None:
-        sv, _, su, sd = _strain_table(strain_compatible)
         tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("peak", PEAK_STRAIN.name, "0.00", "mm"))
-        out = (out * hv.Curve((sv, su), V, PEAK_STRAIN, label="strain-compatible, up").opts(
+        out = (out * hv.Curve(layers[4], V, PEAK_STRAIN, label="strain-compatible, up").opts(
             color=UP_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
-            * hv.Curve((sv, sd), V, PEAK_STRAIN, label="strain-compatible, down").opts(
+            * hv.Curve(layers[5], V, PEAK_STRAIN, label="strain-compatible, down").opts(
             color=DOWN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s))
     return titled((out * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
                   "Peak displacement versus speed")

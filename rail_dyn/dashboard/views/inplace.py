@@ -107,6 +107,25 @@ def _new_range(rng: Any, old: tuple[float, float], new: tuple[float, float]
     return (n0 - pad * nspan, n1 + pad * nspan)
 
 
+def with_layer_data(element: Any, layers: list[tuple]) -> Any | None:
+    """``element`` (an overlay, or one element) with new data, layer by layer: each leaf cloned
+    with its entry of ``layers`` (a tuple of its dimensions' arrays; a ``VLine``: a 1-tuple of
+    its x), the overlay around them cloned. None when the counts differ.
+
+    A clone keeps the leaf's identity for HoloViews' options (``Element.clone`` keeps its
+    ``id``), so the result has the drawn element's options, type, group, label and dimensions
+    and only the new numbers: what a plot function returns for new data whose options do not
+    depend on the data (``plots.daf_vs_speed`` / ``peaks_vs_speed`` with their ``*_data``
+    functions; tests/dashboard/test_layer_data.py checks the equality). ~0.7 ms per leaf,
+    against ~3 ms for a new element with its options."""
+    old = leaves(element)
+    if len(old) != len(layers):
+        return None
+    new = [leaf.clone(float(data[0])) if isinstance(leaf, hv.VLine) else leaf.clone(data)
+           for leaf, data in zip(old, layers, strict=True)]
+    return element.clone(new) if isinstance(element, hv.Overlay) else new[0]
+
+
 def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
                 ) -> Callable[[], None] | None:
     """How to show ``element`` in the drawn ``plot`` by setting data only, or None.
@@ -195,4 +214,5 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
     return apply
 
 
-__all__ = ["drawn_plots", "leaf_plots", "leaves", "plan_update", "source_columns", "title_of"]
+__all__ = ["drawn_plots", "leaf_plots", "leaves", "plan_update", "source_columns", "title_of",
+           "with_layer_data"]

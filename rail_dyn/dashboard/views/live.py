@@ -26,7 +26,7 @@ from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, page_changes
-from .inplace import drawn_plots, plan_update, source_columns
+from .inplace import drawn_plots, plan_update, source_columns, with_layer_data
 from .map_update import plan_map_update
 
 log = logging.getLogger("rail_dyn.dashboard")
@@ -121,6 +121,7 @@ class LiveView(StoreView):
         self._disp_k = (0.1, 1.0)
         self._disp_fmax = 1.0
         self._case_fns: dict[str, Any] = {}
+        self._layer_fns: dict[str, Any] = {}  # pane → its plot's data function (in place)
         self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self._marks_at: float | None = None  # the speed (m/s) the speed marks were moved to
@@ -192,6 +193,19 @@ class LiveView(StoreView):
                                         ledsgaard=data["ledsgaard"],
                                         strain_compatible=data["strain_compatible"])
 
+        # the same plots' data alone, for the in-place route (views/inplace.py
+        # with_layer_data): the drawn elements cloned with new numbers
+        def daf_layers(data: dict) -> list[tuple]:
+            tab = data["table"]
+            return plots.daf_vs_speed_data(tab["speed"], tab["daf"],
+                                           strain_compatible=data["strain_compatible"])
+
+        def peaks_layers(data: dict) -> list[tuple]:
+            tab = data["table"]
+            return plots.peaks_vs_speed_data(tab["speed"], tab["peak_up"], tab["peak_down"],
+                                             ledsgaard=data["ledsgaard"],
+                                             strain_compatible=data["strain_compatible"])
+
         def disp(data: dict | None) -> hv.Image:
             if data is None:
                 k = np.linspace(0.1, 1.0, 4)
@@ -219,6 +233,7 @@ class LiveView(StoreView):
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
         self._disp_fn = disp
         self._sweep_fns = {"daf": daf, "peaks": peaks}
+        self._layer_fns = {"daf": daf_layers, "peaks": peaks_layers}
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
@@ -295,14 +310,21 @@ class LiveView(StoreView):
         a speed change, the DAF and peaks panes on a new sweep of the same structure (another
         soil); False, with nothing changed, when a pane is not drawn or its structure differs
         (then the pipe's event re-renders through HoloViews). The pipe takes ``data``
-        silently, so a later full render draws it too."""
+        silently, so a later full render draws it too.
+
+        A pane with a data function (:attr:`_layer_fns`: the DAF and peaks plots, whose
+        options do not depend on their data) gets its drawn element cloned with the new
+        numbers (:func:`.inplace.with_layer_data`) instead of a new element built with its
+        options; the others call their DynamicMap callback."""
         plans, new = [], {}
         for name, fn in fns.items():
             drawn = self._case_drawn.get(name)
             plots_ = drawn_plots(self.panes[name])
             if drawn is None or not plots_:
                 return False
-            new[name] = fn(data)
+            layer_fn = self._layer_fns.get(name)
+            el = with_layer_data(drawn, layer_fn(data)) if layer_fn is not None else None
+            new[name] = el if el is not None else fn(data)
             for plot in plots_:
                 plan = plan_update(plot, new[name], pipe, drawn)
                 if plan is None:

@@ -1,0 +1,110 @@
+"""The in-place route of the DAF and peaks plots clones the drawn elements with the numbers of
+the plot functions' data functions (``plots.daf_vs_speed_data`` / ``peaks_vs_speed_data``,
+``views.inplace.with_layer_data``) instead of building new elements with their options. It
+must give exactly what the plot function gives for the new data: the same element types,
+groups, labels, dimensions, values and options (HoloViews' plot and style options of every
+layer and of the overlay), whatever the drawn element's data were."""
+
+from __future__ import annotations
+
+import holoviews as hv
+import numpy as np
+import pandas as pd
+import pytest
+
+from rail_dyn import plots
+from rail_dyn.dashboard.views.inplace import leaves, with_layer_data
+
+hv.extension("bokeh")
+
+SPEEDS_A = np.linspace(10.0, 120.0, 40)  # m/s
+SPEEDS_B = np.linspace(12.0, 110.0, 37)
+
+
+def _table(speeds: np.ndarray, scale: float) -> pd.DataFrame:
+    return pd.DataFrame({"speed": speeds, "daf": 1 + scale * np.sin(speeds / 30.0) ** 2,
+                         "peak_up": scale * 1e-3 * np.cos(speeds / 20.0),
+                         "peak_down": -scale * 2e-3 * (1 + np.sin(speeds / 25.0) ** 2)})
+
+
+def _options(el) -> dict:
+    return {group: hv.Store.lookup_options("bokeh", el, group).kwargs
+            for group in ("plot", "style")}
+
+
+def assert_same_element(a, b) -> None:
+    """``a`` and ``b`` draw the same: structure, values and options, layer by layer."""
+    assert type(a) is type(b)
+    assert _options(a) == _options(b)
+    la, lb = leaves(a), leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb, strict=True):
+        assert (type(x), x.group, x.label) == (type(y), y.group, y.label)
+        assert [d.name for d in x.dimensions()] == [d.name for d in y.dimensions()]
+        assert [(d.label, d.unit) for d in x.dimensions()] == \
+            [(d.label, d.unit) for d in y.dimensions()]
+        assert _options(x) == _options(y)
+        if isinstance(x, hv.VLine):
+            np.testing.assert_array_equal(float(x.data), float(y.data))
+            continue
+        for dim in x.dimensions():
+            va, vb = x.dimension_values(dim), y.dimension_values(dim)
+            assert va.dtype == vb.dtype, dim.name
+            np.testing.assert_array_equal(va, vb, err_msg=dim.name)
+
+
+def _daf(table, strain, speed=None):
+    return (plots.daf_vs_speed(table["speed"], table["daf"], current_speed=speed,
+                               strain_compatible=strain),
+            plots.daf_vs_speed_data(table["speed"], table["daf"], current_speed=speed,
+                                    strain_compatible=strain))
+
+
+def _peaks(table, strain, ledsgaard, speed=None):
+    kw = dict(current_speed=speed, ledsgaard=ledsgaard, strain_compatible=strain)
+    return (plots.peaks_vs_speed(table["speed"], table["peak_up"], table["peak_down"], **kw),
+            plots.peaks_vs_speed_data(table["speed"], table["peak_up"], table["peak_down"],
+                                      **kw))
+
+
+STRAINS = [None, pd.DataFrame({"speed": [], "daf": [], "peak_up": [], "peak_down": []}),
+           _table(SPEEDS_B[::3], 0.5)]
+
+
+@pytest.mark.parametrize("strain", range(len(STRAINS)))
+@pytest.mark.parametrize("speed", [None, 50.0])
+def test_daf_clone_with_new_data_equals_the_plot_function(strain, speed):
+    old_strain = STRAINS[strain] if strain != 2 else _table(SPEEDS_A[::4], 2.0)
+    drawn, _ = _daf(_table(SPEEDS_A, 3.0), old_strain)
+    fresh, layers = _daf(_table(SPEEDS_B, 5.0), STRAINS[strain], speed)
+    new = with_layer_data(drawn, layers)
+    assert_same_element(new, fresh)
+    assert not np.array_equal(leaves(new)[0].dimension_values(1),
+                              leaves(drawn)[0].dimension_values(1))  # new numbers shown
+
+
+@pytest.mark.parametrize("strain", range(len(STRAINS)))
+@pytest.mark.parametrize("ledsgaard", [False, True])
+def test_peaks_clone_with_new_data_equals_the_plot_function(strain, ledsgaard):
+    drawn, _ = _peaks(_table(SPEEDS_A, 3.0), STRAINS[strain], not ledsgaard)
+    fresh, layers = _peaks(_table(SPEEDS_B, 5.0), STRAINS[strain], ledsgaard, 40.0)
+    assert_same_element(with_layer_data(drawn, layers), fresh)
+
+
+def test_another_number_of_layers_is_declined():
+    drawn, _ = _daf(_table(SPEEDS_A, 3.0), None)  # Curve, Scatter, VLine
+    _, layers = _daf(_table(SPEEDS_B, 5.0), STRAINS[2])  # one layer more
+    assert with_layer_data(drawn, layers) is None
+
+
+def test_the_check_sees_a_wrong_clone():
+    """The comparison above is not vacuous: layers given in the wrong order, or an element
+    with other options, are told apart."""
+    drawn, _ = _peaks(_table(SPEEDS_A, 3.0), None, False)
+    fresh, layers = _peaks(_table(SPEEDS_B, 5.0), None, False)
+    swapped = [layers[1], layers[0], *layers[2:]]
+    with pytest.raises(AssertionError):
+        assert_same_element(with_layer_data(drawn, swapped), fresh)
+    recoloured = drawn.clone([leaves(drawn)[0].opts(color="green"), *leaves(drawn)[1:]])
+    with pytest.raises(AssertionError):
+        assert_same_element(with_layer_data(recoloured, layers), fresh)
