@@ -38,6 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "ui"))
 
+import serving  # noqa: E402
 from playwright.sync_api import sync_playwright  # noqa: E402
 from serving import CHROMIUM, CHROMIUM_ARGS, WARM_SETUP, Server  # noqa: E402
 
@@ -64,6 +65,47 @@ JS_WAIT = """([old, mode]) => { const out = [];
 JS_WAIT_AT = ("(arg) => { const ok = (" + JS_WAIT + ")(arg); "
               "return ok ? performance.now() : false; }")
 """JS_WAIT that returns the page's clock (ms) when every pane is current."""
+
+JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
+  const t = {first: null, all: null, via: null};
+  const observers = [], seen = new Set();
+  const observe = (root) => { if (seen.has(root)) return; seen.add(root);
+    const o = new MutationObserver(onMutations);
+    o.observe(root, {subtree: true, childList: true, attributes: true, characterData: true});
+    observers.push(o); };
+  const tags = () => { const out = [];
+    const walk = (root) => root.querySelectorAll('*').forEach(el => {
+      if (el.classList && el.classList.contains('rd-fp')) out.push(el);
+      if (el.shadowRoot) { observe(el.shadowRoot); walk(el.shadowRoot); } });
+    walk(document); return out; };
+  let timer = null;
+  const check = (via) => { const now = performance.now(); const out = tags();
+    if (out.length === 0 || t.all !== null) return;
+    const fresh = out.filter(e => e.dataset.fp !== old && e.dataset.fp !== '');
+    if (fresh.length && t.first === null) t.first = now;
+    const fp = fresh.length ? fresh[0].dataset.fp : null;
+    if (fresh.length === out.length && out.every(e => e.dataset.fp === fp
+                                                 && e.dataset.state === 'current')) {
+      t.all = now; t.via = via; observers.forEach(o => o.disconnect());
+      clearInterval(timer); resolve(t); } };
+  const touchesTag = (el) => el && el.nodeType === 1 && (el.classList.contains('rd-fp')
+      || el.querySelector('.rd-fp') !== null);
+  function onMutations(records) {  // only a change of a freshness tag can end the wait
+    if (records.some(r => touchesTag(r.target) || Array.from(r.addedNodes).some(touchesTag)))
+      check('mutation'); }
+  observe(document); check('start');
+  timer = setInterval(() => check('poll'), 500); });  // (a fallback: a root not observed)
+  return true; }"""
+"""Install a watch, before the action, for the moment (the page's clock, ms) the first pane shows
+other inputs than ``old`` and every pane is current (JS_WAIT's two conditions), checked at each
+DOM change of a freshness tag (a ``MutationObserver`` on the document and every shadow root)
+instead of a DOM walk every 50 ms: the same event, without the poll's granularity (up to 50 ms
+late) and its cost on the page's main thread (~8 ms per walk, measured). ``await`` it with
+``JS_WATCH_RESULT``: ``{first, all, via}`` (``via``: 'mutation', or 'start'/'poll' when the
+state was found by a check at the watch's start or by the 500 ms fallback poll)."""
+
+JS_WATCH_RESULT = "() => window.__rd_watch"
+
 
 JS_RECORD_MESSAGES = """(() => { window.__rd_msgs = []; const WS = window.WebSocket;
   window.WebSocket = function(...args) { const ws = new WS(...args);
@@ -149,9 +191,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--moves", type=int, default=20)
     ap.add_argument("--edits", type=int, default=5)
+    ap.add_argument("--root", type=Path, default=None,
+                    help="serve the app.py of another checkout (same-window comparisons with "
+                         "this benchmark's detection; run with PYTHONPATH set to it too)")
     args = ap.parse_args()
     print("load:", os.getloadavg(), "cores:", os.cpu_count())
-    srv = Server("--setup", str(WARM_SETUP), timeout=600.0)
+    root = (args.root or ROOT).resolve()
+    print("serving:", root / "app.py")
+    serving.ROOT = root  # (Server runs panel serve in its ROOT)
+    srv = Server("--setup", str(root / WARM_SETUP.relative_to(ROOT)), app=root / "app.py",
+                 timeout=600.0)
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
@@ -169,18 +218,19 @@ def main() -> None:
                           "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
+            vias: list[str] = []
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
                 c = cpu_seconds(pid)
+                page.evaluate(JS_WATCH, [old])
                 t_page = page.evaluate("() => { window.__rd_msgs = []; "
                                        "return performance.now(); }")
-                t = time.perf_counter()
                 page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
-                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=60_000,
-                                              polling="raf")
-                slider_s.append(time.perf_counter() - t)
-                t_done = float(done.json_value())
+                watch = page.evaluate(JS_WATCH_RESULT)
+                vias.append(watch["via"])
+                t_done = float(watch["all"])
+                slider_s.append((t_done - t_page) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 n_msgs.append(len(msgs))
                 if msgs:
@@ -203,15 +253,14 @@ def main() -> None:
                 c = cpu_seconds(pid)
                 # a new soil each time (the offset: one never built by an earlier run); the
                 # clock starts at the Enter that commits the edit
-                t = edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
-                page.wait_for_function(JS_WAIT, arg=[old, "first"], timeout=600_000,
-                                       polling=50)
-                first_s.append(time.perf_counter() - t)
-                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=600_000,
-                                              polling=50)
-                every_s.append(time.perf_counter() - t)
-                t_done = float(done.json_value())
+                page.evaluate(JS_WATCH, [old])
+                edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
+                watch = page.evaluate(JS_WATCH_RESULT)
+                vias.append(watch["via"])
+                t_done = float(watch["all"])
                 t_enter = float(page.evaluate("() => window.__rd_enter"))
+                first_s.append((float(watch["first"]) - t_enter) / 1e3)
+                every_s.append((t_done - t_enter) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 edit_msgs.append(len(msgs))
                 if msgs:
@@ -261,9 +310,11 @@ def main() -> None:
                   f"rendering) {stats(page_side)}")
             print(f"  in the browser (its clock from the Enter): first websocket frame "
                   f"{stats(edit_first_msg)}; last frame {stats(edit_last_msg)}; last frame → "
-                  f"every pane current {stats(edit_after_msg)} (the wait polls every 50 ms); "
+                  f"every pane current {stats(edit_after_msg)}; "
                   f"frames per edit "
                   f"{statistics.median(edit_msgs) if edit_msgs else math.nan:.0f}")
+            print(f"  detection (JS_WATCH): {vias.count('mutation')} of {len(vias)} actions at "
+                  f"the DOM change of a tag; others: {sorted(set(vias) - {'mutation'})}")
             browser.close()
     finally:
         srv.stop()

@@ -195,6 +195,50 @@ def spectrum_from_result(result: Any, f_max: float | None = None) -> hv.Curve:
 
 
 # ---------------------------------------------------------------------------------------------
+def dispersion_diagram_data(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
+                            speed: float | None = None,
+                            modes: Sequence[tuple] | None = None,
+                            wave_speeds: Mapping[str, float] | None = None,
+                            clim: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The data of :func:`dispersion_diagram` (same arguments): ``image`` (the image's
+    float32 rows, f increasing upwards), ``bounds`` (left, bottom, right, top: k rad/m, f Hz),
+    ``clim`` (the colour range, m²/N) and ``curves``, [(label, (k, f)), …] in the overlay's
+    order after the image (speed line, modes, wave-speed guides).
+
+    Why apart from the elements: a drawn diagram of the same structure takes new numbers from
+    this alone (the dashboard's in-place update of the map clones its drawn elements,
+    ``rail_dyn.dashboard.views.live.diagram_with_data``)."""
+    k = np.asarray(k, float)
+    f = np.asarray(f, float)
+    mag = np.abs(np.asarray(magnitude, float))
+    if mag.shape != (f.size, k.size):
+        raise ValueError(f"magnitude must have shape (n_f, n_k) = ({f.size}, {k.size}), "
+                         f"got {mag.shape}")
+    positive = mag[mag > 0]
+    if clim is None:
+        hi = float(positive.max()) if positive.size else 1.0
+        clim = (hi * 1e-3, hi)
+    mag = np.clip(mag, clim[0], None)
+    dk = (k[-1] - k[0]) / max(k.size - 1, 1)
+    df = (f[-1] - f[0]) / max(f.size - 1, 1)
+    bounds = (k[0] - dk / 2, f[0] - df / 2, k[-1] + dk / 2, f[-1] + df / 2)
+    curves: list[tuple[str, tuple[np.ndarray, np.ndarray]]] = []
+    kline = np.array([k[0], k[-1]])
+    fmax = f[-1]
+    if speed is not None and speed > 0:
+        curves.append(("train speed", speed_line_data(speed, (k[0], k[-1]), fmax)))
+    for fm, cm, label in modes or ():
+        fm = np.asarray(fm, float)
+        cm = np.asarray(cm, float)
+        ok = np.isfinite(cm) & (cm > 0)
+        curves.append((label, (2 * np.pi * fm[ok] / cm[ok], fm[ok])))
+    for name, c in (wave_speeds or {}).items():
+        kk = np.linspace(kline[0], min(kline[1], 2 * np.pi * fmax / c), 20)
+        curves.append((f"{name} = {ms_to_kmh(c):.0f} km/h", (kk, c * kk / (2 * np.pi))))
+    # hv.Image rows run top to bottom: flip so that f increases upwards.
+    return {"image": _f32(mag[::-1]), "bounds": bounds, "clim": clim, "curves": curves}
+
+
 def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
                        speed: float | None = None,
                        modes: Sequence[tuple] | None = None,
@@ -211,39 +255,24 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
         labelled with their value in km/h.
     Returns Overlay[Image, Curve (speed line), Curve × modes, Curve × wave lines]; the legend
     sits outside, right of the colour bar, so it covers neither the modal curves nor the map.
+    Its data are :func:`dispersion_diagram_data`'s.
     """
-    k = np.asarray(k, float)
-    f = np.asarray(f, float)
-    mag = np.abs(np.asarray(magnitude, float))
-    if mag.shape != (f.size, k.size):
-        raise ValueError(f"magnitude must have shape (n_f, n_k) = ({f.size}, {k.size}), "
-                         f"got {mag.shape}")
-    positive = mag[mag > 0]
-    if clim is None:
-        hi = float(positive.max()) if positive.size else 1.0
-        clim = (hi * 1e-3, hi)
-    mag = np.clip(mag, clim[0], None)
-    dk = (k[-1] - k[0]) / max(k.size - 1, 1)
-    df = (f[-1] - f[0]) / max(f.size - 1, 1)
-    bounds = (k[0] - dk / 2, f[0] - df / 2, k[-1] + dk / 2, f[-1] + df / 2)
-    # hv.Image rows run top to bottom: flip so that f increases upwards.
-    img = hv.Image(_f32(mag[::-1]), kdims=[K, F], vdims=[MAG], bounds=bounds).opts(
-        cmap="viridis", cnorm="log", clim=clim, colorbar=True, title="Dispersion diagram")
+    data = dispersion_diagram_data(k, f, magnitude, speed=speed, modes=modes,
+                                   wave_speeds=wave_speeds, clim=clim)
+    img = hv.Image(data["image"], kdims=[K, F], vdims=[MAG], bounds=data["bounds"]).opts(
+        cmap="viridis", cnorm="log", clim=data["clim"], colorbar=True,
+        title="Dispersion diagram")
     elements = [img]
-    kline = np.array([k[0], k[-1]])
-    fmax = f[-1]
+    curves = iter(data["curves"])
     if speed is not None and speed > 0:
-        elements.append(speed_line(speed, (k[0], k[-1]), fmax))
-    for fm, cm, label in modes or ():
-        fm = np.asarray(fm, float)
-        cm = np.asarray(cm, float)
-        ok = np.isfinite(cm) & (cm > 0)
-        elements.append(hv.Curve((2 * np.pi * fm[ok] / cm[ok], fm[ok]), K, F,
-                                 label=label).opts(color="orange", line_width=2))
-    for name, c in (wave_speeds or {}).items():
-        kk = np.linspace(kline[0], min(kline[1], 2 * np.pi * fmax / c), 20)
-        elements.append(hv.Curve((kk, c * kk / (2 * np.pi)), K, F,
-                                 label=f"{name} = {ms_to_kmh(c):.0f} km/h").opts(
+        ks = np.asarray(k, float)
+        elements.append(speed_line(speed, (ks[0], ks[-1]), np.asarray(f, float)[-1]))
+        next(curves)
+    for _ in modes or ():
+        label, kf = next(curves)
+        elements.append(hv.Curve(kf, K, F, label=label).opts(color="orange", line_width=2))
+    for label, kf in curves:
+        elements.append(hv.Curve(kf, K, F, label=label).opts(
             color="lightgray", line_width=1, line_dash="dotted"))
     return titled(hv.Overlay(elements).opts(**LEGEND),
                   "Dispersion diagram (dotted: softest layer)")

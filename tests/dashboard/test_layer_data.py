@@ -3,9 +3,13 @@ the plot functions' data functions (``plots.daf_vs_speed_data`` / ``peaks_vs_spe
 ``views.inplace.with_layer_data``) instead of building new elements with their options. It
 must give exactly what the plot function gives for the new data: the same element types,
 groups, labels, dimensions, values and options (HoloViews' plot and style options of every
-layer and of the overlay), whatever the drawn element's data were."""
+layer and of the overlay), whatever the drawn element's data were. The same for the
+dispersion map's route (``plots.dispersion_diagram_data``, ``views.live.diagram_with_data``),
+whose colour range and guides' legend texts are options that follow the data."""
 
 from __future__ import annotations
+
+import functools
 
 import holoviews as hv
 import numpy as np
@@ -14,6 +18,8 @@ import pytest
 
 from rail_dyn import plots
 from rail_dyn.dashboard.views.inplace import leaves, with_layer_data
+from rail_dyn.dashboard.views.live import diagram_with_data, stable_guide_labels
+from rail_dyn.units import ms_to_kmh
 
 hv.extension("bokeh")
 
@@ -108,3 +114,65 @@ def test_the_check_sees_a_wrong_clone():
     recoloured = drawn.clone([leaves(drawn)[0].opts(color="green"), *leaves(drawn)[1:]])
     with pytest.raises(AssertionError):
         assert_same_element(with_layer_data(recoloured, layers), fresh)
+
+
+def _normalised(options: dict) -> dict:
+    """Options with each hook as (function, arguments): a ``functools.partial`` (the guides'
+    legend texts) compares by identity."""
+    out = {}
+    for group, kw in options.items():
+        kw = dict(kw)
+        if "hooks" in kw:
+            kw["hooks"] = [(h.func, h.args, tuple(sorted(h.keywords.items())))
+                           if isinstance(h, functools.partial) else h for h in kw["hooks"]]
+        out[group] = kw
+    return out
+
+
+def _site(seed: int, n_k: int, n_f: int, guides: dict) -> dict:
+    rng = np.random.default_rng(seed)
+    k = np.linspace(0.05, 4.0 + seed, n_k)
+    f = np.linspace(0.0, 30.0 + seed, n_f)
+    fm = np.linspace(2.0, 25.0, 12)
+    modes = [(fm, 40.0 + 5 * seed + 2 * fm, "mode 1"), (fm, 60.0 + seed + fm, "mode 2")]
+    return dict(k=k, f=f, magnitude=rng.uniform(1e-10, 10 ** -(6 + seed / 10), (n_f, n_k)),
+                modes=modes, wave_speeds=guides)
+
+
+def test_diagram_clone_with_new_data_equals_the_plot_function():
+    """A new site's map (other grid, bounds, colour range, modal curves, guide values) from
+    clones of the drawn diagram equals the diagram built afresh, options included (the colour
+    range, the guides' legend texts with their km/h values)."""
+    a = _site(0, 60, 40, {"c_P": 300.0, "c_S": 41.0, "c_R": 38.5})
+    b = _site(1, 64, 44, {"c_P": 320.0, "c_S": 47.3, "c_R": 44.0})
+    drawn = stable_guide_labels(plots.dispersion_diagram(**a))
+    fresh = stable_guide_labels(plots.dispersion_diagram(**b))
+    new = diagram_with_data(drawn, plots.dispersion_diagram_data(**b))
+    assert new is not None
+    assert _normalised(_options(new)) == _normalised(_options(fresh))
+    la, lb = leaves(new), leaves(fresh)
+    assert len(la) == len(lb) == 1 + 2 + 3
+    for x, y in zip(la, lb, strict=True):
+        assert (type(x), x.group, x.label) == (type(y), y.group, y.label)
+        assert [d.name for d in x.dimensions()] == [d.name for d in y.dimensions()]
+        assert _normalised(_options(x)) == _normalised(_options(y))
+        for i in range(len(x.dimensions())):
+            np.testing.assert_array_equal(x.dimension_values(i), y.dimension_values(i))
+    assert la[0].bounds.lbrt() == lb[0].bounds.lbrt()
+    np.testing.assert_array_equal(la[0].dimension_values(2, flat=False),
+                                  lb[0].dimension_values(2, flat=False))
+    # the guides' legend texts say the new values (the hook's argument)
+    texts = [h.args[0] for el in la[3:]
+             for h in hv.Store.lookup_options("bokeh", el, "plot").kwargs["hooks"]
+             if isinstance(h, functools.partial)]
+    assert texts == [f"{n} = {ms_to_kmh(c):.0f} km/h" for n, c in b["wave_speeds"].items()]
+    assert _normalised(_options(la[0])) != _normalised(_options(leaves(drawn)[0]))  # clim
+
+
+def test_a_diagram_with_other_curves_is_declined():
+    a = _site(0, 60, 40, {"c_P": 300.0, "c_S": 41.0, "c_R": 38.5})
+    drawn = stable_guide_labels(plots.dispersion_diagram(**a))
+    fewer = dict(a, modes=a["modes"][:1])
+    assert diagram_with_data(drawn, plots.dispersion_diagram_data(**fewer)) is None
+    renamed = dict(a, wave_speeds={"c_P": 300.0, "c_S": 41.0, "c_Love": 38.5})
+    assert diagram_with_data(drawn, plots.dispersion_diagram_data(**renamed)) is None

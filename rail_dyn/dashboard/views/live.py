@@ -89,6 +89,47 @@ def stable_guide_labels(diagram: hv.Overlay) -> hv.Overlay:
     return diagram.clone(items) if changed else diagram
 
 
+def _guide_hooks(el: Any, label: str) -> list:
+    """The hooks of a guide's curve labelled ``label`` (its full label, value included): its
+    own hooks but an older :func:`legend_text`, then the legend text of ``label``."""
+    hooks = hv.Store.lookup_options("bokeh", el, "plot").kwargs.get("hooks", [])
+    keep = [h for h in hooks if not (isinstance(h, functools.partial)
+                                     and h.func is legend_text)]
+    return [*keep, functools.partial(legend_text, label)]
+
+
+def diagram_with_data(drawn: hv.Overlay, data: dict) -> hv.Overlay | None:
+    """The drawn dispersion diagram ``drawn`` (as :func:`stable_guide_labels` returns it)
+    with the numbers of ``data`` (:func:`rail_dyn.plots.dispersion_diagram_data`): what
+    ``stable_guide_labels(plots.dispersion_diagram(…))`` returns for them, built from clones of
+    the drawn elements (their options by identity) — the image with its new bounds and
+    colour range (``clim``, an option), each curve with its new (k, f), a guide with the
+    legend text of its new value (a hook, an option). None when the curves are not the drawn
+    ones (another number, another label): then HoloViews draws the new diagram.
+
+    Why: building the diagram's ~10 elements with their options took ~30 ms of the session
+    thread per layer edit (measured in process; more under load); the clones ~5 ms.
+    tests/dashboard/test_layer_data.py checks the equality with the plot function."""
+    old = list(drawn)
+    curves = data["curves"]
+    if len(old) != 1 + len(curves) or not isinstance(old[0], hv.Image) \
+            or any(not isinstance(el, hv.Curve) for el in old[1:]):
+        return None
+    img = old[0].clone(data["image"], bounds=data["bounds"])
+    if hv.Store.lookup_options("bokeh", img, "plot").kwargs.get("clim") != data["clim"]:
+        img = img.opts(clim=data["clim"])
+    items = [img]
+    for el, (label, kf) in zip(old[1:], curves, strict=True):
+        name = label.split(GUIDE_SEPARATOR)[0] if GUIDE_SEPARATOR in label else label
+        if el.label != name:
+            return None
+        new = el.clone(kf)
+        if GUIDE_SEPARATOR in label:
+            new = new.opts(hooks=_guide_hooks(el, label))
+        items.append(new)
+    return drawn.clone(items)
+
+
 def legend_text(text: str, plot: Any, element: Any) -> None:
     """Bokeh hook of one curve (HoloViews runs it after each update of the curve's plot): its
     legend entry shows ``text``."""
@@ -346,7 +387,11 @@ class LiveView(StoreView):
         plots_ = drawn_plots(self.panes["dispersion"])
         if drawn is None or not plots_:
             return False
-        new = self._disp_fn(data)
+        d = data["disp"]
+        new = diagram_with_data(drawn, plots.dispersion_diagram_data(
+            d.k, d.f, d.magnitude, modes=d.modes, wave_speeds=d.guides))
+        if new is None:  # (other curves: plan_map_update declines them)
+            new = self._disp_fn(data)
         line = self._mark_element("dispersion", speed)
         plans = [plan_map_update(plot, new, drawn, self.speed_stream, line) for plot in plots_]
         if any(plan is None for plan in plans):
