@@ -128,6 +128,14 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def session_thread_cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of the main thread of process ``pid`` (its task ``pid``): the
+    served app's event loop, where the session's widget events, the publications (every
+    view's update) and the messages to the page are processed."""
+    fields = Path(f"/proc/{pid}/task/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def load() -> str:
     """The 1-minute load average, for the figures."""
     return f"load {os.getloadavg()[0]:.1f}"
@@ -214,6 +222,7 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
+            slider_main: list[float] = []  # session thread CPU-s per move
             split_keys = ("slider_value", "slider_release", "worker_start", "moving_done",
                           "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
@@ -223,6 +232,7 @@ def main() -> None:
                 old = status(page)["inputs"]
                 handle.focus()
                 c = cpu_seconds(pid)
+                c_main = session_thread_cpu_seconds(pid)
                 page.evaluate(JS_WATCH, [old])
                 t_page = page.evaluate("() => { window.__rd_msgs = []; "
                                        "return performance.now(); }")
@@ -238,6 +248,7 @@ def main() -> None:
                     after_msg.append((t_done - msgs[-1]) / 1e3)
                 settle(page)
                 slider_cpu.append(cpu_seconds(pid) - c)
+                slider_main.append(session_thread_cpu_seconds(pid) - c_main)
                 s = status(page)
                 slider_srv.append(s["served_s"] or float("nan"))
                 for k in split_keys:
@@ -247,10 +258,12 @@ def main() -> None:
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
             computed_s, served_s = [], []
+            edit_main: list[float] = []  # session thread CPU-s per edit
             edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
+                c_main = session_thread_cpu_seconds(pid)
                 # a new soil each time (the offset: one never built by an earlier run); the
                 # clock starts at the Enter that commits the edit
                 page.evaluate(JS_WATCH, [old])
@@ -269,6 +282,7 @@ def main() -> None:
                     edit_after_msg.append((t_done - msgs[-1]) / 1e3)
                 s = settle(page)
                 edit_cpu.append(cpu_seconds(pid) - c)
+                edit_main.append(session_thread_cpu_seconds(pid) - c_main)
                 loads.append(os.getloadavg()[0])
                 table_s.append(s["table_ready_s"] if s["table_ready_s"] is not None
                                else float("nan"))
@@ -298,6 +312,10 @@ def main() -> None:
             print(f"layer edit → every pane:  {stats(every_s)}; server "
                   f"{statistics.median(edit_cpu) if edit_cpu else math.nan:.1f} CPU-s per edit")
             print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
+            print(f"  server CPU per edit: whole process {stats(edit_cpu, 'CPU-s')}; of it the "
+                  f"session thread (event loop: the table's edit event, the marks, the "
+                  f"publication, the messages) {stats(edit_main, 'CPU-s', digits=3)}; per "
+                  f"slider move: session thread {stats(slider_main, 'CPU-s', digits=3)}")
             print(f"  of which (server wall): critical-speed estimates {stats(crit_s)}; "
                   f"dispersion map {stats(map_s)} (computed beside them)")
             engine = [c - r for c, r in zip(computed_s, table_s, strict=True)]

@@ -10,11 +10,13 @@ whose colour range and guides' legend texts are options that follow the data."""
 from __future__ import annotations
 
 import functools
+import math
 
 import holoviews as hv
 import numpy as np
 import pandas as pd
 import pytest
+from bokeh.models import Span
 
 from rail_dyn import plots
 from rail_dyn.dashboard.views.inplace import leaves, with_layer_data
@@ -176,3 +178,32 @@ def test_a_diagram_with_other_curves_is_declined():
     assert diagram_with_data(drawn, plots.dispersion_diagram_data(**fewer)) is None
     renamed = dict(a, wave_speeds={"c_P": 300.0, "c_S": 41.0, "c_Love": 38.5})
     assert diagram_with_data(drawn, plots.dispersion_diagram_data(**renamed)) is None
+
+
+
+def test_an_in_place_sweep_update_does_not_resend_a_nan_mark():
+    """The DAF and peaks overlays carry a VLine at NaN (the live speed marks are other layers).
+    Bokeh compares NaN != NaN, so setting NaN again sent a property change on every layer
+    edit; the in-place update now leaves it (and still draws the new sweep in place)."""
+    from test_edit_path import _edits
+    from test_inplace import Drawn
+
+    from rail_dyn.dashboard.views import inplace
+
+    res = _edits()[1:]  # three edited sites (no Ledsgaard measurements: one structure)
+    live = Drawn(res[0], in_place=True)
+    live.show(res[1])
+    figs = [inplace.drawn_plots(live.view.panes[n])[0].handles["plot"] for n in ("daf", "peaks")]
+    nan_spans = {s.id for fig in figs for s in fig.select({"type": Span})
+                 if isinstance(s.location, float) and math.isnan(s.location)}
+    sources = {r.data_source.id for fig in figs for r in fig.renderers
+               if hasattr(r, "data_source")}
+    assert len(nan_spans) == 2
+    events = []
+    live.doc.on_change(events.append)
+    live.show(res[2])
+    changed = {(e.model.id, getattr(e, "attr", None)) for e in events if hasattr(e, "model")}
+    assert not {(sid, "location") for sid in nan_spans} & changed
+    assert {sid for sid, _ in changed} & sources  # the new sweep was sent (in place)
+    assert all(isinstance(s.location, float) and math.isnan(s.location)
+               for fig in figs for s in fig.select({"type": Span}) if s.id in nan_spans)

@@ -107,6 +107,10 @@ def _new_range(rng: Any, old: tuple[float, float], new: tuple[float, float]
     return (n0 - pad * nspan, n1 + pad * nspan)
 
 
+def _is_nan(value: Any) -> bool:
+    return isinstance(value, float) and math.isnan(value)
+
+
 def with_layer_data(element: Any, layers: list[tuple]) -> Any | None:
     """``element`` (an overlay, or one element) with new data, layer by layer: each leaf cloned
     with its entry of ``layers`` (a tuple of its dimensions' arrays; a ``VLine``: a 1-tuple of
@@ -204,7 +208,9 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
             source.data = data
             sub.current_frame = el
         for sub, el, span in marks:
-            span.location = float(el.data)  # (as HoloViews sets it, NaN included)
+            at = float(el.data)  # (as HoloViews sets it, NaN included)
+            if not (_is_nan(at) and _is_nan(span.location)):
+                span.location = at  # (NaN to NaN: Bokeh sees NaN != NaN and re-sends it)
             sub.current_frame = el
         for rng, (lo, hi) in ranges:
             rng.update(start=lo, end=hi)
