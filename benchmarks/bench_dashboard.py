@@ -38,6 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "ui"))
 
+import serving  # noqa: E402
 from playwright.sync_api import sync_playwright  # noqa: E402
 from serving import CHROMIUM, CHROMIUM_ARGS, WARM_SETUP, Server  # noqa: E402
 
@@ -65,6 +66,47 @@ JS_WAIT_AT = ("(arg) => { const ok = (" + JS_WAIT + ")(arg); "
               "return ok ? performance.now() : false; }")
 """JS_WAIT that returns the page's clock (ms) when every pane is current."""
 
+JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
+  const t = {first: null, all: null, via: null};
+  const observers = [], seen = new Set();
+  const observe = (root) => { if (seen.has(root)) return; seen.add(root);
+    const o = new MutationObserver(onMutations);
+    o.observe(root, {subtree: true, childList: true, attributes: true, characterData: true});
+    observers.push(o); };
+  const tags = () => { const out = [];
+    const walk = (root) => root.querySelectorAll('*').forEach(el => {
+      if (el.classList && el.classList.contains('rd-fp')) out.push(el);
+      if (el.shadowRoot) { observe(el.shadowRoot); walk(el.shadowRoot); } });
+    walk(document); return out; };
+  let timer = null;
+  const check = (via) => { const now = performance.now(); const out = tags();
+    if (out.length === 0 || t.all !== null) return;
+    const fresh = out.filter(e => e.dataset.fp !== old && e.dataset.fp !== '');
+    if (fresh.length && t.first === null) t.first = now;
+    const fp = fresh.length ? fresh[0].dataset.fp : null;
+    if (fresh.length === out.length && out.every(e => e.dataset.fp === fp
+                                                 && e.dataset.state === 'current')) {
+      t.all = now; t.via = via; observers.forEach(o => o.disconnect());
+      clearInterval(timer); resolve(t); } };
+  const touchesTag = (el) => el && el.nodeType === 1 && (el.classList.contains('rd-fp')
+      || el.querySelector('.rd-fp') !== null);
+  function onMutations(records) {  // only a change of a freshness tag can end the wait
+    if (records.some(r => touchesTag(r.target) || Array.from(r.addedNodes).some(touchesTag)))
+      check('mutation'); }
+  observe(document); check('start');
+  timer = setInterval(() => check('poll'), 500); });  // (a fallback: a root not observed)
+  return true; }"""
+"""Install a watch, before the action, for the moment (the page's clock, ms) the first pane shows
+other inputs than ``old`` and every pane is current (JS_WAIT's two conditions), checked at each
+DOM change of a freshness tag (a ``MutationObserver`` on the document and every shadow root)
+instead of a DOM walk every 50 ms: the same event, without the poll's granularity (up to 50 ms
+late) and its cost on the page's main thread (~8 ms per walk, measured). ``await`` it with
+``JS_WATCH_RESULT``: ``{first, all, via}`` (``via``: 'mutation', or 'start'/'poll' when the
+state was found by a check at the watch's start or by the 500 ms fallback poll)."""
+
+JS_WATCH_RESULT = "() => window.__rd_watch"
+
+
 JS_RECORD_MESSAGES = """(() => { window.__rd_msgs = []; const WS = window.WebSocket;
   window.WebSocket = function(...args) { const ws = new WS(...args);
     ws.addEventListener('message', () => window.__rd_msgs.push(performance.now()));
@@ -83,6 +125,14 @@ def p95(xs: list[float]) -> float:
 def cpu_seconds(pid: int) -> float:
     """User + system CPU seconds of process ``pid`` and its threads (Linux /proc)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def session_thread_cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of the main thread of process ``pid`` (its task ``pid``): the
+    served app's event loop, where the session's widget events, the publications (every
+    view's update) and the messages to the page are processed."""
+    fields = Path(f"/proc/{pid}/task/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -149,9 +199,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--moves", type=int, default=20)
     ap.add_argument("--edits", type=int, default=5)
+    ap.add_argument("--root", type=Path, default=None,
+                    help="serve the app.py of another checkout (same-window comparisons with "
+                         "this benchmark's detection; run with PYTHONPATH set to it too)")
     args = ap.parse_args()
     print("load:", os.getloadavg(), "cores:", os.cpu_count())
-    srv = Server("--setup", str(WARM_SETUP), timeout=600.0)
+    root = (args.root or ROOT).resolve()
+    print("serving:", root / "app.py")
+    serving.ROOT = root  # (Server runs panel serve in its ROOT)
+    srv = Server("--setup", str(root / WARM_SETUP.relative_to(ROOT)), app=root / "app.py",
+                 timeout=600.0)
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
@@ -165,22 +222,25 @@ def main() -> None:
             handle = page.locator(".rd-speed .noUi-handle").first
             pid = srv.proc.pid
             slider_s, slider_cpu, slider_srv, loads = [], [], [], []
+            slider_main: list[float] = []  # session thread CPU-s per move
             split_keys = ("slider_value", "slider_release", "worker_start", "moving_done",
                           "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
+            vias: list[str] = []
             for i in range(args.moves):
                 old = status(page)["inputs"]
                 handle.focus()
                 c = cpu_seconds(pid)
+                c_main = session_thread_cpu_seconds(pid)
+                page.evaluate(JS_WATCH, [old])
                 t_page = page.evaluate("() => { window.__rd_msgs = []; "
                                        "return performance.now(); }")
-                t = time.perf_counter()
                 page.keyboard.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
-                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=60_000,
-                                              polling="raf")
-                slider_s.append(time.perf_counter() - t)
-                t_done = float(done.json_value())
+                watch = page.evaluate(JS_WATCH_RESULT)
+                vias.append(watch["via"])
+                t_done = float(watch["all"])
+                slider_s.append((t_done - t_page) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 n_msgs.append(len(msgs))
                 if msgs:
@@ -188,6 +248,7 @@ def main() -> None:
                     after_msg.append((t_done - msgs[-1]) / 1e3)
                 settle(page)
                 slider_cpu.append(cpu_seconds(pid) - c)
+                slider_main.append(session_thread_cpu_seconds(pid) - c_main)
                 s = status(page)
                 slider_srv.append(s["served_s"] or float("nan"))
                 for k in split_keys:
@@ -197,21 +258,22 @@ def main() -> None:
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
             computed_s, served_s = [], []
+            edit_main: list[float] = []  # session thread CPU-s per edit
             edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
+                c_main = session_thread_cpu_seconds(pid)
                 # a new soil each time (the offset: one never built by an earlier run); the
                 # clock starts at the Enter that commits the edit
-                t = edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
-                page.wait_for_function(JS_WAIT, arg=[old, "first"], timeout=600_000,
-                                       polling=50)
-                first_s.append(time.perf_counter() - t)
-                done = page.wait_for_function(JS_WAIT_AT, arg=[old, "all"], timeout=600_000,
-                                              polling=50)
-                every_s.append(time.perf_counter() - t)
-                t_done = float(done.json_value())
+                page.evaluate(JS_WATCH, [old])
+                edit_cell(page, 1, "cs", f"{38.5 + 0.7 * i + 0.1 * (os.getpid() % 7):.1f}")
+                watch = page.evaluate(JS_WATCH_RESULT)
+                vias.append(watch["via"])
+                t_done = float(watch["all"])
                 t_enter = float(page.evaluate("() => window.__rd_enter"))
+                first_s.append((float(watch["first"]) - t_enter) / 1e3)
+                every_s.append((t_done - t_enter) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 edit_msgs.append(len(msgs))
                 if msgs:
@@ -220,6 +282,7 @@ def main() -> None:
                     edit_after_msg.append((t_done - msgs[-1]) / 1e3)
                 s = settle(page)
                 edit_cpu.append(cpu_seconds(pid) - c)
+                edit_main.append(session_thread_cpu_seconds(pid) - c_main)
                 loads.append(os.getloadavg()[0])
                 table_s.append(s["table_ready_s"] if s["table_ready_s"] is not None
                                else float("nan"))
@@ -249,6 +312,10 @@ def main() -> None:
             print(f"layer edit → every pane:  {stats(every_s)}; server "
                   f"{statistics.median(edit_cpu) if edit_cpu else math.nan:.1f} CPU-s per edit")
             print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
+            print(f"  server CPU per edit: whole process {stats(edit_cpu, 'CPU-s')}; of it the "
+                  f"session thread (event loop: the table's edit event, the marks, the "
+                  f"publication, the messages) {stats(edit_main, 'CPU-s', digits=3)}; per "
+                  f"slider move: session thread {stats(slider_main, 'CPU-s', digits=3)}")
             print(f"  of which (server wall): critical-speed estimates {stats(crit_s)}; "
                   f"dispersion map {stats(map_s)} (computed beside them)")
             engine = [c - r for c, r in zip(computed_s, table_s, strict=True)]
@@ -261,9 +328,11 @@ def main() -> None:
                   f"rendering) {stats(page_side)}")
             print(f"  in the browser (its clock from the Enter): first websocket frame "
                   f"{stats(edit_first_msg)}; last frame {stats(edit_last_msg)}; last frame → "
-                  f"every pane current {stats(edit_after_msg)} (the wait polls every 50 ms); "
+                  f"every pane current {stats(edit_after_msg)}; "
                   f"frames per edit "
                   f"{statistics.median(edit_msgs) if edit_msgs else math.nan:.0f}")
+            print(f"  detection (JS_WATCH): {vias.count('mutation')} of {len(vias)} actions at "
+                  f"the DOM change of a tag; others: {sorted(set(vias) - {'mutation'})}")
             browser.close()
     finally:
         srv.stop()

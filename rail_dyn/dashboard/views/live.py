@@ -26,7 +26,7 @@ from ...soil.layers import SoilProfile
 from ...units import ms_to_kmh
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, page_changes
-from .inplace import drawn_plots, plan_update, source_columns
+from .inplace import drawn_plots, plan_update, source_columns, with_layer_data
 from .map_update import plan_map_update
 
 log = logging.getLogger("rail_dyn.dashboard")
@@ -89,6 +89,47 @@ def stable_guide_labels(diagram: hv.Overlay) -> hv.Overlay:
     return diagram.clone(items) if changed else diagram
 
 
+def _guide_hooks(el: Any, label: str) -> list:
+    """The hooks of a guide's curve labelled ``label`` (its full label, value included): its
+    own hooks but an older :func:`legend_text`, then the legend text of ``label``."""
+    hooks = hv.Store.lookup_options("bokeh", el, "plot").kwargs.get("hooks", [])
+    keep = [h for h in hooks if not (isinstance(h, functools.partial)
+                                     and h.func is legend_text)]
+    return [*keep, functools.partial(legend_text, label)]
+
+
+def diagram_with_data(drawn: hv.Overlay, data: dict) -> hv.Overlay | None:
+    """The drawn dispersion diagram ``drawn`` (as :func:`stable_guide_labels` returns it)
+    with the numbers of ``data`` (:func:`rail_dyn.plots.dispersion_diagram_data`): what
+    ``stable_guide_labels(plots.dispersion_diagram(…))`` returns for them, built from clones of
+    the drawn elements (their options by identity) — the image with its new bounds and
+    colour range (``clim``, an option), each curve with its new (k, f), a guide with the
+    legend text of its new value (a hook, an option). None when the curves are not the drawn
+    ones (another number, another label): then HoloViews draws the new diagram.
+
+    Why: building the diagram's ~10 elements with their options took ~30 ms of the session
+    thread per layer edit (measured in process; more under load); the clones ~5 ms.
+    tests/dashboard/test_layer_data.py checks the equality with the plot function."""
+    old = list(drawn)
+    curves = data["curves"]
+    if len(old) != 1 + len(curves) or not isinstance(old[0], hv.Image) \
+            or any(not isinstance(el, hv.Curve) for el in old[1:]):
+        return None
+    img = old[0].clone(data["image"], bounds=data["bounds"])
+    if hv.Store.lookup_options("bokeh", img, "plot").kwargs.get("clim") != data["clim"]:
+        img = img.opts(clim=data["clim"])
+    items = [img]
+    for el, (label, kf) in zip(old[1:], curves, strict=True):
+        name = label.split(GUIDE_SEPARATOR)[0] if GUIDE_SEPARATOR in label else label
+        if el.label != name:
+            return None
+        new = el.clone(kf)
+        if GUIDE_SEPARATOR in label:
+            new = new.opts(hooks=_guide_hooks(el, label))
+        items.append(new)
+    return drawn.clone(items)
+
+
 def legend_text(text: str, plot: Any, element: Any) -> None:
     """Bokeh hook of one curve (HoloViews runs it after each update of the curve's plot): its
     legend entry shows ``text``."""
@@ -121,6 +162,7 @@ class LiveView(StoreView):
         self._disp_k = (0.1, 1.0)
         self._disp_fmax = 1.0
         self._case_fns: dict[str, Any] = {}
+        self._layer_fns: dict[str, Any] = {}  # pane → its plot's data function (in place)
         self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self._marks_at: float | None = None  # the speed (m/s) the speed marks were moved to
@@ -192,6 +234,19 @@ class LiveView(StoreView):
                                         ledsgaard=data["ledsgaard"],
                                         strain_compatible=data["strain_compatible"])
 
+        # the same plots' data alone, for the in-place route (views/inplace.py
+        # with_layer_data): the drawn elements cloned with new numbers
+        def daf_layers(data: dict) -> list[tuple]:
+            tab = data["table"]
+            return plots.daf_vs_speed_data(tab["speed"], tab["daf"],
+                                           strain_compatible=data["strain_compatible"])
+
+        def peaks_layers(data: dict) -> list[tuple]:
+            tab = data["table"]
+            return plots.peaks_vs_speed_data(tab["speed"], tab["peak_up"], tab["peak_down"],
+                                             ledsgaard=data["ledsgaard"],
+                                             strain_compatible=data["strain_compatible"])
+
         def disp(data: dict | None) -> hv.Image:
             if data is None:
                 k = np.linspace(0.1, 1.0, 4)
@@ -219,6 +274,7 @@ class LiveView(StoreView):
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
         self._disp_fn = disp
         self._sweep_fns = {"daf": daf, "peaks": peaks}
+        self._layer_fns = {"daf": daf_layers, "peaks": peaks_layers}
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
@@ -295,14 +351,21 @@ class LiveView(StoreView):
         a speed change, the DAF and peaks panes on a new sweep of the same structure (another
         soil); False, with nothing changed, when a pane is not drawn or its structure differs
         (then the pipe's event re-renders through HoloViews). The pipe takes ``data``
-        silently, so a later full render draws it too."""
+        silently, so a later full render draws it too.
+
+        A pane with a data function (:attr:`_layer_fns`: the DAF and peaks plots, whose
+        options do not depend on their data) gets its drawn element cloned with the new
+        numbers (:func:`.inplace.with_layer_data`) instead of a new element built with its
+        options; the others call their DynamicMap callback."""
         plans, new = [], {}
         for name, fn in fns.items():
             drawn = self._case_drawn.get(name)
             plots_ = drawn_plots(self.panes[name])
             if drawn is None or not plots_:
                 return False
-            new[name] = fn(data)
+            layer_fn = self._layer_fns.get(name)
+            el = with_layer_data(drawn, layer_fn(data)) if layer_fn is not None else None
+            new[name] = el if el is not None else fn(data)
             for plot in plots_:
                 plan = plan_update(plot, new[name], pipe, drawn)
                 if plan is None:
@@ -324,7 +387,11 @@ class LiveView(StoreView):
         plots_ = drawn_plots(self.panes["dispersion"])
         if drawn is None or not plots_:
             return False
-        new = self._disp_fn(data)
+        d = data["disp"]
+        new = diagram_with_data(drawn, plots.dispersion_diagram_data(
+            d.k, d.f, d.magnitude, modes=d.modes, wave_speeds=d.guides))
+        if new is None:  # (other curves: plan_map_update declines them)
+            new = self._disp_fn(data)
         line = self._mark_element("dispersion", speed)
         plans = [plan_map_update(plot, new, drawn, self.speed_stream, line) for plot in plots_]
         if any(plan is None for plan in plans):
