@@ -486,18 +486,20 @@ def _in_lockstep(run: _MemoSolver, searches: Sequence[Callable[[Callable[[float]
     memoised speed is answered at once). Each search sees exactly the values it would see alone,
     so it takes the same steps; only the solves are grouped. Why threads: SciPy's scalar
     minimisers call their objective and offer no ask/tell interface; a thread per search keeps
-    them unchanged. At most one thread runs at a time (the others wait on the condition), so
-    ``run`` is never used concurrently. An error in a solve or a search ends every search and is
-    raised here."""
+    them unchanged. ``run`` is solved only while every live search waits on its own event (one
+    wake-up per search and step), so it is never used concurrently. An error in a solve or a
+    search ends every search and is raised here."""
     if len(searches) <= 1:
         for go in searches:
             go(run)
         return
     import threading
 
-    cond = threading.Condition()
+    lock = threading.Lock()
     asked: dict[int, float] = {}
     answers: dict[int, float] = {}
+    wake = [threading.Event() for _ in searches]   # a search's speed is solved (or abort)
+    ready = threading.Event()                      # every live search has asked or ended
     live = set(range(len(searches)))
     failure: list[BaseException] = []
 
@@ -506,13 +508,15 @@ def _in_lockstep(run: _MemoSolver, searches: Sequence[Callable[[Callable[[float]
             speed = float(speed)
             if speed in run.rows:
                 return run.rows[speed][2]
-            with cond:
+            with lock:
                 asked[i] = speed
-                cond.notify_all()
-                cond.wait_for(lambda: i in answers or bool(failure))
-                if failure:
-                    raise _Aborted
-                return answers.pop(i)
+                if len(asked) == len(live):
+                    ready.set()
+            wake[i].wait()
+            wake[i].clear()
+            if failure:
+                raise _Aborted
+            return answers.pop(i)
         return p2p
 
     def worker(i: int) -> None:
@@ -521,34 +525,40 @@ def _in_lockstep(run: _MemoSolver, searches: Sequence[Callable[[Callable[[float]
         except _Aborted:
             pass
         except BaseException as err:  # noqa: BLE001 - raised again in the calling thread
-            with cond:
+            with lock:
                 failure.append(err)
         finally:
-            with cond:
+            with lock:
                 live.discard(i)
-                cond.notify_all()
+                if len(asked) == len(live):
+                    ready.set()
 
     threads = [threading.Thread(target=worker, args=(i,), daemon=True,
                                 name=f"rail_dyn-refine-{i}") for i in range(len(searches))]
     for t in threads:
         t.start()
-    with cond:
+    try:
         while True:
-            cond.wait_for(lambda: bool(failure) or not live or set(asked) == live)
-            if failure or not live:
-                break
-            step = dict(asked)
-            asked.clear()
-            try:  # every live search waits: run is ours
+            ready.wait()
+            ready.clear()
+            with lock:  # every live search waits on its event: run is ours
+                if failure or not live:
+                    break
+                step = dict(asked)
+                asked.clear()
+            try:
                 run.many(np.array(list(step.values())))
             except BaseException as err:  # noqa: BLE001 - raised below, after the threads end
                 failure.append(err)
-                cond.notify_all()
                 break
             for i, speed in step.items():
                 answers[i] = run.rows[speed][2]
-            cond.notify_all()
-    for t in threads:
-        t.join()
+                wake[i].set()
+    finally:
+        if failure:
+            for event in wake:
+                event.set()
+        for t in threads:
+            t.join()
     if failure:
         raise failure[0]
