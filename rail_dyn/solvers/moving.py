@@ -16,6 +16,12 @@ over k gives the profile w(x′) (upward positive in the :class:`~rail_dyn.resul
 the history at a fixed point is u(0, t) = w(−v t). The wavenumber grid and its error are
 described in :mod:`rail_dyn.solvers.grids`.
 
+Many speeds at once (:func:`solve_moving_many`, :func:`simulate_moving_peaks`; what a speed sweep
+uses): the grid rule is applied per speed, but the receptance of all speeds that share a window
+is one (n_speeds × n_k) evaluation (the ray splines of all speeds in one compiled call,
+:class:`rail_dyn.soil.green.RayStrips`), each distinct grid one batched inverse FFT, and the
+peaks the Result's rule on the stacked profiles; every speed's result equals its own solve.
+
 Bad input: speed ≤ 0 or not finite (SolverInputError, field 'speed'); an undamped system (soil
 η = 0 everywhere and every track loss = 0) at or above its critical speed, where the steady state
 is singular (SolverInputError suggesting a loss factor > 0). Warnings (``Result.warnings`` and
