@@ -113,6 +113,28 @@ def _beam_strip_receptance(kx: np.ndarray, omega: np.ndarray, zz: np.ndarray, xx
         out[i] = _div(s11, s00 * s11 + c * c)
 
 
+@njit(cache=True, nogil=True)
+def _beam_winkler_receptance(kx: np.ndarray, omega: np.ndarray, k_w: float, EI: float,
+                             EA: float, mass: float, loss: float, axial: bool,
+                             out: np.ndarray) -> None:
+    """Model 1 on a Winkler bed k_w, per point (m/N per metre): S₀₀ = EI(1 + iα sign ω)k_x⁴ −
+    mω² + k_w, S₁₁ = EA(1 + iα sign ω)k_x² − mω² + k_w, S₀₁ = S₁₀ = 0, H = S₁₁/(S₀₀S₁₁)
+    (``axial``), else H = 1/S₀₀; a zero divisor gives NaN (the callers map it to 0)."""
+    one = complex(1.0, 0.0)
+    for i in range(kx.size):
+        k2 = kx[i] * kx[i]
+        w = omega[i]
+        sgn = 1.0 if w > 0 else (-1.0 if w < 0 else 0.0)
+        f = complex(1.0, loss * sgn)
+        inertia = mass * (w * w)
+        s00 = EI * f * (k2 * k2) - inertia + k_w
+        if not axial:
+            out[i] = _div(one, s00)
+            continue
+        s11 = EA * f * k2 - inertia + k_w
+        out[i] = _div(s11, s00 * s11)
+
+
 # ----------------------------------------------------------------------------- soil helpers
 def _is_winkler(soil: object) -> bool:
     return not hasattr(soil, "zz")
@@ -272,6 +294,8 @@ class EulerBernoulliTrack(_SoilContact):
         """
         if soil is not None and not _is_winkler(soil):
             return self._strip_receptance(kx, omega, soil)
+        if soil is not None:
+            return self._winkler_receptance(kx, omega, _winkler_k(soil))
         S = self.dynamic_stiffness(kx, omega, soil)
         if S.shape[-1] == 1:
             return 1.0 / S[..., 0, 0]
@@ -299,6 +323,23 @@ class EulerBernoulliTrack(_SoilContact):
         _beam_strip_receptance(flat(kx, float), flat(omega, float), zz, xx, xz,
                                float(self.EI), float(self.EA) if axial else 0.0,
                                float(self.mass), float(self.loss), axial, out)
+        return out.reshape(shape)
+
+    def _winkler_receptance(self, kx: ArrayLike, omega: ArrayLike, k_w: float) -> np.ndarray:
+        """:meth:`rail_receptance` on a Winkler bed k_w (N/m²): the closed form of the
+        docstring (S₀₁ = 0: H = S₁₁/(S₀₀S₁₁)) point by point in one compiled loop
+        (:func:`_beam_winkler_receptance`; equal to the :meth:`dynamic_stiffness` stacks to
+        round-off, tests/solvers/test_moving_batch.py). Why by hand: a Winkler bed's lightly
+        damped resonance makes the moving solver's windows long (10⁵–10⁶ points per
+        critical-speed sweep), where the 2×2 NumPy stacks were half of its time."""
+        kx, omega = _bcast(kx, omega)
+        shape = kx.shape
+        axial = self.soil_directions == 2
+        out = np.empty(kx.size, dtype=complex)
+        _beam_winkler_receptance(np.ascontiguousarray(kx, dtype=float).ravel(),
+                                 np.ascontiguousarray(omega, dtype=float).ravel(), float(k_w),
+                                 float(self.EI), float(self.EA) if axial else 0.0,
+                                 float(self.mass), float(self.loss), axial, out)
         return out.reshape(shape)
 
     def dynamic_stiffness(self, kx: ArrayLike, omega: ArrayLike,

@@ -243,3 +243,21 @@ def test_compiled_first_receptance_equals_numpy_solve(ledsgaard, model):
         _first_receptance(singular)
     pivoted = np.array([[[0.0, 1.0], [2.0, 3.0]]], dtype=complex)  # a zero leading entry
     assert _first_receptance(pivoted)[0] == pytest.approx(np.linalg.inv(pivoted[0])[0, 0])
+
+
+@pytest.mark.parametrize("EA", [None, 2e9])
+def test_compiled_winkler_receptance_equals_the_stiffness_stack(EA):
+    """Model 1 on a Winkler bed: the compiled closed form equals the dynamic-stiffness route
+    (1/S₀₀, or S₁₁/det with EA) to round-off, on both signs of k and ω = 0 at k = 0."""
+    beam = rd.EulerBernoulliTrack(EI=1e8, mass=1e4, width=3.0, loss=0.05, EA=EA)
+    soil = rd.WinklerFoundation(5e7)
+    k = np.linspace(-3.0, 3.0, 20001)
+    for v in (20.0, 80.0, 300.0):
+        got = beam.rail_receptance(k, -k * v, soil)
+        S = beam.dynamic_stiffness(k, -k * v, soil)
+        if S.shape[-1] == 1:
+            want = 1.0 / S[..., 0, 0]
+        else:
+            want = S[..., 1, 1] / (S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0])
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=0)
+    assert beam.rail_receptance(np.zeros((2, 3)), np.zeros((2, 3)), soil).shape == (2, 3)
