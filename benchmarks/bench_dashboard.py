@@ -16,12 +16,20 @@ setup script) and drives it with Debian's headless Chromium:
   within 0.5 s of the soil table being ready ("every pane − table ready"; measured from the
   Enter that commits the edit, so it includes the edit's trip to the server: conservative).
 
-Beside each figure: the CPU seconds the server process spent per action (``/proc``) and the
+"Every pane current" is detected in the page at the DOM change of a freshness tag (a
+``MutationObserver``, :data:`JS_WATCH`), on the page's clock from the action; until session 14
+a DOM walk every 50 ms (and every frame for the slider) detected it up to 50 ms late and cost
+the page ~8 ms per walk. ``--root DIR`` serves another checkout's app.py with this detection
+(same-window comparisons; run with ``PYTHONPATH=DIR``).
+
+Beside each figure: the CPU seconds the server process spent per action (``/proc``), its
+session thread's share (the event loop: widget events, publications, messages) and the
 load average, since the machine is shared. A slider move's server split starts before the
 submission: when the slider's ``value`` and release (``value_throttled``) events reached the
 server (negative ms; the status card's ``split_s``), then the worker, the computation, the
 publication on the session thread and every view rendered. Run:
-``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_dashboard.py [--moves 20] [--edits 5]``.
+``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_dashboard.py [--moves 20] [--edits 5]
+[--root DIR]``.
 """
 
 from __future__ import annotations
