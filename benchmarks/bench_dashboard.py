@@ -68,11 +68,8 @@ JS_WAIT = """([old, mode]) => { const out = [];
   const fp = fresh.length ? fresh[0].dataset.fp : null;
   return fresh.length === out.length && out.every(e => e.dataset.fp === fp
                                                    && e.dataset.state === 'current'); }"""
-
-
-JS_WAIT_AT = ("(arg) => { const ok = (" + JS_WAIT + ")(arg); "
-              "return ok ? performance.now() : false; }")
-"""JS_WAIT that returns the page's clock (ms) when every pane is current."""
+"""For ``page.wait_for_function`` (the profiling scripts): the first pane shows other inputs
+than ``old`` (``mode`` 'first'), or every pane shows the same new inputs and is current."""
 
 JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
   const t = {first: null, all: null, via: null};
