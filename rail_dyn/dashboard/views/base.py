@@ -9,7 +9,6 @@ quick first result of a new case (:attr:`~rail_dyn.dashboard.store.CaseResult.pe
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import gc
 import html
@@ -81,19 +80,15 @@ def graph_freeze(doc: Any) -> Iterator[None]:
 @contextlib.contextmanager
 def gc_deferred() -> Iterator[None]:
     """Hold back Python's cyclic garbage collector while the body runs (``gc.disable`` /
-    ``gc.enable``, the documented switch; left alone when someone else disabled it), and
-    switch it back on with the event loop's next callback (``loop.call_soon``; without a
-    running loop: at once).
+    ``gc.enable``, the documented switch; left alone when someone else disabled it).
 
     Why: the served process holds ~0.5 million objects once a page is drawn, and a full
     collection of them pauses the session thread for 0.1–0.3 s (measured with
     ``gc.callbacks`` on the served app: about one in four layer edits, when a publication's
-    allocations — HoloViews elements, Bokeh events — crossed the collector's threshold). The
-    body is a publication, which builds its message; Bokeh writes that message to the
-    websocket after the callback returns (``ServerSession`` awaits its pending writes then),
-    so a collection switched on at the end of the body ran before the write and still delayed
-    the page. From the next callback on, it runs while the page draws the message. Nothing is
-    freed later than one turn of the event loop, and reference counting frees as before."""
+    allocations — HoloViews elements, Bokeh events — crossed the collector's threshold). In
+    the body, a publication and the sending of its message, that pause delayed every pane;
+    after it, the collection runs while the page draws the message. Nothing is freed later
+    than one publication (tens of ms) and reference counting frees as before."""
     if not gc.isenabled():
         yield
         return
@@ -101,12 +96,7 @@ def gc_deferred() -> Iterator[None]:
     try:
         yield
     finally:
-        try:
-            loop = asyncio.get_running_loop()
-        except RuntimeError:  # not served (no event loop): nothing is written after the body
-            gc.enable()
-        else:
-            loop.call_soon(gc.enable)
+        gc.enable()
 
 
 def session_dispatcher() -> Callable[[Callable[[], None]], None]:
