@@ -10,7 +10,6 @@ quick first result of a new case (:attr:`~rail_dyn.dashboard.store.CaseResult.pe
 from __future__ import annotations
 
 import contextlib
-import gc
 import html
 import logging
 import threading
@@ -75,28 +74,6 @@ def graph_freeze(doc: Any) -> Iterator[None]:
         models._freeze_count -= 1
         if models._freeze_count == 0 and (changed or list(doc.roots) != roots):
             models.recompute()
-
-
-@contextlib.contextmanager
-def gc_deferred() -> Iterator[None]:
-    """Hold back Python's cyclic garbage collector while the body runs (``gc.disable`` /
-    ``gc.enable``, the documented switch; left alone when someone else disabled it).
-
-    Why: the served process holds ~0.5 million objects once a page is drawn, and a full
-    collection of them pauses the session thread for 0.1–0.3 s (measured with
-    ``gc.callbacks`` on the served app: about one in four layer edits, when a publication's
-    allocations — HoloViews elements, Bokeh events — crossed the collector's threshold). In
-    the body, a publication and the sending of its message, that pause delayed every pane;
-    after it, the collection runs while the page draws the message. Nothing is freed later
-    than one publication (tens of ms) and reference counting frees as before."""
-    if not gc.isenabled():
-        yield
-        return
-    gc.disable()
-    try:
-        yield
-    finally:
-        gc.enable()
 
 
 def session_dispatcher() -> Callable[[Callable[[], None]], None]:
