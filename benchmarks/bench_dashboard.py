@@ -17,7 +17,8 @@ setup script) and drives it with Debian's headless Chromium:
   Enter that commits the edit, so it includes the edit's trip to the server: conservative).
 
 "Every pane current" is detected in the page at the DOM change of a freshness tag (a
-``MutationObserver``, :data:`JS_WATCH`), on the page's clock from the action; until session 14
+``MutationObserver``, :data:`JS_WATCH`) and counted to the paint of the next animation frame
+(BokehJS paints the plots there), on the page's clock from the action; until session 14
 a DOM walk every 50 ms (and every frame for the slider) detected it up to 50 ms late and cost
 the page ~8 ms per walk. ``--root DIR`` serves another checkout's app.py with this detection
 (same-window comparisons; run with ``PYTHONPATH=DIR``).
@@ -72,7 +73,7 @@ JS_WAIT = """([old, mode]) => { const out = [];
 than ``old`` (``mode`` 'first'), or every pane shows the same new inputs and is current."""
 
 JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
-  const t = {first: null, all: null, via: null};
+  const t = {first: null, tags: null, all: null, via: null};
   const observers = [], seen = new Set();
   const observe = (root) => { if (seen.has(root)) return; seen.add(root);
     const o = new MutationObserver(onMutations);
@@ -85,14 +86,18 @@ JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
     walk(document); return out; };
   let timer = null;
   const check = (via) => { const now = performance.now(); const out = tags();
-    if (out.length === 0 || t.all !== null) return;
+    if (out.length === 0 || t.tags !== null) return;
     const fresh = out.filter(e => e.dataset.fp !== old && e.dataset.fp !== '');
     if (fresh.length && t.first === null) t.first = now;
     const fp = fresh.length ? fresh[0].dataset.fp : null;
     if (fresh.length === out.length && out.every(e => e.dataset.fp === fp
                                                  && e.dataset.state === 'current')) {
-      t.all = now; t.via = via; observers.forEach(o => o.disconnect());
-      clearInterval(timer); resolve(t); } };
+      t.tags = now; t.via = via; observers.forEach(o => o.disconnect());
+      clearInterval(timer);
+      // the tags change as BokehJS applies the message; its plots paint in the next
+      // animation frame: the wait ends after that frame is painted (rAF, then a task)
+      requestAnimationFrame(() => setTimeout(() => { t.all = performance.now(); resolve(t); },
+                                             0)); } };
   const touchesTag = (el) => el && el.nodeType === 1 && (el.classList.contains('rd-fp')
       || el.querySelector('.rd-fp') !== null);
   function onMutations(records) {  // only a change of a freshness tag can end the wait
@@ -106,8 +111,12 @@ other inputs than ``old`` and every pane is current (JS_WAIT's two conditions), 
 DOM change of a freshness tag (a ``MutationObserver`` on the document and every shadow root)
 instead of a DOM walk every 50 ms: the same event, without the poll's granularity (up to 50 ms
 late) and its cost on the page's main thread (~8 ms per walk, measured). ``await`` it with
-``JS_WATCH_RESULT``: ``{first, all, via}`` (``via``: 'mutation', or 'start'/'poll' when the
-state was found by a check at the watch's start or by the 500 ms fallback poll)."""
+``JS_WATCH_RESULT``: ``{first, tags, all, via}``: ``tags`` when every tag said current (BokehJS
+changes them as it applies the message), ``all`` once the next animation frame — in which
+BokehJS paints the plots of that message — has been painted (a task queued from
+``requestAnimationFrame``): the figures count to ``all``, the pixels on screen, not to the tags
+(``via``: 'mutation', or 'start'/'poll' when the state was found by a check at the watch's
+start or by the 500 ms fallback poll)."""
 
 JS_WATCH_RESULT = "() => window.__rd_watch"
 
@@ -232,6 +241,7 @@ def main() -> None:
                           "computed", "publication_start", "served")
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
+            paint_gap: list[float] = []  # every tag current → that frame painted (s)
             vias: list[str] = []
             for i in range(args.moves):
                 old = status(page)["inputs"]
@@ -245,6 +255,7 @@ def main() -> None:
                 watch = page.evaluate(JS_WATCH_RESULT)
                 vias.append(watch["via"])
                 t_done = float(watch["all"])
+                paint_gap.append((t_done - float(watch["tags"])) / 1e3)
                 slider_s.append((t_done - t_page) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 n_msgs.append(len(msgs))
@@ -265,6 +276,7 @@ def main() -> None:
             computed_s, served_s = [], []
             edit_main: list[float] = []  # session thread CPU-s per edit
             edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
+            edit_paint_gap: list[float] = []
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
@@ -276,6 +288,7 @@ def main() -> None:
                 watch = page.evaluate(JS_WATCH_RESULT)
                 vias.append(watch["via"])
                 t_done = float(watch["all"])
+                edit_paint_gap.append((t_done - float(watch["tags"])) / 1e3)
                 t_enter = float(page.evaluate("() => window.__rd_enter"))
                 first_s.append((float(watch["first"]) - t_enter) / 1e3)
                 every_s.append((t_done - t_enter) / 1e3)
@@ -337,7 +350,9 @@ def main() -> None:
                   f"frames per edit "
                   f"{statistics.median(edit_msgs) if edit_msgs else math.nan:.0f}")
             print(f"  detection (JS_WATCH): {vias.count('mutation')} of {len(vias)} actions at "
-                  f"the DOM change of a tag; others: {sorted(set(vias) - {'mutation'})}")
+                  f"the DOM change of a tag; others: {sorted(set(vias) - {'mutation'})}; every "
+                  f"tag current → that frame painted: moves {stats(paint_gap, 'ms', 1e3, 0)}, "
+                  f"edits {stats(edit_paint_gap, 'ms', 1e3, 0)}")
             browser.close()
     finally:
         srv.stop()
