@@ -242,6 +242,7 @@ def main() -> None:
             slider_split: dict[str, list[float]] = {k: [] for k in split_keys}
             last_msg, after_msg, n_msgs = [], [], []
             paint_gap: list[float] = []  # every tag current → that frame painted (s)
+            slider_tags: list[float] = []  # key press → every tag current (s), before the paint
             vias: list[str] = []
             for i in range(args.moves):
                 old = status(page)["inputs"]
@@ -257,6 +258,7 @@ def main() -> None:
                 t_done = float(watch["all"])
                 paint_gap.append((t_done - float(watch["tags"])) / 1e3)
                 slider_s.append((t_done - t_page) / 1e3)
+                slider_tags.append((float(watch["tags"]) - t_page) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
                 n_msgs.append(len(msgs))
                 if msgs:
@@ -277,6 +279,7 @@ def main() -> None:
             edit_main: list[float] = []  # session thread CPU-s per edit
             edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
             edit_paint_gap: list[float] = []
+            every_tags: list[float] = []  # Enter → every tag current (s), before the paint
             for i in range(args.edits):
                 old = status(page)["inputs"]
                 c = cpu_seconds(pid)
@@ -290,6 +293,7 @@ def main() -> None:
                 t_done = float(watch["all"])
                 edit_paint_gap.append((t_done - float(watch["tags"])) / 1e3)
                 t_enter = float(page.evaluate("() => window.__rd_enter"))
+                every_tags.append((float(watch["tags"]) - t_enter) / 1e3)
                 first_s.append((float(watch["first"]) - t_enter) / 1e3)
                 every_s.append((t_done - t_enter) / 1e3)
                 msgs = [m for m in page.evaluate("() => window.__rd_msgs") if m <= t_done]
@@ -311,7 +315,7 @@ def main() -> None:
             gaps = [e - r for e, r in zip(every_s, table_s, strict=True)]
             print(f"\nissue 9 figures ({len(slider_s)} slider moves, {len(every_s)} layer edits; "
                   f"load {min(loads):.1f}–{max(loads):.1f} during the runs)")
-            print(f"slider → every pane:      {stats(slider_s, 'ms', 1e3, 0)}   "
+            print(f"slider → every pane painted: {stats(slider_s, 'ms', 1e3, 0)}   "
                   f"(target p95 ≤ 150 ms); server {statistics.median(slider_cpu):.2f} CPU-s "
                   "per move")
             print(f"  of which on the server (submission → every view rendered): "
@@ -327,9 +331,13 @@ def main() -> None:
                   f"{statistics.median(n_msgs) if n_msgs else math.nan:.0f}")
             print(f"layer edit → soil table ready (server): {stats(table_s)}")
             print(f"layer edit → first pane:  {stats(first_s)}")
-            print(f"layer edit → every pane:  {stats(every_s)}; server "
+            print(f"layer edit → every pane painted:  {stats(every_s)}; server "
                   f"{statistics.median(edit_cpu) if edit_cpu else math.nan:.1f} CPU-s per edit")
             print(f"  every pane − soil table ready: {stats(gaps)}   (target ≤ 0.5 s)")
+            tag_gaps = [e - r for e, r in zip(every_tags, table_s, strict=True)]
+            print(f"  counted to the tags' DOM change instead of the paint (the event of the "
+                  f"figures before session 14): every pane − soil table ready "
+                  f"{stats(tag_gaps)}; slider → every pane {stats(slider_tags, 'ms', 1e3, 0)}")
             print(f"  server CPU per edit: whole process {stats(edit_cpu, 'CPU-s')}; of it the "
                   f"session thread (event loop: the table's edit event, the marks, the "
                   f"publication, the messages) {stats(edit_main, 'CPU-s', digits=3)}; per "
