@@ -295,7 +295,8 @@ def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) 
     # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
     # legend entry) to a live map at each new speed
     return hv.Curve(speed_line_data(speed, k_range, f_max), K, F, label="train speed").opts(
-        color="crimson", line_width=2, line_dash="dashed")  # seen on the map and in the legend
+        color="crimson", line_width=2, line_dash="dashed",  # seen on the map and in the legend
+        hooks=[_on_overlay_level])
 
 
 def speed_marker_at(speed: float | None) -> float:
@@ -304,9 +305,21 @@ def speed_marker_at(speed: float | None) -> float:
 
 
 def speed_marker(speed: float | None) -> hv.VLine:
-    """A dashed vertical line at the current speed (m/s → km/h) for the versus-speed plots."""
+    """A dashed vertical line at the current speed (m/s → km/h) for the versus-speed plots,
+    on Bokeh's overlay level (see :func:`_on_overlay_level`)."""
     return hv.VLine(speed_marker_at(speed)).opts(color="black", line_dash="dashed",
-                                                 line_width=1)
+                                                 line_width=1, level="overlay")
+
+
+def _on_overlay_level(plot: Any, element: Any) -> None:
+    """Bokeh hook: draw the element's renderer on the plot's overlay level. BokehJS repaints
+    only the overlay layer of a plot when nothing else in it changed, so a speed mark that
+    moves on a plot whose curves stay (the DAF, peaks and dispersion plots on a slider move)
+    does not repaint the whole plot. (HoloViews offers ``level`` as an option of annotations
+    such as VLine, not of a Curve.)"""
+    renderer = plot.handles.get("glyph_renderer")
+    if renderer is not None:
+        renderer.level = "overlay"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -223,3 +223,22 @@ def test_measured_traces_in_train_frame_with_computed_overlay():
     assert _visible_legend(fig) == ["measured 70 km/h", "measured 185 km/h",
                                     "computed 185 km/h", "site A"]
     assert lines  # renderers exist
+
+
+def test_speed_marks_are_drawn_on_the_overlay_level():
+    """The speed marks (the versus-speed plots' VLine, the dispersion map's train-speed line)
+    render on Bokeh's overlay level: BokehJS then repaints only a plot's overlay layer when a
+    mark moves and its curves stay (a slider move). The curves stay on the primary levels."""
+    from rail_dyn.plots import speed_line, speed_marker
+
+    marked = hv.Curve(([50.0, 100.0], [1.0, 2.0])) * speed_marker(25.0)
+    fig = hv.render(marked, backend="bokeh")
+    spans = [r for r in fig.center + fig.renderers if type(r).__name__ == "Span"]
+    assert [s.level for s in spans] == ["overlay"]
+    assert {r.level for r in fig.renderers if type(r).__name__ == "GlyphRenderer"} == {"glyph"}
+
+    line = hv.Curve(([0.1, 1.0], [1.0, 2.0]), label="curve") * speed_line(40.0, (0.1, 1.0), 20.0)
+    fig = hv.render(line, backend="bokeh")
+    levels = {r.name if r.name else i: r.level for i, r in enumerate(fig.renderers)
+              if type(r).__name__ == "GlyphRenderer"}
+    assert sorted(levels.values()) == ["glyph", "overlay"]
