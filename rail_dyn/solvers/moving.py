@@ -493,14 +493,6 @@ def _receptance_rows(rec: Any, k: np.ndarray, speeds: np.ndarray) -> np.ndarray:
     return np.stack([np.asarray(rec(k, float(v)), dtype=complex) for v in speeds])
 
 
-def _resolve_grid(rec: Any, speed: float, train_length: float, *,
-                  n_k: int | None = None, window: float | None = None,
-                  dx: float | None = None) -> tuple[MovingGrid, np.ndarray, float, list[str]]:
-    """Apply the grid rule of :mod:`rail_dyn.solvers.grids` (or the user's overrides) to one
-    speed: :func:`_resolve_grids` of ``[speed]``."""
-    return _resolve_grids(rec, [speed], train_length, n_k=n_k, window=window, dx=dx)[0]
-
-
 def _check_grid_overrides(train_length: float, n_k: Any, window: Any,
                           dx: Any) -> tuple[int | None, float | None, float | None]:
     if window is not None:
