@@ -24,7 +24,7 @@ import panel as pn
 import param
 from panel.io.state import set_curdoc
 
-from . import compute
+from . import bokeh_fixes, compute
 from .state import DashboardState
 from .store import DataStore
 from .views.animation import AnimationView
@@ -184,6 +184,7 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
             store.submit(store.state.inputs)
 
     pn.state.onload(start)
+    bokeh_fixes.install(pn.state.curdoc)
     template = pn.template.BootstrapTemplate(
         title="rail_dyn — track deflection at critical speed",
         logo=str(LOGO) if LOGO.exists() else None,

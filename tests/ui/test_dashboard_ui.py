@@ -247,3 +247,42 @@ def test_memory_returns_after_20_sessions(browser, server):
     print(f"\nserver RSS: {base:.0f} MB before, {end:.0f} MB after 20 sessions "
           f"(+{end - base:.0f} MB)")
     assert end - base < 100.0
+
+
+JS_PLOT_GEOMETRY = """(titleStart) => {
+  const seen = new Set(); let plot = null;
+  const visit = (v) => { if (!v || seen.has(v) || plot) return; seen.add(v);
+    if (typeof v._actual_paint === 'function' && v.model.title
+        && String(v.model.title.text).startsWith(titleStart)) { plot = v; return; }
+    for (const c of (v.child_views || [])) visit(c);
+    if (v._child_views) for (const c of v._child_views.values()) visit(c); };
+  for (const r of Object.values(Bokeh.index)) visit(r);
+  if (plot === null) return null;
+  const sheets = [];  // every renderer's position sheet: its width against its box's width
+  for (const rv of plot.renderer_views.values()) {
+    if (!rv.position || !rv.bbox || !rv.bbox.is_valid) continue;
+    const m = /width:\\s*([\\d.]+)px/.exec(rv.position.css);
+    if (m) sheets.push([Number(m[1]), rv.bbox.width]);
+  }
+  return {width: plot.bbox.width, sheets: sheets};
+}"""
+
+
+def test_stylesheet_guard_is_installed_and_plots_follow_a_resize(page, server):
+    """rail_dyn.dashboard.bokeh_fixes: BokehJS no longer rewrites a renderer's unchanged
+    position sheet at every paint; a changed box is still written (each renderer's sheet
+    holds its box's width after the window narrows)."""
+    open_app(page, server)
+    assert page.evaluate("() => window.__rd_same_stylesheet_guard") is True
+    before = page.evaluate(JS_PLOT_GEOMETRY, "Deflection")
+    assert before is not None and len(before["sheets"]) >= 4
+    assert all(css == pytest.approx(box) for css, box in before["sheets"])
+    page.set_viewport_size({"width": 1100, "height": 1000})
+    page.wait_for_function(f"""() => {{ const g = ({JS_PLOT_GEOMETRY})('Deflection');
+        return g !== null && g.width < {before['width']} - 50; }}""", timeout=30_000)
+    page.wait_for_timeout(500)
+    after = page.evaluate(JS_PLOT_GEOMETRY, "Deflection")
+    assert after["width"] < before["width"] - 50
+    assert all(css == pytest.approx(box) for css, box in after["sheets"])
+    # the sheets of the renderers that span the plot's width moved with it
+    assert max(c for c, _ in after["sheets"]) < max(c for c, _ in before["sheets"]) - 50
