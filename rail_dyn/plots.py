@@ -59,9 +59,14 @@ LEDSGAARD_TRACE_FILES = {70.0: "MadshusKaynia2000_digitised_70kmh.csv",
 LEGEND = dict(legend_position="right")
 """Legends outside the frame, on the right: they never cover a curve's peak (issue 9)."""
 AXLE_MARK = dict(marker="dash", angle=90,  # degrees (HoloViews converts)
-                  size=10, line_width=1.5, color="black")
-"""Axles as thin vertical ticks: X2000 axles 2.9 m apart stay separate marks on a 300 m axis,
-where filled triangles merged into one black bar."""
+                  size=9, line_width=1, color="#8c8c8c", alpha=0.8)
+"""Axles as thin grey vertical ticks, drawn beneath the deflection curve
+(:func:`_on_underlay_level`).
+X2000 axles 2.9 m apart stay separate marks on a 300 m axis; on the Live tab's ~1,300 m
+train-frame axis (2–3 m per pixel) the axles of a bogie necessarily share a pixel, and black
+ticks on the zero line drawn over the curve merged into a black bar that hid the deflection
+under the train (issue 9): grey beneath the curve, they read as the train's extent and the
+curve stays visible over them."""
 
 
 def _mm(u: ArrayLike) -> np.ndarray:
@@ -138,7 +143,7 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
                              ("displacement", U_SNAP.name, "0.00", "mm")))
     ax = np.asarray([] if axles is None else axles, dtype=float)
     marks = hv.Scatter((_f32(ax), np.zeros(ax.size, np.float32)), xd, U_SNAP,
-                       label="axles").opts(**AXLE_MARK)
+                       label="axles").opts(**AXLE_MARK, hooks=[_on_underlay_level])
     return titled((curve * marks).opts(show_legend=False), title)
 
 
@@ -309,6 +314,15 @@ def speed_marker(speed: float | None) -> hv.VLine:
     on Bokeh's overlay level (see :func:`_on_overlay_level`)."""
     return hv.VLine(speed_marker_at(speed)).opts(color="black", line_dash="dashed",
                                                  line_width=1, level="overlay")
+
+
+def _on_underlay_level(plot: Any, element: Any) -> None:
+    """Bokeh hook: draw the element's renderer on the plot's underlay level, beneath the
+    glyphs (the axle ticks under the deflection curve). (HoloViews offers ``level`` as an
+    option of annotations such as VLine, not of a Scatter.)"""
+    renderer = plot.handles.get("glyph_renderer")
+    if renderer is not None:
+        renderer.level = "underlay"
 
 
 def _on_overlay_level(plot: Any, element: Any) -> None:

@@ -31,6 +31,10 @@ def test_snapshot_converts_to_mm_and_marks_axles():
     assert marks.glyph.marker == "dash"
     assert marks.glyph.angle == pytest.approx(np.pi / 2)
     assert marks.glyph.line_width <= 2
+    # grey ticks beneath the curve: on the Live tab's ~1,300 m axis a bogie's axles share a
+    # pixel, and black ticks drawn over the curve hid the deflection under the train
+    assert marks.level == "underlay" and line.level == "glyph"
+    assert marks.glyph.line_color != "black" and marks.glyph.line_alpha < 1
     assert fig.xaxis.axis_label == "Distance from the leading axle (m)"
     assert fig.yaxis.axis_label == "Displacement (up +) (mm)"
 
