@@ -33,6 +33,17 @@ DISPLAY = {"displacement": (1e3, "mm", "Vertical displacement (up +)"),
            "acceleration": (1.0, "m/s²", "Vertical acceleration (up +)")}
 MACH_COLORS = {"R": "#2ca02c", "S": "#ff7f0e", "P": "#9467bd"}
 FIELD_CMAP = "RdBu_r"
+LEGEND_SPACING = 12
+"""px between legend entries in a row (Bokeh's 3 px ran the axles' marker into the next line)."""
+LEGEND_BELOW = dict(legend_position="bottom", legend_opts={"spacing": LEGEND_SPACING, "margin": 0})
+"""Legends below the frame, entries in a row (HoloViews lays a "bottom" legend out
+horizontally): inside the frame they covered the field's wave train, the receivers' velocity
+coda and the PPV curves (issue 9); on the right they would narrow the half-width receiver plots
+by a legend's width and sit beside the field's colour bar. No margin: with Bokeh's default the
+legend sat nearer the plot below than its own axis label."""
+RECEIVER_LEGEND_COLUMNS = 5
+"""Receiver entries per legend row: the default five distances fit one row of a half-width
+plot (about 400 px); more distances wrap to further rows instead of being cut off."""
 
 
 def value_dimension(quantity: str, name: str = "ground") -> hv.Dimension:
@@ -89,7 +100,7 @@ def field_image(response: GroundResponse, soil: object | None = None) -> hv.Over
                      .opts(color=MACH_COLORS[label], line_dash="dashed", line_width=1.5))
     title = (f"Ground surface, {response.quantity} at {ms_to_kmh(response.speed):.0f} km/h "
              f"(train moving →)")
-    return hv.Overlay([img, marks, *lines]).opts(title=title, legend_position="bottom_left")
+    return hv.Overlay([img, marks, *lines]).opts(title=title, **LEGEND_BELOW)
 
 
 def receiver_histories(histories: Sequence[ReceiverHistory]) -> hv.Overlay:
@@ -104,8 +115,11 @@ def receiver_histories(histories: Sequence[ReceiverHistory]) -> hv.Overlay:
                                label=f"y = {h.y:g} m"))
     if not curves:
         curves = [hv.Curve(([], []), T_REC, vd)]
-    return hv.Overlay(curves).opts(title=f"Receivers: vertical {quantity}",
-                                   legend_position="top_right")
+    # Bokeh's ncols (a Legend property, through HoloViews' legend_opts) wraps the row; HoloViews'
+    # own legend_cols would turn the legend vertical and fill it column by column
+    legend = dict(LEGEND_BELOW, legend_opts={**LEGEND_BELOW["legend_opts"],
+                                             "ncols": RECEIVER_LEGEND_COLUMNS})
+    return hv.Overlay(curves).opts(title=f"Receivers: vertical {quantity}", **legend)
 
 
 def ppv_vs_distance(table: pd.DataFrame) -> hv.Overlay:
@@ -120,8 +134,7 @@ def ppv_vs_distance(table: pd.DataFrame) -> hv.Overlay:
               line_dash="dashed"),
           hv.Scatter((d, rms), DIST, V_PEAK, label="max 1 s running RMS").opts(
               marker="square", size=6)]
-    return hv.Overlay(el).opts(title="Vibration versus distance", logy=True,
-                               legend_position="top_right")
+    return hv.Overlay(el).opts(title="Vibration versus distance", logy=True, **LEGEND_BELOW)
 
 
 def band_levels(spectra: pd.DataFrame) -> hv.Overlay:
@@ -135,8 +148,8 @@ def band_levels(spectra: pd.DataFrame) -> hv.Overlay:
     if not curves:
         curves = [hv.Curve(([], []), BAND, LEVEL)]
     return hv.Overlay(curves).opts(title="One-third-octave band levels of velocity", logx=True,
-                                   legend_position="bottom_left")
+                                   **LEGEND_BELOW)
 
 
-__all__ = ["FIELD_CMAP", "band_levels", "field_image", "ppv_vs_distance", "receiver_histories",
-           "value_dimension"]
+__all__ = ["FIELD_CMAP", "LEGEND_BELOW", "RECEIVER_LEGEND_COLUMNS", "band_levels", "field_image",
+           "ppv_vs_distance", "receiver_histories", "value_dimension"]

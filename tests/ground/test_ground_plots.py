@@ -92,3 +92,44 @@ def test_plots_render_with_bokeh_and_physics_imports_no_plotting_library():
             "assert not bad, bad")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def _legends(fig) -> dict[str, list]:
+    """The figure's legends that list something, by Bokeh side panel."""
+    from bokeh.models import Legend
+
+    return {side: [m for m in getattr(fig, side) if isinstance(m, Legend) and m.items]
+            for side in ("center", "above", "below", "left", "right")}
+
+
+def _labels(legend) -> list[str]:
+    return [item.label.value for item in legend.items]
+
+
+def test_every_ground_legend_sits_below_the_frame_not_over_the_data():
+    """Issue 9: the field's legend covered the wave train, the receivers' legend the velocity
+    coda, the PPV legend the curves. Rendered with Bokeh, each legend is in the panel below the
+    frame (none in ``center``, the data area), in rows, its entries all listed."""
+    lay = CLAY.layers[0]
+    g = _g(0.5 * (lay.cs + lay.cp), quantity="velocity")  # Mach lines of R and S
+    distances = [0.0, 2.5, 5.0, 10.0, 20.0, 40.0, 80.0]
+    table = receiver_table(g, distances)
+    plots = {
+        "field": (gp.field_image(g, CLAY), ["axles", "R", "S"]),
+        "histories": (gp.receiver_histories([g.history(d) for d in distances]),
+                      [f"y = {d:g} m" for d in distances]),
+        "ppv": (gp.ppv_vs_distance(table), ["PPV", "max 1 s running RMS"]),
+        "bands": (gp.band_levels(receiver_spectra(g, [10.0, 30.0])), ["y = 10 m", "y = 30 m"]),
+    }
+    for name, (overlay, want) in plots.items():
+        legends = _legends(hv.render(overlay, backend="bokeh"))
+        assert not legends["center"], f"{name}: a legend inside the frame covers the data"
+        assert [side for side, found in legends.items() if found] == ["below"], name
+        (legend,) = legends["below"]
+        labels = _labels(legend)
+        assert [lab[:len(w)] for lab, w in zip(labels, want, strict=True)] == want, name
+        assert legend.orientation == "horizontal" and legend.margin == 0, name
+        assert legend.spacing == gp.LEGEND_SPACING, name
+    # seven receivers: wrapped into rows of five rather than one row cut off at the plot's edge
+    (legend,) = _legends(hv.render(plots["histories"][0], backend="bokeh"))["below"]
+    assert legend.ncols == gp.RECEIVER_LEGEND_COLUMNS == 5

@@ -39,7 +39,11 @@ log = logging.getLogger("rail_dyn.dashboard")
 DEFAULT_DISTANCES = "0,5,10,20,40"
 FIELD_NX, FIELD_NY = 256, 64
 AHEAD, BEHIND = 50.0, 150.0
-PLOT_OPTS = dict(responsive=True, height=300, show_grid=True, framewise=True)
+LEGEND_ROW = 40
+"""px of plot height for the legend row below each frame (rail_dyn.ground.plots.LEGEND_BELOW):
+the frames keep the heights they had with the legend inside them."""
+PLOT_OPTS = dict(responsive=True, height=300 + LEGEND_ROW, show_grid=True, framewise=True)
+FIELD_HEIGHT = 380 + LEGEND_ROW
 WINKLER_TEXT = ("**No ground field on a Winkler bed.** Independent springs carry no waves to "
                 "the ground beside the track; choose a layered soil to see the surface field.")
 
@@ -48,7 +52,8 @@ def ground_opts() -> tuple:
     """Plot options of the tab (axis ranges follow each new frame)."""
     # the colour bar on every frame: a plot gets one only if its first frame (the empty
     # placeholder) has one, and the field's colour scale is unreadable without it
-    return (hv.opts.Image(responsive=True, height=380, framewise=True, colorbar=True),
+    return (hv.opts.Image(responsive=True, height=FIELD_HEIGHT, framewise=True,
+                          colorbar=True),
             hv.opts.Curve(**PLOT_OPTS), hv.opts.Scatter(framewise=True),
             hv.opts.Path(framewise=True), hv.opts.Overlay(framewise=True))
 
