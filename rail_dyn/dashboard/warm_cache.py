@@ -3,8 +3,12 @@ soil kernel and fill the shared cache for the default site before the server acc
 
 No Panel object is created here. ``--warm`` would run app.py outside a session, after which
 Panel served its stylesheets from the CDN (a failed request on a closed network).
+
+Then the heap of the start-up (the libraries, the compiled kernels, the warmed cache) is moved
+out of the garbage collector's full passes (:func:`rail_dyn.dashboard.app.freeze_startup_heap`).
 """
 
-from rail_dyn.dashboard.app import warm
+from rail_dyn.dashboard.app import freeze_startup_heap, warm
 
 warm()
+freeze_startup_heap()
