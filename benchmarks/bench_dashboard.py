@@ -216,6 +216,9 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=None,
                     help="serve the app.py of another checkout (same-window comparisons with "
                          "this benchmark's detection; run with PYTHONPATH set to it too)")
+    ap.add_argument("--rows", type=Path, default=None,
+                    help="also write every slider move's figures (ms) to this CSV: the tail "
+                         "of the distribution, move by move")
     args = ap.parse_args()
     print("load:", os.getloadavg(), "cores:", os.cpu_count())
     root = (args.root or ROOT).resolve()
@@ -312,6 +315,17 @@ def main() -> None:
                 served_s.append(s["served_s"] or float("nan"))
                 crit_s.append(s["products_s"].get("critical", float("nan")))
                 map_s.append(s["products_s"].get("dispersion", float("nan")))
+            if args.rows is not None:
+                with open(args.rows, "w") as fh:
+                    fh.write("painted,tags,last_frame,frames,server,slider_value,release,"
+                             "served,session_cpu\n")
+                    for i in range(len(slider_s)):
+                        vals = [slider_s[i], slider_tags[i],
+                                last_msg[i] if i < len(last_msg) else float("nan"),
+                                n_msgs[i] / 1e3, slider_srv[i], slider_split["slider_value"][i],
+                                slider_split["slider_release"][i], slider_split["served"][i],
+                                slider_main[i]]
+                        fh.write(",".join(f"{1e3 * v:.1f}" for v in vals) + "\n")
             gaps = [e - r for e, r in zip(every_s, table_s, strict=True)]
             print(f"\nissue 9 figures ({len(slider_s)} slider moves, {len(every_s)} layer edits; "
                   f"load {min(loads):.1f}–{max(loads):.1f} during the runs)")
