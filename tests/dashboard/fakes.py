@@ -3,6 +3,19 @@ they keep what they are given until the test runs it, so a test decides the orde
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
+
+def wait(cond: Callable[[], bool], timeout: float = 600.0, poll: float = 0.02) -> None:
+    """Poll ``cond`` until it holds; TimeoutError after ``timeout`` s (a bound for a hung
+    computation, not a figure: the store's worker threads run at the machine's pace)."""
+    t_end = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > t_end:
+            raise TimeoutError
+        time.sleep(poll)
+
 
 class Later:
     """A ``defer`` that keeps the functions until :meth:`run` (the next tick, or the deferred

@@ -3,22 +3,14 @@
 from __future__ import annotations
 
 import re
-import time
 
 import pandas as pd
 import pytest
+from fakes import wait
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import DataStore
 from rail_dyn.dashboard.views.exports import ExportsCard
-
-
-def wait(cond, timeout=180.0):
-    t_end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.02)
 
 
 @pytest.fixture(scope="module")

@@ -5,13 +5,12 @@ the frame (Bokeh's ``center``), and lists every drawn entry."""
 
 from __future__ import annotations
 
-import time
-
 import holoviews as hv
 import panel as pn
 import pytest
 from bokeh.document import Document
 from bokeh.models import Legend
+from fakes import wait
 
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import DataStore
@@ -20,14 +19,6 @@ from rail_dyn.dashboard.views.ground import GroundView
 from rail_dyn.ground import plots as gplots
 
 hv.extension("bokeh")
-
-
-def wait(cond, timeout=600.0):
-    t_end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.05)
 
 
 @pytest.fixture(autouse=True)

@@ -180,7 +180,6 @@ def test_a_diagram_with_other_curves_is_declined():
     assert diagram_with_data(drawn, plots.dispersion_diagram_data(**renamed)) is None
 
 
-
 def test_an_in_place_sweep_update_does_not_resend_a_nan_mark():
     """The DAF and peaks overlays carry a VLine at NaN (the live speed marks are other layers).
     Bokeh compares NaN != NaN, so setting NaN again sent a property change on every layer

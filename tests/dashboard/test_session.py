@@ -17,6 +17,7 @@ import pandas as pd
 import panel as pn
 import pytest
 from bokeh.models import ColumnDataSource
+from fakes import wait
 
 from rail_dyn import scenario
 from rail_dyn.dashboard.app import TABS, create_app
@@ -29,14 +30,6 @@ from rail_dyn.dashboard.views.base import StoreView
 def _reset_panel():
     yield
     pn.state.reset()
-
-
-def wait(cond, timeout=60.0):
-    t_end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.02)
 
 
 def settle(app):

@@ -9,19 +9,12 @@ import time
 
 import numpy as np
 import pytest
+from fakes import wait
 
 import rail_dyn as rd
 from rail_dyn.dashboard import compute
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation, DataStore, Inputs
-
-
-def wait(cond, timeout=120.0):
-    t_end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.01)
 
 
 def winkler_state(k=5e7, speed_kmh=150.0) -> DashboardState:

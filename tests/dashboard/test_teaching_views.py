@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import time
-
 import holoviews as hv
 import numpy as np
 import pytest
+from fakes import wait
 
 from rail_dyn.dashboard.lessons import LESSONS
 from rail_dyn.dashboard.state import DashboardState
@@ -17,14 +16,6 @@ from rail_dyn.dashboard.views.measurements import MeasurementsView
 from rail_dyn.dashboard.views.teaching import TeachingLiveView
 
 hv.extension("bokeh")
-
-
-def wait(cond, timeout=180.0):
-    t_end = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.02)
 
 
 def settled(store):
