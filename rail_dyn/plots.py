@@ -136,15 +136,27 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
     Returns Overlay[Curve, Scatter] (displacement in mm).
     """
     xd = X_PRIME if moving_frame else X
-    xs, us = decimate(x, u)
-    curve = hv.Curve((_f32(xs), _f32(_mm(us))), xd, U_SNAP, label="deflection").opts(
+    line, ticks = deflection_snapshot_data(x, u, axles)
+    curve = hv.Curve(line, xd, U_SNAP, label="deflection").opts(
         color=SNAPSHOT_COLOR, line_width=2,
         hover_tooltips=_tips(("distance", xd.name, "0.0", "m"),
                              ("displacement", U_SNAP.name, "0.00", "mm")))
-    ax = np.asarray([] if axles is None else axles, dtype=float)
-    marks = hv.Scatter((_f32(ax), np.zeros(ax.size, np.float32)), xd, U_SNAP,
-                       label="axles").opts(**AXLE_MARK, hooks=[_on_underlay_level])
+    marks = hv.Scatter(ticks, xd, U_SNAP, label="axles").opts(**AXLE_MARK,
+                                                               hooks=[_on_underlay_level])
     return titled((curve * marks).opts(show_legend=False), title)
+
+
+def deflection_snapshot_data(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = None
+                             ) -> list[tuple]:
+    """The data of :func:`deflection_snapshot`, layer by layer: the curve's (x m, u mm) and the
+    axle ticks' (x m, 0), float32, the curve decimated to screen resolution.
+
+    Why apart from the elements: a drawn snapshot takes a new speed's numbers from this alone
+    (the dashboard clones the drawn elements, ``views.inplace.with_layer_data``); building the
+    elements with their options cost ~6 ms of the session thread per slider move."""
+    xs, us = decimate(x, u)
+    ax = np.asarray([] if axles is None else axles, dtype=float)
+    return [(_f32(xs), _f32(_mm(us))), (_f32(ax), np.zeros(ax.size, np.float32))]
 
 
 def snapshot_from_result(result: Any, t: float = 0.0, *, title: str | None = None
@@ -156,12 +168,24 @@ def snapshot_from_result(result: Any, t: float = 0.0, *, title: str | None = Non
     ``title``: the plot's title (default: "Track deflection", with ``t`` for the finite
     solver); given here rather than by a later ``.opts(title=…)``, which builds the overlay's
     options a second time (~1 ms)."""
+    x, u, axles = _snapshot_of(result, t)
     if getattr(result, "is_moving", False):
-        return deflection_snapshot(result.profile_x, result.profile,
-                                   -np.asarray(result.train.positions, float), moving_frame=True,
+        return deflection_snapshot(x, u, axles, moving_frame=True,
                                    title=title or "Track deflection")
-    return deflection_snapshot(result.x, result.snapshot(t), result.axle_positions(t),
-                               title=title or f"Track deflection at t = {t:.2f} s")
+    return deflection_snapshot(x, u, axles, title=title or f"Track deflection at t = {t:.2f} s")
+
+
+def snapshot_from_result_data(result: Any, t: float = 0.0) -> list[tuple]:
+    """:func:`deflection_snapshot_data` of what :func:`snapshot_from_result` draws."""
+    return deflection_snapshot_data(*_snapshot_of(result, t))
+
+
+def _snapshot_of(result: Any, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, u, axles) of a Result's snapshot: the moving solver's train-frame profile (axles at
+    x′ = −positions), or the finite solver's stored step nearest to ``t``."""
+    if getattr(result, "is_moving", False):
+        return result.profile_x, result.profile, -np.asarray(result.train.positions, float)
+    return result.x, result.snapshot(t), result.axle_positions(t)
 
 
 def history(t: ArrayLike, u: ArrayLike, *, x_obs: float | None = None) -> hv.Curve:

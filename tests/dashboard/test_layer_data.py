@@ -206,3 +206,26 @@ def test_an_in_place_sweep_update_does_not_resend_a_nan_mark():
     assert {sid for sid, _ in changed} & sources  # the new sweep was sent (in place)
     assert all(isinstance(s.location, float) and math.isnan(s.location)
                for fig in figs for s in fig.select({"type": Span}) if s.id in nan_spans)
+
+
+def _moving_result(speed: float, n: int, shift: float):
+    """A stand-in for a moving Result: what plots.snapshot_from_result reads."""
+    x = np.linspace(-600.0, 400.0, n)
+    from types import SimpleNamespace
+    train = SimpleNamespace(positions=np.array([0.0, 2.9, 17.7, 20.6]) + shift)
+    return SimpleNamespace(is_moving=True, speed=speed, profile_x=x,
+                           profile=-1e-3 * (1 + speed / 50) * np.exp(-((x + 10) / 30) ** 2),
+                           train=train)
+
+
+@pytest.mark.parametrize("n_new", [5001, 3000])  # decimated (another step) or not
+def test_snapshot_clone_with_new_data_and_title_equals_the_plot_function(n_new):
+    drawn = plots.snapshot_from_result(_moving_result(40.0, 4001, 0.0), title="at 144 km/h")
+    before = {id(el): _options(el) for el in [drawn, *leaves(drawn)]}
+    new = _moving_result(55.0, n_new, 1.0)
+    clone = plots.titled(with_layer_data(drawn, plots.snapshot_from_result_data(new)),
+                         "at 198 km/h")
+    assert_same_element(clone, plots.snapshot_from_result(new, title="at 198 km/h"))
+    # the drawn element keeps its own title and options (the clone's title is its own)
+    assert {id(el): _options(el) for el in [drawn, *leaves(drawn)]} == before
+    assert hv.Store.lookup_options("bokeh", drawn, "plot").kwargs["title"] == "at 144 km/h"

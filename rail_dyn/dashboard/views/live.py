@@ -163,6 +163,7 @@ class LiveView(StoreView):
         self._disp_fmax = 1.0
         self._case_fns: dict[str, Any] = {}
         self._layer_fns: dict[str, Any] = {}  # pane → its plot's data function (in place)
+        self._title_fns: dict[str, Any] = {}  # pane → its title from the data (in place)
         self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self._marks_at: float | None = None  # the speed (m/s) the speed marks were moved to
@@ -195,16 +196,17 @@ class LiveView(StoreView):
         self.mark()
 
     def _dynamic_maps(self) -> dict[str, hv.DynamicMap]:
+        def snap_title(data: dict) -> str:
+            res = data["result"]
+            if res.is_moving:
+                return f"Deflection in the train frame at {ms_to_kmh(res.speed):.0f} km/h"
+            return f"Finite track at t = 0 (fixed frame), {ms_to_kmh(res.speed):.0f} km/h"
+
         def snap(data: dict | None) -> hv.Overlay:
             if data is None:
                 return _empty_snapshot()
-            res = data["result"]
-            if res.is_moving:
-                title = f"Deflection in the train frame at {ms_to_kmh(res.speed):.0f} km/h"
-            else:
-                title = (f"Finite track at t = 0 (fixed frame), "
-                         f"{ms_to_kmh(res.speed):.0f} km/h")
-            return plots.snapshot_from_result(res, title=title)  # titled: see plots.titled
+            # titled: see plots.titled
+            return plots.snapshot_from_result(data["result"], title=snap_title(data))
 
         def hist(data: dict | None) -> hv.Curve:
             if data is None:
@@ -274,7 +276,10 @@ class LiveView(StoreView):
         self._case_fns = {"snapshot": snap, "history": hist, "spectrum": spec}
         self._disp_fn = disp
         self._sweep_fns = {"daf": daf, "peaks": peaks}
-        self._layer_fns = {"daf": daf_layers, "peaks": peaks_layers}
+        self._layer_fns = {"daf": daf_layers, "peaks": peaks_layers,
+                           "snapshot": lambda data: plots.snapshot_from_result_data(
+                               data["result"])}
+        self._title_fns = {"snapshot": snap_title}  # a title that follows the data
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
@@ -353,10 +358,11 @@ class LiveView(StoreView):
         (then the pipe's event re-renders through HoloViews). The pipe takes ``data``
         silently, so a later full render draws it too.
 
-        A pane with a data function (:attr:`_layer_fns`: the DAF and peaks plots, whose
-        options do not depend on their data) gets its drawn element cloned with the new
-        numbers (:func:`.inplace.with_layer_data`) instead of a new element built with its
-        options; the others call their DynamicMap callback."""
+        A pane with a data function (:attr:`_layer_fns`: the DAF, peaks and snapshot plots,
+        whose options do not depend on their data but for the snapshot's title,
+        :attr:`_title_fns`) gets its drawn element cloned with the new numbers
+        (:func:`.inplace.with_layer_data`) instead of a new element built with its options;
+        the others call their DynamicMap callback."""
         plans, new = [], {}
         for name, fn in fns.items():
             drawn = self._case_drawn.get(name)
@@ -365,6 +371,8 @@ class LiveView(StoreView):
                 return False
             layer_fn = self._layer_fns.get(name)
             el = with_layer_data(drawn, layer_fn(data)) if layer_fn is not None else None
+            if el is not None and name in self._title_fns:
+                el = plots.titled(el, self._title_fns[name](data))
             new[name] = el if el is not None else fn(data)
             for plot in plots_:
                 plan = plan_update(plot, new[name], pipe, drawn)
