@@ -79,11 +79,25 @@ JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
     const o = new MutationObserver(onMutations);
     o.observe(root, {subtree: true, childList: true, attributes: true, characterData: true});
     observers.push(o); };
-  const tags = () => { const out = [];
+  // the tags: a walk of the document and every shadow root (the first check, and after a
+  // new view appeared), else only the roots that held tags at the last walk (a pane's text
+  // replaces its tag element, never its shadow root): the walk costs the page ~3 ms on
+  // every tag change, before the frame it measures
+  let roots = null, walkAgain = true;
+  const tags = () => {
+    if (!walkAgain && roots !== null
+        && roots.every(r => r === document || (r.host && r.host.isConnected))) {
+      const out = []; roots.forEach(r => r.querySelectorAll('.rd-fp').forEach(e => out.push(e)));
+      return out; }
+    const out = [];
     const walk = (root) => root.querySelectorAll('*').forEach(el => {
       if (el.classList && el.classList.contains('rd-fp')) out.push(el);
       if (el.shadowRoot) { observe(el.shadowRoot); walk(el.shadowRoot); } });
-    walk(document); return out; };
+    walk(document); walkAgain = false;
+    roots = Array.from(new Set(out.map(e => e.getRootNode())));
+    return out; };
+  const newView = (n) => n.nodeType === 1 && (n.shadowRoot !== null
+      || Array.from(n.querySelectorAll('*')).some(e => e.shadowRoot !== null));
   let timer = null;
   const check = (via) => { const now = performance.now(); const out = tags();
     if (out.length === 0 || t.tags !== null) return;
@@ -101,16 +115,21 @@ JS_WATCH = """([old]) => { window.__rd_watch = new Promise((resolve) => {
   const touchesTag = (el) => el && el.nodeType === 1 && (el.classList.contains('rd-fp')
       || el.querySelector('.rd-fp') !== null);
   function onMutations(records) {  // only a change of a freshness tag can end the wait
+    if (records.some(r => Array.from(r.addedNodes).some(newView))) {
+      walkAgain = true; check('mutation'); return; }  // (a new view: its tags may be new)
     if (records.some(r => touchesTag(r.target) || Array.from(r.addedNodes).some(touchesTag)))
       check('mutation'); }
   observe(document); check('start');
-  timer = setInterval(() => check('poll'), 500); });  // (a fallback: a root not observed)
+  timer = setInterval(() => { walkAgain = true; check('poll'); }, 500); });
+  // (a fallback: a root not observed; it walks the whole page)
   return true; }"""
 """Install a watch, before the action, for the moment (the page's clock, ms) the first pane shows
 other inputs than ``old`` and every pane is current (JS_WAIT's two conditions), checked at each
 DOM change of a freshness tag (a ``MutationObserver`` on the document and every shadow root)
 instead of a DOM walk every 50 ms: the same event, without the poll's granularity (up to 50 ms
-late) and its cost on the page's main thread (~8 ms per walk, measured). ``await`` it with
+late) and its cost on the page's main thread (~8 ms per walk, measured); a check reads only
+the shadow roots that held the tags at the last walk unless a new view appeared (a walk of the
+page cost ~3 ms per tag change, about 6 ms of a move's page time). ``await`` it with
 ``JS_WATCH_RESULT``: ``{first, tags, all, via}``: ``tags`` when every tag said current (BokehJS
 changes them as it applies the message), ``all`` once the next animation frame — in which
 BokehJS paints the plots of that message — has been painted (a task queued from
