@@ -225,7 +225,8 @@ def freeze_startup_heap() -> None:
     that live as long as the process. A full pass then paused the session's event loop for
     157–253 ms, about once per few layer edits (measured with ``gc.callbacks``, served, 40
     slider moves and 6 edits): the tail of the edit and slider figures. Frozen, the passes
-    traverse only what the sessions made since: 21–57 ms (the same run). Objects made by
+    traverse only what the sessions made since: 21–57 ms in the same run, 81–124 ms in a
+    later run of 60 moves on a busier machine. Objects made by
     sessions are not frozen, so a closed session's cycles are still collected
     (tests/ui/test_dashboard_ui.py's memory test)."""
     gc.collect()
