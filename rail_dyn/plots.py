@@ -340,24 +340,24 @@ def speed_marker(speed: float | None) -> hv.VLine:
                                                  line_width=1, level="overlay")
 
 
-def _on_underlay_level(plot: Any, element: Any) -> None:
-    """Bokeh hook: draw the element's renderer on the plot's underlay level, beneath the
-    glyphs (the axle ticks under the deflection curve). (HoloViews offers ``level`` as an
-    option of annotations such as VLine, not of a Scatter.)"""
-    renderer = plot.handles.get("glyph_renderer")
-    if renderer is not None:
-        renderer.level = "underlay"
+def _on_level(level: str) -> Any:
+    """A Bokeh hook that draws the element's renderer on the plot's ``level`` (HoloViews offers
+    ``level`` as an option of annotations such as VLine, not of a Curve or Scatter). One hook
+    object per level: elements built at different times then carry equal options."""
+    def hook(plot: Any, element: Any) -> None:
+        renderer = plot.handles.get("glyph_renderer")
+        if renderer is not None:
+            renderer.level = level
+    hook.__name__ = hook.__qualname__ = f"_on_{level}_level"
+    return hook
 
 
-def _on_overlay_level(plot: Any, element: Any) -> None:
-    """Bokeh hook: draw the element's renderer on the plot's overlay level. BokehJS repaints
-    only the overlay layer of a plot when nothing else in it changed, so a speed mark that
-    moves on a plot whose curves stay (the DAF, peaks and dispersion plots on a slider move)
-    does not repaint the whole plot. (HoloViews offers ``level`` as an option of annotations
-    such as VLine, not of a Curve.)"""
-    renderer = plot.handles.get("glyph_renderer")
-    if renderer is not None:
-        renderer.level = "overlay"
+_on_underlay_level = _on_level("underlay")
+"""Beneath the glyphs: the axle ticks under the deflection curve."""
+_on_overlay_level = _on_level("overlay")
+"""On the overlay level: BokehJS repaints only the overlay layer of a plot when nothing else in
+it changed, so a speed mark that moves on a plot whose curves stay (the DAF, peaks and
+dispersion plots on a slider move) does not repaint the whole plot."""
 
 
 # ---------------------------------------------------------------------------------------------
