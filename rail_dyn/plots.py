@@ -11,6 +11,7 @@ missing ones), so it can be the callback of an ``hv.DynamicMap`` that updates in
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -94,6 +95,32 @@ def titled(overlay: hv.Overlay, title: str) -> hv.Overlay:
     first = next(iter(overlay.values()))
     first.opts(title=title)
     return overlay.opts(title=title)
+
+
+NICE_MANTISSAS = (1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+"""Round upper bounds of an amplitude axis (× 10^k): neighbours at most 33 % apart."""
+
+
+def nice_ceiling(value: float, margin: float = 0.05) -> float | None:
+    """The smallest round number m·10^k (m in :data:`NICE_MANTISSAS`) at or above
+    ``value·(1 + margin)``; None for a value that is not finite and positive.
+
+    Why: an amplitude axis that runs from 0 to a round number above the peak keeps its range
+    and tick labels while a speed move changes the peak by a few per cent (it steps when the
+    peak crosses a round number). The growth is then read against a steady scale, and the
+    plot keeps its layout: a framewise range gave new tick labels at every move, and when their
+    width changed (the spectrum's "0.05" ↔ "0.1": 43 ↔ 49 px) BokehJS re-measured and re-laid
+    out the whole plot, 13–24 ms of the page per move (measured in Chromium)."""
+    if not (math.isfinite(value) and value > 0.0):
+        return None
+    target = value * (1.0 + margin)
+    k = math.floor(math.log10(target))
+    for exponent in (k - 1, k, k + 1):  # (log10 rounding at a power of ten)
+        for m in NICE_MANTISSAS:
+            bound = float(f"{m:g}e{exponent}")
+            if bound >= target:
+                return bound
+    return target  # not reached: 10^(k+1) > target
 
 
 def _f32(a: ArrayLike) -> np.ndarray:
@@ -204,15 +231,22 @@ def history_from_result(result: Any) -> hv.Curve:
 
 
 def spectrum(f: ArrayLike, amplitude: ArrayLike, *, f_max: float | None = None) -> hv.Curve:
-    """Amplitude spectrum |ũ(f)| (f in Hz, amplitude in m·s → mm·s), optionally cut at f_max."""
+    """Amplitude spectrum |ũ(f)| (f in Hz, amplitude in m·s → mm·s), optionally cut at f_max;
+    the amplitude axis runs from 0 to :func:`nice_ceiling` of the peak."""
     f = np.asarray(f, float)
     a = np.asarray(amplitude, float)
     if f_max is not None:
         keep = f <= f_max
         f, a = f[keep], a[keep]
     fs, as_ = decimate(f, a)
-    return hv.Curve((_f32(fs), _f32(_mm(as_))), F, AMP).opts(
+    amp = _f32(_mm(as_))
+    finite = amp[np.isfinite(amp)]
+    top = nice_ceiling(float(finite.max())) if finite.size else None
+    # from 0 to a round number above the peak (nice_ceiling: a steady axis while sliding)
+    limits = {"ylim": (0.0, top)} if top is not None else {}
+    return hv.Curve((_f32(fs), amp), F, AMP).opts(
         title="Spectrum at the observation point", color=SNAPSHOT_COLOR, line_width=2,
+        **limits,
         hover_tooltips=_tips(("frequency", F.name, "0.00", "Hz"),
                              ("amplitude", AMP.name, "0.000", "mm·s")))
 

@@ -62,6 +62,41 @@ def test_history_and_spectrum_axes_are_distinct_dimensions():
     assert names == {"t", "u_history", "f", "amplitude"}
 
 
+@pytest.mark.parametrize("value", np.geomspace(3.7e-6, 4.2e3, 97))
+def test_nice_ceiling_is_the_next_round_number_above_the_peak_with_its_margin(value):
+    top = plots.nice_ceiling(value)
+    target = value * 1.05
+    assert top >= target
+    exponent = np.floor(np.log10(top * (1 + 1e-12)))
+    mantissa = top / 10.0 ** exponent
+    assert min(abs(mantissa - m) for m in plots.NICE_MANTISSAS) < 1e-9 * mantissa
+    # the smallest such number: the round number below it is under the target
+    below = [m * 10.0 ** e for e in (exponent - 1, exponent) for m in plots.NICE_MANTISSAS
+             if m * 10.0 ** e < top * (1 - 1e-9)]
+    assert max(below) < target
+    assert top <= target * 4 / 3 * (1 + 1e-9)  # neighbours at most a third apart (3 → 4)
+
+
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_nice_ceiling_has_no_round_bound_for_a_non_positive_or_non_finite_peak(value):
+    assert plots.nice_ceiling(value) is None
+
+
+def test_spectrum_axis_runs_from_zero_to_a_round_number_that_a_small_change_keeps():
+    f = np.linspace(0, 50, 101)
+    shape = np.exp(-((f - 8.0) / 3.0) ** 2)
+    ranges = []
+    for peak_mm in (0.171, 0.175, 0.179):  # a few per cent: about one speed step
+        fig = hv.render(plots.spectrum(f, shape * peak_mm * 1e-3), backend="bokeh")
+        ranges.append((fig.y_range.start, fig.y_range.end))
+    assert ranges == [(0.0, 0.2)] * 3  # the same axis and ticks: no re-layout in the page
+    fig = hv.render(plots.spectrum(f, shape * 0.25e-3), backend="bokeh")
+    assert (fig.y_range.start, fig.y_range.end) == (0.0, 0.3)  # the peak crossed 0.2/1.05
+    # no peak (the empty placeholder): HoloViews' own range
+    flat = hv.render(plots.spectrum([0.0, 1.0], [0.0, 0.0]), backend="bokeh")
+    assert plots.nice_ceiling(0.0) is None and flat.y_range.end != 0.2
+
+
 def test_dispersion_diagram_log_scale_speed_line_and_modes():
     k = np.linspace(0.05, 3.0, 60)
     f = np.linspace(0.0, 30.0, 31)

@@ -16,6 +16,7 @@ import pytest
 from bokeh.document import Document
 from bokeh.models import ColumnDataSource, Span
 
+from rail_dyn import plots
 from rail_dyn.dashboard.state import DashboardState
 from rail_dyn.dashboard.store import Computation
 from rail_dyn.dashboard.views import inplace
@@ -130,6 +131,33 @@ def test_a_new_structure_falls_back_to_the_full_update():
     other = drawn.redim(t="time_s")
     assert inplace.plan_update(plot, other, view.case_pipe, drawn) is None
     assert inplace.plan_update(plot, drawn, view.case_pipe, drawn) is not None
+
+
+def test_the_spectrum_round_axis_is_set_in_place_as_holoviews_sets_it():
+    """The spectrum's hard amplitude range (``ylim``: 0 to a round number above the peak) is
+    mapped: the in-place path sets the new frame's ylim, steps with the peak and equals the full
+    update; a drawn range that is not the drawn frame's ylim is declined."""
+    res = results([150.0, 186.0, 120.0, 187.0, 60.0])
+    full, fast = Drawn(res[0], in_place=False), Drawn(res[0], in_place=True)
+    tops = set()
+    for r in res[1:]:
+        full.show(r)
+        fast.show(r)
+        a, b = full.panes(), fast.panes()
+        _assert_same_panes(a, b, ["spectrum"], ("data",))
+        peak = max(max(values[cols.index("amplitude")], default=0.0)
+                   for cols, values in b["spectrum"]["data"] if "amplitude" in cols)
+        assert b["spectrum"]["y"] == (0.0, plots.nice_ceiling(peak))
+        tops.add(b["spectrum"]["y"][1])
+    assert all(fast.used[1:]) and len(tops) >= 2, (fast.used, tops)  # it stepped, in place
+    view = fast.view
+    (plot,) = inplace.drawn_plots(view.panes["spectrum"])
+    drawn = view._case_drawn["spectrum"]
+    assert inplace.hard_limits(drawn, "ylim") == (0.0, plot.handles["y_range"].end)
+    assert inplace.hard_limits(drawn, "xlim") is None
+    assert inplace.plan_update(plot, drawn, view.case_pipe, drawn) is not None
+    plot.handles["y_range"].end *= 1.5  # not the frame's hard range: HoloViews decides
+    assert inplace.plan_update(plot, drawn, view.case_pipe, drawn) is None
 
 
 def panes_of(drawn, names):

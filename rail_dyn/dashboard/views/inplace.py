@@ -14,7 +14,10 @@ span on either side (the plot's ``padding``). That fraction is read back from th
 (its range against the extent of the data it draws now) and applied to the new extent, so the
 result is HoloViews' own range; a drawn range that is not of that form (a hard or soft range,
 an empty or flat extent) makes :func:`plan_update` decline, and the caller sends the frame
-through the normal HoloViews path. tests/dashboard/test_inplace.py compares the two paths.
+through the normal HoloViews path. A frame with a hard range of its own (its ``xlim`` /
+``ylim`` plot option, e.g. the spectrum's round amplitude axis) gets that range, as HoloViews
+sets it, if the drawn range is the drawn frame's. tests/dashboard/test_inplace.py compares the
+two paths.
 """
 
 from __future__ import annotations
@@ -107,6 +110,36 @@ def _new_range(rng: Any, old: tuple[float, float], new: tuple[float, float]
     return (n0 - pad * nspan, n1 + pad * nspan)
 
 
+_MIXED = object()
+"""An overlay with a hard range on one of its layers: HoloViews combines them; not mapped."""
+
+
+def hard_limits(element: Any, key: str) -> Any:
+    """The element's hard range ``key`` ('xlim' / 'ylim' plot option: a (low, high) tuple), None
+    when it has none, :data:`_MIXED` when a layer of an overlay has one."""
+    def option(el: Any) -> Any:
+        return hv.Store.lookup_options("bokeh", el, "plot").kwargs.get(key)
+
+    if isinstance(element, hv.Overlay) and any(option(e) is not None for e in element.values()):
+        return _MIXED
+    return option(element)
+
+
+def _fixed_range(rng: Any, old: Any, new: Any) -> tuple[float, float] | None:
+    """``new`` (a hard range) if the drawn ``rng`` is the hard range ``old``, else None."""
+    try:
+        r0, r1 = float(rng.start), float(rng.end)
+        (o0, o1), (n0, n1) = (float(v) for v in old), (float(v) for v in new)
+    except (AttributeError, TypeError, ValueError):
+        return None  # (None, _MIXED, a partial range: HoloViews decides)
+    if not all(math.isfinite(v) for v in (r0, r1, o0, o1, n0, n1)) or n1 <= n0:
+        return None
+    tol = RANGE_RTOL * max(abs(r1 - r0), abs(o1 - o0))
+    if abs(r0 - o0) > tol or abs(r1 - o1) > tol:
+        return None
+    return (n0, n1)
+
+
 def _is_nan(value: Any) -> bool:
     return isinstance(value, float) and math.isnan(value)
 
@@ -190,9 +223,13 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
             xy_old[axis].append(source.data[col])
             xy_new[axis].append(new_data.get(id(sub), source.data)[col])
     ranges = []
-    for axis, name in enumerate(("x_range", "y_range")):
+    for axis, (name, key) in enumerate((("x_range", "xlim"), ("y_range", "ylim"))):
         rng = plot.handles.get(name)
-        bounds = _new_range(rng, _extent(xy_old[axis]), _extent(xy_new[axis]))
+        lim_old, lim_new = hard_limits(old_element, key), hard_limits(element, key)
+        if lim_old is None and lim_new is None:
+            bounds = _new_range(rng, _extent(xy_old[axis]), _extent(xy_new[axis]))
+        else:
+            bounds = _fixed_range(rng, lim_old, lim_new)
         if bounds is None:
             return None
         ranges.append((rng, bounds))
@@ -220,5 +257,5 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
     return apply
 
 
-__all__ = ["drawn_plots", "leaf_plots", "leaves", "plan_update", "source_columns", "title_of",
-           "with_layer_data"]
+__all__ = ["drawn_plots", "hard_limits", "leaf_plots", "leaves", "plan_update", "source_columns",
+           "title_of", "with_layer_data"]
