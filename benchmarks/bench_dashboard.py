@@ -236,8 +236,9 @@ def main() -> None:
                     help="serve the app.py of another checkout (same-window comparisons with "
                          "this benchmark's detection; run with PYTHONPATH set to it too)")
     ap.add_argument("--rows", type=Path, default=None,
-                    help="also write every slider move's figures (ms) to this CSV: the tail "
-                         "of the distribution, move by move")
+                    help="also write every slider move's figures (ms) to this CSV, and every "
+                         "layer edit's to FILE-edits.csv: the tail of the distribution, "
+                         "action by action")
     args = ap.parse_args()
     print("load:", os.getloadavg(), "cores:", os.cpu_count())
     root = (args.root or ROOT).resolve()
@@ -297,7 +298,7 @@ def main() -> None:
                 loads.append(os.getloadavg()[0])
                 page.wait_for_timeout(150)
             first_s, every_s, table_s, crit_s, map_s, edit_cpu = [], [], [], [], [], []
-            computed_s, served_s = [], []
+            computed_s, served_s, pub_s = [], [], []
             edit_main: list[float] = []  # session thread CPU-s per edit
             edit_first_msg, edit_last_msg, edit_after_msg, edit_msgs = [], [], [], []
             edit_paint_gap: list[float] = []
@@ -334,6 +335,7 @@ def main() -> None:
                 served_s.append(s["served_s"] or float("nan"))
                 crit_s.append(s["products_s"].get("critical", float("nan")))
                 map_s.append(s["products_s"].get("dispersion", float("nan")))
+                pub_s.append(s.get("split_s", {}).get("publication_start") or float("nan"))
             if args.rows is not None:
                 with open(args.rows, "w") as fh:
                     fh.write("painted,tags,last_frame,frames,server,slider_value,release,"
@@ -344,6 +346,20 @@ def main() -> None:
                                 n_msgs[i] / 1e3, slider_srv[i], slider_split["slider_value"][i],
                                 slider_split["slider_release"][i], slider_split["served"][i],
                                 slider_main[i]]
+                        fh.write(",".join(f"{1e3 * v:.1f}" for v in vals) + "\n")
+                edits_csv = args.rows.with_name(f"{args.rows.stem}-edits{args.rows.suffix}")
+                with open(edits_csv, "w") as fh:
+                    # ms from the Enter (server figures: from the submission)
+                    fh.write("every_minus_table,painted,tags,first,table,critical,map,computed,"
+                             "publication_start,served,first_frame,last_frame,frames,"
+                             "session_cpu\n")
+                    for i in range(len(every_s)):
+                        vals = [every_s[i] - table_s[i], every_s[i], every_tags[i], first_s[i],
+                                table_s[i], crit_s[i], map_s[i], computed_s[i], pub_s[i],
+                                served_s[i],
+                                edit_first_msg[i] if i < len(edit_first_msg) else float("nan"),
+                                edit_last_msg[i] if i < len(edit_last_msg) else float("nan"),
+                                edit_msgs[i] / 1e3, edit_main[i]]
                         fh.write(",".join(f"{1e3 * v:.1f}" for v in vals) + "\n")
             gaps = [e - r for e, r in zip(every_s, table_s, strict=True)]
             print(f"\nissue 9 figures ({len(slider_s)} slider moves, {len(every_s)} layer edits; "
