@@ -62,19 +62,19 @@ def test_history_and_spectrum_axes_are_distinct_dimensions():
     assert names == {"t", "u_history", "f", "amplitude"}
 
 
-@pytest.mark.parametrize("value", np.geomspace(3.7e-6, 4.2e3, 97))
-def test_nice_ceiling_is_the_next_round_number_above_the_peak_with_its_margin(value):
-    top = plots.nice_ceiling(value)
-    target = value * 1.05
-    assert top >= target
-    exponent = np.floor(np.log10(top * (1 + 1e-12)))
-    mantissa = top / 10.0 ** exponent
-    assert min(abs(mantissa - m) for m in plots.NICE_MANTISSAS) < 1e-9 * mantissa
-    # the smallest such number: the round number below it is under the target
-    below = [m * 10.0 ** e for e in (exponent - 1, exponent) for m in plots.NICE_MANTISSAS
-             if m * 10.0 ** e < top * (1 - 1e-9)]
-    assert max(below) < target
-    assert top <= target * 4 / 3 * (1 + 1e-9)  # neighbours at most a third apart (3 → 4)
+def test_nice_ceiling_is_the_next_round_number_above_the_peak_with_its_margin():
+    for value in np.geomspace(3.7e-6, 4.2e3, 97):  # 9 decades, every mantissa met
+        top = plots.nice_ceiling(value)
+        target = value * 1.05
+        assert top >= target, value
+        exponent = np.floor(np.log10(top * (1 + 1e-12)))
+        mantissa = top / 10.0 ** exponent
+        assert min(abs(mantissa - m) for m in plots.NICE_MANTISSAS) < 1e-9 * mantissa, value
+        # the smallest such number: the round number below it is under the target
+        below = [m * 10.0 ** e for e in (exponent - 1, exponent) for m in plots.NICE_MANTISSAS
+                 if m * 10.0 ** e < top * (1 - 1e-9)]
+        assert max(below) < target, value
+        assert top <= target * 4 / 3 * (1 + 1e-9), value  # neighbours ≤ a third apart (3 → 4)
 
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])

@@ -198,6 +198,25 @@ def test_speed_slider_changes_skip_panels_debounce(monkeypatch, attr):
     pn.state._change_callbacks.clear()
 
 
+def test_speed_slider_moves_leave_panels_busy_counter_alone():
+    """A plain slider's change counts for Panel's busy state while it is processed; the speed
+    slider's do not (no indicator shows it, and the counter cost the session thread ~3 ms per
+    move). A speed move still reaches its watchers."""
+    seen: dict[str, list] = {"plain": [], "fast": []}
+    plain, fast = pn.widgets.FloatSlider(), SpeedSlider()
+    for name, w in (("plain", plain), ("fast", fast)):
+        def record(*events, name=name):  # (a batch: one call with every event)
+            seen[name].extend((e.name, e.new, list(pn.state._busy_counter)) for e in events)
+        w.param.watch(record, ["value", "value_throttled"])
+    plain._process_events({"value": 2.0, "value_throttled": 2.0})
+    fast._process_events({"value": 3.0, "value_throttled": 3.0})
+    assert [n for n, _, _ in seen["plain"]] == ["value", "value_throttled"]
+    assert all(busy for _, _, busy in seen["plain"])  # counted while processed
+    assert [(n, v) for n, v, _ in seen["fast"]] == [("value", 3.0), ("value_throttled", 3.0)]
+    assert all(busy == [] for _, _, busy in seen["fast"])
+    assert pn.state._busy_counter == []
+
+
 def test_live_line_plots_have_the_fixed_left_border():
     st = DashboardState(speed_kmh=150.0)
     st.site.param.update(foundation="winkler", winkler_k=5e7)

@@ -26,7 +26,7 @@ from ...units import ms_to_kmh
 from .. import compute
 from ..state import CS_CP_COLUMNS, E_NU_COLUMNS, ENTRY_MODES, WAVE_SPEED_TITLES
 from ..store import CaseResult
-from .base import PaneFrame, StoreView, TagPane
+from .base import PaneFrame, StoreView, TagPane, page_changes
 
 log = logging.getLogger("rail_dyn.dashboard")
 
@@ -280,9 +280,17 @@ class SpeedSlider(pn.widgets.FloatSlider):
     sends ``value`` and ``value_throttled`` together, already throttled by the browser, and the
     50 ms were the largest single wait between the key press and the submission (measured in
     the browser: the first reply to a move came 75–85 ms after it, 50 ms of it this hold).
-    Panel has no public setting for it; its own class-level list is the one switch."""
+    Panel has no public setting for it; its own class-level list is the one switch.
+
+    Nor do its moves count for Panel's busy state (``_busy__ignore``, the class-level list of
+    "property changes that should not trigger busy indicator"): the template shows no busy
+    indicator (``busy_indicator=None``) and the slider's callbacks only submit (the store's
+    own "computing…" status says when the worker computes), yet Panel's busy counter (a
+    validated list parameter set twice per event, two events per move) cost ~3 ms of the
+    session thread before every speed submission (py-spy of the served app)."""
 
     _priority_changes: ClassVar[list[str]] = ["value", "value_throttled"]
+    _busy__ignore: ClassVar[list[str]] = ["value", "value_throttled"]
 
 
 class SpeedHandle:
@@ -325,7 +333,13 @@ class SpeedHandle:
         self.state.speed_events_at["release"] = time.perf_counter()
         self._from_handle = True
         try:
-            self.state.speed_kmh = float(event.new)
+            # What the new speed changes on the page at once (the typed speed, the status
+            # card, ...) goes in one message: Panel sends each pane's change as a message of
+            # its own outside a hold (two per move, each serialised against every model of
+            # the document and applied by the page in a task of its own). The resend below
+            # stays outside: combined, its nudge and return would cancel out.
+            with page_changes(pn.state.curdoc):
+                self.state.speed_kmh = float(event.new)
         finally:
             self._from_handle = False
         if self._window_open or time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
