@@ -286,3 +286,95 @@ def test_stylesheet_guard_is_installed_and_plots_follow_a_resize(page, server):
     assert all(css == pytest.approx(box) for css, box in after["sheets"])
     # the sheets of the renderers that span the plot's width moved with it
     assert max(c for c, _ in after["sheets"]) < max(c for c, _ in before["sheets"]) - 50
+
+
+JS_LEGENDS = """() => { const out = [], seen = new Set();
+  const visit = (v) => { if (!v || seen.has(v)) return; seen.add(v);
+    if (v.model && v.model.type === 'Legend' && Array.isArray(v.entries)) {
+      const want = [];
+      for (const item of v.model.items)
+        for (const label of item.get_labels_list_from_label_prop())
+          want.push([String(label), item.visible]);
+      const shown = v.entries.map(e => [e.label_el.textContent, !e.el.classList.contains(
+        Array.from(e.el.classList).find(c => c.includes('hidden')) || '-none-')]);
+      const attached = v.entries.every(e => e.el.parentNode === v.grid_el)
+        && v.grid_el.children.length === v.entries.length;
+      const painted = v.entries.filter(e => e.item.visible).every(e => {
+        const c = e.glyph.canvas, ctx = c.getContext('2d');
+        if (!c.width || !c.height) return false;
+        const px = ctx.getImageData(0, 0, c.width, c.height).data;
+        for (let i = 3; i < px.length; i += 4) if (px[i] > 0) return true;
+        return false; });
+      out.push({plot: (v.plot_view.model.title && v.plot_view.model.title.text) || '',
+                want, shown, attached, painted}); }
+    for (const c of (v.child_views || [])) visit(c);
+    if (v.renderer_views) for (const c of v.renderer_views.values()) visit(c);
+    if (v._child_views) for (const c of v._child_views.values()) visit(c); };
+  for (const r of Object.values(Bokeh.index)) visit(r);
+  return out; }"""
+"""Every legend of the page: its model's labels and visibility (``want``), what its DOM shows
+(``shown``), whether the shown items are the ones in its grid and whether every visible item's
+glyph icon has been painted."""
+
+
+def test_legends_rebuilt_once_per_task_end_on_the_last_state(page, server):
+    """rail_dyn.dashboard.bokeh_fixes: a legend's repeated rebuilds within one message are
+    replaced by one at its end. After layer edits that change the DAF, peaks and dispersion
+    data and the wave-speed labels in one message, every legend shows its model's last labels
+    and visibility, in its grid, with its glyph icons painted."""
+    open_app(page, server)
+    assert page.evaluate("() => window.__rd_legend_items_coalesced") is True
+    before = {lg["plot"]: lg["want"] for lg in page.evaluate(JS_LEGENDS)}
+    for value in ("47", "39"):
+        inputs = status(page)["inputs"]
+        edit_cell(page, 1, "cs", value)
+        for _ in range(150):  # the edit's snapshot submitted (then its result on screen)
+            if status(page)["inputs"] != inputs:
+                break
+            page.wait_for_timeout(200)
+        settle(page)
+    page.wait_for_timeout(500)
+    legends = page.evaluate(JS_LEGENDS)
+    names = {lg["plot"] for lg in legends}
+    assert {n for n in names if n.startswith(("Dynamic", "Peak", "Dispersion"))} and len(
+        legends) >= 3, names
+    for lg in legends:
+        assert lg["shown"] == lg["want"], lg["plot"]
+        assert lg["attached"] and lg["painted"], lg["plot"]
+    after = {lg["plot"]: lg["want"] for lg in legends}
+    # the edits changed a legend (the wave-speed guides carry the softest layer's value)
+    assert any(after[k] != before.get(k) for k in after), after
+
+
+JS_RELABEL_IN_ONE_TASK = """async () => {
+  let legend = null; const seen = new Set();
+  const visit = (v) => { if (!v || seen.has(v) || legend) return; seen.add(v);
+    if (v.model && v.model.type === 'Legend' && Array.isArray(v.entries)
+        && v.entries.length > 0 && v.model.items[0].visible) { legend = v; return; }
+    for (const c of (v.child_views || [])) visit(c);
+    if (v.renderer_views) for (const c of v.renderer_views.values()) visit(c);
+    if (v._child_views) for (const c of v._child_views.values()) visit(c); };
+  for (const r of Object.values(Bokeh.index)) visit(r);
+  if (legend === null) return null;
+  let builds = 0; const counted = legend.has_item_background;  // called once per item and build
+  legend.has_item_background = function (i, row, col) {
+    if (i === 0) builds++; return counted.call(this, i, row, col); };
+  const item = legend.model.items[0];
+  for (const text of ['rd-test A', 'rd-test B', 'rd-test C']) item.label = {value: text};
+  const sync = legend.entries[0].label_el.textContent;
+  await new Promise((resolve) => requestAnimationFrame(() => setTimeout(resolve, 0)));
+  return {sync, after: legend.entries[0].label_el.textContent, builds,
+          attached: legend.entries[0].el.parentNode === legend.grid_el}; }"""
+"""Relabel a legend's first item three times in one task; its label right after (the first
+rebuild's) and after the next frame, and how many rebuilds it took."""
+
+
+def test_a_legend_relabelled_three_times_in_one_task_is_built_twice_and_shows_the_last(
+        page, server):
+    """The legend fix's contract: the first rebuild of a task at once, every repeat replaced
+    by one rebuild at the task's end, which shows the last label (BokehJS alone: three
+    rebuilds, one per change)."""
+    open_app(page, server)
+    out = page.evaluate(JS_RELABEL_IN_ONE_TASK)
+    assert out is not None
+    assert out == {"sync": "rd-test A", "after": "rd-test C", "builds": 2, "attached": True}
