@@ -123,6 +123,14 @@ def nice_ceiling(value: float, margin: float = 0.05) -> float | None:
     return target  # not reached: 10^(k+1) > target
 
 
+COLUMNS = ["dictionary"]
+"""HoloViews storage of the live plots' curves: a dict of their column arrays. HoloViews would
+pick pandas for a tuple of arrays (its first datatype), building a DataFrame per element and per
+clone: a clone took 1.6 ms, a dictionary-backed one 0.9 ms, and reading a column back 0.25 ms
+against 0.16 ms (the dashboard's in-place route clones every curve of the case and sweep plots
+and reads their columns at each update)."""
+
+
 def _f32(a: ArrayLike) -> np.ndarray:
     # Bokeh ships arrays with their dtype: float32 halves the websocket traffic.
     return np.asarray(a, dtype=np.float32)
@@ -164,11 +172,11 @@ def deflection_snapshot(x: ArrayLike, u: ArrayLike, axles: ArrayLike | None = No
     """
     xd = X_PRIME if moving_frame else X
     line, ticks = deflection_snapshot_data(x, u, axles)
-    curve = hv.Curve(line, xd, U_SNAP, label="deflection").opts(
+    curve = hv.Curve(line, xd, U_SNAP, label="deflection", datatype=COLUMNS).opts(
         color=SNAPSHOT_COLOR, line_width=2,
         hover_tooltips=_tips(("distance", xd.name, "0.0", "m"),
                              ("displacement", U_SNAP.name, "0.00", "mm")))
-    marks = hv.Scatter(ticks, xd, U_SNAP, label="axles").opts(**AXLE_MARK,
+    marks = hv.Scatter(ticks, xd, U_SNAP, label="axles", datatype=COLUMNS).opts(**AXLE_MARK,
                                                                hooks=[_on_underlay_level])
     return titled((curve * marks).opts(show_legend=False), title)
 
@@ -215,12 +223,25 @@ def _snapshot_of(result: Any, t: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return result.x, result.snapshot(t), result.axle_positions(t)
 
 
+def history_title(x_obs: float | None = None) -> str:
+    """The history plot's title (``x_obs``: the observation point, m)."""
+    where = "" if x_obs is None else f" at x = {x_obs:.0f} m"
+    return f"History at the observation point{where}"
+
+
+def history_data(t: ArrayLike, u: ArrayLike) -> list[tuple]:
+    """The data of :func:`history`: its curve's (t s, u mm), float32, decimated to screen
+    resolution (apart from the element for the dashboard's in-place update, as
+    :func:`deflection_snapshot_data`)."""
+    ts, us = decimate(t, u)
+    return [(_f32(ts), _f32(_mm(us)))]
+
+
 def history(t: ArrayLike, u: ArrayLike, *, x_obs: float | None = None) -> hv.Curve:
     """Displacement history u(t) at the observation point (t in s, u in m → mm)."""
-    ts, us = decimate(t, u)
-    where = "" if x_obs is None else f" at x = {x_obs:.0f} m"
-    return hv.Curve((_f32(ts), _f32(_mm(us))), T, U_HIST).opts(
-        title=f"History at the observation point{where}", color=SNAPSHOT_COLOR, line_width=2,
+    (line,) = history_data(t, u)
+    return hv.Curve(line, T, U_HIST, datatype=COLUMNS).opts(
+        title=history_title(x_obs), color=SNAPSHOT_COLOR, line_width=2,
         hover_tooltips=_tips(("time", T.name, "0.000", "s"),
                              ("displacement", U_HIST.name, "0.00", "mm")))
 
@@ -230,23 +251,41 @@ def history_from_result(result: Any) -> hv.Curve:
     return history(result.history_t, result.history, x_obs=result.observation_x)
 
 
-def spectrum(f: ArrayLike, amplitude: ArrayLike, *, f_max: float | None = None) -> hv.Curve:
-    """Amplitude spectrum |ũ(f)| (f in Hz, amplitude in m·s → mm·s), optionally cut at f_max;
-    the amplitude axis runs from 0 to :func:`nice_ceiling` of the peak."""
+def history_from_result_data(result: Any) -> list[tuple]:
+    """:func:`history_data` of what :func:`history_from_result` draws."""
+    return history_data(result.history_t, result.history)
+
+
+def spectrum_data(f: ArrayLike, amplitude: ArrayLike, *, f_max: float | None = None
+                  ) -> list[tuple]:
+    """The data of :func:`spectrum`: its curve's (f Hz, amplitude mm·s), float32, cut at
+    ``f_max`` and decimated (apart from the element, as :func:`history_data`)."""
     f = np.asarray(f, float)
     a = np.asarray(amplitude, float)
     if f_max is not None:
         keep = f <= f_max
         f, a = f[keep], a[keep]
     fs, as_ = decimate(f, a)
-    amp = _f32(_mm(as_))
+    return [(_f32(fs), _f32(_mm(as_)))]
+
+
+def spectrum_limits(layers: list[tuple]) -> dict[str, tuple[float, float]]:
+    """The spectrum's options that follow its data (``layers``: :func:`spectrum_data`): the
+    amplitude axis from 0 to :func:`nice_ceiling` of the peak, a steady axis while sliding;
+    HoloViews' own range, ``(nan, nan)``, without a peak."""
+    amp = np.asarray(layers[0][1], float)
     finite = amp[np.isfinite(amp)]
     top = nice_ceiling(float(finite.max())) if finite.size else None
-    # from 0 to a round number above the peak (nice_ceiling: a steady axis while sliding)
-    limits = {"ylim": (0.0, top)} if top is not None else {}
-    return hv.Curve((_f32(fs), amp), F, AMP).opts(
+    return {"ylim": (0.0, top) if top is not None else (math.nan, math.nan)}
+
+
+def spectrum(f: ArrayLike, amplitude: ArrayLike, *, f_max: float | None = None) -> hv.Curve:
+    """Amplitude spectrum |ũ(f)| (f in Hz, amplitude in m·s → mm·s), optionally cut at f_max;
+    the amplitude axis runs from 0 to :func:`nice_ceiling` of the peak."""
+    layers = spectrum_data(f, amplitude, f_max=f_max)
+    return hv.Curve(layers[0], F, AMP, datatype=COLUMNS).opts(
         title="Spectrum at the observation point", color=SNAPSHOT_COLOR, line_width=2,
-        **limits,
+        **spectrum_limits(layers),
         hover_tooltips=_tips(("frequency", F.name, "0.00", "Hz"),
                              ("amplitude", AMP.name, "0.000", "mm·s")))
 
@@ -255,6 +294,12 @@ def spectrum_from_result(result: Any, f_max: float | None = None) -> hv.Curve:
     """:func:`spectrum` of a :class:`rail_dyn.results.Result` (cut at ``f_max``, Hz)."""
     f, a = result.spectrum()
     return spectrum(f, a, f_max=f_max)
+
+
+def spectrum_from_result_data(result: Any, f_max: float | None = None) -> list[tuple]:
+    """:func:`spectrum_data` of what :func:`spectrum_from_result` draws."""
+    f, a = result.spectrum()
+    return spectrum_data(f, a, f_max=f_max)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -333,9 +378,10 @@ def dispersion_diagram(k: ArrayLike, f: ArrayLike, magnitude: ArrayLike, *,
         next(curves)
     for _ in modes or ():
         label, kf = next(curves)
-        elements.append(hv.Curve(kf, K, F, label=label).opts(color="orange", line_width=2))
+        elements.append(hv.Curve(kf, K, F, label=label, datatype=COLUMNS).opts(
+            color="orange", line_width=2))
     for label, kf in curves:
-        elements.append(hv.Curve(kf, K, F, label=label).opts(
+        elements.append(hv.Curve(kf, K, F, label=label, datatype=COLUMNS).opts(
             color="lightgray", line_width=1, line_dash="dotted"))
     return titled(hv.Overlay(elements).opts(**LEGEND),
                   "Dispersion diagram (dotted: softest layer)")
@@ -357,7 +403,8 @@ def speed_line(speed: float | None, k_range: tuple[float, float], f_max: float) 
     ``f_max``: where a load moving at v excites the ground (ω = −k·v). Empty for no speed."""
     # one label for every speed: a label per speed made HoloViews add a new subplot (renderer,
     # legend entry) to a live map at each new speed
-    return hv.Curve(speed_line_data(speed, k_range, f_max), K, F, label="train speed").opts(
+    return hv.Curve(speed_line_data(speed, k_range, f_max), K, F, label="train speed",
+                    datatype=COLUMNS).opts(
         color="crimson", line_width=2, line_dash="dashed",  # seen on the map and in the legend
         hooks=[_on_overlay_level])
 
@@ -559,14 +606,14 @@ def daf_vs_speed(speeds: ArrayLike, daf: ArrayLike, *,
                                strain_compatible=strain_compatible)
     marker = hv.VLine(layers[-1][0]).opts(color="black", line_dash="dashed", line_width=1)
     tips = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF.name, "0.00", ""))
-    out = (hv.Curve(layers[0], V, DAF, label="DAF").opts(color="black", line_width=2,
-                                                         hover_tooltips=tips)
-           * hv.Scatter(layers[1], V, DAF).opts(color="black", size=3,
+    out = (hv.Curve(layers[0], V, DAF, label="DAF", datatype=COLUMNS).opts(
+        color="black", line_width=2, hover_tooltips=tips)
+           * hv.Scatter(layers[1], V, DAF, datatype=COLUMNS).opts(color="black", size=3,
                                                 hover_tooltips=tips))
     if strain_compatible is None:
         return titled((out * marker).opts(show_legend=False), "Dynamic amplification factor")
     tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("DAF", DAF_STRAIN.name, "0.00", ""))
-    el = hv.Curve(layers[2], V, DAF_STRAIN, label="strain-compatible soil").opts(
+    el = hv.Curve(layers[2], V, DAF_STRAIN, label="strain-compatible soil", datatype=COLUMNS).opts(
         color=STRAIN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
     return titled((out * el * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
                   "Dynamic amplification factor")
@@ -613,22 +660,24 @@ def peaks_vs_speed(speeds: ArrayLike, peak_up: ArrayLike, peak_down: ArrayLike, 
                                  ledsgaard=ledsgaard, strain_compatible=strain_compatible)
     marker = hv.VLine(layers[-1][0]).opts(color="black", line_dash="dashed", line_width=1)
     tips = _tips(("speed", V.name, "0.0", "km/h"), ("peak", U_PEAK.name, "0.00", "mm"))
-    up = hv.Curve(layers[0], V, U_PEAK, label="peak up").opts(
+    up = hv.Curve(layers[0], V, U_PEAK, label="peak up", datatype=COLUMNS).opts(
         color=UP_COLOR, line_width=2, hover_tooltips=tips)
-    down = hv.Curve(layers[1], V, U_PEAK, label="peak down").opts(
+    down = hv.Curve(layers[1], V, U_PEAK, label="peak down", datatype=COLUMNS).opts(
         color=DOWN_COLOR, line_width=2, hover_tooltips=tips)
-    meas1 = hv.Scatter(layers[2], V, U_PEAK,
+    meas1 = hv.Scatter(layers[2], V, U_PEAK, datatype=COLUMNS,
                        label="measured (Madshus & Kaynia)").opts(
         marker="diamond", size=10, color="#8e44ad", hover_tooltips=tips)
-    meas2 = hv.Scatter(layers[3], V, U_PEAK,
+    meas2 = hv.Scatter(layers[3], V, U_PEAK, datatype=COLUMNS,
                        label="measured (thesis)").opts(
         marker="square", size=8, color="#16a085", hover_tooltips=tips)
     out = up * down * meas1 * meas2
     if strain_compatible is not None:
         tips_s = _tips(("speed", V.name, "0.0", "km/h"), ("peak", PEAK_STRAIN.name, "0.00", "mm"))
-        out = (out * hv.Curve(layers[4], V, PEAK_STRAIN, label="strain-compatible, up").opts(
+        out = (out * hv.Curve(layers[4], V, PEAK_STRAIN, label="strain-compatible, up",
+                              datatype=COLUMNS).opts(
             color=UP_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s)
-            * hv.Curve(layers[5], V, PEAK_STRAIN, label="strain-compatible, down").opts(
+            * hv.Curve(layers[5], V, PEAK_STRAIN, label="strain-compatible, down",
+                       datatype=COLUMNS).opts(
             color=DOWN_COLOR, line_width=2, line_dash="dashed", hover_tooltips=tips_s))
     return titled((out * marker).opts(hooks=[hide_empty_legend_items], **LEGEND),
                   "Peak displacement versus speed")

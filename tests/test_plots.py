@@ -281,3 +281,33 @@ def test_speed_marks_are_drawn_on_the_overlay_level():
     levels = {r.name if r.name else i: r.level for i, r in enumerate(fig.renderers)
               if type(r).__name__ == "GlyphRenderer"}
     assert sorted(levels.values()) == ["glyph", "overlay"]
+
+
+def test_live_plot_curves_keep_their_columns_in_a_dict_and_so_do_their_clones():
+    """The live plots' curves are dictionary-backed (plots.COLUMNS): HoloViews' first choice,
+    pandas, built a DataFrame per element and per clone of the dashboard's in-place route."""
+    from rail_dyn.dashboard.views.inplace import leaves, with_layer_data
+
+    x = np.linspace(-50.0, 50.0, 301)
+    speeds = pd.Series(np.linspace(10.0, 90.0, 30))
+    elements = [
+        plots.deflection_snapshot(x, -1e-3 * np.exp(-(x / 9) ** 2), [0.0, -2.9]),
+        plots.history(np.linspace(0, 2, 200), 1e-3 * np.sin(np.linspace(0, 2, 200))),
+        plots.spectrum(np.linspace(0, 50, 101), np.ones(101) * 1e-4),
+        plots.daf_vs_speed(speeds, 1 + speeds / 100, current_speed=40.0,
+                           strain_compatible=pd.DataFrame({"speed": [], "daf": []})),
+        plots.peaks_vs_speed(speeds, speeds * 1e-5, -speeds * 2e-5, ledsgaard=True),
+        plots.dispersion_diagram(np.linspace(0.1, 2.0, 20), np.linspace(0.0, 30.0, 15),
+                                 np.ones((15, 20)), speed=50.0,
+                                 wave_speeds={"c_R (half-space)": 60.0}),
+    ]
+    for el in elements:
+        curves = [e for e in leaves(el) if isinstance(e, (hv.Curve, hv.Scatter))]
+        assert curves and all(e.interface.datatype == "dictionary" for e in curves), el
+        if any(isinstance(e, hv.Image) for e in leaves(el)):
+            continue  # (the map's own route: views.live.diagram_with_data)
+        clone = with_layer_data(el, [(float(e.data),) if isinstance(e, hv.VLine)
+                                     else tuple(e.dimension_values(d) for d in e.dimensions())
+                                     for e in leaves(el)])
+        assert all(e.interface.datatype == "dictionary" for e in leaves(clone)
+                   if isinstance(e, (hv.Curve, hv.Scatter)))

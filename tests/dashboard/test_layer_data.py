@@ -20,7 +20,7 @@ from bokeh.models import Span
 
 from rail_dyn import plots
 from rail_dyn.dashboard.views.inplace import leaves, with_layer_data
-from rail_dyn.dashboard.views.live import diagram_with_data, stable_guide_labels
+from rail_dyn.dashboard.views.live import diagram_with_data, stable_guide_labels, with_options
 from rail_dyn.units import ms_to_kmh
 
 hv.extension("bokeh")
@@ -229,3 +229,61 @@ def test_snapshot_clone_with_new_data_and_title_equals_the_plot_function(n_new):
     # the drawn element keeps its own title and options (the clone's title is its own)
     assert {id(el): _options(el) for el in [drawn, *leaves(drawn)]} == before
     assert hv.Store.lookup_options("bokeh", drawn, "plot").kwargs["title"] == "at 144 km/h"
+
+
+def _case_result(peak_m: float, n: int, x_obs: float):
+    """A stand-in for a moving Result: what plots.history_from_result and
+    spectrum_from_result read."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, 4.0, n)
+    f = np.linspace(0.0, 60.0, n // 2)
+    hist = -peak_m * np.exp(-((t - 2.0) / 0.3) ** 2)
+    amp = peak_m * 0.2 * np.exp(-((f - 9.0) / 4.0) ** 2)
+    return SimpleNamespace(history_t=t, history=hist, observation_x=x_obs,
+                           spectrum=lambda: (f, amp))
+
+
+CASES = [  # (drawn, new): the same axis and title; another title; the spectrum's axis steps;
+    # its peak vanishes (HoloViews' own range); decimated or not
+    ((1.0e-3, 4001, 0.0), (1.01e-3, 3001, 0.0)),
+    ((1.0e-3, 4001, 0.0), (1.0e-3, 4001, 218.0)),
+    ((1.0e-3, 3001, 0.0), (1.6e-3, 5001, 0.0)),
+    ((1.0e-3, 3001, 0.0), (0.0, 3001, 0.0)),
+]
+
+
+@pytest.mark.parametrize(("old", "new"), CASES)
+def test_history_and_spectrum_clones_with_their_options_equal_the_plot_functions(old, new):
+    """The history and spectrum take new numbers by cloning (their data functions) and the
+    options that follow the data (the history's title, the spectrum's round axis) set only
+    where they changed: the result equals the plot function's for the new data, and the drawn
+    element keeps its own options."""
+    f_max = 40.0
+    drawn_r, new_r = _case_result(*old), _case_result(*new)
+    for make, data, opts in (
+            (plots.history_from_result, plots.history_from_result_data,
+             lambda r, _: {"title": plots.history_title(r.observation_x)}),
+            (functools.partial(plots.spectrum_from_result, f_max=f_max),
+             functools.partial(plots.spectrum_from_result_data, f_max=f_max),
+             lambda _, layers: plots.spectrum_limits(layers))):
+        drawn = make(drawn_r)
+        before = _options(drawn)
+        layers = data(new_r)
+        clone = with_options(with_layer_data(drawn, layers), drawn, opts(new_r, layers))
+        assert_same_element(clone, make(new_r))
+        assert _options(drawn) == before
+    top = plots.spectrum_limits(plots.spectrum_from_result_data(new_r, f_max=f_max))["ylim"]
+    assert (math.isnan(top[1]) if new[0] == 0.0 else top[0] == 0.0 and top[1] > 0)
+
+
+def test_with_options_sets_only_what_changed():
+    drawn = plots.spectrum(np.linspace(0, 50, 101), 1e-4 * np.hanning(101))
+    (line,) = plots.spectrum_data(np.linspace(0, 50, 101), 1.02e-4 * np.hanning(101))
+    clone = with_layer_data(drawn, [line])
+    same = with_options(clone, drawn, plots.spectrum_limits([line]))
+    assert same is clone and same.id == drawn.id  # the same round axis: no new options
+    other = with_options(with_layer_data(drawn, [line]), drawn, {"ylim": (0.0, 0.5)})
+    assert other.id != drawn.id
+    assert hv.Store.lookup_options("bokeh", other, "plot").kwargs["ylim"] == (0.0, 0.5)
+    assert hv.Store.lookup_options("bokeh", drawn, "plot").kwargs["ylim"] == (0.0, 0.12)

@@ -116,9 +116,17 @@ _MIXED = object()
 
 def hard_limits(element: Any, key: str) -> Any:
     """The element's hard range ``key`` ('xlim' / 'ylim' plot option: a (low, high) tuple), None
-    when it has none, :data:`_MIXED` when a layer of an overlay has one."""
+    when it has none (or ``(nan, nan)``, HoloViews' default), :data:`_MIXED` when only one end
+    is set or a layer of an overlay has one."""
     def option(el: Any) -> Any:
-        return hv.Store.lookup_options("bokeh", el, "plot").kwargs.get(key)
+        value = hv.Store.lookup_options("bokeh", el, "plot").kwargs.get(key)
+        try:
+            finite = [math.isfinite(float(v)) for v in value]
+        except TypeError:  # None, or not a pair of numbers
+            return value
+        if not any(finite):
+            return None  # (nan, nan): HoloViews' own range, as without the option
+        return tuple(value) if all(finite) else _MIXED
 
     if isinstance(element, hv.Overlay) and any(option(e) is not None for e in element.values()):
         return _MIXED

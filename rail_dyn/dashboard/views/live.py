@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import math
 import threading
 from typing import Any
 
@@ -52,6 +53,31 @@ its label. Bokeh sizes the border to the widest tick label; a speed move that ch
 labels of a plot (its y range, framewise) otherwise changed the plot's inner width by a few
 pixels (426 ↔ 432 px, measured), and the page re-ran its layout and sent the new width back
 after every move. Bokeh's ``min_border_left`` through HoloViews' ``backend_opts``."""
+
+
+def with_options(clone: Any, drawn: Any, options: dict[str, Any]) -> Any:
+    """``clone`` (:func:`.inplace.with_layer_data` of ``drawn``: it shares the drawn element's
+    options) with those of ``options`` that differ from the drawn element's plot options; a
+    title on an overlay is set with :func:`rail_dyn.plots.titled` (on it and on its first
+    layer, as the plot functions do). Each ``.opts`` call builds the element's options anew
+    (~1 ms), so an unchanged option (the history's title on a speed move, the spectrum's
+    round axis until the peak crosses a round number) is not set again."""
+    current = hv.Store.lookup_options("bokeh", drawn, "plot").kwargs
+    changed = {k: v for k, v in options.items() if not _same_option(current.get(k), v)}
+    title = changed.pop("title", None)
+    if title is not None:
+        clone = (plots.titled(clone, title) if isinstance(clone, hv.Overlay)
+                 else clone.opts(title=title))
+    return clone.opts(**changed) if changed else clone
+
+
+def _same_option(a: Any, b: Any) -> bool:
+    """Equal option values, NaN equal to NaN (HoloViews' unset range is ``(nan, nan)``)."""
+    if isinstance(a, tuple) and isinstance(b, tuple) and len(a) == len(b):
+        return all(_same_option(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 def live_opts() -> tuple:
@@ -163,7 +189,7 @@ class LiveView(StoreView):
         self._disp_fmax = 1.0
         self._case_fns: dict[str, Any] = {}
         self._layer_fns: dict[str, Any] = {}  # pane → its plot's data function (in place)
-        self._title_fns: dict[str, Any] = {}  # pane → its title from the data (in place)
+        self._option_fns: dict[str, Any] = {}  # pane → its options that follow the data
         self._sweep_fns: dict[str, Any] = {}
         self._case_drawn: dict[str, Any] = {}  # the element each case pane draws now
         self._marks_at: float | None = None  # the speed (m/s) the speed marks were moved to
@@ -278,8 +304,17 @@ class LiveView(StoreView):
         self._sweep_fns = {"daf": daf, "peaks": peaks}
         self._layer_fns = {"daf": daf_layers, "peaks": peaks_layers,
                            "snapshot": lambda data: plots.snapshot_from_result_data(
-                               data["result"])}
-        self._title_fns = {"snapshot": snap_title}  # a title that follows the data
+                               data["result"]),
+                           "history": lambda data: plots.history_from_result_data(
+                               data["result"]),
+                           "spectrum": lambda data: plots.spectrum_from_result_data(
+                               data["result"], f_max=data["f_max"])}
+        # the options that follow the data, from (data, layers): what the plot functions set
+        self._option_fns = {
+            "snapshot": lambda data, _: {"title": snap_title(data)},
+            "history": lambda data, _: {"title": plots.history_title(
+                data["result"].observation_x)},
+            "spectrum": lambda _, layers: plots.spectrum_limits(layers)}
         mk = hv.DynamicMap
         dms = {
             "snapshot": mk(drawn("snapshot", snap), streams=[self.case_pipe]),
@@ -358,11 +393,12 @@ class LiveView(StoreView):
         (then the pipe's event re-renders through HoloViews). The pipe takes ``data``
         silently, so a later full render draws it too.
 
-        A pane with a data function (:attr:`_layer_fns`: the DAF, peaks and snapshot plots,
-        whose options do not depend on their data but for the snapshot's title,
-        :attr:`_title_fns`) gets its drawn element cloned with the new numbers
-        (:func:`.inplace.with_layer_data`) instead of a new element built with its options;
-        the others call their DynamicMap callback."""
+        A pane with a data function (:attr:`_layer_fns`: every pane drawn this way) gets its
+        drawn element cloned with the new numbers (:func:`.inplace.with_layer_data`) instead
+        of a new element built with its options (~3 ms apiece); the options that follow the
+        data (:attr:`_option_fns`: the snapshot's and history's titles, the spectrum's round
+        axis) are set on the clone where they differ from the drawn element's
+        (:func:`with_options`). A pane without one calls its DynamicMap callback."""
         plans, new = [], {}
         for name, fn in fns.items():
             drawn = self._case_drawn.get(name)
@@ -370,9 +406,12 @@ class LiveView(StoreView):
             if drawn is None or not plots_:
                 return False
             layer_fn = self._layer_fns.get(name)
-            el = with_layer_data(drawn, layer_fn(data)) if layer_fn is not None else None
-            if el is not None and name in self._title_fns:
-                el = plots.titled(el, self._title_fns[name](data))
+            el = None
+            if layer_fn is not None:
+                layers = layer_fn(data)
+                el = with_layer_data(drawn, layers)
+                if el is not None and name in self._option_fns:
+                    el = with_options(el, drawn, self._option_fns[name](data, layers))
             new[name] = el if el is not None else fn(data)
             for plot in plots_:
                 plan = plan_update(plot, new[name], pipe, drawn)
