@@ -249,15 +249,20 @@ def test_memory_returns_after_20_sessions(browser, server):
     assert end - base < 100.0
 
 
-JS_PLOT_GEOMETRY = """(titleStart) => {
-  const seen = new Set(); let plot = null;
-  const visit = (v) => { if (!v || seen.has(v) || plot) return; seen.add(v);
-    if (typeof v._actual_paint === 'function' && v.model.title
-        && String(v.model.title.text).startsWith(titleStart)) { plot = v; return; }
+JS_ALL_VIEWS = """const allViews = () => { const out = [], seen = new Set();
+  const visit = (v) => { if (!v || seen.has(v)) return; seen.add(v); out.push(v);
     for (const c of (v.child_views || [])) visit(c);
+    if (v.renderer_views) for (const c of v.renderer_views.values()) visit(c);
     if (v._child_views) for (const c of v._child_views.values()) visit(c); };
   for (const r of Object.values(Bokeh.index)) visit(r);
-  if (plot === null) return null;
+  return out; };"""
+"""JavaScript defining ``allViews()``: every BokehJS view of the page (layouts, plots and their
+renderers), parents before children; the page scripts below start with it."""
+
+JS_PLOT_GEOMETRY = """(titleStart) => { """ + JS_ALL_VIEWS + """
+  const plot = allViews().find(v => typeof v._actual_paint === 'function' && v.model.title
+      && String(v.model.title.text).startsWith(titleStart));
+  if (plot === undefined) return null;
   const sheets = [];  // every renderer's position sheet: its width against its box's width
   for (const rv of plot.renderer_views.values()) {
     if (!rv.position || !rv.bbox || !rv.bbox.is_valid) continue;
@@ -288,8 +293,8 @@ def test_stylesheet_guard_is_installed_and_plots_follow_a_resize(page, server):
     assert max(c for c, _ in after["sheets"]) < max(c for c, _ in before["sheets"]) - 50
 
 
-JS_LEGENDS = """() => { const out = [], seen = new Set();
-  const visit = (v) => { if (!v || seen.has(v)) return; seen.add(v);
+JS_LEGENDS = """() => { """ + JS_ALL_VIEWS + """ const out = [];
+  for (const v of allViews()) {
     if (v.model && v.model.type === 'Legend' && Array.isArray(v.entries)) {
       const want = [];
       for (const item of v.model.items)
@@ -306,11 +311,7 @@ JS_LEGENDS = """() => { const out = [], seen = new Set();
         for (let i = 3; i < px.length; i += 4) if (px[i] > 0) return true;
         return false; });
       out.push({plot: (v.plot_view.model.title && v.plot_view.model.title.text) || '',
-                want, shown, attached, painted}); }
-    for (const c of (v.child_views || [])) visit(c);
-    if (v.renderer_views) for (const c of v.renderer_views.values()) visit(c);
-    if (v._child_views) for (const c of v._child_views.values()) visit(c); };
-  for (const r of Object.values(Bokeh.index)) visit(r);
+                want, shown, attached, painted}); } }
   return out; }"""
 """Every legend of the page: its model's labels and visibility (``want``), what its DOM shows
 (``shown``), whether the shown items are the ones in its grid and whether every visible item's
@@ -346,16 +347,10 @@ def test_legends_rebuilt_once_per_task_end_on_the_last_state(page, server):
     assert any(after[k] != before.get(k) for k in after), after
 
 
-JS_RELABEL_IN_ONE_TASK = """async () => {
-  let legend = null; const seen = new Set();
-  const visit = (v) => { if (!v || seen.has(v) || legend) return; seen.add(v);
-    if (v.model && v.model.type === 'Legend' && Array.isArray(v.entries)
-        && v.entries.length > 0 && v.model.items[0].visible) { legend = v; return; }
-    for (const c of (v.child_views || [])) visit(c);
-    if (v.renderer_views) for (const c of v.renderer_views.values()) visit(c);
-    if (v._child_views) for (const c of v._child_views.values()) visit(c); };
-  for (const r of Object.values(Bokeh.index)) visit(r);
-  if (legend === null) return null;
+JS_RELABEL_IN_ONE_TASK = """async () => { """ + JS_ALL_VIEWS + """
+  const legend = allViews().find(v => v.model && v.model.type === 'Legend'
+      && Array.isArray(v.entries) && v.entries.length > 0 && v.model.items[0].visible);
+  if (legend === undefined) return null;
   let builds = 0; const counted = legend.has_item_background;  // called once per item and build
   legend.has_item_background = function (i, row, col) {
     if (i === 0) builds++; return counted.call(this, i, row, col); };
