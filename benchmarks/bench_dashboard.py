@@ -410,6 +410,11 @@ def main() -> None:
                   f"the DOM change of a tag; others: {sorted(set(vias) - {'mutation'})}; every "
                   f"tag current → that frame painted: moves {stats(paint_gap, 'ms', 1e3, 0)}, "
                   f"edits {stats(edit_paint_gap, 'ms', 1e3, 0)}")
+            heap = status(page).get("heap")
+            if heap:  # the served app's idle garbage collections (rail_dyn.dashboard.heap)
+                print(f"  garbage collector at idle: {heap['passes']} passes and "
+                      f"{heap['reclaims']} reclaims, the longest {heap['max_ms']} ms; "
+                      f"{heap['frozen']} objects frozen")
             browser.close()
     finally:
         srv.stop()

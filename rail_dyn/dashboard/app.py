@@ -15,7 +15,6 @@ Structure (Panel's DataStore / View pattern, see :mod:`rail_dyn.dashboard.store`
 
 from __future__ import annotations
 
-import gc
 import logging
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ import param
 from panel.io.state import set_curdoc
 
 from . import bokeh_fixes, compute
+from .heap import HEAP
 from .state import DashboardState
 from .store import DataStore
 from .views.animation import AnimationView
@@ -174,6 +174,7 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
         for view in tabs.values():
             if hasattr(view, "destroy"):
                 view.destroy()
+        HEAP.note_session_closed()  # its page is garbage now, frozen at an idle pass
 
     if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
         pn.state.on_session_destroyed(destroy)
@@ -215,24 +216,6 @@ def create_app(state: DashboardState | None = None) -> pn.template.BaseTemplate:
     return template
 
 
-def freeze_startup_heap() -> None:
-    """Collect, then move every object alive now into the garbage collector's permanent
-    generation (``gc.freeze``): call once at server start, before any session (the
-    ``--setup`` script ``warm_cache.py``).
-
-    Why: CPython's full collections traverse every tracked object, and the served process
-    holds ~330,000 after start-up (Panel, Bokeh, HoloViews, SciPy, numba, the warmed cache)
-    that live as long as the process. A full pass then paused the session's event loop for
-    157–253 ms, about once per few layer edits (measured with ``gc.callbacks``, served, 40
-    slider moves and 6 edits): the tail of the edit and slider figures. Frozen, the passes
-    traverse only what the sessions made since: 21–57 ms in the same run, 81–124 ms in a
-    later run of 60 moves on a busier machine. Objects made by
-    sessions are not frozen, so a closed session's cycles are still collected
-    (tests/ui/test_dashboard_ui.py's memory test)."""
-    gc.collect()
-    gc.freeze()
-
-
 def warm() -> None:
     """Load (or compile) the soil kernels and fill the shared cache for the default site
     (server start: ``panel serve --setup rail_dyn/dashboard/warm_cache.py``)."""
@@ -250,4 +233,4 @@ def warm() -> None:
             log.exception("warming the default site failed")
 
 
-__all__ = ["SIDEBAR", "TABS", "create_app", "freeze_startup_heap", "warm"]
+__all__ = ["SIDEBAR", "TABS", "create_app", "warm"]

@@ -32,6 +32,7 @@ import param
 
 from ..soil.layers import SoilProfile
 from ..units import ms_to_kmh
+from .heap import HEAP
 
 if TYPE_CHECKING:  # annotations only: compute imports this module
     from ..dispersion import CriticalSpeed
@@ -481,6 +482,7 @@ class DataStore(param.Parameterized):
                                       **({"progress": 1.0 if res.finite is not None else 0.0}
                                          if final else {}))
                     if final:
+                        HEAP.note_activity()  # the page is busy with this result now
                         # submission → every view rendered on the server (the page's share
                         # is what the browser benchmark measures beyond this)
                         self.served_seconds = time.perf_counter() - self.submitted_at
@@ -519,6 +521,7 @@ class DataStore(param.Parameterized):
                     if self.inputs is None or self.inputs.fingerprint != fp:
                         self._update(inputs=inputs, error="")
                     return False
+            HEAP.note_activity()
             self._token += 1
             self._pending = None  # a queued publication is now superseded
             self._job = (inputs, finite)

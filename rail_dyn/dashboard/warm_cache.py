@@ -5,10 +5,13 @@ No Panel object is created here. ``--warm`` would run app.py outside a session, 
 Panel served its stylesheets from the CDN (a failed request on a closed network).
 
 Then the heap of the start-up (the libraries, the compiled kernels, the warmed cache) is moved
-out of the garbage collector's full passes (:func:`rail_dyn.dashboard.app.freeze_startup_heap`).
+out of the garbage collector's full passes, and the full passes of what sessions make are run
+at idle time (:mod:`rail_dyn.dashboard.heap`).
 """
 
-from rail_dyn.dashboard.app import freeze_startup_heap, warm
+from rail_dyn.dashboard.app import warm
+from rail_dyn.dashboard.heap import HEAP, freeze_startup_heap
 
 warm()
 freeze_startup_heap()
+HEAP.start()

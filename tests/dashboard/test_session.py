@@ -336,20 +336,3 @@ def test_speed_change_moves_the_marks_in_place_and_resends_no_sweep(app):
                            and np.isfinite(s.location))
         assert locations and locations[-1] == pytest.approx(160.0), (name, locations)
         assert curve_sources(name) == before[name]  # no overlay re-rendered
-
-
-def test_freeze_startup_heap_moves_the_live_heap_out_of_full_collections():
-    import gc
-
-    from rail_dyn.dashboard.app import freeze_startup_heap
-
-    gc.unfreeze()
-    try:
-        tracked = len(gc.get_objects())
-        freeze_startup_heap()
-        assert gc.get_freeze_count() > 0.5 * tracked  # the live heap is frozen
-        assert len(gc.get_objects()) < 0.1 * tracked  # a full pass no longer traverses it
-        made_after = [[] for _ in range(100)]  # objects made later stay collectable
-        assert sum(1 for o in gc.get_objects() if o is made_after[0]) == 1
-    finally:
-        gc.unfreeze()

@@ -24,6 +24,7 @@ import param
 
 from ...units import ms_to_kmh
 from .. import compute
+from ..heap import HEAP
 from ..state import CS_CP_COLUMNS, E_NU_COLUMNS, ENTRY_MODES, WAVE_SPEED_TITLES
 from ..store import CaseResult
 from .base import PaneFrame, StoreView, TagPane, page_changes
@@ -517,6 +518,8 @@ class StatusCard(StoreView):
                             **self._slider_split()},
                 "products_s": {k: round(v, 3) for k, v in st.result.timings.items()}
                 if st.result is not None else {},
+                # the garbage collector's idle passes so far (rail_dyn.dashboard.heap)
+                "heap": HEAP.stats(),
                 **compute.cache_stats()}
 
     def _slider_split(self) -> dict[str, float | None]:
