@@ -413,8 +413,7 @@ def main() -> None:
             heap = status(page).get("heap")
             if heap:  # the served app's idle garbage collections (rail_dyn.dashboard.heap)
                 print(f"  garbage collector at idle: {heap['passes']} passes and "
-                      f"{heap['reclaims']} reclaims, the longest {heap['max_ms']} ms; "
-                      f"{heap['frozen']} objects frozen")
+                      f"{heap['reclaims']} reclaims, the longest {heap['max_ms']} ms")
             browser.close()
     finally:
         srv.stop()

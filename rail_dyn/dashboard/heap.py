@@ -129,7 +129,7 @@ class HeapKeeper:
             self.reclaims += 1
         else:
             self.passes += 1
-        log.debug("heap %s: %.1f ms, %d frozen", what, ms, gc.get_freeze_count())
+        log.debug("heap %s: %.1f ms", what, ms)
         return what
 
     def start(self) -> None:
@@ -154,10 +154,11 @@ class HeapKeeper:
         return self._thread is not None
 
     def stats(self) -> dict[str, Any]:
-        """Passes, reclaims and their durations (ms), for the status card."""
+        """Passes, reclaims and their durations (ms), for the status card. (Not the frozen
+        count: ``gc.get_freeze_count()`` walks the permanent generation, 5–20 ms.)"""
         return {"passes": self.passes, "reclaims": self.reclaims,
                 "last_ms": None if math.isnan(self.last_ms) else round(self.last_ms, 1),
-                "max_ms": round(self.max_ms, 1), "frozen": gc.get_freeze_count()}
+                "max_ms": round(self.max_ms, 1)}
 
 
 HEAP = HeapKeeper()
