@@ -13,7 +13,8 @@ The policy here moves that work to the moments when nobody waits:
 - **Start-up** (:func:`freeze_startup_heap`): the libraries, compiled kernels and warmed cache
   (~330,000 objects that live as long as the process) are frozen once.
 - **Idle pass** (:meth:`HeapKeeper.step`): after :attr:`HeapKeeper.idle_s` without a
-  submission or publication by any session's store, one ``gc.collect()`` and then
+  submission or publication by any session's store, and while none computes, one
+  ``gc.collect()`` and then
   ``gc.freeze()``. What survived (the pages of open sessions, the cache) joins the permanent
   generation, so Python's own passes during the next actions traverse only what those
   actions made: milliseconds instead of tens of them.
@@ -35,6 +36,7 @@ import logging
 import math
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -61,7 +63,10 @@ class HeapKeeper:
     ``note_activity()`` is called by every store at a submission and at the end of a
     publication, ``note_session_closed()`` when a session ends; :meth:`step` (one check, run
     every :attr:`poll_s` by :meth:`start`'s thread) does a pass or a reclaim when it is due.
-    ``clock`` is injectable for tests (seconds, monotonic)."""
+    Nothing is due while a watched store (:meth:`watch`) is busy: a layer edit computes for
+    longer than ``idle_s`` between its submission and its publication, and a pass then would
+    hold the interpreter lock against its workers. ``clock`` is injectable for tests (seconds,
+    monotonic)."""
 
     def __init__(self, *, idle_s: float = 0.25, reclaim_idle_s: float = 2.0,
                  reclaim_every_s: float = 300.0, poll_s: float = 0.05,
@@ -75,6 +80,7 @@ class HeapKeeper:
         self._closed = False  # a session closed since the last reclaim
         self._reclaimed_at = now
         self._thread: threading.Thread | None = None
+        self._stores: weakref.WeakSet = weakref.WeakSet()
         self.passes = 0
         self.reclaims = 0
         self.last_ms = math.nan
@@ -82,6 +88,10 @@ class HeapKeeper:
         self.max_ms = 0.0
 
     # ------------------------------------------------------------------ marks
+    def watch(self, store: Any) -> None:
+        """No pass while ``store.busy`` (held weakly: a closed session's store goes)."""
+        self._stores.add(store)
+
     def note_activity(self) -> None:
         """A session's store submitted or published: not idle for the next ``idle_s``."""
         with self._lock:
@@ -97,6 +107,8 @@ class HeapKeeper:
     # ------------------------------------------------------------------ work
     def due(self) -> str | None:
         """'reclaim', 'pass' or None: what :meth:`step` would do now."""
+        if any(getattr(store, "busy", False) for store in list(self._stores)):
+            return None
         with self._lock:
             now = self.clock()
             quiet = now - self._active_at

@@ -429,6 +429,7 @@ class DataStore(param.Parameterized):
         self.submitted_at = math.nan
         self.published_at = math.nan
         self.state.param.watch(self._on_state_inputs, "inputs")
+        HEAP.watch(self)  # no idle garbage collection while this store computes
         if autostart and self.state.inputs is not None:
             self.submit(self.state.inputs)
 

@@ -73,6 +73,28 @@ def test_a_pass_waits_for_idle_after_activity_and_runs_once():
         gc.unfreeze()
 
 
+def test_nothing_is_due_while_a_watched_store_is_busy():
+    class Store:
+        busy = True
+
+    clock = Clock()
+    k = keeper(clock)
+    store = Store()
+    k.watch(store)
+    k.note_activity()
+    clock.now += 10.0
+    assert k.due() is None  # computing for longer than idle_s: not idle
+    store.busy = False
+    assert k.due() == "pass"
+    store.busy = True
+    k.note_session_closed()
+    clock.now += 10.0
+    assert k.due() is None
+    del store  # held weakly: a closed session's store does not block the keeper
+    gc.collect()
+    assert k.due() == "reclaim"
+
+
 def test_a_pass_freezes_the_survivors_so_later_passes_traverse_only_new_objects(unfrozen):
     clock = Clock()
     k = keeper(clock)
@@ -130,6 +152,7 @@ def test_long_lived_sessions_are_reclaimed_at_most_every_reclaim_every_s(unfroze
 def test_the_store_marks_activity_at_submission_and_publication():
     before = HEAP._active_at
     store = DataStore(autostart=False)
+    assert store in HEAP._stores
     HEAP._dirty = False
     store.submit(store.state.inputs)
     assert HEAP._dirty and HEAP._active_at > before
