@@ -175,7 +175,10 @@ def panes_of(drawn, names):
             "spans": spans,
             "x": (fig.x_range.start, fig.x_range.end),
             "y": (fig.y_range.start, fig.y_range.end),
-            "title": fig.title.text}
+            "title": fig.title.text,
+            # what the legend lists: (label, visible) per item
+            "legend": [(repr(item.label), bool(item.visible)) for lg in fig.legend
+                       for item in lg.items]}
     return out
 
 
@@ -205,7 +208,8 @@ def test_in_place_new_sweep_equals_the_full_update():
     fast.view.update_in_place = spy
     names = ("daf", "peaks")
     before = panes_of(fast, names)
-    models = []
+    models = [{m.id for name in names
+               for m in inplace.drawn_plots(fast.view.panes[name])[0].handles["plot"].references()}]
     for r in res[1:]:
         full.show(r)
         fast.show(r)
@@ -213,15 +217,18 @@ def test_in_place_new_sweep_equals_the_full_update():
                        for m in inplace.drawn_plots(fast.view.panes[name])[0]
                        .handles["plot"].references()})
         a, b = panes_of(full, names), panes_of(fast, names)
-        _assert_same_panes(a, b, names, ("data", "spans", "title"))
+        _assert_same_panes(a, b, names, ("data", "spans", "title", "legend"))
         assert b != before
         before = b
     # the preset's plots carry the Ledsgaard measurements (their legend entries): the first
-    # edit empties them (another legend: full update); the next edit is drawn in place
+    # edit empties them, and the legend entries go as in HoloViews' update (the plots' hook
+    # hide_empty_legend_items, run again in place); both edits are drawn in place
     assert getattr(res[0].inputs.soil, "name", "") in LEDSGAARD_NAMES
     assert getattr(res[1].inputs.soil, "name", "") not in LEDSGAARD_NAMES
-    assert used == [False, True], used
-    assert models[1] == models[0]  # the in-place update: the same models in both plots
+    shown = [panes_of(full, names)[name]["legend"] for name in names]
+    assert all(any(not vis for _, vis in legend) for legend in shown), shown  # entries hidden
+    assert used == [True, True], used
+    assert models[2] == models[1] == models[0]  # in place: the same models in both plots
 
 
 def test_speed_only_inputs_bring_the_speed_free_panes_up_to_date_at_once():

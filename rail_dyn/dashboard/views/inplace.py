@@ -16,8 +16,9 @@ result is HoloViews' own range; a drawn range that is not of that form (a hard o
 an empty or flat extent) makes :func:`plan_update` decline, and the caller sends the frame
 through the normal HoloViews path. A frame with a hard range of its own (its ``xlim`` /
 ``ylim`` plot option, e.g. the spectrum's round amplitude axis) gets that range, as HoloViews
-sets it, if the drawn range is the drawn frame's. tests/dashboard/test_inplace.py compares the
-two paths.
+sets it, if the drawn range is the drawn frame's. A curve that empties or fills is drawn in
+place only where the legend follows the data (:func:`follows_empty_data`).
+tests/dashboard/test_inplace.py compares the two paths.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ import holoviews as hv
 import numpy as np
 from bokeh.models import Span
 from holoviews.core.util import dimension_sanitizer
+
+from ...plots import hide_empty_legend_items
 
 RANGE_RTOL = 1e-6
 """Relative agreement (of the span) required between a drawn range and its padded extent."""
@@ -206,7 +209,8 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
         data = source_columns(match[0], source)
         if data is None:
             return None
-        if any((len(v) == 0) != (len(source.data[c]) == 0) for c, v in data.items()):
+        if (any((len(v) == 0) != (len(source.data[c]) == 0) for c, v in data.items())
+                and not follows_empty_data(element)):
             return None  # an empty curve filled (or emptied): its legend entry changes
         updates.append((sub, match[0], source, data))
     # framewise ranges: the extent over every subplot's x and y columns, before and after
@@ -261,9 +265,21 @@ def plan_update(plot: Any, element: Any, stream: Any, old_element: Any
             rng.update(start=lo, end=hi)
         if set_title:
             fig.title.text = title_new
+        if fig is not None and follows_empty_data(element):
+            # as HoloViews' update_frame runs the hook: the legend lists what is drawn now
+            hide_empty_legend_items(plot, element)
 
     return apply
 
 
-__all__ = ["drawn_plots", "hard_limits", "leaf_plots", "leaves", "plan_update", "source_columns",
-           "title_of", "with_layer_data"]
+def follows_empty_data(element: Any) -> bool:
+    """True when ``element``'s legend entries follow its curves' emptiness (its plot hooks
+    include :func:`rail_dyn.plots.hide_empty_legend_items`): a curve that empties or fills is
+    then drawn in place, with the hook run again as HoloViews runs it at every frame (the
+    Ledsgaard measurements, emptied by the first edit away from the preset)."""
+    hooks = hv.Store.lookup_options("bokeh", element, "plot").kwargs.get("hooks") or ()
+    return hide_empty_legend_items in hooks
+
+
+__all__ = ["drawn_plots", "follows_empty_data", "hard_limits", "leaf_plots", "leaves",
+           "plan_update", "source_columns", "title_of", "with_layer_data"]
