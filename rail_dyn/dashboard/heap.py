@@ -69,7 +69,7 @@ class HeapKeeper:
     monotonic)."""
 
     def __init__(self, *, idle_s: float = 0.25, reclaim_idle_s: float = 2.0,
-                 reclaim_every_s: float = 300.0, poll_s: float = 0.05,
+                 reclaim_every_s: float = 300.0, poll_s: float = 0.1,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.idle_s, self.reclaim_idle_s = idle_s, reclaim_idle_s
         self.reclaim_every_s, self.poll_s, self.clock = reclaim_every_s, poll_s, clock
