@@ -161,10 +161,6 @@ class HeapKeeper:
         self._thread = threading.Thread(target=loop, name="rail_dyn-heap", daemon=True)
         self._thread.start()
 
-    @property
-    def running(self) -> bool:
-        return self._thread is not None
-
     def stats(self) -> dict[str, Any]:
         """Passes, reclaims and their durations (ms), for the status card. (Not the frozen
         count: ``gc.get_freeze_count()`` walks the permanent generation, 5–20 ms.)"""
