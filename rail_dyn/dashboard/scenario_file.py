@@ -53,24 +53,10 @@ def _kmh_of(speed_ms: float) -> float:
 
 def apply_scenario(state: Any, scenario: sc.Scenario, speed_kmh: float | None = None) -> None:
     """Set every input of the dashboard's input model (``state``: ``DashboardState``) from
-    ``scenario``, the speed exactly ``speed_kmh`` (km/h) when given.
-
-    A preset site is selected *before* the rest is applied: ``DashboardState.apply_scenario``
-    updates ``foundation`` and ``preset`` in one ``param.update``, and the site's validation
-    then runs for the new foundation while the table still holds the old site's layers, so it
-    marks the new preset "custom" (seen going from a Winkler bed to a preset). Selecting the
-    preset first loads its layers, so the later update finds the table already matching.
-    """
+    ``scenario``, the speed exactly ``speed_kmh`` (km/h) when given."""
     if speed_kmh is not None:
         scenario = dataclasses.replace(scenario, speeds=(kmh_to_ms(speed_kmh),)
                                        + tuple(scenario.speeds[1:]))
-    preset = scenario.site.preset
-    # Only needed when the foundation changes too (otherwise the preset loads first anyway);
-    # skipping it keeps a lesson step or an upload to one new snapshot in the common case.
-    if (preset is not None and state.site.foundation != "layered"
-            and state.site.preset != preset):
-        with state.batch():
-            state.site.preset = preset
     state.apply_scenario(scenario)
     if speed_kmh is not None and state.speed_kmh != speed_kmh:
         state.speed_kmh = speed_kmh  # the typed value, exactly

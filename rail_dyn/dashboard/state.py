@@ -607,7 +607,13 @@ class DashboardState(param.Parameterized):
             if spec.winkler_k is not None:
                 site.param.update(foundation="winkler", winkler_k=spec.winkler_k)
             elif spec.preset is not None:
-                site.param.update(foundation="layered", preset=spec.preset)
+                # the preset first, then the foundation: in one update the site's validation
+                # (a watcher of ``foundation``) could run before the preset's layers are loaded
+                # and find the old site's table, and mark the preset "custom" (seen going from
+                # a Winkler bed to a preset: the uploaded Ledsgaard became the clay lesson's
+                # two layers)
+                site.preset = spec.preset
+                site.foundation = "layered"
                 if spec.damping:
                     site.damping = spec.damping
             else:

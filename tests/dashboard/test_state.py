@@ -188,6 +188,27 @@ def test_scenario_of_winkler_and_custom_train():
     assert other.inputs.train == st.inputs.train
 
 
+def test_a_preset_scenario_applied_on_a_winkler_bed_is_that_preset():
+    """From a Winkler bed whose (hidden) table holds another site, a scenario naming a preset
+    gives exactly the inputs of that scenario, in one snapshot (the consistency test's seed 1
+    found the preset marked "custom" with the old site's two layers)."""
+    from rail_dyn import scenario
+
+    want = DashboardState(speed_kmh=160.0)
+    want.train.kind = "X2000 bogies"
+    sc = scenario.loads(scenario.dumps(want.to_scenario()))
+    st = DashboardState()
+    st.site.preset = "homogeneous_clay"
+    st.site.add_layer()
+    st.site.foundation = "winkler"
+    snapshots = []
+    st.param.watch(lambda e: snapshots.append(e.new), "inputs")
+    st.apply_scenario(sc)
+    assert st.errors == {} and st.site.preset == "ledsgaard"
+    assert st.inputs.fingerprint == want.inputs.fingerprint
+    assert len(snapshots) == 1
+
+
 def test_invalid_state_cannot_be_saved():
     st = DashboardState()
     st.site.layers.loc[0, "cs"] = 0.0

@@ -22,3 +22,15 @@ def server():
     srv = Server("--setup", str(WARM_SETUP), timeout=400.0)
     yield srv
     srv.stop()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed browser test reports the server's threads' stacks and its log's end: a hang in
+    CI (a computation that never finishes) is then diagnosable from the report alone."""
+    outcome = yield
+    report = outcome.get_result()
+    srv = getattr(item, "funcargs", {}).get("server")
+    if report.when == "call" and report.failed and isinstance(srv, Server):
+        report.sections.append(("server threads at the failure", srv.stacks()))
+        report.sections.append(("server log (end)", srv.log[-6000:]))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -95,6 +96,18 @@ class Server:
                 if line.startswith("VmRSS:"):
                     return int(line.split()[1]) / 1024
         return float("nan")
+
+    def stacks(self, wait_s: float = 2.0) -> str:
+        """Every thread's Python stack in the server, printed by ``faulthandler`` on SIGUSR1
+        (registered by ``warm_cache.py``): what a hung computation waits for."""
+        if self.proc.poll() is not None:
+            return f"(the server exited with {self.proc.returncode})"
+        n = len(self.lines)
+        os.kill(self.proc.pid, signal.SIGUSR1)
+        t_end = time.monotonic() + wait_s
+        while time.monotonic() < t_end:
+            time.sleep(0.1)
+        return "".join(self.lines[n:])
 
     def stop(self) -> None:
         if self.proc.poll() is None:

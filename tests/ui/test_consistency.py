@@ -41,7 +41,8 @@ pytestmark = [pytest.mark.ui, pytest.mark.timeout(3600)]  # a hang guard (a load
 
 N_SEQUENCES = int(os.environ.get("RD_CONSISTENCY_SEQUENCES", "30"))
 """Random action sequences (≥ 30 in CI; the variable only shortens local debugging runs)."""
-SEED = 20261216
+SEED = int(os.environ.get("RD_CONSISTENCY_SEED", "20261216"))
+"""The driver's seed (fixed in CI; the variable lets a local run try other sequences)."""
 PRESETS = ("ledsgaard", "homogeneous_clay", "peat_over_sand")
 CS_CHOICES = (36.0, 41.0, 47.0)      # few values: repeated soils hit the shared cache
 H_CHOICES = (2.0, 3.0)

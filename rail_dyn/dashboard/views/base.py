@@ -21,6 +21,7 @@ import panel as pn
 import param
 from panel.io.state import set_curdoc
 from panel.models import HTML as HTMLModel
+from tornado.ioloop import IOLoop
 
 from ..store import CaseResult, DataStore, run_now
 
@@ -81,11 +82,22 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
 
     Served, that is the Bokeh document's event loop, where Panel processes this session's
     widget events (when served without ``--num-threads``) and may change the page's models
-    directly: from the event loop ``fn`` runs at once, from any other thread (the workers of
-    :data:`~rail_dyn.dashboard.compute.EXECUTOR`) it is queued with
-    ``Document.add_next_tick_callback`` (Bokeh's one thread-safe document method) through
-    ``pn.state.execute``. ``param`` objects are not thread-safe, so the input model, the
-    store and the views are only ever changed there. Without a session: ``fn`` runs at once.
+    directly: from the event loop ``fn`` runs at once; from any other thread (the workers of
+    :data:`~rail_dyn.dashboard.compute.EXECUTOR`) it is handed to the event loop with
+    Tornado's thread-safe ``IOLoop.add_callback``, and there queued as a next-tick callback
+    of the document (``pn.state.execute``), which runs it with the document lock. ``param``
+    objects are not thread-safe, so the input model, the store and the views are only ever
+    changed there. Without a session: ``fn`` runs at once.
+
+    Why not ``Document.add_next_tick_callback`` from the worker, as Bokeh's documentation
+    allows: while the session thread holds the document (``pn.io.hold``, every publication
+    and every widget event), Bokeh appends the worker's "callback added" event to the held
+    events, and ``unhold`` swaps that list without a lock. A worker that read the list just
+    before the swap appended its event to the discarded one: the callback was registered but
+    never scheduled, the publication never ran and the page stayed "updating…" for good (a
+    CI failure of the consistency test; offline, 11 of 5,000 events lost against a thread
+    that holds and unholds, ``sys.setswitchinterval(1e-6)``). Only the session thread touches
+    the document now.
 
     The dispatcher holds the document weakly, and once the session is destroyed it drops
     ``fn``: the store must not keep its document alive. Panel keeps per-session config (this
@@ -97,35 +109,50 @@ def session_dispatcher() -> Callable[[Callable[[], None]], None]:
         return run_now
     doc_ref = weakref.ref(doc)
     session_thread = threading.get_ident()  # create_app runs on the session's thread
+    loop = IOLoop.current()  # the server's event loop, which runs this session
 
-    def dispatch(fn: Callable[[], None]) -> None:
+    def live_doc() -> Any:
         session_doc = doc_ref()
         if session_doc is None or session_doc.session_context is None:
-            return  # the session is gone: nobody to show the change to
+            return None  # the session is gone: nobody to show the change to
+        return session_doc
 
-        def held() -> None:
-            # One publication changes many views; HoloViews freezes the document's model graph
-            # around each plot update, and each unfreeze walks every model of the page (about
-            # 100 ms apiece here). One outer freeze leaves at most one walk per publication,
-            # and none when the graph did not change (a speed change).
-            with graph_freeze(session_doc):
-                fn()
+    def held(session_doc: Any, fn: Callable[[], None]) -> None:
+        # One publication changes many views; HoloViews freezes the document's model graph
+        # around each plot update, and each unfreeze walks every model of the page (about
+        # 100 ms apiece here). One outer freeze leaves at most one walk per publication,
+        # and none when the graph did not change (a speed change).
+        with graph_freeze(session_doc):
+            fn()
+
+    def queue(fn: Callable[[], None]) -> None:
+        # On the session thread, for a ``fn`` from a worker (a publication): a next-tick
+        # callback (with the document lock), whose events go to the page as one message at
+        # the end (``pn.io.hold``, policy "combine"). Without it each pane's change is a
+        # message of its own (~40 per slider move, 3–7 ms of session thread each to
+        # serialise). Not for ``fn`` run at once inside a widget callback: there the hold
+        # would send the events at once (``unlocked``), and with it a slider handle could
+        # end on another speed than the one computed.
+        session_doc = live_doc()
+        if session_doc is None:
+            return
 
         def batched() -> None:
-            # Queued from a worker (a publication): its events go to the page as one message
-            # at the end (``pn.io.hold``, policy "combine"). Without it each pane's change is
-            # a message of its own (~40 per slider move, 3–7 ms of session thread each to
-            # serialise). Not for ``fn`` run at once inside a widget callback: there the
-            # hold would send the events at once (``unlocked``), and with it a slider handle
-            # could end on another speed than the one computed.
             with pn.io.hold(session_doc):
-                held()
+                held(session_doc, fn)
 
         with set_curdoc(session_doc):
-            if threading.get_ident() == session_thread:
-                pn.state.execute(held, schedule="auto")
-            else:
-                pn.state.execute(batched, schedule=True)
+            pn.state.execute(batched, schedule=True)
+
+    def dispatch(fn: Callable[[], None]) -> None:
+        if threading.get_ident() != session_thread:
+            loop.add_callback(queue, fn)  # thread-safe; the document is not touched here
+            return
+        session_doc = live_doc()
+        if session_doc is None:
+            return
+        with set_curdoc(session_doc):
+            pn.state.execute(lambda: held(session_doc, fn), schedule="auto")
 
     return dispatch
 
@@ -156,8 +183,13 @@ def session_deferrer(delay_s: float = MARKS_DELAY_S) -> Callable[[Callable[[], N
         return run_now
     doc_ref = weakref.ref(doc)
     delay_ms = int(round(delay_s * 1000))
+    session_thread = threading.get_ident()
+    loop = IOLoop.current()
 
     def defer(fn: Callable[[], None]) -> None:
+        if threading.get_ident() != session_thread:  # the document only from its thread
+            loop.add_callback(defer, fn)               # (see session_dispatcher)
+            return
         session_doc = doc_ref()
         if session_doc is None or session_doc.session_context is None:
             return
