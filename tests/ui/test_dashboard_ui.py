@@ -225,6 +225,7 @@ def test_two_sessions_are_independent_and_share_the_soil_table(browser, server):
     ctx2.close()
 
 
+@pytest.mark.timeout(1200)  # a hang guard: 21 page loads took > 300 s on a loaded machine
 def test_memory_returns_after_20_sessions(browser, server):
     """Open and close 20 sessions; the server's RSS must come back within 100 MB of its
     level after the first session (measured: +28…30 MB)."""
