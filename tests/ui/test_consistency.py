@@ -280,8 +280,11 @@ class Driver:
             if pair != last:
                 last, since, settled = pair, time.monotonic(), False
             elif agree and not settled:
-                settle(self.page, timeout_s=max(1.0, t_end - time.monotonic()))
+                # settling has its own budget: a speed move right after a track-model switch
+                # waits for that model's new case (Model 2: 216 s seen on a loaded machine)
+                settle(self.page)
                 settled, since = True, time.monotonic()
+                t_end = since + timeout_s
             elif agree and time.monotonic() - since >= SPEED_QUIET_S:
                 return pair[1]
             if time.monotonic() > t_end:
