@@ -11,6 +11,7 @@ test). Here a real Bokeh document with a stand-in session context and a real Tor
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import threading
 
@@ -28,10 +29,13 @@ class _Context:
 
 @pytest.fixture
 def served(monkeypatch):
-    """(document, the calls into its callback manager as (thread id, callback), run the
-    event loop's pending callbacks) on a fresh asyncio loop of this thread."""
+    """(document, the calls into its callback manager as (thread id, callback object),
+    ``on_loop(fn)``: run ``fn`` on the event loop's thread and return its value, that
+    thread's id). The loop runs on a thread of its own, as the server's does: the test's
+    thread may have a running loop of its own (Playwright's, in a whole-suite run)."""
     loop = asyncio.new_event_loop()
-    asyncio.set_event_loop(loop)
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
     ctx = _Context()
     doc = Document()
     doc._session_context = lambda: ctx
@@ -46,69 +50,98 @@ def served(monkeypatch):
     # pn.io.hold on a stand-in context would look for a real server session
     monkeypatch.setattr(pn.io, "hold", lambda *a, **k: contextlib.nullcontext())
 
-    def spin() -> None:
-        for _ in range(3):
-            loop.run_until_complete(asyncio.sleep(0))
+    def on_loop(fn):
+        done: concurrent.futures.Future = concurrent.futures.Future()
 
+        def run() -> None:
+            try:
+                done.set_result(fn())
+            except BaseException as err:  # noqa: BLE001 - handed to the test's thread
+                done.set_exception(err)
+
+        loop.call_soon_threadsafe(run)
+        return done.result(timeout=30)
+
+    on_loop.post = lambda fn: loop.call_soon_threadsafe(fn)  # without waiting for it
     try:
-        yield doc, calls, spin
+        yield doc, calls, on_loop, thread.ident
     finally:
-        asyncio.set_event_loop(None)
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(10)
         loop.close()
 
 
+def _make(factory, doc, on_loop, **kwargs):
+    """The dispatcher or deferrer as ``create_app`` makes it: on the session's thread."""
+    def make():
+        with set_curdoc(doc):
+            return factory(**kwargs)
+    return on_loop(make)
+
+
+def _from_worker(fn) -> None:
+    t = threading.Thread(target=fn)
+    t.start()
+    t.join()
+
+
+def _drain(on_loop) -> None:
+    """Let the loop run what was handed to it (callbacks run in the order they were added)."""
+    for _ in range(3):
+        on_loop(lambda: None)
+
+
 def test_a_worker_dispatch_touches_the_document_only_on_the_session_thread(served):
-    doc, calls, spin = served
-    with set_curdoc(doc):
-        dispatch = session_dispatcher()
-    main = threading.get_ident()
+    doc, calls, on_loop, session = served
+    dispatch = _make(session_dispatcher, doc, on_loop)
     ran: list[tuple[int, int]] = []
+    handed = threading.Event()
 
     def worker() -> None:
         for i in range(40):
             dispatch(lambda i=i: ran.append((i, threading.get_ident())))
+        # nothing of the document was called from this thread
+        assert all(ident != threading.get_ident() for ident, _ in calls)
+        handed.set()
 
-    t = threading.Thread(target=worker)
-    t.start()
-    t.join()
-    assert calls == [] and ran == []  # the worker only handed the calls to the event loop
-    spin()
-    assert [ident for ident, _ in calls] == [main] * 40
-    for _, cb in calls:  # Bokeh's session would run them in this order, with the lock
-        cb.callback()
-    assert ran == [(i, main) for i in range(40)]
+    _from_worker(worker)
+    assert handed.is_set()
+    _drain(on_loop)
+    assert [ident for ident, _ in calls] == [session] * 40
+    on_loop(lambda: [cb.callback() for _, cb in calls])  # as Bokeh's session runs them
+    assert ran == [(i, session) for i in range(40)]
 
 
 def test_a_session_thread_dispatch_runs_at_once(served):
     """Inside the session's own event (Panel: the document is unblocked) ``fn`` runs at once,
     without a hold (a slider's echo must go out with its event)."""
-    doc, calls, spin = served
-    with set_curdoc(doc):
-        dispatch = session_dispatcher()
-        ran: list[int] = []
-        dispatch(lambda: ran.append(1))
-    assert ran == [1] and calls == []
+    doc, calls, on_loop, session = served
+    dispatch = _make(session_dispatcher, doc, on_loop)
+    ran: list[int] = []
+
+    def event() -> None:
+        with set_curdoc(doc):
+            dispatch(lambda: ran.append(threading.get_ident()))
+
+    on_loop(event)
+    assert ran == [session] and calls == []
 
 
 def test_a_closed_session_drops_the_dispatch(served):
-    doc, calls, spin = served
-    with set_curdoc(doc):
-        dispatch = session_dispatcher()
-    t = threading.Thread(target=lambda: dispatch(lambda: None))
-    t.start()
-    t.join()
+    doc, calls, on_loop, session = served
+    dispatch = _make(session_dispatcher, doc, on_loop)
+    release = threading.Event()
+    on_loop.post(lambda: release.wait(30))  # the session thread is busy meanwhile
+    _from_worker(lambda: dispatch(lambda: None))
     doc._session_context = None  # the session ended before the loop ran the hand-over
-    spin()
+    release.set()
+    _drain(on_loop)
     assert calls == []
 
 
 def test_the_deferrer_from_a_worker_hands_over_too(served):
-    doc, calls, spin = served
-    with set_curdoc(doc):
-        defer = session_deferrer(delay_s=0.0)
-    t = threading.Thread(target=lambda: defer(lambda: None))
-    t.start()
-    t.join()
-    assert calls == []
-    spin()
-    assert [ident for ident, _ in calls] == [threading.get_ident()]
+    doc, calls, on_loop, session = served
+    defer = _make(session_deferrer, doc, on_loop, delay_s=0.0)
+    _from_worker(lambda: defer(lambda: None))
+    _drain(on_loop)
+    assert [ident for ident, _ in calls] == [session]
