@@ -51,6 +51,9 @@ EI_CHOICES = (40e6, 80e6, 160e6)
 SPEED_QUIET_S = 5.0
 """s: a slider action's speed is read once handle and typed speed have agreed this long on one
 value after the page settled (longer than the server's late answer to a release, 4.3 s seen)."""
+SETTLED_QUIET_S = 1.5
+"""s: the page counts as settled once idle and current this long without a change (longer
+than the 50 ms delay of the "updating…" marks and an action's trip to the server)."""
 DAF_RTOL = 2e-3
 """Relative tolerance of the plotted DAF (float32 on the wire, speeds read back in km/h)."""
 
@@ -62,14 +65,26 @@ def status(page) -> dict:
 
 def settle(page, expected: str | None = None, timeout_s: float = 420.0) -> dict:
     """Wait until the page is idle and shows the latest inputs' result (and, with
-    ``expected``, until its inputs have that fingerprint: the actions have all arrived)."""
+    ``expected``, until its inputs have that fingerprint: the actions have all arrived),
+    without a change for :data:`SETTLED_QUIET_S`.
+
+    The quiet matters when a sequence ends on the inputs it started from (an edit, then the
+    preset that undoes it): the page satisfies the rest before the actions' events have even
+    reached the server, and their "updating…" marks come after."""
     t_end = time.monotonic() + timeout_s
+    since, seen = None, None
     while time.monotonic() < t_end:
         s = status(page)
-        if not s["busy"] and s["result"] == s["inputs"] and expected in (None, s["inputs"]):
-            tags = pane_tags(page)
-            if tags and all(t["state"] == "current" and t["fp"] == s["inputs"] for t in tags):
-                return s
+        ok = not s["busy"] and s["result"] == s["inputs"] and expected in (None, s["inputs"])
+        tags = pane_tags(page) if ok else []
+        ok = ok and bool(tags) and all(t["state"] == "current" and t["fp"] == s["inputs"]
+                                       for t in tags)
+        now = time.monotonic()
+        state = (s["inputs"], s["result"], s["updates"])
+        if not ok or state != seen:
+            since, seen = (now if ok else None), state
+        elif now - since >= SETTLED_QUIET_S:
+            return s
         page.wait_for_timeout(150)
     raise TimeoutError(f"the dashboard did not settle: {status(page)} {pane_tags(page)}")
 
@@ -204,6 +219,15 @@ class Driver:
 
     def preset(self) -> str:
         name = self.rng.choice([p for p in PRESETS if p != self.st.site.preset])
+        # A user picks from what the select shows. Right after a layer edit the server's
+        # "custom" may not have reached it yet, and picking the preset it still shows is no
+        # change at all (seed 1: an edit, then the preset it had left, stayed the edit).
+        shown = self.page.locator(".rd-preset select")
+        t_end = time.monotonic() + 60.0
+        while shown.evaluate("el => el.options[el.selectedIndex].text") != self.st.site.preset:
+            if time.monotonic() > t_end:
+                raise AssertionError(f"the preset select never showed {self.st.site.preset!r}")
+            self.page.wait_for_timeout(50)
         self._select(".rd-preset", name)
         self.st.site.preset = name
         return f"preset {name}"
