@@ -217,17 +217,29 @@ class Driver:
         self.st.site.remove_layer()
         return "remove layer"
 
+    def _await_shown(self, css: str, expected: str, timeout_s: float = 60.0) -> None:
+        """Wait until the select or button group ``css`` shows ``expected``, as a user would
+        see it before picking. Right after another action the server's update of that widget
+        may not have reached the page yet, and picking what it still shows is no change at
+        all (seed 1: an edit, then the preset it had left, stayed the edit)."""
+        t_end = time.monotonic() + timeout_s
+        while (shown := self._shown(css)) != expected:
+            if time.monotonic() > t_end:
+                raise AssertionError(f"{css} shows {shown!r}, never {expected!r}")
+            self.page.wait_for_timeout(50)
+
+    def _shown(self, css: str) -> str:
+        """The option a select shows, or the label of a button group's active button (the
+        widgets live in shadow roots: Playwright's locators reach into them, a query
+        selector of the host does not)."""
+        select = self.page.locator(f"{css} select")
+        if select.count():
+            return select.evaluate("el => el.options[el.selectedIndex].text").strip()
+        return self.page.locator(f"{css} .bk-btn.bk-active").first.text_content().strip()
+
     def preset(self) -> str:
         name = self.rng.choice([p for p in PRESETS if p != self.st.site.preset])
-        # A user picks from what the select shows. Right after a layer edit the server's
-        # "custom" may not have reached it yet, and picking the preset it still shows is no
-        # change at all (seed 1: an edit, then the preset it had left, stayed the edit).
-        shown = self.page.locator(".rd-preset select")
-        t_end = time.monotonic() + 60.0
-        while shown.evaluate("el => el.options[el.selectedIndex].text") != self.st.site.preset:
-            if time.monotonic() > t_end:
-                raise AssertionError(f"the preset select never showed {self.st.site.preset!r}")
-            self.page.wait_for_timeout(50)
+        self._await_shown(".rd-preset", self.st.site.preset)
         self._select(".rd-preset", name)
         self.st.site.preset = name
         return f"preset {name}"
@@ -237,6 +249,7 @@ class Driver:
         # machine (its receptance is a finite-element solve per wavenumber)
         label = self.rng.choice([m for m, key in TRACK_MODELS.items()
                                  if key in ("model1", "model2") and m != self.st.track.model])
+        self._await_shown(".rd-track-model", self.st.track.model)
         self._select(".rd-track-model", label)
         self.st.track.model = label
         return f"track {TRACK_MODELS[label]}"
@@ -251,14 +264,19 @@ class Driver:
 
     def winkler(self) -> str:
         new = "layered" if self.st.site.foundation == "winkler" else "winkler"
+        self._await_shown(".rd-foundation", self.st.site.foundation)
         self.page.locator(".rd-foundation").get_by_role("button", name=new).click()
         self.st.site.foundation = new
         return f"ground {new}"
 
     def lesson(self) -> str:
-        key = self.rng.choice(list(LESSONS))
         self.page.locator(".bk-tab", has_text="Lessons").first.click()
-        self.page.locator(".rd-lesson select").select_option(label=LESSONS[key].title)
+        # the lesson select keeps showing the last lesson after later edits, and picking the
+        # lesson it shows is no change (seed 1, sequence 28): a user picks another one
+        self.page.locator(".rd-lesson select").wait_for(timeout=30_000)
+        shown = self._shown(".rd-lesson")
+        key = self.rng.choice([k for k, lesson in LESSONS.items() if lesson.title != shown])
+        self._select(".rd-lesson", LESSONS[key].title)
         self.st.apply_scenario(LESSONS[key].step(0).scenario)
         self._live_tab()
         return f"lesson {key}"
