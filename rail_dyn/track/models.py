@@ -476,9 +476,36 @@ class Model2Track(_RailOnSleepers):
         return S
 
     def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
-        """Rail downward displacement per unit downward rail force (wavenumber domain)."""
-        S = self.dynamic_stiffness(kx, omega, soil)
-        return _first_receptance(S)
+        """Rail downward displacement per unit downward rail force (wavenumber domain):
+        (S⁻¹)₀₀ of :meth:`dynamic_stiffness`, each 7×7 matrix built and solved point by point
+        in one compiled loop (:func:`_model2_receptance`; equal to the NumPy stacks of
+        :meth:`dynamic_stiffness` solved by :func:`_first_receptance` to round-off,
+        tests/track). Why by hand: on a Winkler bed a critical-speed sweep evaluates ~10⁶
+        points, and building the (…, 7, 7) stacks with NumPy (einsum, fancy-index adds, a
+        complex temporary per term) cost 80 % of the sweep (13 s of 16 s for the clay
+        lesson's site on a Winkler bed)."""
+        kx, omega = _bcast(kx, omega)
+        shape = kx.shape
+        n = kx.size
+        if soil is None or _is_winkler(soil):  # one 2×2 for every point
+            ground = np.zeros((1, 2, 2), dtype=complex)
+            if soil is not None:
+                ground[0, 0, 0] = ground[0, 1, 1] = _winkler_k(soil)
+        else:
+            ground = np.ascontiguousarray(soil_stiffness_matrix(soil, shape)).reshape(n, 2, 2)
+        params = np.array([
+            self.rail_EI, self.rail_E * self.rail_A, self.rail_mass, self.rail_loss,
+            self.emb_EI, self.emb_ks * self.emb_G * self.emb_A, self.emb_E * self.emb_A,
+            self.emb_mass, self.emb_rotary_inertia, self.emb_loss,
+            self.sleeper_kv / self.sleeper_spacing, self.sleeper_kh / self.sleeper_spacing,
+            self.sleeper_loss, self.spring_kv / self.spring_spacing,
+            self.spring_kh / self.spring_spacing, self.spring_loss], dtype=float)
+        out = np.empty(n, dtype=complex)
+        if not _model2_receptance(np.ascontiguousarray(kx, dtype=float).ravel(),
+                                  np.ascontiguousarray(omega, dtype=float).ravel(), ground,
+                                  params, out):
+            raise np.linalg.LinAlgError("Singular matrix")
+        return out.reshape(shape)
 
 
 # ----------------------------------------------------------------------------- Model 3
@@ -605,40 +632,106 @@ def _first_receptance(S: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _first_solve(S: np.ndarray, out: np.ndarray) -> bool:
-    """out[p] = x[0] of S[p] x = e₀ for every p (partial pivoting on |Re| + |Im|, as LAPACK's
-    izamax); False if a pivot is exactly zero (a singular matrix)."""
+    """out[p] = x[0] of S[p] x = e₀ for every p (:func:`_solve_e0`); False if a pivot is
+    exactly zero (a singular matrix)."""
     n = S.shape[1]
     A = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
     for p in range(S.shape[0]):
         A[:, :] = S[p]
-        b[:] = 0.0
-        b[0] = 1.0
-        for col in range(n):
-            piv = col
-            best = abs(A[col, col].real) + abs(A[col, col].imag)
-            for r in range(col + 1, n):
-                mag = abs(A[r, col].real) + abs(A[r, col].imag)
-                if mag > best:
-                    piv, best = r, mag
-            if best == 0.0:
-                return False
-            if piv != col:
-                for c in range(col, n):
-                    A[col, c], A[piv, c] = A[piv, c], A[col, c]
-                b[col], b[piv] = b[piv], b[col]
-            inv = 1.0 / A[col, col]
-            for r in range(col + 1, n):
-                f = A[r, col] * inv
-                if f != 0:
-                    for c in range(col + 1, n):
-                        A[r, c] -= f * A[col, c]
-                    b[r] -= f * b[col]
-        # back substitution (x overwrites b)
-        for r in range(n - 1, -1, -1):
-            acc = b[r]
-            for c in range(r + 1, n):
-                acc -= A[r, c] * b[c]
-            b[r] = acc / A[r, r]
+        if not _solve_e0(A, b):
+            return False
+        out[p] = b[0]
+    return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _solve_e0(A: np.ndarray, b: np.ndarray) -> bool:
+    """Solve A x = e₀ in place (x in ``b``, A overwritten) by Gaussian elimination with
+    partial pivoting on |Re| + |Im|, as LAPACK's izamax; False if a pivot is exactly zero."""
+    n = A.shape[0]
+    b[:] = 0.0
+    b[0] = 1.0
+    for col in range(n):
+        piv = col
+        best = abs(A[col, col].real) + abs(A[col, col].imag)
+        for r in range(col + 1, n):
+            mag = abs(A[r, col].real) + abs(A[r, col].imag)
+            if mag > best:
+                piv, best = r, mag
+        if best == 0.0:
+            return False
+        if piv != col:
+            for c in range(col, n):
+                A[col, c], A[piv, c] = A[piv, c], A[col, c]
+            b[col], b[piv] = b[piv], b[col]
+        inv = 1.0 / A[col, col]
+        for r in range(col + 1, n):
+            f = A[r, col] * inv
+            if f != 0:
+                for c in range(col + 1, n):
+                    A[r, c] -= f * A[col, c]
+                b[r] -= f * b[col]
+    # back substitution (x overwrites b)
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, n):
+            acc -= A[r, c] * b[c]
+        b[r] = acc / A[r, r]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _model2_receptance(kx: np.ndarray, omega: np.ndarray, ground: np.ndarray,
+                       params: np.ndarray, out: np.ndarray) -> bool:
+    """(S⁻¹)₀₀ of :meth:`Model2Track.dynamic_stiffness` per point, the 7×7 matrix written out
+    (DOFs w_rail, u_rail, w_emb, ψ_emb, u_emb, w_soil, u_soil; f = 1 + iα sign ω per part):
+
+    - rail: S₀₀ = EI_r f_r k⁴ − m_r ω², S₁₁ = EA_r f_r k² − m_r ω²;
+    - Timoshenko embankment on (w, ψ, u₀), Dᴴ diag(EI, k_sGA, EA) D f_e − ω² diag(m, ρI, m):
+      [[k_sGA k², i k k_sGA, 0], [−i k k_sGA, EI k² + k_sGA, 0], [0, 0, EA k²]];
+    - smeared springs k·(qᵢ − qⱼ)²: sleepers (0–2 vertical, 1–4 longitudinal), ground springs
+      (2–5, 4–6); the soil's 2×2 ``ground[p]`` (or ``ground[0]`` for every point) on (5, 6).
+
+    ``params``: EI_r, EA_r, m_r, α_r, EI_e, k_sGA, EA_e, m_e, ρI, α_e, k_v/s, k_h/s (sleepers),
+    α_s, k_v/s, k_h/s (ground springs), α_g. False if a matrix is singular."""
+    EIr, EAr, mr, ar, EIe, GA, EAe, me, rI, ae = (params[0], params[1], params[2], params[3],
+                                                   params[4], params[5], params[6], params[7],
+                                                   params[8], params[9])
+    kvs, khs, a_s, kvg, khg, a_g = (params[10], params[11], params[12], params[13],
+                                    params[14], params[15])
+    A = np.zeros((7, 7), dtype=np.complex128)
+    b = np.empty(7, dtype=np.complex128)
+    per_point = ground.shape[0] > 1
+    for p in range(kx.size):
+        k = kx[p]
+        k2 = k * k
+        w2 = omega[p] * omega[p]
+        sgn = 1.0 if omega[p] > 0 else (-1.0 if omega[p] < 0 else 0.0)
+        fr = complex(1.0, ar * sgn)
+        fe = complex(1.0, ae * sgn)
+        ks_v = kvs * complex(1.0, a_s * sgn)
+        ks_h = khs * complex(1.0, a_s * sgn)
+        kg_v = kvg * complex(1.0, a_g * sgn)
+        kg_h = khg * complex(1.0, a_g * sgn)
+        g = ground[p] if per_point else ground[0]
+        A[:, :] = 0.0
+        A[0, 0] = EIr * fr * (k2 * k2) - mr * w2 + ks_v
+        A[1, 1] = EAr * fr * k2 - mr * w2 + ks_h
+        A[0, 2] = A[2, 0] = -ks_v
+        A[1, 4] = A[4, 1] = -ks_h
+        A[2, 2] = GA * fe * k2 - me * w2 + ks_v + kg_v
+        A[2, 3] = complex(0.0, k * GA) * fe
+        A[3, 2] = complex(0.0, -k * GA) * fe
+        A[3, 3] = (EIe * k2 + GA) * fe - rI * w2
+        A[4, 4] = EAe * fe * k2 - me * w2 + ks_h + kg_h
+        A[2, 5] = A[5, 2] = -kg_v
+        A[4, 6] = A[6, 4] = -kg_h
+        A[5, 5] = kg_v + g[0, 0]
+        A[5, 6] = g[0, 1]
+        A[6, 5] = g[1, 0]
+        A[6, 6] = kg_h + g[1, 1]
+        if not _solve_e0(A, b):
+            return False
         out[p] = b[0]
     return True

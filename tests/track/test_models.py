@@ -166,3 +166,44 @@ def test_model1_strip_receptance_equals_the_inverse_of_its_dynamic_stiffness(EA)
                             xz=np.zeros(4, complex))
     with np.errstate(all="ignore"):
         assert not np.isfinite(beam.rail_receptance(kx[:4], omega[:4], rigid)).any()
+
+
+def test_model2_compiled_receptance_equals_its_dynamic_stiffness_solved():
+    """Model 2's compiled receptance (the 7×7 matrix written out per point) equals (S⁻¹)₀₀ of
+    the NumPy dynamic_stiffness stacks: by the same elimination (the assembly checked alone,
+    to 1e-12) and by numpy.linalg.solve (LAPACK), on a random strip flexibility, a Winkler bed
+    and no soil, for ω of both signs and 0. The stacks' condition numbers reach ~1e9 at the
+    longest waves on a soil, where two elimination orders agree to ~1e-11 (rtol 1e-9); with
+    no soil the track floats and k_x = ω = 0 is singular, so LAPACK is compared on soils only.
+    A rigid strip (zero flexibility, beyond the coupling cut-off) is NaN in both routes."""
+    from types import SimpleNamespace
+
+    from rail_dyn.track.models import _first_receptance
+
+    rng = np.random.default_rng(11)
+    n = 2000
+    kx = np.concatenate([rng.uniform(-5.0, 5.0, n - 3), [0.0, 1e-4, -1e-3]])
+    omega = -kx * rng.uniform(10.0, 120.0, n)
+    omega[:10] = 0.0
+    flex = SimpleNamespace(zz=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
+                           xx=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
+                           xz=(rng.normal(size=n) + 1j * rng.normal(size=n)) * 1e-9)
+    track = Model2Track(sleeper_loss=0.1, spring_loss=0.05, emb_loss=0.04)
+    for soil in (flex, WinklerFoundation(4e7), None):
+        name = type(soil).__name__
+        S = track.dynamic_stiffness(kx, omega, soil)
+        got = track.rail_receptance(kx, omega, soil)
+        np.testing.assert_allclose(got, _first_receptance(S), rtol=1e-12, atol=0, err_msg=name)
+        if soil is None:
+            continue
+        rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
+        rhs[..., 0, 0] = 1.0
+        want = np.linalg.solve(S, rhs)[..., 0, 0]
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=0, err_msg=name)
+    grid = np.broadcast_to(kx[:6], (2, 6))  # a 2-D (speed, kx) grid keeps its shape
+    got = track.rail_receptance(grid, -grid * 30.0, WinklerFoundation(4e7))
+    assert got.shape == (2, 6)
+    rigid = SimpleNamespace(zz=np.zeros(4, complex), xx=np.zeros(4, complex),
+                            xz=np.zeros(4, complex))
+    with np.errstate(all="ignore"):
+        assert np.isnan(track.rail_receptance(kx[:4], omega[:4], rigid)).all()
