@@ -4,9 +4,10 @@ Times ``rail_dyn.dashboard.compute.critical(inputs)`` in process — ``rd.critic
 dashboard's options (fine grid, ``fill_tol``), the soil table already built by the edit's first
 solve (``compute.run_case``), as on the served page after "soil table ready" — on the edited
 Ledsgaard default (c_S of layer 2 changed, a new case each repetition), on every preset site
-with Model 1, on Ledsgaard with Models 2 and 3, and on a Winkler bed. Each case: wall time and
-process CPU time (all threads: the soil's Rayleigh minimum runs on a side thread), medians over
-the repetitions, the number of moving solves and the governing critical speed.
+with Model 1, on Ledsgaard with Models 2 and 3, and on a Winkler bed with Models 1 and 2
+(k changed each repetition). Each case: wall time and process CPU time (all threads: the soil's
+Rayleigh minimum runs on a side thread), medians over the repetitions, the number of moving
+solves and the governing critical speed.
 
 With ``--base DIR`` the same cases run on a second source tree (e.g. /tmp/s14-base) in the same
 window, rounds alternating between the trees, and the ratio base/this is printed; the verdicts
@@ -14,7 +15,8 @@ window, rounds alternating between the trees, and the ratio base/this is printed
 its own numba cache and rail_dyn).
 
 Run: ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_critical.py [--base /tmp/s14-base]
-[--reps 3] [--rounds 2] [--quick]`` (``--quick``: the edited default and Models 2/3 only).
+[--reps 3] [--rounds 2] [--quick]`` (``--quick``: the edited default, Models 2/3 and Model 2
+on a Winkler bed only).
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ def _cases(quick: bool) -> list[tuple[str, str, str]]:
 
     out = [("ledsgaard edited (default)", "ledsgaard", "model1"),
            ("ledsgaard model2", "ledsgaard", "model2"),
-           ("ledsgaard model3", "ledsgaard", "model3")]
+           ("ledsgaard model3", "ledsgaard", "model3"),
+           ("winkler model2", "winkler", "model2")]  # lightly damped: ~10⁶ points per sweep
     if not quick:
         out += [(f"{site} model1", site, "model1") for site in presets.sites()
                 if site != "ledsgaard"]
@@ -112,7 +115,8 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--base", type=Path, default=None, help="a second source tree to compare")
     ap.add_argument("--reps", type=int, default=3, help="repetitions per case and round")
     ap.add_argument("--rounds", type=int, default=2, help="rounds (trees alternate)")
-    ap.add_argument("--quick", action="store_true", help="the default and Models 2/3 only")
+    ap.add_argument("--quick", action="store_true",
+                    help="the default, Models 2/3, Winkler Model 2 only")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
