@@ -4,7 +4,7 @@ Times ``rail_dyn.dashboard.compute.critical(inputs)`` in process — ``rd.critic
 dashboard's options (fine grid, ``fill_tol``), the soil table already built by the edit's first
 solve (``compute.run_case``), as on the served page after "soil table ready" — on the edited
 Ledsgaard default (c_S of layer 2 changed, a new case each repetition), on every preset site
-with Model 1, on Ledsgaard with Models 2 and 3, and on a Winkler bed with Models 1 and 2
+with Model 1, on Ledsgaard with Models 2 and 3, and on a Winkler bed with Models 1, 2 and 3
 (k changed each repetition). Each case: wall time and process CPU time (all threads: the soil's
 Rayleigh minimum runs on a side thread), medians over the repetitions, the number of moving
 solves and the governing critical speed.
@@ -45,6 +45,7 @@ def _cases(quick: bool) -> list[tuple[str, str, str]]:
         out += [(f"{site} model1", site, "model1") for site in presets.sites()
                 if site != "ledsgaard"]
         out.append(("winkler model1", "winkler", "model1"))
+        out.append(("winkler model3", "winkler", "model3"))
     return out
 
 

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 
 __all__ = ["euler_bernoulli_beam", "timoshenko_beam", "timoshenko_shape_functions", "bar",
            "spring", "plane_stress_matrix", "plane_stress_quad", "plane_stress_layer_kx",
+           "plane_stress_layer_coefficients",
            "hermite_shape_functions"]
 
 
@@ -213,9 +214,21 @@ def plane_stress_layer_kx(kx: ArrayLike, h: float, t_top: float, t_bottom: float
     (2), thickness varying linearly from ``t_top`` to ``t_bottom`` (m). DOFs (w₁, u₁, w₂, u₂),
     w along z (down), u along x. Strains ε_x = i k_x u, ε_z = ∂w/∂z, γ = ∂u/∂z + i k_x w, so
     B = B₀ + i k_x B₁ and K(k_x) = ∫ Bᴴ D B t dz = A₀ + k_x² A₂ + i k_x A₁ (Hermitian),
-    M = ∫ ρ t NᵀN dz. 3-point Gauss (exact). Returns K (..., 4, 4) complex and M (4, 4).
+    M = ∫ ρ t NᵀN dz (:func:`plane_stress_layer_coefficients`). Returns K (..., 4, 4) complex
+    and M (4, 4).
     """
     kx = np.asarray(kx, dtype=float)
+    A0, A1, A2, M = plane_stress_layer_coefficients(h, t_top, t_bottom, E, nu, rho)
+    K = A0 + (kx**2)[..., None, None] * A2 + 1j * kx[..., None, None] * A1
+    return K, M
+
+
+def plane_stress_layer_coefficients(h: float, t_top: float, t_bottom: float, E: float,
+                                    nu: float, rho: float
+                                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The real 4×4 matrices (A₀, A₁, A₂, M) of :func:`plane_stress_layer_kx`'s element,
+    K(k_x) = A₀ + i k_x A₁ + k_x² A₂ (N/m per metre: A₁ antisymmetric, so K is Hermitian) and
+    M (kg/m per metre). 3-point Gauss (exact for the linear N and thickness)."""
     D = plane_stress_matrix(E, nu)
     g, wg = np.polynomial.legendre.leggauss(3)
     s = 0.5 * (g + 1.0)
@@ -241,5 +254,4 @@ def plane_stress_layer_kx(kx: ArrayLike, h: float, t_top: float, t_bottom: float
         Nm[0, 0::2] = N
         Nm[1, 1::2] = N
         M += rho * w * Nm.T @ Nm
-    K = A0 + (kx**2)[..., None, None] * A2 + 1j * kx[..., None, None] * A1
-    return K, M
+    return A0, A1, A2, M

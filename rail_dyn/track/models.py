@@ -48,7 +48,8 @@ THESIS_EA = 100e6 * 10.15
 """N: E·A of the thesis's Model 1 beam (DATA.md: E = 100e6 Pa, A = 10.15 m²)."""
 
 __all__ = ["THESIS_EA", "TrackInputError", "EulerBernoulliTrack", "Model2Track", "Model3Track",
-           "soil_stiffness_matrix", "soil_vertical_stiffness", "hysteretic_factor"]
+           "soil_stiffness_matrix", "soil_vertical_stiffness", "hysteretic_factor",
+           "StiffnessTerms"]
 
 
 class TrackInputError(ValueError):
@@ -229,6 +230,29 @@ class _RailOnSleepers(_SoilContact):
     def rail_mass(self) -> float:
         """Rail mass per unit length, kg/m."""
         return self.rail_rho * self.rail_A
+
+    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
+        """Rail downward displacement per unit downward rail force (wavenumber domain):
+        (S⁻¹)₀₀ of :meth:`dynamic_stiffness`, each matrix built from the track's
+        :class:`StiffnessTerms` and solved point by point in one compiled loop (equal to the
+        NumPy stacks of :meth:`dynamic_stiffness` solved by LAPACK to round-off, tests/track).
+        Why by hand: on a lightly damped Winkler bed a critical-speed sweep evaluates ~10⁶
+        points, and building the (…, n, n) stacks with NumPy (einsum, fancy-index adds, a
+        complex temporary per term) was 80 % of the sweep (Model 2: 13 of 16 s; Model 3:
+        1.95 of 2.6 s on Ledsgaard)."""
+        return self.stiffness_terms().receptance(kx, omega, soil)
+
+    def stiffness_terms(self) -> StiffnessTerms:
+        """:meth:`dynamic_stiffness` as a :class:`StiffnessTerms` (without the soil)."""
+        raise NotImplementedError
+
+    def _rail_terms(self, terms: StiffnessTerms) -> None:
+        """The rail (DOFs 0 w, 1 u): EI f_r k⁴ − m ω² and EA f_r k² − m ω²."""
+        rail = terms.group(self.rail_loss)
+        terms.add(0, 0, rail, K4, self.rail_EI)
+        terms.add(1, 1, rail, K2, self.rail_E * self.rail_A)
+        terms.add(0, 0, INERTIA, W2, self.rail_mass)
+        terms.add(1, 1, INERTIA, W2, self.rail_mass)
 
 
 # ----------------------------------------------------------------------------- Model 1
@@ -475,37 +499,30 @@ class Model2Track(_RailOnSleepers):
             S[..., 5:7, 5:7] += soil_stiffness_matrix(soil, shp)
         return S
 
-    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
-        """Rail downward displacement per unit downward rail force (wavenumber domain):
-        (S⁻¹)₀₀ of :meth:`dynamic_stiffness`, each 7×7 matrix built and solved point by point
-        in one compiled loop (:func:`_model2_receptance`; equal to the NumPy stacks of
-        :meth:`dynamic_stiffness` solved by :func:`_first_receptance` to round-off,
-        tests/track). Why by hand: on a Winkler bed a critical-speed sweep evaluates ~10⁶
-        points, and building the (…, 7, 7) stacks with NumPy (einsum, fancy-index adds, a
-        complex temporary per term) cost 80 % of the sweep (13 s of 16 s for the clay
-        lesson's site on a Winkler bed)."""
-        kx, omega = _bcast(kx, omega)
-        shape = kx.shape
-        n = kx.size
-        if soil is None or _is_winkler(soil):  # one 2×2 for every point
-            ground = np.zeros((1, 2, 2), dtype=complex)
-            if soil is not None:
-                ground[0, 0, 0] = ground[0, 1, 1] = _winkler_k(soil)
-        else:
-            ground = np.ascontiguousarray(soil_stiffness_matrix(soil, shape)).reshape(n, 2, 2)
-        params = np.array([
-            self.rail_EI, self.rail_E * self.rail_A, self.rail_mass, self.rail_loss,
-            self.emb_EI, self.emb_ks * self.emb_G * self.emb_A, self.emb_E * self.emb_A,
-            self.emb_mass, self.emb_rotary_inertia, self.emb_loss,
-            self.sleeper_kv / self.sleeper_spacing, self.sleeper_kh / self.sleeper_spacing,
-            self.sleeper_loss, self.spring_kv / self.spring_spacing,
-            self.spring_kh / self.spring_spacing, self.spring_loss], dtype=float)
-        out = np.empty(n, dtype=complex)
-        if not _model2_receptance(np.ascontiguousarray(kx, dtype=float).ravel(),
-                                  np.ascontiguousarray(omega, dtype=float).ravel(), ground,
-                                  params, out):
-            raise np.linalg.LinAlgError("Singular matrix")
-        return out.reshape(shape)
+    def stiffness_terms(self) -> StiffnessTerms:
+        """:meth:`dynamic_stiffness` term by term (DOFs w_rail, u_rail, w_emb, ψ_emb, u_emb,
+        w_soil, u_soil): the Timoshenko block [[k_sGA k², i k k_sGA, 0], [−i k k_sGA,
+        EI k² + k_sGA, 0], [0, 0, EA k²]] f_e − ω² diag(m, ρI, m) on (2, 3, 4), the sleepers
+        (0–2, 1–4) and the ground springs (2–5, 4–6)."""
+        terms = StiffnessTerms(7)
+        self._rail_terms(terms)
+        emb = terms.group(self.emb_loss)
+        GA = self.emb_ks * self.emb_G * self.emb_A
+        terms.add(2, 2, emb, K2, GA)
+        terms.add(2, 3, emb, IK, GA)
+        terms.add(3, 2, emb, IK, -GA)
+        terms.add(3, 3, emb, K2, self.emb_EI)
+        terms.add(3, 3, emb, ONE, GA)
+        terms.add(4, 4, emb, K2, self.emb_E * self.emb_A)
+        for dof, mass in ((2, self.emb_mass), (3, self.emb_rotary_inertia), (4, self.emb_mass)):
+            terms.add(dof, dof, INERTIA, W2, mass)
+        sleepers = terms.group(self.sleeper_loss)
+        terms.add_spring(0, 2, sleepers, self.sleeper_kv / self.sleeper_spacing)
+        terms.add_spring(1, 4, sleepers, self.sleeper_kh / self.sleeper_spacing)
+        springs = terms.group(self.spring_loss)
+        terms.add_spring(2, 5, springs, self.spring_kv / self.spring_spacing)
+        terms.add_spring(4, 6, springs, self.spring_kh / self.spring_spacing)
+        return terms
 
 
 # ----------------------------------------------------------------------------- Model 3
@@ -599,9 +616,31 @@ class Model3Track(_RailOnSleepers):
             S[..., n - 2:, n - 2:] += soil_stiffness_matrix(soil, shp)
         return S
 
-    def rail_receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
-        """Rail downward displacement per unit downward rail force (wavenumber domain)."""
-        return _first_receptance(self.dynamic_stiffness(kx, omega, soil))
+    def stiffness_terms(self) -> StiffnessTerms:
+        """:meth:`dynamic_stiffness` term by term: the rail, each depth element's A₀ + i k A₁ +
+        k² A₂ (f_e) and −ω² M (:func:`~rail_dyn.track.elements.plane_stress_layer_coefficients`)
+        and the sleepers (0–2, 1–3)."""
+        from .elements import plane_stress_layer_coefficients
+
+        nr = self.n_layers + 1
+        terms = StiffnessTerms(2 + 2 * nr)
+        self._rail_terms(terms)
+        emb = terms.group(self.emb_loss)
+        z = self.node_depths()
+        t = self.thickness(z)
+        for j in range(self.n_layers):
+            A0, A1, A2, M = plane_stress_layer_coefficients(z[j + 1] - z[j], t[j], t[j + 1],
+                                                            self.emb_E, self.emb_nu,
+                                                            self.emb_rho)
+            at = 2 + 2 * j
+            terms.add_block(at, A0, emb, ONE)
+            terms.add_block(at, A1, emb, IK)
+            terms.add_block(at, A2, emb, K2)
+            terms.add_block(at, M, INERTIA, W2)
+        sleepers = terms.group(self.sleeper_loss)
+        terms.add_spring(0, 2, sleepers, self.sleeper_kv / self.sleeper_spacing)
+        terms.add_spring(1, 3, sleepers, self.sleeper_kh / self.sleeper_spacing)
+        return terms
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -614,42 +653,129 @@ def _add_spring(S: np.ndarray, dofs: tuple[int, ...], coef: tuple[float, ...],
     S[..., idx[:, None], idx[None, :]] += kk
 
 
-def _first_receptance(S: np.ndarray) -> np.ndarray:
-    """(S⁻¹)[0, 0] for a batch of matrices: solve S x = e₀ (batched), by Gaussian elimination
-    with partial pivoting in one compiled loop over the matrices (:func:`_first_solve`; equal
-    to ``np.linalg.solve`` to round-off, tests/track). Why by hand: NumPy's batched solve
-    costs ~1.6 µs per 7×7 matrix in its per-matrix LAPACK calls, as much as building the
-    matrices, and the moving solver evaluates Models 2 and 3 on ~10⁶ points per critical-speed
-    sweep. Raises ``np.linalg.LinAlgError`` for an exactly singular matrix, as NumPy does."""
-    shape = S.shape[:-2]
-    n = S.shape[-1]
-    flat = np.ascontiguousarray(S, dtype=complex).reshape(-1, n, n)
-    out = np.empty(flat.shape[0], dtype=complex)
-    if not _first_solve(flat, out):
-        raise np.linalg.LinAlgError("Singular matrix")
-    return out.reshape(shape)
+ONE, IK, K2, K4, W2 = range(5)
+"""Powers of a :class:`StiffnessTerms` term: 1, i k_x, k_x², k_x⁴, −ω²."""
+INERTIA = 0
+"""The group of the inertia terms (no loss)."""
+
+
+class StiffnessTerms:
+    """A track's dynamic stiffness S(k_x, ω) on ``n`` DOFs as a sum of sparse real terms,
+    S[i, j] = Σ c · f_g(ω) · p(k_x, ω), with p one of 1, i k_x, k_x², k_x⁴, −ω² and
+    f_g = 1 + iα_g sign ω the hysteretic factor of the term's group g (group 0: inertia, no
+    loss); the soil's 2×2 stiffness acts on the last two DOFs.
+
+    Models 2 and 3 describe themselves with it, and :meth:`receptance` builds and solves
+    every point's matrix in one compiled loop (:func:`_terms_receptance`) instead of NumPy
+    stacks; :meth:`~Model2Track.dynamic_stiffness` stays the independent NumPy route the
+    tests compare with."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.losses: list[float] = [0.0]
+        self._terms: list[tuple[int, int, int, int, float]] = []
+
+    def group(self, loss: float) -> int:
+        """A new group with loss factor ``loss``; returns its index."""
+        self.losses.append(float(loss))
+        return len(self.losses) - 1
+
+    def add(self, i: int, j: int, group: int, power: int, coef: float) -> None:
+        """S[i, j] += coef · f_group · p_power."""
+        self._terms.append((i, j, group, power, float(coef)))
+
+    def add_block(self, at: int, block: np.ndarray, group: int, power: int) -> None:
+        """S[at:at+m, at:at+m] += block · f_group · p_power (its nonzero entries)."""
+        for (i, j), coef in np.ndenumerate(block):
+            if coef != 0.0:
+                self.add(at + i, at + j, group, power, coef)
+
+    def add_spring(self, i: int, j: int, group: int, k: float) -> None:
+        """A spring k (N/m²) on the relative displacement q_i − q_j."""
+        for a, b, sign in ((i, i, 1.0), (j, j, 1.0), (i, j, -1.0), (j, i, -1.0)):
+            self.add(a, b, group, ONE, sign * k)
+
+    def receptance(self, kx: ArrayLike, omega: ArrayLike, soil: object) -> np.ndarray:
+        """(S⁻¹)₀₀ at every (k_x, ω) with the soil's stiffness (:func:`soil_stiffness_matrix`,
+        a Winkler bed or a strip flexibility; None: no soil). Raises
+        ``np.linalg.LinAlgError`` for an exactly singular matrix, as NumPy does."""
+        kx, omega = _bcast(kx, omega)
+        shape = kx.shape
+        n = kx.size
+        if soil is None or _is_winkler(soil):  # one 2×2 for every point
+            ground = np.zeros((1, 2, 2), dtype=complex)
+            if soil is not None:
+                ground[0, 0, 0] = ground[0, 1, 1] = _winkler_k(soil)
+        else:
+            ground = np.ascontiguousarray(soil_stiffness_matrix(soil, shape)).reshape(n, 2, 2)
+        ij = np.array([t[:2] for t in self._terms], dtype=np.int64)
+        factor = np.array([5 * t[2] + t[3] for t in self._terms], dtype=np.int64)
+        coef = np.array([t[4] for t in self._terms], dtype=float)
+        out = np.empty(n, dtype=complex)
+        if not _terms_receptance(np.ascontiguousarray(kx, dtype=float).ravel(),
+                                 np.ascontiguousarray(omega, dtype=float).ravel(), self.n, ij,
+                                 factor, coef, np.array(self.losses), ground, out):
+            raise np.linalg.LinAlgError("Singular matrix")
+        return out.reshape(shape)
 
 
 @njit(cache=True, nogil=True)
-def _first_solve(S: np.ndarray, out: np.ndarray) -> bool:
-    """out[p] = x[0] of S[p] x = e₀ for every p (:func:`_solve_e0`); False if a pivot is
-    exactly zero (a singular matrix)."""
-    n = S.shape[1]
+def _terms_receptance(kx: np.ndarray, omega: np.ndarray, n: int, ij: np.ndarray,
+                      factor: np.ndarray, coef: np.ndarray, losses: np.ndarray,
+                      ground: np.ndarray, out: np.ndarray) -> bool:
+    """out[p] = (S⁻¹)₀₀ of :class:`StiffnessTerms`' matrix at (kx[p], omega[p]): ``ij`` (T, 2)
+    the entries, ``factor`` (T,) group · 5 + power, ``coef`` (T,), ``losses`` (G,),
+    ``ground`` (P or 1, 2, 2) the soil on the last two DOFs. False if a matrix is singular.
+    Each point first tabulates the G × 5 products f_g · p (so a term is one real × complex
+    product), then the terms in order."""
     A = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    for p in range(S.shape[0]):
-        A[:, :] = S[p]
-        if not _solve_e0(A, b):
+    last = np.empty(n, dtype=np.int64)
+    n_groups = losses.size
+    table = np.empty(5 * n_groups, dtype=np.complex128)
+    per_point = ground.shape[0] > 1
+    for p in range(kx.size):
+        k = kx[p]
+        w = omega[p]
+        sgn = 1.0 if w > 0 else (-1.0 if w < 0 else 0.0)
+        k2 = k * k
+        for g in range(n_groups):
+            f = complex(1.0, losses[g] * sgn)
+            table[5 * g] = f
+            table[5 * g + 1] = f * complex(0.0, k)
+            table[5 * g + 2] = f * k2
+            table[5 * g + 3] = f * (k2 * k2)
+            table[5 * g + 4] = f * (-w * w)
+        A[:, :] = 0.0
+        for t in range(coef.size):
+            A[ij[t, 0], ij[t, 1]] += coef[t] * table[factor[t]]
+        q = p if per_point else 0
+        for i in range(2):
+            for j in range(2):
+                A[n - 2 + i, n - 2 + j] += ground[q, i, j]
+        if not _solve_e0(A, b, last):
             return False
         out[p] = b[0]
     return True
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _solve_e0(A: np.ndarray, b: np.ndarray) -> bool:
+def _solve_e0(A: np.ndarray, b: np.ndarray, last: np.ndarray) -> bool:
     """Solve A x = e₀ in place (x in ``b``, A overwritten) by Gaussian elimination with
-    partial pivoting on |Re| + |Im|, as LAPACK's izamax; False if a pivot is exactly zero."""
+    partial pivoting on |Re| + |Im|, as LAPACK's izamax; False if a pivot is exactly zero.
+
+    ``last`` (n,) int work space: each row's last nonzero column, so that a row update and
+    the back substitution stop there. The tracks' matrices are banded (half-bandwidth 3 for
+    Models 2 and 3), and this makes the elimination ~n·b² instead of n³/3 operations; the
+    skipped products are exact zeros, so the result is that of the dense loop (a NaN entry
+    is nonzero: it is never skipped)."""
     n = A.shape[0]
+    for r in range(n):
+        last[r] = 0
+        for c in range(n - 1, -1, -1):
+            if A[r, c] != 0 or A[r, c] != A[r, c]:
+                last[r] = c
+                break
     b[:] = 0.0
     b[0] = 1.0
     for col in range(n):
@@ -662,76 +788,24 @@ def _solve_e0(A: np.ndarray, b: np.ndarray) -> bool:
         if best == 0.0:
             return False
         if piv != col:
-            for c in range(col, n):
+            for c in range(col, max(last[col], last[piv]) + 1):
                 A[col, c], A[piv, c] = A[piv, c], A[col, c]
             b[col], b[piv] = b[piv], b[col]
+            last[col], last[piv] = last[piv], last[col]
         inv = 1.0 / A[col, col]
+        end = last[col] + 1
         for r in range(col + 1, n):
             f = A[r, col] * inv
             if f != 0:
-                for c in range(col + 1, n):
+                for c in range(col + 1, end):
                     A[r, c] -= f * A[col, c]
                 b[r] -= f * b[col]
+                if last[r] < last[col]:
+                    last[r] = last[col]
     # back substitution (x overwrites b)
     for r in range(n - 1, -1, -1):
         acc = b[r]
-        for c in range(r + 1, n):
+        for c in range(r + 1, last[r] + 1):
             acc -= A[r, c] * b[c]
         b[r] = acc / A[r, r]
-    return True
-
-
-@njit(cache=True, nogil=True)
-def _model2_receptance(kx: np.ndarray, omega: np.ndarray, ground: np.ndarray,
-                       params: np.ndarray, out: np.ndarray) -> bool:
-    """(S⁻¹)₀₀ of :meth:`Model2Track.dynamic_stiffness` per point, the 7×7 matrix written out
-    (DOFs w_rail, u_rail, w_emb, ψ_emb, u_emb, w_soil, u_soil; f = 1 + iα sign ω per part):
-
-    - rail: S₀₀ = EI_r f_r k⁴ − m_r ω², S₁₁ = EA_r f_r k² − m_r ω²;
-    - Timoshenko embankment on (w, ψ, u₀), Dᴴ diag(EI, k_sGA, EA) D f_e − ω² diag(m, ρI, m):
-      [[k_sGA k², i k k_sGA, 0], [−i k k_sGA, EI k² + k_sGA, 0], [0, 0, EA k²]];
-    - smeared springs k·(qᵢ − qⱼ)²: sleepers (0–2 vertical, 1–4 longitudinal), ground springs
-      (2–5, 4–6); the soil's 2×2 ``ground[p]`` (or ``ground[0]`` for every point) on (5, 6).
-
-    ``params``: EI_r, EA_r, m_r, α_r, EI_e, k_sGA, EA_e, m_e, ρI, α_e, k_v/s, k_h/s (sleepers),
-    α_s, k_v/s, k_h/s (ground springs), α_g. False if a matrix is singular."""
-    EIr, EAr, mr, ar, EIe, GA, EAe, me, rI, ae = (params[0], params[1], params[2], params[3],
-                                                   params[4], params[5], params[6], params[7],
-                                                   params[8], params[9])
-    kvs, khs, a_s, kvg, khg, a_g = (params[10], params[11], params[12], params[13],
-                                    params[14], params[15])
-    A = np.zeros((7, 7), dtype=np.complex128)
-    b = np.empty(7, dtype=np.complex128)
-    per_point = ground.shape[0] > 1
-    for p in range(kx.size):
-        k = kx[p]
-        k2 = k * k
-        w2 = omega[p] * omega[p]
-        sgn = 1.0 if omega[p] > 0 else (-1.0 if omega[p] < 0 else 0.0)
-        fr = complex(1.0, ar * sgn)
-        fe = complex(1.0, ae * sgn)
-        ks_v = kvs * complex(1.0, a_s * sgn)
-        ks_h = khs * complex(1.0, a_s * sgn)
-        kg_v = kvg * complex(1.0, a_g * sgn)
-        kg_h = khg * complex(1.0, a_g * sgn)
-        g = ground[p] if per_point else ground[0]
-        A[:, :] = 0.0
-        A[0, 0] = EIr * fr * (k2 * k2) - mr * w2 + ks_v
-        A[1, 1] = EAr * fr * k2 - mr * w2 + ks_h
-        A[0, 2] = A[2, 0] = -ks_v
-        A[1, 4] = A[4, 1] = -ks_h
-        A[2, 2] = GA * fe * k2 - me * w2 + ks_v + kg_v
-        A[2, 3] = complex(0.0, k * GA) * fe
-        A[3, 2] = complex(0.0, -k * GA) * fe
-        A[3, 3] = (EIe * k2 + GA) * fe - rI * w2
-        A[4, 4] = EAe * fe * k2 - me * w2 + ks_h + kg_h
-        A[2, 5] = A[5, 2] = -kg_v
-        A[4, 6] = A[6, 4] = -kg_h
-        A[5, 5] = kg_v + g[0, 0]
-        A[5, 6] = g[0, 1]
-        A[6, 5] = g[1, 0]
-        A[6, 6] = kg_h + g[1, 1]
-        if not _solve_e0(A, b):
-            return False
-        out[p] = b[0]
     return True

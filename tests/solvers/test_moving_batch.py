@@ -211,13 +211,13 @@ def test_ray_strips_equal_ray_values_strips(ledsgaard, f_max):
 
 
 @pytest.mark.parametrize("model", ["model2", "model3"])
-def test_compiled_first_receptance_equals_numpy_solve(ledsgaard, model):
-    """Models 2/3: (S⁻¹)₀₀ by the compiled elimination equals np.linalg.solve on the stiffness
-    stacks of the moving solver (Ledsgaard's strip flexibility on two speed lines, and the rigid
-    strip beyond the cut-off, where both give NaN); a singular matrix raises LinAlgError."""
+def test_compiled_receptance_equals_numpy_solve(ledsgaard, model):
+    """Models 2/3: the compiled receptance (every matrix built from the track's stiffness terms
+    and eliminated point by point) equals np.linalg.solve on the NumPy stiffness stacks of the
+    moving solver (Ledsgaard's strip flexibility on two speed lines, and the rigid strip beyond
+    the cut-off, where both give NaN)."""
     from rail_dyn.soil import green
     from rail_dyn.solvers.moving import _RigidStrip
-    from rail_dyn.track.models import _first_receptance
 
     track = presets.track(model)
     speeds = np.array([30.0, 70.0])
@@ -230,19 +230,29 @@ def test_compiled_first_receptance_equals_numpy_solve(ledsgaard, model):
             rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
             rhs[..., 0, 0] = 1.0
             want = np.linalg.solve(S, rhs)[..., 0, 0]
-            got = _first_receptance(S)
+            got = track.rail_receptance(K, -K * speeds[:, None], soil)
         assert got.shape == want.shape
         np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
         ok = np.isfinite(want)
         # (the stacks' condition numbers reach ~1e9: two elimination orders differ ~1e-11)
         np.testing.assert_allclose(got[ok], want[ok], rtol=1e-9)
-    singular = np.zeros((3, 4, 4), dtype=complex)
-    singular[:] = np.eye(4)
-    singular[1, 2, 2] = 0.0
+
+
+def test_stiffness_terms_pivot_and_report_a_singular_matrix():
+    """The terms' elimination pivots (a zero leading entry) and raises LinAlgError for an
+    exactly singular matrix, as NumPy does."""
+    from rail_dyn.track.models import IK, INERTIA, ONE, StiffnessTerms
+
+    terms = StiffnessTerms(2)  # [[0, 1], [2, 3]] + the soil (zero) on both DOFs
+    for (i, j), c in np.ndenumerate(np.array([[0.0, 1.0], [2.0, 3.0]])):
+        terms.add(i, j, INERTIA, ONE, c)
+    got = terms.receptance(np.zeros(1), np.zeros(1), None)
+    assert got[0] == pytest.approx(np.linalg.inv([[0.0, 1.0], [2.0, 3.0]])[0, 0])
+    singular = StiffnessTerms(3)
+    singular.add(0, 0, INERTIA, ONE, 1.0)
+    singular.add(1, 1, INERTIA, IK, 1.0)  # i k_x: zero at k_x = 0, and DOF 2 has nothing
     with pytest.raises(np.linalg.LinAlgError):
-        _first_receptance(singular)
-    pivoted = np.array([[[0.0, 1.0], [2.0, 3.0]]], dtype=complex)  # a zero leading entry
-    assert _first_receptance(pivoted)[0] == pytest.approx(np.linalg.inv(pivoted[0])[0, 0])
+        singular.receptance(np.zeros(3), np.ones(3), None)
 
 
 @pytest.mark.parametrize("EA", [None, 2e9])

@@ -168,17 +168,19 @@ def test_model1_strip_receptance_equals_the_inverse_of_its_dynamic_stiffness(EA)
         assert not np.isfinite(beam.rail_receptance(kx[:4], omega[:4], rigid)).any()
 
 
-def test_model2_compiled_receptance_equals_its_dynamic_stiffness_solved():
-    """Model 2's compiled receptance (the 7×7 matrix written out per point) equals (S⁻¹)₀₀ of
-    the NumPy dynamic_stiffness stacks: by the same elimination (the assembly checked alone,
-    to 1e-12) and by numpy.linalg.solve (LAPACK), on a random strip flexibility, a Winkler bed
-    and no soil, for ω of both signs and 0. The stacks' condition numbers reach ~1e9 at the
-    longest waves on a soil, where two elimination orders agree to ~1e-11 (rtol 1e-9); with
-    no soil the track floats and k_x = ω = 0 is singular, so LAPACK is compared on soils only.
-    A rigid strip (zero flexibility, beyond the coupling cut-off) is NaN in both routes."""
+@pytest.mark.parametrize("track", [Model2Track(sleeper_loss=0.1, spring_loss=0.05,
+                                                emb_loss=0.04),
+                                    Model3Track(sleeper_loss=0.1, emb_loss=0.04, n_layers=3)],
+                         ids=["model2", "model3"])
+def test_compiled_receptance_equals_its_dynamic_stiffness_solved(track):
+    """Models 2 and 3: the compiled receptance (each matrix built from the track's stiffness
+    terms) equals (S⁻¹)₀₀ of the NumPy dynamic_stiffness stacks by numpy.linalg.solve
+    (LAPACK), on a random strip flexibility and a Winkler bed, for ω of both signs and 0, and
+    keeps a 2-D grid's shape. The stacks' condition numbers reach ~1e9 at the longest waves,
+    where two elimination orders agree to ~1e-11 (rtol 1e-9). With no soil the track floats
+    (k_x = ω = 0 is singular), so there it is compared away from that point. A rigid strip
+    (zero flexibility, beyond the coupling cut-off) is NaN in both routes."""
     from types import SimpleNamespace
-
-    from rail_dyn.track.models import _first_receptance
 
     rng = np.random.default_rng(11)
     n = 2000
@@ -188,21 +190,20 @@ def test_model2_compiled_receptance_equals_its_dynamic_stiffness_solved():
     flex = SimpleNamespace(zz=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
                            xx=(rng.uniform(1, 2, n) + 1j * rng.uniform(-1, 0, n)) * 1e-8,
                            xz=(rng.normal(size=n) + 1j * rng.normal(size=n)) * 1e-9)
-    track = Model2Track(sleeper_loss=0.1, spring_loss=0.05, emb_loss=0.04)
-    for soil in (flex, WinklerFoundation(4e7), None):
+    away = np.abs(kx) > 0.05
+    for soil, where in ((flex, slice(None)), (WinklerFoundation(4e7), slice(None)),
+                        (None, away)):
         name = type(soil).__name__
-        S = track.dynamic_stiffness(kx, omega, soil)
-        got = track.rail_receptance(kx, omega, soil)
-        np.testing.assert_allclose(got, _first_receptance(S), rtol=1e-12, atol=0, err_msg=name)
-        if soil is None:
-            continue
+        S = track.dynamic_stiffness(kx[where], omega[where], soil)
         rhs = np.zeros(S.shape[:-1] + (1,), dtype=complex)
         rhs[..., 0, 0] = 1.0
         want = np.linalg.solve(S, rhs)[..., 0, 0]
+        got = track.rail_receptance(kx[where], omega[where], soil)
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=0, err_msg=name)
     grid = np.broadcast_to(kx[:6], (2, 6))  # a 2-D (speed, kx) grid keeps its shape
     got = track.rail_receptance(grid, -grid * 30.0, WinklerFoundation(4e7))
     assert got.shape == (2, 6)
+    np.testing.assert_array_equal(got[1], got[0])
     rigid = SimpleNamespace(zz=np.zeros(4, complex), xx=np.zeros(4, complex),
                             xz=np.zeros(4, complex))
     with np.errstate(all="ignore"):
