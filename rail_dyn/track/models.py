@@ -35,6 +35,7 @@ longitudinal stiffness of its own, but the track must be held longitudinally).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -240,7 +241,7 @@ class _RailOnSleepers(_SoilContact):
         points, and building the (…, n, n) stacks with NumPy (einsum, fancy-index adds, a
         complex temporary per term) was 80 % of the sweep (Model 2: 13 of 16 s; Model 3:
         1.95 of 2.6 s on Ledsgaard)."""
-        return self.stiffness_terms().receptance(kx, omega, soil)
+        return _terms_of(self).receptance(kx, omega, soil)
 
     def stiffness_terms(self) -> StiffnessTerms:
         """:meth:`dynamic_stiffness` as a :class:`StiffnessTerms` (without the soil)."""
@@ -674,15 +675,18 @@ class StiffnessTerms:
         self.n = n
         self.losses: list[float] = [0.0]
         self._terms: list[tuple[int, int, int, int, float]] = []
+        self._packed: tuple[np.ndarray, ...] | None = None
 
     def group(self, loss: float) -> int:
         """A new group with loss factor ``loss``; returns its index."""
         self.losses.append(float(loss))
+        self._packed = None
         return len(self.losses) - 1
 
     def add(self, i: int, j: int, group: int, power: int, coef: float) -> None:
         """S[i, j] += coef · f_group · p_power."""
         self._terms.append((i, j, group, power, float(coef)))
+        self._packed = None
 
     def add_block(self, at: int, block: np.ndarray, group: int, power: int) -> None:
         """S[at:at+m, at:at+m] += block · f_group · p_power (its nonzero entries)."""
@@ -708,15 +712,25 @@ class StiffnessTerms:
                 ground[0, 0, 0] = ground[0, 1, 1] = _winkler_k(soil)
         else:
             ground = np.ascontiguousarray(soil_stiffness_matrix(soil, shape)).reshape(n, 2, 2)
-        ij = np.array([t[:2] for t in self._terms], dtype=np.int64)
-        factor = np.array([5 * t[2] + t[3] for t in self._terms], dtype=np.int64)
-        coef = np.array([t[4] for t in self._terms], dtype=float)
+        if self._packed is None:  # the kernel's arrays, once per set of terms
+            self._packed = (np.array([t[:2] for t in self._terms], dtype=np.int64),
+                            np.array([5 * t[2] + t[3] for t in self._terms], dtype=np.int64),
+                            np.array([t[4] for t in self._terms], dtype=float),
+                            np.array(self.losses, dtype=float))
+        ij, factor, coef, losses = self._packed
         out = np.empty(n, dtype=complex)
         if not _terms_receptance(np.ascontiguousarray(kx, dtype=float).ravel(),
                                  np.ascontiguousarray(omega, dtype=float).ravel(), self.n, ij,
-                                 factor, coef, np.array(self.losses), ground, out):
+                                 factor, coef, losses, ground, out):
             raise np.linalg.LinAlgError("Singular matrix")
         return out.reshape(shape)
+
+
+@functools.lru_cache(maxsize=32)
+def _terms_of(track: _RailOnSleepers) -> StiffnessTerms:
+    """The stiffness terms of a (frozen, hashable) track, built once: Model 3's element
+    matrices cost ~0.6 ms per build, and a sweep asks ~1,100 times."""
+    return track.stiffness_terms()
 
 
 @njit(cache=True, nogil=True)
