@@ -177,3 +177,31 @@ def test_served_a_later_push_keeps_its_window_open(card, monkeypatch):
     n = len(browser.sent)
     browser.release(171.0)
     assert browser.sent[n:] and browser.sent[-1] == 171.0
+
+
+def test_served_an_echo_keeps_the_window_open_for_the_releases_sent_before_it_arrived(
+        card, monkeypatch):
+    """A typed 120 km/h, then arrow keys 119, 118, 117, 116: the echoes of 119 and 118 reach
+    the browser after its handle is at 116 and pull it back, so the releases 117 and 116 (sent
+    before those echoes arrived) must be echoed too, even when the push's own window has
+    closed meanwhile. Otherwise the handle stays at 118 while 116 is computed (the consistency
+    test's seed 2, sequence 3: "the speed handle shows 118 km/h but the typed line speed is
+    116 km/h" for 120 s). An echo is a push: it opens a window of its own."""
+    import rail_dyn.dashboard.views.sidebar as sidebar
+
+    loop = EventLoop()
+    monkeypatch.setattr(sidebar, "served_document", lambda: loop)
+    browser = Browser(card)
+    st = card.store.state
+    st.speed_kmh = 120.0  # typed: the push
+    browser.release(119.0)
+    browser.release(118.0)
+    _, close_push = loop.timeouts.pop(0)  # the push's window closes, the echoes' windows not
+    close_push()
+    for fn in loop.ticks:
+        fn()
+    loop.ticks.clear()
+    browser.release(117.0)
+    browser.release(116.0)
+    assert st.speed_kmh == 116.0
+    assert browser.sent[-1] == 116.0, browser.sent  # the last word the browser hears

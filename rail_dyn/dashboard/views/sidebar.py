@@ -309,8 +309,9 @@ class SpeedHandle:
       160 shown). For :data:`SLIDER_RESYNC_S` after a push (served: until the closing
       callback the push scheduled has run, see :meth:`_open_window`) every reported value is
       sent back,
-      so the last word the browser hears is the speed in use. Not always: an echo of the
-      handle's own value pulls back a handle the user has moved on since.
+      so the last word the browser hears is the speed in use. An echo of the handle's own
+      value can pull back a handle the user has moved on since; so an echo opens a window of
+      its own, and the later releases are echoed too, until the last one.
     """
 
     def __init__(self, slider: pn.widgets.FloatSlider, state: Any) -> None:
@@ -345,6 +346,11 @@ class SpeedHandle:
             self._from_handle = False
         if self._window_open or time.monotonic() - self._pushed_at < SLIDER_RESYNC_S:
             self._resend(float(event.new))
+            # An echo is a push too: it reaches the browser after the user's later moves and
+            # pulls the handle back, so the releases sent before it arrived must be echoed as
+            # well, even once the first push's window has closed (typed 120, keys 119 … 116:
+            # the handle stayed at 118 while 116 was computed)
+            self._open_window()
 
     def _open_window(self) -> None:
         """Open the resend window at a push. Served, it is closed by a callback the push
