@@ -245,10 +245,9 @@ class Driver:
         return f"preset {name}"
 
     def track_model(self) -> str:
-        # Models 1 and 2: Model 3's sweep costs tens of seconds per new soil on a loaded
-        # machine (its receptance is a finite-element solve per wavenumber)
-        label = self.rng.choice([m for m, key in TRACK_MODELS.items()
-                                 if key in ("model1", "model2") and m != self.st.track.model])
+        # every model: Model 3's critical speed takes ~1.6 s on Ledsgaard and ~19 s on the
+        # lightly damped Winkler bed (its compiled receptance since session 19; 48 s before)
+        label = self.rng.choice([m for m in TRACK_MODELS if m != self.st.track.model])
         self._await_shown(".rd-track-model", self.st.track.model)
         self._select(".rd-track-model", label)
         self.st.track.model = label
